@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import nnls
-from scipy.stats import chi2
+from scipy.special import chdtri  # chi2.ppf(q, df) = chdtri(df, 1 - q), without loading scipy.stats
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -123,8 +123,8 @@ def allan_curves(rate: npt.ArrayLike, ts_s: float, m: npt.ArrayLike | None = Non
         alpha = local_alpha(tau, adev)
         edf = np.array([edf_simple(n_phase, int(mi), int(a)) for mi, a in zip(ms, alpha, strict=True)])
         edf = np.minimum(edf, 1.5 * (n_phase - 1) / ms)  # never more than the overlapping clusters support
-        lo = adev * np.sqrt(edf / chi2.ppf(0.975, edf))
-        hi = adev * np.sqrt(edf / chi2.ppf(0.025, edf))
+        lo = adev * np.sqrt(edf / chdtri(edf, 0.025))
+        hi = adev * np.sqrt(edf / chdtri(edf, 0.975))
         curves.append(AllanCurve(tau, adev, lo, hi, edf, flat.shape[0], ts_s))
     return curves
 

@@ -9,8 +9,6 @@ from hilstation.calib.accel import MultiPosition
 from hilstation.calib.allan import AllanCurve, NoiseFit
 from hilstation.calib.calibrate import G_MPS2, Stationary
 
-RECORD_FORMAT = "hilstation.calibration"
-RECORD_VERSION = 1
 _UNITS = {"Q": "deg", "N": "deg/sqrt(s)", "B": "deg/s", "K": "deg/s/sqrt(s)", "R": "deg/s^2"}
 
 

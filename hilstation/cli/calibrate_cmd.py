@@ -24,26 +24,19 @@ from hilstation import __version__
 from hilstation.calib.accel import MultiPosition
 from hilstation.calib.calibrate import Inputs, Stationary, stationary, tumble
 from hilstation.calib.record import (
-    RECORD_FORMAT,
-    RECORD_VERSION,
     kalibr_yaml,
     multi_record,
     parameters_from,
     stationary_record,
 )
+from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.errors import UsageError
 from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "calibrate",
-        help="estimate bias, noise, Allan terms and offsets from a capture",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("capture", type=Path, help="a capture (.mcap)")
     parser.add_argument(
         "--up",

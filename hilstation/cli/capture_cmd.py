@@ -29,13 +29,7 @@ EXIT_INTERRUPTED = 130
 EXIT_DEVICE_LOST = 4
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "capture",
-        help="record a board's stream to an MCAP file",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", required=True, help="serial port, pty path, socket://HOST:PORT or sim://?OPTIONS")
     parser.add_argument("--duration", required=True, help="device time to record: 90s, 10m, 1h, 1h30m")
     parser.add_argument("--out", required=True, type=Path, help="capture file to write (.mcap)")

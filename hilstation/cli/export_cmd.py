@@ -20,13 +20,7 @@ from hilstation.records import read_record
 from hilstation.records.store import write_text_atomic
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "export",
-        help="write a record's parameters as a C header, JSON or TOML",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("record", type=Path, help="calibration record (calibration/<uid>.json)")
     parser.add_argument("--format", required=True, choices=[f.value for f in ExportFormat], help="output format")
     parser.add_argument("-o", "--output", type=Path, help="output file [stdout]")

@@ -29,13 +29,7 @@ from hilstation.sim.sensors import SensorSimulator
 BLOCK = 100_000  # samples per block when streaming to stdout
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "sensor-feed",
-        help="write raw sensor records for the C firmware's host build",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("out", help="output file, or - for stdout")
     parser.add_argument("--capture", type=Path, help="take the raw counts of this capture instead of the models")
     parser.add_argument("--profile", default="paper", help="sensor profile [paper]")

@@ -26,13 +26,7 @@ from hilstation.log.importers import PRESETS, ColumnMap, ImportedData, read_csv,
 from hilstation.log.writer import CaptureWriter
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "import",
-        help="convert another tool's log into a capture",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("sources", nargs="+", type=Path, help="a CSV file, or an accelerometer and a gyro t-x-y-z file")
     parser.add_argument("--out", required=True, type=Path, help="capture file to write (.mcap)")
     parser.add_argument("--preset", required=True, choices=sorted(PRESETS), help="scales of the recording")

@@ -1,66 +1,83 @@
 """The `hilstation` command: parses arguments, dispatches to a subcommand, turns errors into exit codes.
 
 A HilstationError prints one line on stderr ("hilstation: error: ...") and exits with its exit code;
---debug shows the traceback instead. Ctrl-C exits 130 without a traceback.
+--debug shows the traceback instead. Ctrl-C exits 130 with one line, at any moment once Python runs this
+module: while a subcommand's libraries are still loading too.
+
+Start-up is kept short: only the chosen subcommand's module is imported (`hilstation --help` and
+`--version` load no numerical library at all), so this module imports nothing heavy at its top.
 """
 
 from __future__ import annotations
 
-import argparse
+import os
+import signal
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-from hilstation import __version__
-from hilstation.cli import (
-    calibrate_cmd,
-    capture_cmd,
-    export_cmd,
-    feed_cmd,
-    import_cmd,
-    info_cmd,
-    probe_cmd,
-    protocol_cmd,
-    push_cmd,
-    sim_cmd,
-    tui_cmd,
-    tune_cmd,
-    verify_cmd,
-)
-from hilstation.errors import HilstationError
+if TYPE_CHECKING:
+    import argparse
 
-COMMANDS = (
-    capture_cmd,
-    info_cmd,
-    calibrate_cmd,
-    tune_cmd,
-    push_cmd,
-    verify_cmd,
-    export_cmd,
-    import_cmd,
-    probe_cmd,
-    sim_cmd,
-    feed_cmd,
-    protocol_cmd,
-    tui_cmd,
-)
+EXIT_INTERRUPTED = 130
+
+# name -> (module in hilstation.cli, one-line help); the order is the order of `hilstation --help`
+COMMANDS: dict[str, tuple[str, str]] = {
+    "capture": ("capture_cmd", "record a board's stream to an MCAP file"),
+    "info": ("info_cmd", "summarise a capture file"),
+    "calibrate": ("calibrate_cmd", "estimate bias, noise, Allan terms and offsets from a capture"),
+    "tune": ("tune_cmd", "grid search of b and the pre-filter windows"),
+    "push": ("push_cmd", "push a calibration record's parameters to the board (verified, optionally saved)"),
+    "verify": ("verify_cmd", "check that the board's filtered pitch/roll equal the host chain on its raw samples"),
+    "export": ("export_cmd", "write a record's parameters as a C header, JSON or TOML"),
+    "import": ("import_cmd", "convert another tool's log into a capture"),
+    "probe": ("probe_cmd", "connect to a board, show what it is and a short look at its data"),
+    "sim": ("sim_cmd", "run a simulated board on a pty or TCP port"),
+    "sensor-feed": ("feed_cmd", "write raw sensor records for the C firmware's host build"),
+    "protocol": ("protocol_cmd", "show the wire protocol or decode captured bytes"),
+    "tui": ("tui_cmd", "the terminal UI: the board, its live stream, its parameters"),
+}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def chosen_command(argv: Sequence[str]) -> str | None:
+    """The subcommand named on the command line: the first word that is not an option (the top-level
+    options take no values), or None."""
+    for word in argv:
+        if not word.startswith("-"):
+            return word if word in COMMANDS else None
+    return None
+
+
+def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
+    """The argument parser, with the full parser of the chosen subcommand only (the others are listed)."""
+    import argparse  # noqa: PLC0415 - after the interrupt guard is in place
+    import importlib  # noqa: PLC0415
+
+    from hilstation import __version__  # noqa: PLC0415
+
     parser = argparse.ArgumentParser(
-        prog="hilstation",
-        description="Bench workstation for low-cost MEMS inertial sensors.",
+        prog="hilstation", description="Bench workstation for low-cost MEMS inertial sensors."
     )
     parser.add_argument("--version", action="version", version=f"hilstation {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks for errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module in COMMANDS:
-        module.add_parser(sub)
+    chosen = chosen_command(argv)
+    for name, (module_name, help_text) in COMMANDS.items():
+        if name != chosen:
+            sub.add_parser(name, help=help_text)  # listed in --help; its options load only when it is chosen
+            continue
+        module = importlib.import_module(f"hilstation.cli.{module_name}")
+        command = sub.add_parser(
+            name, help=help_text, description=module.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        )
+        module.add_arguments(command)
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _run(argv: list[str]) -> int:
+    from hilstation.errors import HilstationError  # noqa: PLC0415
+
+    args = build_parser(argv).parse_args(argv)
     try:
         result: int = args.run(args)
     except HilstationError as exc:
@@ -68,14 +85,33 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"hilstation: error: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
-        if args.debug:
-            raise
-        print("hilstation: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        return 0  # `hilstation ... | head`: the reader left, nothing to report
     return result
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    command = chosen_command(args)
+    debug = "--debug" in (args[: args.index(command)] if command else args)
+    try:
+        code = _run(args)
+        sys.stdout.flush()
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        code = _interrupted()
+    except BrokenPipeError:
+        # `hilstation ... | head`: the reader left, nothing to report; what is still buffered goes nowhere
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 0
+    # The work is done and reported: a Ctrl-C while the interpreter shuts down must not print a traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return code
+
+
+def _interrupted() -> int:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # one line, however many times Ctrl-C is pressed now
+    print("hilstation: interrupted", file=sys.stderr)
+    return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

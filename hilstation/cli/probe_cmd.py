@@ -31,13 +31,7 @@ from hilstation.protocol.messages import (
 )
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "probe",
-        help="connect to a board, show what it is and a short look at its data",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", required=True, help="serial port, pty path, socket://HOST:PORT or sim://?OPTIONS")
     parser.add_argument("--duration", default="5s", help="device time to stream (e.g. 5s, 10m) [5s]")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the report")

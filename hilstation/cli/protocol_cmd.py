@@ -31,8 +31,7 @@ from hilstation.protocol.messages import CRC_SIZE, HEADER_SIZE, MAX_FRAME, MsgTy
 _SCALAR_SIZE = {"u8": 1, "u16": 2, "u32": 4, "u64": 8, "i16": 2, "i32": 4, "f32": 4}
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("protocol", help="show the wire protocol or decode captured bytes")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     psub = parser.add_subparsers(dest="protocol_command", metavar="ACTION", required=True)
     show = psub.add_parser("show", help="message types and sizes")
     show.set_defaults(run=run_show)

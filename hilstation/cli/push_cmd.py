@@ -47,13 +47,7 @@ REBOOT_TIMEOUT_S = 10.0
 RECONNECT_TIMEOUT_S = 10.0
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "push",
-        help="push a calibration record's parameters to the board (verified, optionally saved)",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", required=True, help="serial port, pty path, socket://HOST:PORT or sim://?OPTIONS")
     parser.add_argument("record", nargs="?", type=Path, help="calibration record [calibration/<board uid>.json]")
     parser.add_argument("--save", action="store_true", help="persist to the board's flash after the push")

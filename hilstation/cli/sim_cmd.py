@@ -43,13 +43,7 @@ _OPTION_FLAGS = {
 }
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "sim",
-        help="run a simulated board on a pty or TCP port",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     for flag, text in _OPTION_FLAGS.items():
         parser.add_argument(f"--{flag}", action="append" if flag == "disconnect" else "store", help=text)
     parser.add_argument("--link", type=Path, help="keep a symlink at this path to the current pty")

@@ -13,13 +13,7 @@ import argparse
 from pathlib import Path
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "tui",
-        help="the terminal UI: the board, its live stream, its parameters",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", default="sim://?profile=paper", help="port [the simulated paper board]")
     parser.add_argument("--captures", type=Path, default=Path("captures"), help="where r records [captures]")
     parser.set_defaults(run=run)

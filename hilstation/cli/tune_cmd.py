@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from hilstation.calib.record import RECORD_FORMAT, RECORD_VERSION
+from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.errors import UsageError
 from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
@@ -44,13 +44,7 @@ from hilstation.tune.search import (
 )
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "tune",
-        help="grid search of b and the pre-filter windows",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("capture", type=Path, help="a stationary capture (.mcap)")
     parser.add_argument("--grid", type=Path, help="grid TOML [calibration/tune-grid.toml]")
     parser.add_argument("--record", type=Path, help="calibration record [calibration/<uid>.json]")

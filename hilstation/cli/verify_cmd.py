@@ -29,13 +29,7 @@ from hilstation.protocol.messages import Sample
 from hilstation.verify.replay import DEFAULT_TOLERANCE_DEG, BoardStream, Comparison, compare, warmup
 
 
-def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "verify",
-        help="check that the board's filtered pitch/roll equal the host chain on its raw samples",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", required=True, help="serial port, pty path, socket://HOST:PORT or sim://?OPTIONS")
     parser.add_argument("--duration", default="60s", help="device time to stream (e.g. 10s, 5m) [60s]")
     parser.add_argument(

@@ -12,7 +12,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from hilstation.calib.record import RECORD_FORMAT
+from hilstation.calib.record_format import RECORD_FORMAT
 from hilstation.errors import UsageError
 
 

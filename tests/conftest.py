@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
+import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +45,47 @@ def terminate(proc: subprocess.Popen[str], timeout_s: float = 20.0) -> tuple[int
         proc.kill()
         _, err = proc.communicate()
     return proc.returncode, err or ""
+
+
+class SimProcess:
+    """`hilstation sim ARGS` in a child process; next_path() waits for the line announcing its port."""
+
+    def __init__(self, *args: str) -> None:
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "hilstation", "sim", *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+
+    def next_path(self, timeout_s: float = 20.0) -> str:
+        assert self.proc.stdout is not None
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            line = self.proc.stdout.readline()
+            if not line:
+                break
+            m = re.search(r" on (\S+)", line)
+            if m:
+                return m.group(1)
+        raise AssertionError(f"no port announced; stderr: {self.stop()[1]}")
+
+    def stop(self) -> tuple[int, str]:
+        return terminate(self.proc)
+
+
+@pytest.fixture
+def sim_factory() -> Iterator[type[SimProcess]]:
+    started: list[SimProcess] = []
+
+    class Tracked(SimProcess):
+        def __init__(self, *args: str) -> None:
+            super().__init__(*args)
+            started.append(self)
+
+    yield Tracked
+    for p in started:
+        p.stop()
 
 
 @pytest.fixture(scope="session")

@@ -263,7 +263,7 @@ class Recorder:
             self._sample(writer, host_ns, msg)
         elif isinstance(msg, Status):
             self._last_status = msg
-            writer.json(layout.STATUS_TOPIC, {**asdict(msg), "host_time_ns": host_ns}, host_time_ns=host_ns)
+            writer.json(layout.STATUS_TOPIC, asdict(msg), host_time_ns=host_ns)
         elif isinstance(msg, Log):
             writer.json(
                 layout.LOG_TOPIC,

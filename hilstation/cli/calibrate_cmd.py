@@ -13,7 +13,9 @@ otherwise; an existing record keeps what this run does not estimate.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -30,6 +32,7 @@ from hilstation.calib.record import (
     stationary_record,
 )
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
+from hilstation.cli.outputs import is_stdout, require_file, write_text
 from hilstation.errors import UsageError
 from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
@@ -44,8 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="axis that pointed up in a stationary run: +z -z +x -x +y -y (write --up=-z for a negative axis) [+z]",
     )
     parser.add_argument("--tumble", action="store_true", help="a multi-position record: fit the accelerometer")
-    parser.add_argument("--out", type=Path, help="calibration record to write [calibration/<uid>.json]")
-    parser.add_argument("--kalibr", type=Path, help="also write Kalibr's imu.yaml here")
+    parser.add_argument(
+        "--out", type=Path, help="calibration record to write, or - for stdout [calibration/<uid>.json]"
+    )
+    parser.add_argument("--kalibr", type=Path, help="also write Kalibr's imu.yaml here (- for stdout)")
     parser.add_argument("--json", action="store_true", help="print the record instead of the report")
     parser.add_argument(
         "--plot", type=Path, metavar="DIR", help="write allan-gyro.png, allan-accel.png and drift.png here"
@@ -79,9 +84,18 @@ def _inputs(path: Path) -> tuple[Inputs, dict[str, Any]]:
     return inputs, meta
 
 
-def run(args: argparse.Namespace) -> int:
+def _check_outputs(args: argparse.Namespace) -> None:
     if args.plot is not None and args.tumble:
         raise UsageError("--plot draws the stationary figures; a --tumble run has none")
+    require_file(args.plot, "--plot", "the figures are PNG files in a directory")
+    to_stdout = [name for name, on in (("--json", args.json), ("--out -", is_stdout(args.out))) if on]
+    to_stdout += ["--kalibr -"] if is_stdout(args.kalibr) else []
+    if len(to_stdout) > 1 and to_stdout != ["--json", "--out -"]:  # the record once is fine
+        raise UsageError(f"{' and '.join(to_stdout)} would both write to standard output; give one a file")
+
+
+def run(args: argparse.Namespace) -> int:
+    _check_outputs(args)
     inputs, meta = _inputs(args.capture)
     st: Stationary | None = None
     mp: MultiPosition | None = None
@@ -89,19 +103,26 @@ def run(args: argparse.Namespace) -> int:
         mp = tumble(inputs)
     else:
         st = stationary(inputs, up=args.up)
+    if args.kalibr is not None and st is None:
+        raise UsageError("--kalibr needs a stationary run (noise terms), not --tumble")
     out: Path = args.out or default_record_path(meta["device_uid"])
-    record = _merge(out, meta, st, mp)
-    if args.json:
-        print(json.dumps(record, indent=1))
-    else:
-        _report(meta, st, mp, inputs.ts_s)
-    write_record(out, record)
-    if args.kalibr:
-        if st is None:
-            raise UsageError("--kalibr needs a stationary run (noise terms), not --tumble")
-        args.kalibr.write_text(kalibr_yaml(st, rate_hz=1.0 / inputs.ts_s))
-    if not args.json:
-        print(f"record written to {out}" + (f"; Kalibr noise model to {args.kalibr}" if args.kalibr else ""))
+    # stdout carries one output alone when one is asked for there; the report then goes to stderr
+    report_to = sys.stderr if is_stdout(out) or is_stdout(args.kalibr) else sys.stdout
+    record = _merge(None if is_stdout(out) else out, meta, st, mp)
+    with contextlib.redirect_stdout(report_to):
+        if not args.json:
+            _report(meta, st, mp, inputs.ts_s)
+    if args.json or is_stdout(out):
+        print(json.dumps(record, indent=1), flush=True)
+    if not is_stdout(out):
+        write_record(out, record)
+    if args.kalibr is not None:
+        assert st is not None
+        write_text(args.kalibr, kalibr_yaml(st, rate_hz=1.0 / inputs.ts_s))
+    written = [f"record written to {out}"] if not is_stdout(out) else []
+    written += [f"Kalibr noise model to {args.kalibr}"] if args.kalibr and not is_stdout(args.kalibr) else []
+    if written and not args.json:
+        print("; ".join(written), file=report_to)
     if args.plot is not None:
         assert st is not None  # --tumble with --plot is refused above
         from hilstation.plots import calibration as figures  # noqa: PLC0415 (Qt loads only for figures)
@@ -111,12 +132,13 @@ def run(args: argparse.Namespace) -> int:
             figures.drift_png(args.plot / "drift.png", inputs.gyro_dps, inputs.ts_s, st),
         ]
         if not args.json:
-            print("figures: " + ", ".join(str(p) for p in paths))
+            print("figures: " + ", ".join(str(p) for p in paths), file=report_to)
     return 0
 
 
-def _merge(out: Path, meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | None) -> dict[str, Any]:
-    record = read_record(out, missing_ok=True)
+def _merge(out: Path | None, meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | None) -> dict[str, Any]:
+    """The record at out (none for stdout) updated with this run's results."""
+    record = {} if out is None else read_record(out, missing_ok=True)
     record.update(
         {
             "format": RECORD_FORMAT,

@@ -22,6 +22,7 @@ from pathlib import Path
 from types import FrameType
 
 from hilstation.capture.recorder import CaptureOptions, Progress, Recorder
+from hilstation.cli.outputs import require_file
 from hilstation.durations import format_duration_s, parse_duration_s
 from hilstation.errors import UsageError
 
@@ -76,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
     duration = parse_duration_s(args.duration)
     reconnect = parse_duration_s(args.reconnect_timeout)
     out: Path = args.out
+    require_file(out, "--out", "a capture is a file (indexed at the end, synced to disk every second)")
     if not out.parent.exists():
         raise UsageError(f"the directory {out.parent} does not exist")
     if out.exists() and not args.force:

@@ -15,24 +15,23 @@ import argparse
 import sys
 from pathlib import Path
 
+from hilstation.cli.outputs import STDOUT, is_stdout, write_text
 from hilstation.export.formats import RENDER, ExportFormat, export_set
 from hilstation.records import read_record
-from hilstation.records.store import write_text_atomic
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("record", type=Path, help="calibration record (calibration/<uid>.json)")
     parser.add_argument("--format", required=True, choices=[f.value for f in ExportFormat], help="output format")
-    parser.add_argument("-o", "--output", type=Path, help="output file [stdout]")
+    parser.add_argument("-o", "--output", type=Path, help="output file, or - for stdout [stdout]")
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     record = read_record(args.record)
     text = RENDER[ExportFormat(args.format)](export_set(record, source=args.record.name))
-    if args.output is None:
-        sys.stdout.write(text)
-        return 0
-    write_text_atomic(args.output, text)
-    print(f"{args.format} written to {args.output}", file=sys.stderr)
+    output: Path = args.output or Path(STDOUT)
+    write_text(output, text)
+    if not is_stdout(output):
+        print(f"{args.format} written to {output}", file=sys.stderr)
     return 0

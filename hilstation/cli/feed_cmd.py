@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hilstation.cli.outputs import is_stdout
 from hilstation.durations import parse_duration_s
 from hilstation.errors import UsageError
 from hilstation.log.reader import load_capture
@@ -82,14 +83,14 @@ def run(args: argparse.Namespace) -> int:
         sim = SensorSimulator(
             load_profile(args.profile), seed=args.seed, orientation=args.orientation, motion=args.motion
         )
-        if args.out == "-":
+        if is_stdout(args.out):
             return _stream(sim, n)
         parts = []
         for start in range(0, n, BLOCK):
             b = sim.next_block(min(BLOCK, n - start))
             parts.append(encode_records(b.gyro_raw_lsb, b.accel_raw_lsb, b.temp_raw_lsb))
         data = b"".join(parts)
-    if args.out == "-":
+    if is_stdout(args.out):
         sys.stdout.buffer.write(data)
         return 0
     write_bytes_atomic(Path(args.out), data)

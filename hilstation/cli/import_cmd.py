@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hilstation.cli.outputs import require_file
 from hilstation.errors import UsageError
 from hilstation.log import layout
 from hilstation.log.importers import PRESETS, ColumnMap, ImportedData, read_csv, read_imutk_pair
@@ -162,6 +163,7 @@ def write_import(data: ImportedData, out: Path, *, label: str, overwrite: bool) 
 
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
+    require_file(out, "--out", "a capture is a file (indexed at the end, synced to disk every second)")
     if out.exists() and not args.force:
         raise UsageError(f"{out} exists; choose another name or pass --force to replace it")
     data = _read(args)

@@ -82,6 +82,7 @@ def _summary(session: DeviceSession, c: StreamCollector) -> dict[str, Any]:
         "rate_hz": (len(samples) + lost - 1) / span if span else 0.0,
         "lost_samples": lost,
         "link_errors": stats.errors,
+        "lead_in_bytes": stats.lead_in_bytes,
         "device_dropped": None if status is None else status.samples_dropped,
         "gyro_mean_dps": gyro.mean(axis=0).tolist(),
         "gyro_sigma_dps": gyro.std(axis=0).tolist(),
@@ -165,6 +166,11 @@ def _print_report(
     print(
         f"stream: {s['samples']} samples over {format_duration_s(s['device_span_s'])} of device time "
         f"({s['rate_hz']:.2f} Hz) in {wall_s:.1f} s; {s['lost_samples']} lost, {s['link_errors']} link errors"
+        + (
+            f" ({s['lead_in_bytes']} bytes of a frame already under way when the port opened: ignored, not an error)"
+            if s["lead_in_bytes"]
+            else ""
+        )
     )
     print(f"  gyro mean  deg/s   {_axes(s['gyro_mean_dps'], '+.4f')}")
     print(f"  gyro sigma deg/s   {_axes(s['gyro_sigma_dps'], '.4f')}")

@@ -16,6 +16,7 @@ from dataclasses import asdict
 from pathlib import Path
 from types import FrameType
 
+from hilstation.cli.outputs import require_file, write_text
 from hilstation.durations import parse_duration_s
 from hilstation.errors import UsageError
 from hilstation.sim.device import SimDevice
@@ -49,7 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--link", type=Path, help="keep a symlink at this path to the current pty")
     parser.add_argument("--tcp", metavar="HOST:PORT", help="listen on loopback TCP instead of a pty")
     parser.add_argument("--for", dest="duration", help="stop after this much wall time (e.g. 30s, 10m)")
-    parser.add_argument("--stats-json", type=Path, help="write the simulator's own counters here at exit")
+    parser.add_argument(
+        "--stats-json", type=Path, help="write the simulator's own counters here at exit (- for stdout)"
+    )
     parser.set_defaults(run=run)
 
 
@@ -82,9 +85,10 @@ def _endpoint_factory(args: argparse.Namespace) -> tuple[type[Endpoint], dict[st
 
 
 def run(args: argparse.Namespace) -> int:
+    require_file(args.link, "--link", "the link is a symlink to the board's pty")
     options = options_from_pairs(_pairs(args))
     duration = parse_duration_s(args.duration) if args.duration else None
-    device = SimDevice(options)
+    device = SimDevice(options, count_delivered=True)  # the exit line reports what the host read
     cls, kwargs = _endpoint_factory(args)
     stop = {"flag": False}
 
@@ -112,5 +116,5 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     if args.stats_json:
-        args.stats_json.write_text(json.dumps(asdict(stats), indent=1) + "\n")
+        write_text(args.stats_json, json.dumps(asdict(stats), indent=1) + "\n")
     return 0

@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from hilstation.cli.outputs import require_file
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", default="sim://?profile=paper", help="port [the simulated paper board]")
@@ -20,6 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    require_file(args.captures, "--captures", "recordings go into a directory")
     from hilstation.tui.app import BenchApp  # noqa: PLC0415 (Textual loads only for the TUI)
 
     BenchApp(args.port, captures=args.captures).run()

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
+from hilstation.cli.outputs import require_file
 from hilstation.errors import UsageError
 from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
@@ -102,6 +103,8 @@ def load_grid(path: Path | None) -> Grid:
 
 
 def run(args: argparse.Namespace) -> int:
+    require_file(args.record, "--record", "tune updates the calibration record in place")
+    require_file(args.plot, "--plot", "the trade-off figure is a PNG file")
     started = time.perf_counter()
     c = load_capture(args.capture)
     if c.samples.size < 6000:

@@ -75,10 +75,13 @@ class DeviceSession:
         self._seq = random.randrange(1, 0xFFFF)  # a fresh process must not reuse the last one's seqs
         self._stop = threading.Event()
         self._lost: BaseException | None = None
-        self.decoder = MessageDecoder()
+        # the board may be sending already (a stream another program left running): the first bytes can be
+        # the tail of a frame, which is not a link error
+        self.decoder = MessageDecoder(mid_stream=True)
         self.info: DeviceInfo
         self._serial: Any = open_port(port, baudrate=baudrate, timeout=0.05)
         self._posix_serial = type(self._serial).__module__ == "serial.serialposix"
+        self._flush_input()  # before the reader starts: bytes left from before this open are not this session's
         self._reader = threading.Thread(target=self._read_loop, name=f"hilstation-reader {port}", daemon=True)
         self._reader.start()
         try:
@@ -112,11 +115,14 @@ class DeviceSession:
 
     # -- handshake ----------------------------------------------------------------------------------
 
-    def _handshake(self, timeout_s: float) -> DeviceInfo:
+    def _flush_input(self) -> None:
         try:
             self._serial.reset_input_buffer()
         except (serial.SerialException, OSError) as exc:
+            self._serial.close()
             raise PortError(f"cannot use {self.port_name}: {exc}") from exc
+
+    def _handshake(self, timeout_s: float) -> DeviceInfo:
         self._write(b"\x00")  # ends whatever garbage the board's receiver holds
         deadline = time.monotonic() + timeout_s
         per_try = max(0.2, timeout_s / (RETRIES + 1))

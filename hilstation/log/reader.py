@@ -182,7 +182,7 @@ def _message(state: _State, body: memoryview, chunk: bytes, start: int) -> int |
             record = json.loads(bytes(body[_MSG_HEAD.size :]))
         except ValueError:
             return None
-        record.setdefault("host_time_ns", log_time)
+        record.setdefault("host_time_ns", log_time)  # files written before every JSON message carried it
         state.json.setdefault(topic, []).append(record)
     return None
 

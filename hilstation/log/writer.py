@@ -112,7 +112,8 @@ class CaptureWriter:
         self._unflushed += len(payload) + 31  # plus the record header
 
     def json(self, topic: str, record: dict[str, Any], *, host_time_ns: int) -> None:
-        data = json.dumps(record, separators=(",", ":")).encode()
+        """A JSON message (status, event, log); every one carries host_time_ns, its log_time."""
+        data = json.dumps({**record, "host_time_ns": host_time_ns}, separators=(",", ":")).encode()
         self._guard(self._writer.add_message, self._json_channels[topic], host_time_ns, data, host_time_ns)
         self._unflushed += len(data) + 31
 

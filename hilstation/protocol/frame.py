@@ -123,6 +123,10 @@ class DecoderStats:
     bad_version: int = 0
     unknown_type: int = 0
     malformed: int = 0
+    # Bytes before the first delimiter of a decoder that started listening mid-stream (a port opened while
+    # the board was sending) that did not form a frame: the tail of a frame sent before anyone listened.
+    # Not a link error: nothing was damaged on the wire.
+    lead_in_bytes: int = 0
 
     @property
     def errors(self) -> int:
@@ -137,12 +141,17 @@ class FrameDecoder:
 
     Memory is bounded by MAX_ENCODED: a run longer than that without a delimiter is counted once as
     OVERSIZE and skipped up to the next delimiter. Consecutive delimiters are idle line, not errors.
+
+    mid_stream: the decoder starts listening to a link that may already be sending (a port just opened).
+    What comes before the first delimiter is then either a whole frame (accepted as usual) or the tail of
+    one whose start was never seen: that is counted in `lead_in_bytes`, not as an error, and not returned.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, *, mid_stream: bool = False) -> None:
         self._buf = bytearray()
         self._skipping = False
         self._counts = dict.fromkeys(_STAT_FIELDS, 0)
+        self._lead_in = mid_stream  # until the first delimiter
 
     @property
     def stats(self) -> DecoderStats:
@@ -170,16 +179,41 @@ class FrameDecoder:
                 return out
             self._accumulate(chunk[start:end], out)
             start = end + 1
-            if self._skipping:
+            if self._lead_in:
+                self._end_lead_in(out)
+            elif self._skipping:
                 self._skipping = False
             elif self._buf:
                 out.append(self._finish(bytes(self._buf)))
             self._buf.clear()
 
+    def _end_lead_in(self, out: list[Frame | FrameError]) -> None:
+        """The first delimiter after a mid-stream start: a whole frame before it counts, a tail does not."""
+        self._lead_in = False
+        if self._skipping:
+            self._skipping = False
+            return
+        if not self._buf:
+            return
+        saved = dict(self._counts)
+        item = self._finish(bytes(self._buf))
+        if isinstance(item, Frame):
+            out.append(item)
+            return
+        self._counts = saved  # the rejection was the lead-in's, not the link's
+        self._counts["lead_in_bytes"] += len(self._buf)
+
     def _accumulate(self, piece: bytes, out: list[Frame | FrameError]) -> None:
+        if self._skipping and self._lead_in:
+            self._counts["lead_in_bytes"] += len(piece)
         if self._skipping or not piece:
             return
         self._buf += piece
+        if self._lead_in and len(self._buf) > MAX_ENCODED:
+            self._counts["lead_in_bytes"] += len(self._buf)
+            self._buf.clear()
+            self._skipping = True
+            return
         if len(self._buf) > MAX_ENCODED:
             self._buf.clear()
             self._skipping = True

@@ -26,8 +26,8 @@ def decode_frame(frame: Frame) -> Message:
 class MessageDecoder:
     """Streaming decoder from raw bytes to messages; every rejected frame is counted in `stats`."""
 
-    def __init__(self) -> None:
-        self._frames = FrameDecoder()
+    def __init__(self, *, mid_stream: bool = False) -> None:
+        self._frames = FrameDecoder(mid_stream=mid_stream)  # see FrameDecoder: a port opened mid-stream
 
     @property
     def stats(self) -> DecoderStats:

@@ -35,7 +35,8 @@ class SimStats:
 class SimDevice:
     """One simulated board, powered on at construction."""
 
-    def __init__(self, options: SimOptions) -> None:
+    def __init__(self, options: SimOptions, *, count_delivered: bool = False) -> None:
+        """count_delivered: count the samples the host reads even without faults (the served board's summary)."""
         self.options = options
         self.lock = threading.RLock()
         self._t0 = time.monotonic()
@@ -50,7 +51,7 @@ class SimDevice:
             self.flash = flashlib.FileFlash(Path(options.flash).expanduser())
         # plugged in a while ago: the firmware has finished booting when the first port opens
         self.firmware = Firmware(options, self.flash, now_us=-int(options.boot_ms * 1000))
-        self.link = Link(self.firmware, options, now_us=0)
+        self.link = Link(self.firmware, options, now_us=0, count_delivered=count_delivered)
 
     # -- clock --------------------------------------------------------------------------------------
 

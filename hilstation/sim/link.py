@@ -31,7 +31,7 @@ class LinkStats:
     bytes_dropped: int
     bytes_lost_in_outages: int
     bytes_from_host: int
-    samples_delivered: int  # intact SAMPLE frames the host has read (counted only when faults can destroy any)
+    samples_delivered: int  # intact SAMPLE frames the host has read (counted when faults can destroy any, or asked)
     first_sample_seq: int | None
     last_sample_seq: int | None
     outages_started: int
@@ -41,7 +41,9 @@ class LinkStats:
 class Link:
     """UART + USB bridge + host OS buffer, with the configured faults."""
 
-    def __init__(self, firmware: Firmware, options: SimOptions, *, now_us: int = 0) -> None:
+    def __init__(
+        self, firmware: Firmware, options: SimOptions, *, now_us: int = 0, count_delivered: bool = False
+    ) -> None:
         self.firmware = firmware
         self.options = options
         self.instant = not options.realtime
@@ -52,8 +54,10 @@ class Link:
         self.now_us = now_us
         self._rng = np.random.default_rng([options.seed, 0x11AC])
         # The shadow decoder counts intact samples reaching the host: ground truth for loss accounting,
-        # needed only when something can destroy bytes.
-        self._shadow = FrameDecoder() if (options.corrupt or options.drop_bytes or options.outages) else None
+        # needed when something can destroy bytes, and for a served board's own summary (count_delivered).
+        # Without it the in-process board saves a decode per frame.
+        faults = options.corrupt or options.drop_bytes or options.outages or options.unplug_on is not None
+        self._shadow = FrameDecoder() if (faults or count_delivered) else None
         self._outages = list(options.outages)
         self._counts = dict.fromkeys(
             (

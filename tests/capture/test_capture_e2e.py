@@ -270,3 +270,23 @@ def test_raw_frames_channel_holds_every_byte(tmp_path: Path) -> None:
     ]
     stored = load_capture(out).samples["sample_seq"].tolist()
     assert stored == [s for s in seqs if stored[0] <= s <= stored[-1]]  # the forensic copy explains the file
+
+
+def test_every_json_message_carries_its_host_time(tmp_path: Path) -> None:
+    """docs/log-format.md: every status, event and log message has host_time_ns, equal to its log_time."""
+    from mcap.reader import make_reader
+
+    out = tmp_path / "events.mcap"
+    port = "sim://?speed=max&flash=none&corrupt=2e-4&disconnect=8:2"
+    proc = capture("--port", port, "--duration", "20s", "--out", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    kinds: dict[str, set[str]] = {}
+    with out.open("rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            if channel.message_encoding != "json":
+                continue
+            record = json.loads(message.data)
+            assert record["host_time_ns"] == message.log_time, (channel.topic, record)
+            kinds.setdefault(channel.topic, set()).add(record.get("kind", ""))
+    assert {"/device/status", "/capture/event"} <= set(kinds)
+    assert {"capture_start", "gap", "outage_start", "outage_end", "capture_stop"} <= kinds["/capture/event"]

@@ -12,9 +12,11 @@ from dataclasses import replace
 import pytest
 
 from hilstation.device import DeviceSession, DeviceTimeoutError, LinkLostError, ProtocolMismatchError
+from hilstation.device.collect import StreamCollector
 from hilstation.protocol import SCHEMA_HASH, MessageDecoder, Received, encode_message
 from hilstation.protocol.messages import DeviceInfo, Hello, Sample, Status, StatusRequest, StreamStart
 from hilstation.sim import bench
+from tests.conftest import SimProcess
 
 
 @pytest.fixture(autouse=True)
@@ -141,3 +143,22 @@ def test_an_unplugged_board_raises_link_lost() -> None:
             while time.monotonic() < deadline:
                 s.raise_if_lost()
                 time.sleep(0.01)
+
+
+@pytest.mark.parametrize("speed", ["max", "1"])
+def test_opening_a_port_while_the_board_streams_is_not_a_link_error(sim_factory: type[SimProcess], speed: str) -> None:
+    """A stream another program left running fills the pty; each new session starts inside a frame."""
+    sim = sim_factory("--speed", speed, "--flash", "none")
+    path = sim.next_path()
+    with DeviceSession(path) as first:
+        first.request(StreamStart(streams=3))  # and closed without STREAM_STOP: the board keeps sending
+    lead_in = []
+    for _ in range(8):
+        collector = StreamCollector()
+        with DeviceSession(path, on_stream=collector) as s:
+            collector.wait_for_span(s, 1.0)
+            assert s.stats.errors == 0, s.stats
+            lead_in.append(s.stats.lead_in_bytes)
+        seqs = [x.sample_seq for x in collector.samples]
+        assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # nothing lost once the session listens
+    assert all(0 <= n < 4096 for n in lead_in), lead_in

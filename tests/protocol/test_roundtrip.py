@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import pytest
 from hypothesis import given, settings
@@ -113,3 +114,38 @@ def test_unassigned_flag_bits_are_kept_not_fatal() -> None:
     (item,) = MessageDecoder().feed(wire)
     assert isinstance(item, Received)
     assert item.header.is_reply
+
+
+@given(st.lists(any_message, min_size=1, max_size=6), st.data())
+def test_a_decoder_started_mid_stream_counts_the_tail_as_lead_in_not_as_an_error(
+    msgs: list[Message], data: st.DataObject
+) -> None:
+    frames = [encode_message(m, seq=i) for i, m in enumerate(msgs)]
+    wire = b"".join(frames)
+    # the port opens somewhere inside the first frame (0: exactly at its start), after any junk without a delimiter
+    cut = data.draw(st.integers(0, len(frames[0]) - 1))
+    junk = data.draw(st.binary(max_size=400).map(lambda b: b.replace(b"\x00", b"\x01")))
+    stream = junk + wire[cut:] if cut else wire
+    pieces = data.draw(st.lists(st.integers(0, len(stream)), max_size=8))
+    edges = [0, *sorted(pieces), len(stream)]
+    dec = MessageDecoder(mid_stream=True)
+    got = [i for a, b in itertools.pairwise(edges) for i in dec.feed(stream[a:b])]
+    whole_first = cut == 0
+    assert [r.message for r in got if isinstance(r, Received)] == (msgs if whole_first else msgs[1:])
+    assert dec.stats.errors == 0
+    lead = 0 if whole_first else len(junk) + len(frames[0]) - cut - 1  # the delimiter is not counted
+    assert dec.stats.lead_in_bytes == lead
+    # the same bytes to a decoder that was listening from the start: the tail is a damaged frame
+    if not whole_first:
+        strict = MessageDecoder()
+        strict.feed(stream)
+        assert strict.stats.errors == 1 and strict.stats.lead_in_bytes == 0
+
+
+def test_after_the_first_delimiter_errors_count_again() -> None:
+    good = encode_message(Hello(proto_major=1), seq=1)
+    bad = bytearray(good)
+    bad[3] ^= 0x40  # a flipped bit inside the second frame
+    dec = MessageDecoder(mid_stream=True)
+    dec.feed(good[5:] + bytes(bad) + good)
+    assert dec.stats.lead_in_bytes == len(good) - 6 and dec.stats.errors == 1 and dec.stats.frames_ok == 1

@@ -2,59 +2,20 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 import serial
 
-from hilstation.protocol.messages import DeviceInfo, Hello, Status, StatusRequest, StreamStart
-from tests.conftest import terminate
+from hilstation.protocol.messages import DeviceInfo, Hello, Status, StatusRequest, StreamStart, StreamStop
+from tests.conftest import SimProcess
 from tests.sim.client import Client
-
-
-class SimProcess:
-    def __init__(self, *args: str) -> None:
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "hilstation", "sim", *args],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-
-    def next_path(self, timeout_s: float = 20.0) -> str:
-        assert self.proc.stdout is not None
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            line = self.proc.stdout.readline()
-            if not line:
-                break
-            m = re.search(r" on (\S+)", line)
-            if m:
-                return m.group(1)
-        raise AssertionError(f"no port announced; stderr: {self.stop()[1]}")
-
-    def stop(self) -> tuple[int, str]:
-        return terminate(self.proc)
-
-
-@pytest.fixture
-def sim_factory() -> Iterator[type[SimProcess]]:
-    started: list[SimProcess] = []
-
-    class Tracked(SimProcess):
-        def __init__(self, *args: str) -> None:
-            super().__init__(*args)
-            started.append(self)
-
-    yield Tracked
-    for p in started:
-        p.stop()
 
 
 def test_pty_speaks_the_protocol(sim_factory: type[SimProcess], tmp_path: Path) -> None:
@@ -67,11 +28,16 @@ def test_pty_speaks_the_protocol(sim_factory: type[SimProcess], tmp_path: Path) 
     samples = c.pump_samples(2000)
     seqs = [s.sample_seq for s in samples]
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # max speed over a pty: nothing lost
+    c.request(StreamStop(streams=3))  # the reply comes after every sample sent before it
+    received = len(c.seen.samples)
     c.close()
     code, err = sim.stop()
     assert code == 0
-    assert "samples produced" in err
-    assert (tmp_path / "stats.json").exists()
+    # the exit line counts what the host read, faults or not (it once said "0 delivered" here)
+    delivered = int(re.search(r"(\d+) delivered", err).group(1))  # type: ignore[union-attr]
+    assert delivered == received >= 2000, err
+    stats = json.loads((tmp_path / "stats.json").read_text())
+    assert stats["link"]["samples_delivered"] == received
 
 
 def test_pty_realtime_rate(sim_factory: type[SimProcess]) -> None:

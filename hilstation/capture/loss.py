@@ -34,8 +34,21 @@ class SequenceTracker:
         self.gaps = 0
         self.restarts = 0
         self.duplicates = 0
+        self._new_boot = False
+
+    def new_boot(self) -> None:
+        """The board is known to have booted (it asked for a new HELLO): the next sample starts a new count,
+        whatever its value (a counter that restarted may already be past the old one)."""
+        self._new_boot = True
 
     def add(self, seq: int) -> SeqEvent:
+        if self._new_boot and self.last is not None:
+            self._new_boot = False
+            self.received += 1
+            self.restarts += 1
+            self.last = seq
+            return SeqEvent(0, True, False)
+        self._new_boot = False
         last = self.last
         self.received += 1
         if last is None:

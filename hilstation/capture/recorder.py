@@ -3,7 +3,8 @@
 The reader thread of the session puts every stream frame in a queue; this loop, in the caller's
 thread, writes them, counts loss exactly from the sequence numbers, flushes every second and
 reconnects when the link drops (same board, checked by its unique id), recording each outage as an
-event in the same file.
+event in the same file. A board that stops streaming while its link stays up (its MCU was reset by a
+watchdog or a brown-out and wants a new HELLO) is asked what happened and its stream restarted.
 """
 
 from __future__ import annotations
@@ -26,12 +27,14 @@ import serial
 from hilstation import __version__
 from hilstation.capture.loss import SequenceTracker
 from hilstation.device import DeviceError, DeviceSession, LinkLostError
+from hilstation.device.errors import DeviceNackError
 from hilstation.log import layout
 from hilstation.log.writer import CaptureWriter
 from hilstation.protocol import PARAMS_BY_ID, Received, from_bits
 from hilstation.protocol.messages import (
     DeviceInfo,
     Log,
+    NackReason,
     ParamDescribe,
     ParamDescription,
     ParamGet,
@@ -39,6 +42,7 @@ from hilstation.protocol.messages import (
     ParamValue,
     Sample,
     Status,
+    StatusRequest,
     StreamStart,
     StreamStop,
 )
@@ -46,6 +50,8 @@ from hilstation.transport import PortError
 from hilstation.transport.usb import UsbIdentity, find_again, identity_of
 
 RECONNECT_POLL_S = 0.25
+STALL_S = 2.0  # no sample for this long (wall time) while the link is up: ask the board what happened
+STALL_PERIODS = 20  # ... or this many sample periods, for a board set to a slow rate
 
 
 @dataclass(frozen=True)
@@ -157,6 +163,7 @@ class Recorder:
         self._link_errors_before = 0  # decoder errors of sessions that ended
         self._done = False
         self._period_s = 0.0
+        self._last_sample_wall = time.monotonic()
 
     # -- sinks (reader thread) ----------------------------------------------------------------------
 
@@ -245,6 +252,8 @@ class Recorder:
                 return "complete"
             if self._should_stop():
                 return "interrupted"
+            if self.session.alive and now - self._last_sample_wall > max(STALL_S, STALL_PERIODS * self._period_s):
+                self._restart_stream(writer, uid)
             if not self.session.alive:
                 try:
                     self.session.raise_if_lost()
@@ -253,13 +262,17 @@ class Recorder:
                     if new is None:
                         return "device lost"
                     self.session = new
+                    self._last_sample_wall = time.monotonic()
 
     def _handle(self, writer: CaptureWriter, host_ns: int, item: Received | bytes) -> None:
         if isinstance(item, bytes):
             writer.raw(item, host_time_ns=host_ns)
             return
+        if self._done:
+            return  # past the end of the run's device time: what the board sent before STREAM_STOP took effect
         msg = item.message
         if isinstance(msg, Sample):
+            self._last_sample_wall = time.monotonic()
             self._sample(writer, host_ns, msg)
         elif isinstance(msg, Status):
             self._last_status = msg
@@ -288,6 +301,7 @@ class Recorder:
                 host_time_ns=host_ns,
             )
         if seen.restarted:
+            flags |= layout.HOST_NEW_BOOT
             writer.json(layout.EVENT_TOPIC, {"kind": "device_restart", "seq": s.sample_seq}, host_time_ns=host_ns)
             self._first_time_us = s.device_time_us - int(self.progress.device_s * 1e6)
         if self._generation is not None and s.param_generation != self._generation:
@@ -321,6 +335,32 @@ class Recorder:
             except queue.Empty:
                 return
             self._handle(writer, host_ns, item)
+
+    def _restart_stream(self, writer: CaptureWriter, uid: bytes) -> None:
+        """The stream stopped with the link up. A board that reset wants a new HELLO (it NACKs with WRONG_STATE):
+        handshake again and restart the stream; one that answers was stopped by someone else: restart it. A board
+        that does not answer is treated as gone (the reconnect path takes over)."""
+        self._last_sample_wall = time.monotonic()
+        session = self.session
+        try:
+            try:
+                session.request(StatusRequest())
+                why = "the board stopped streaming"
+            except DeviceNackError as exc:
+                if exc.reason != NackReason.WRONG_STATE:
+                    raise
+                info = session.rehandshake()
+                self.tracker.new_boot()
+                if info.device_uid != uid:
+                    raise LinkLostError(
+                        f"{session.port_name}: another board ({info.device_uid.hex()}) answered"
+                    ) from exc
+                why = "the board reset (its MCU restarted and wanted a new HELLO)"
+            session.request(StreamStart(streams=3))
+        except (DeviceError, PortError) as exc:
+            session.mark_lost(exc)  # no answer: the reconnect path waits for the board
+            return
+        writer.json(layout.EVENT_TOPIC, {"kind": "stream_restarted", "reason": why}, host_time_ns=time.time_ns())
 
     def _reconnect(
         self, writer: CaptureWriter, old: DeviceSession, uid: bytes, identity: UsbIdentity | None, why: str

@@ -5,8 +5,10 @@
 
 CSV files need a header naming gyro_x/y/z and acc_x/y/z (or accel_...) columns of integer counts, and
 optionally temp... and t... columns. Samples are taken as uniformly spaced at N/duration of the time
-column (or --rate). The capture keeps the counts and records where they came from and how they were
-converted (`hilstation info` shows it).
+column (or --rate). The capture keeps the counts, the source's own time of each row (as the samples'
+log_time: its logger's receive time), and records where they came from and how they were converted
+(`hilstation info` shows it). The same input gives the same file, byte for byte; `started_utc` is the
+time of the import, or SOURCE_DATE_EPOCH when that is set (reproducible builds).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import argparse
 import dataclasses
 import hashlib
 import math
+import os
 import time
 from pathlib import Path
 
@@ -106,15 +109,25 @@ def _read(args: argparse.Namespace) -> ImportedData:
     raise UsageError("give one CSV file, or an accelerometer file and a gyro file")
 
 
+def _import_time_utc() -> str:
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    try:
+        when = time.gmtime(int(epoch)) if epoch else time.gmtime()
+    except ValueError:
+        raise UsageError(f"SOURCE_DATE_EPOCH must be whole seconds since 1970, got {epoch!r}") from None
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", when)
+
+
 def write_import(data: ImportedData, out: Path, *, label: str, overwrite: bool) -> int:
     n = int(data.gyro_raw_lsb.shape[0])
     uid = hashlib.sha256("".join(f["sha256"] for f in data.source["files"]).encode()).digest()[:16]
-    with CaptureWriter(out, overwrite=overwrite) as w:
+    # flushed by volume only: the file depends on its input alone (the source stays where it was)
+    with CaptureWriter(out, overwrite=overwrite, flush_interval_s=None) as w:
         w.metadata(
             layout.META_CAPTURE,
             {
                 "format_version": layout.FORMAT_VERSION,
-                "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                "started_utc": _import_time_utc(),
                 "port": "import",
                 "label": label,
                 "notes": "",
@@ -147,12 +160,13 @@ def write_import(data: ImportedData, out: Path, *, label: str, overwrite: bool) 
         )
         temp = data.temp_raw_lsb if data.temp_raw_lsb is not None else np.zeros(n, dtype=np.int64)
         gyro, accel, temps = data.gyro_raw_lsb.tolist(), data.accel_raw_lsb.tolist(), temp.tolist()
-        for i in range(n):
-            t_us = i * data.sample_period_us
+        device_us = np.arange(n, dtype=np.int64) * data.sample_period_us  # uniform: the source's rate
+        log_ns = (device_us * 1000 if data.source_time_ns is None else data.source_time_ns).tolist()
+        for i, t_us in enumerate(device_us.tolist()):
             payload = layout.pack_sample_cdr(
                 t_us, i, 0, 0, tuple(gyro[i]), tuple(accel[i]), temps[i], 0, math.nan, math.nan
             )  # no board filter: pitch/roll are NaN
-            w.sample(payload, host_time_ns=t_us * 1000, device_time_us=t_us, seq=i)
+            w.sample(payload, host_time_ns=log_ns[i], device_time_us=t_us, seq=i)
             w.flush_if_due()
         w.metadata(
             layout.META_SUMMARY,

@@ -294,20 +294,33 @@ def _uptime_ms(session: DeviceSession) -> int:
     return status.uptime_ms
 
 
+def _seq_restarted(ack_seq: int, now_seq: int | None) -> bool:
+    """The board's frame counter went back since its REBOOT ACK: a new run answers (PROTOCOL.md 1.1: it starts
+    at 0 at boot). An old run near the top of the u16 counter wraps to small values: that is not a restart."""
+    if now_seq is None:
+        return False
+    wrapped = ack_seq > 0xFFFF - 256 and now_seq < 256
+    return now_seq < ack_seq and not wrapped
+
+
 def _reboot(push: _Push, session: DeviceSession) -> DeviceSession:
-    """REBOOT, then handshake until the board answers with a smaller uptime than before: the reboot happened
-    (a HELLO sent in the few ms between the ACK and the reset would be answered by the old run)."""
+    """REBOOT, then handshake until a new run of the board answers (a HELLO sent in the few ms between the ACK
+    and the reset would be answered by the old run): its frame counter restarted, or its uptime is below the
+    uptime before REBOOT. The uptime alone is not enough: a board up for less time than a reboot takes would
+    never look rebooted."""
     before_ms = _uptime_ms(session)
     ack = session.request(Reboot(magic=REBOOT_MAGIC), retries=0)
     if not isinstance(ack, Ack) or ack.result != ResultCode.OK:
         raise PushError(f"the board refused REBOOT ({ack!r}); the new values are active and saved")
+    ack_seq = session.last_reply_seq or 0
     started = time.monotonic()
     deadline = started + REBOOT_TIMEOUT_S
     while True:
         time.sleep(0.05)
         try:
             session.rehandshake(1.0)
-            if _uptime_ms(session) < before_ms:
+            restarted = _seq_restarted(ack_seq, session.last_reply_seq)
+            if _uptime_ms(session) < before_ms or restarted:
                 push.reboot_s = time.monotonic() - started
                 return session
         except LinkLostError:

@@ -3,7 +3,7 @@
 hilstation sim --profile paper --seed 1               prints the pty path; open it like /dev/ttyACM0
 hilstation sim --speed max --link /tmp/imu0            a stable symlink that survives disconnects
 hilstation sim --tcp 127.0.0.1:5760                    socket://127.0.0.1:5760 (loopback only)
-hilstation sim --corrupt 1e-4 --disconnect 600:5       faults
+hilstation sim --corrupt 1e-4 --disconnect 600:5       faults (also --reset 1200: the MCU resets)
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ _OPTION_FLAGS = {
     "device-drop": "fault: probability per sample that the device drops it (counted in STATUS)",
     "slow-reader": "fault: the host drains at most this many bytes/s",
     "disconnect": "fault: AT_S:DURATION_S link outage (USB unplug); repeat or comma-separate for more",
+    "reset": "fault: AT_S, the MCU resets (watchdog, brown-out) while USB stays up; repeat or comma-separate",
     "power-cut-on-save": "fault: the Nth SAVE loses power halfway through the flash write",
     "unplug-on": "fault: TYPE:N:DURATION_S, the link drops when the Nth request of TYPE arrives (PARAM_SET:3:2)",
     "filter-fault": "fault: 1 = the firmware's complementary filter runs with b - 0.01 (a wrong build)",
@@ -46,7 +47,7 @@ _OPTION_FLAGS = {
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     for flag, text in _OPTION_FLAGS.items():
-        parser.add_argument(f"--{flag}", action="append" if flag == "disconnect" else "store", help=text)
+        parser.add_argument(f"--{flag}", action="append" if flag in ("disconnect", "reset") else "store", help=text)
     parser.add_argument("--link", type=Path, help="keep a symlink at this path to the current pty")
     parser.add_argument("--tcp", metavar="HOST:PORT", help="listen on loopback TCP instead of a pty")
     parser.add_argument("--for", dest="duration", help="stop after this much wall time (e.g. 30s, 10m)")

@@ -51,6 +51,7 @@ class _Waiter:
     seq: int
     event: threading.Event
     reply: Message | None = None
+    device_seq: int = 0  # the frame counter of the board's reply (restarts at 0 when the board boots)
 
 
 class DeviceSession:
@@ -75,6 +76,7 @@ class DeviceSession:
         self._seq = random.randrange(1, 0xFFFF)  # a fresh process must not reuse the last one's seqs
         self._stop = threading.Event()
         self._lost: BaseException | None = None
+        self.last_reply_seq: int | None = None  # the board's frame seq of the last reply a request received
         # the board may be sending already (a stream another program left running): the first bytes can be
         # the tail of a frame, which is not a link error
         self.decoder = MessageDecoder(mid_stream=True)
@@ -207,6 +209,7 @@ class DeviceSession:
                 self._waiters.pop(seq, None)
         reply = waiter.reply
         assert reply is not None
+        self.last_reply_seq = waiter.device_seq
         if isinstance(reply, Nack):
             raise DeviceNackError(msg.TYPE.name, NackReason(reply.reason), reply.detail)
         return reply
@@ -251,6 +254,7 @@ class DeviceSession:
                 waiter = self._waiters.get(item.header.ack_seq)
             if waiter is not None and not waiter.event.is_set():
                 waiter.reply = item.message
+                waiter.device_seq = item.header.seq
                 waiter.event.set()
             return  # a late duplicate reply to a retried request: already answered
         self._sink(item)
@@ -268,6 +272,12 @@ class DeviceSession:
         with self._lock:
             for waiter in self._waiters.values():
                 waiter.event.set()
+
+    def mark_lost(self, why: BaseException) -> None:
+        """The caller decided the board is gone (it stopped answering on a port that is still open)."""
+        if self._lost is None:
+            self._lost = why
+        self._wake_all()
 
     def raise_if_lost(self) -> None:
         """Raise the error that ended the link, if it ended."""

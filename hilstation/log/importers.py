@@ -36,6 +36,15 @@ class ImportedData:
     temp_lsb_per_degc: float = 1.0
     temp_offset_degc: float = 0.0
     source: dict[str, Any] = field(default_factory=dict)
+    # the source's own time of each row (its logger's receive time), ns; None when it has no time column
+    source_time_ns: IntArray | None = None
+
+
+def _time_ns(t_s: npt.NDArray[np.float64]) -> IntArray | None:
+    """A time column in seconds as integer nanoseconds, kept only if it is usable as a timeline."""
+    if t_s.size == 0 or not np.all(np.isfinite(t_s)) or np.any(np.diff(t_s) < 0) or t_s.min() < 0:
+        return None
+    return np.rint(t_s * 1e9).astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -103,8 +112,8 @@ def _uniform_period_us(t_s: npt.NDArray[np.float64], rate_hz: float | None) -> t
         raise UsageError("cannot infer the sample rate from the time column; give --rate HZ")
     rate = (t_s.size - 1) / (t_s[-1] - t_s[0])
     return round(1e6 / rate), (
-        f"uniform at N/duration of the time column = {rate:.4f} Hz (the per-row times are not used: "
-        "host receive times arrive in bursts)"
+        f"uniform at N/duration of the time column = {rate:.4f} Hz (each row's own time is kept as its "
+        "log_time but not used as device time: host receive times arrive in bursts)"
     )
 
 
@@ -190,6 +199,7 @@ def read_csv(
             f"preset {preset.name} has no scales for CSV input: give --gyro-lsb-per-dps and --accel-lsb-per-g"
         )
     names = [header[i] for i in (*gyro_cols, *accel_cols)]
+    source_time_ns = _time_ns(data[:, time_cols[0]]) if time_cols else None
     return ImportedData(
         gyro_raw_lsb=_as_counts(data[:, gyro_cols], "gyro", preset.count_offset),
         accel_raw_lsb=_as_counts(data[:, accel_cols], "accelerometer", preset.count_offset),
@@ -199,8 +209,10 @@ def read_csv(
         accel_lsb_per_g=preset.accel_lsb_per_g,
         temp_lsb_per_degc=preset.temp_lsb_per_degc,
         temp_offset_degc=preset.temp_offset_degc,
+        source_time_ns=source_time_ns,
         source={
             "format": "csv",
+            "header": [h.strip() for h in header],
             "files": [{"path": str(path), "sha256": _sha256(path), "rows": int(data.shape[0])}],
             "preset": preset.name,
             "preset_description": preset.description,
@@ -251,6 +263,7 @@ def read_imutk_pair(
         sample_period_us=period_us,
         gyro_lsb_per_dps=preset.gyro_lsb_per_dps or 1.0,
         accel_lsb_per_g=accel_scale,
+        source_time_ns=_time_ns(acc[:, 0]),
         source={
             "format": "imu-tk t x y z pair",
             "files": [

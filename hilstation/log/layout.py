@@ -31,7 +31,7 @@ uint16 sample_flags        # SampleFlag bits (PROTOCOL.md)
 int16[3] gyro_raw_lsb      # ITG-3200 counts x, y, z
 int16[3] accel_raw_lsb     # ADXL345 counts x, y, z
 int16 temp_raw_lsb         # die temperature counts
-uint16 host_flags          # 1: samples were lost just before this one; 2: first sample after a reconnect
+uint16 host_flags          # 1: samples lost just before this one; 2: first after a reconnect; 4: first of a new boot
 float32 pitch_deg          # the board's own complementary-filtered pitch
 float32 roll_deg           # the board's own complementary-filtered roll
 """
@@ -39,6 +39,7 @@ CDR_LE_HEADER = b"\x00\x01\x00\x00"
 
 HOST_GAP_BEFORE = 1
 HOST_AFTER_RECONNECT = 2
+HOST_NEW_BOOT = 4  # the board booted since the previous sample: sample_seq and device time restarted
 
 _SAMPLE = struct.Struct("<4sQIHH3h3hhHff")
 SAMPLE_BYTES = _SAMPLE.size  # 44

@@ -90,7 +90,13 @@ class Capture:
         if t.size < 2:
             return 0.0
         steps = np.diff(t)
+        steps[self._new_boot[1:]] = 0  # the step into a new boot's first sample is no device time
         return float(steps[steps > 0].sum()) / 1e6
+
+    @property
+    def _new_boot(self) -> npt.NDArray[np.bool_]:
+        """Samples the capture marked as the first of a new boot (HOST_NEW_BOOT)."""
+        return np.asarray((self.samples["host_flags"] & layout.HOST_NEW_BOOT) != 0, dtype=np.bool_)
 
     @property
     def time_s(self) -> npt.NDArray[np.float64]:
@@ -128,7 +134,7 @@ class Capture:
         # the u32 counter wrapping (from near 2^32 to near 0) is loss-counted; any other step back is a restart
         wrap = (diff < 0) & (seq[:-1] > (1 << 32) - (1 << 20)) & (seq[1:] < (1 << 20))
         step = np.where(wrap, diff + (1 << 32), diff)
-        lost = np.where(step > 0, step - 1, 0)
+        lost = np.where((step > 0) & ~self._new_boot[1:], step - 1, 0)  # a new boot's counter is not loss
         return np.concatenate([[0], lost]).astype(np.int64)
 
     @property

@@ -45,8 +45,18 @@ class CaptureIOError(HilstationError):
 class CaptureWriter:
     """One capture file. Call close() (or use as a context manager) to write its index and summary."""
 
-    def __init__(self, path: Path, *, raw_frames: bool = False, overwrite: bool = False) -> None:
+    def __init__(
+        self,
+        path: Path,
+        *,
+        raw_frames: bool = False,
+        overwrite: bool = False,
+        flush_interval_s: float | None = FLUSH_INTERVAL_S,
+    ) -> None:
+        """flush_interval_s: close the open chunk at least this often (wall time); None flushes by volume only,
+        which makes the file's bytes depend on its content alone (a conversion, whose source still exists)."""
         self.path = path
+        self._flush_interval_s = flush_interval_s
         self.samples_written = 0
         self._last_flush = time.monotonic()
         self._unflushed = 0
@@ -124,12 +134,14 @@ class CaptureWriter:
     # -- durability ---------------------------------------------------------------------------------
 
     def flush_if_due(self, now_s: float | None = None) -> bool:
-        """Close the open chunk and fsync if a second has passed or it holds FLUSH_BYTES; True if it did."""
-        now = time.monotonic() if now_s is None else now_s
-        if now - self._last_flush < FLUSH_INTERVAL_S and self._unflushed < FLUSH_BYTES:
-            return False
+        """Close the open chunk and fsync if it holds FLUSH_BYTES or the flush interval has passed; True if it did."""
+        if self._unflushed < FLUSH_BYTES:
+            if self._flush_interval_s is None:
+                return False
+            now = time.monotonic() if now_s is None else now_s
+            if now - self._last_flush < self._flush_interval_s:
+                return False
         self.flush()
-        self._last_flush = now
         return True
 
     def flush(self) -> None:
@@ -139,6 +151,7 @@ class CaptureWriter:
 
         self._guard(do)
         self._unflushed = 0
+        self._last_flush = time.monotonic()
 
     def close(self) -> None:
         """Write the index and summary and close the file (after an I/O error: just close it)."""

@@ -1,6 +1,6 @@
 """Rollback points: the parameters a board ran before a push, and the log of pushes.
 
-calibration/snapshots/<device uid>/<UTC time>-<kind>.json   one per push (kind: before-push, before-rollback)
+calibration/snapshots/<device uid>/<UTC time, ns>-<kind>.json   one per push (kind: before-push, before-rollback)
 calibration/snapshots/<device uid>/push-log.jsonl           one line per push attempt and its outcome
 """
 
@@ -23,17 +23,21 @@ def snapshot_dir(root: Path, device_uid: str) -> Path:
     return root / "snapshots" / device_uid
 
 
+def _stamp(ns: int) -> str:
+    """UTC time with nanoseconds, fixed width: file names sort in time order (two pushes in one second too)."""
+    return time.strftime("%Y%m%dT%H%M%S", time.gmtime(ns // 10**9)) + f".{ns % 10**9:09d}Z"
+
+
 def write_snapshot(
     root: Path, device_uid: str, bits: Mapping[int, int], *, generation: int, port: str, kind: str
 ) -> Path:
     """Write the board's values as a rollback point; returns its path."""
-    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     folder = snapshot_dir(root, device_uid)
-    path = folder / f"{stamp}-{kind}.json"
-    n = 1
-    while path.exists():  # two pushes within a second
-        n += 1
-        path = folder / f"{stamp}-{n}-{kind}.json"
+    now_ns = time.time_ns()
+    path = folder / f"{_stamp(now_ns)}-{kind}.json"
+    while path.exists():  # the same nanosecond: take the next one, so names still sort in the order taken
+        now_ns += 1
+        path = folder / f"{_stamp(now_ns)}-{kind}.json"
     doc: dict[str, Any] = {
         "format": SNAPSHOT_FORMAT,
         "kind": kind,

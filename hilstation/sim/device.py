@@ -2,8 +2,10 @@
 
 This is the one place that reads a clock. In real time (speed N), simulated time is N times the
 monotonic wall clock since power-on. At speed=max, simulated time advances only when the host reads
-and has nothing left to read: an hour of samples goes as fast as the host takes them; with no stream
-running, each such read lets one sample period pass.
+and has nothing left to read: an hour of samples goes as fast as the host takes them. With no stream
+running it stands still, unless the board waits on time (booting, a reboot, an open transaction's
+timeout): then each such read lets one sample period pass. So what a host receives depends on what it
+asks, never on how fast it asks: the same requests give the same samples, however busy the machine.
 """
 
 from __future__ import annotations
@@ -103,10 +105,11 @@ class SimDevice:
             self.sync()
             idle = not self.firmware.streams
             if not self.options.realtime and idle and not self.link.host_buffer and not self.link.is_down():
-                # nothing streams: a read that finds nothing lets one sample period pass, no more, so an idle
-                # session neither burns the CPU nor races the board's clock ahead
-                self._sim_us += self.firmware.sensors.sample_period_us
-                self.link.advance(self._sim_us)
+                # nothing streams: time stands still (the host's pace must not decide what it later receives),
+                # unless the board waits on time; then a read that finds nothing lets one sample period pass
+                if self.firmware.waits_on_time():
+                    self._sim_us += self.firmware.sensors.sample_period_us
+                    self.link.advance(self._sim_us)
             elif not self.options.realtime and not self.link.host_buffer and not self.link.is_down():
                 # enough simulated time for about max_bytes of samples, in one block through the filters
                 period = self.firmware.sensors.sample_period_us

@@ -130,6 +130,7 @@ class Firmware:
         self.saves = 0
         self.boots = 0
         self.requests_seen: dict[str, int] = {}  # per request type, since power-on of the simulation
+        self._resets = [round(at * 1e6) for at in options.resets if at * 1e6 > now_us]  # the reset fault
         self._power_on(now_us)
 
     # -- power and boot -----------------------------------------------------------------------------
@@ -193,10 +194,22 @@ class Firmware:
 
     # -- time ---------------------------------------------------------------------------------------
 
+    def _next_reset_us(self) -> int | None:
+        """When the MCU next resets: after a REBOOT request, or by the reset fault."""
+        times = [t for t in (self._reboot_at, self._resets[0] if self._resets else None) if t is not None]
+        return min(times) if times else None
+
+    def waits_on_time(self) -> bool:
+        """Something only the passing of time ends: booting, a requested reboot, an open transaction's timeout.
+
+        A host at speed=max that reads nothing lets time pass only then (SimDevice.read_now)."""
+        return not self.ready or self._reboot_at is not None or self.table.txn_open
+
     def next_event_us(self) -> int:
         """When advance() next has something to do."""
-        if self._reboot_at is not None:
-            return min(self._reboot_at, self.next_sample_us)
+        reset = self._next_reset_us()
+        if reset is not None:
+            return min(reset, self.next_sample_us)
         if not self.ready:
             return self.ready_us
         return min(self.next_sample_us, self.next_status_us)
@@ -204,8 +217,11 @@ class Firmware:
     def advance(self, now_us: int) -> None:
         """Run the firmware up to now_us: samples, STATUS, transaction timeouts, reboots."""
         while True:
-            if self._reboot_at is not None and self._reboot_at <= min(now_us, self.next_sample_us):
-                self._power_on(self._reboot_at)
+            reset = self._next_reset_us()
+            if reset is not None and reset <= min(now_us, self.next_sample_us):
+                if self._resets and self._resets[0] == reset:
+                    self._resets.pop(0)
+                self._power_on(reset)
                 continue
             if not self.ready:
                 if self.ready_us > now_us:
@@ -223,8 +239,8 @@ class Firmware:
             if self.next_sample_us > now_us:
                 return
             limit = min(now_us, self.next_status_us - 1)
-            if self._reboot_at is not None:
-                limit = min(limit, self._reboot_at - 1)
+            if reset is not None:
+                limit = min(limit, reset - 1)
             period = self.sensors.sample_period_us
             n = min(1000, (limit - self.next_sample_us) // period + 1)
             self._produce(max(1, n))

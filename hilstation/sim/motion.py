@@ -8,22 +8,28 @@ seconds, deg/s); terms on the same angle add. Keys are case-insensitive, spaces 
     ramp:axis=A,rate=R,amp=D[,hold=S][,start=S]    from 0, ramps at R deg/s between +D and -D, holding
                                                    `hold` s at each end
     sine:axis=A,amp=D,freq=F[,start=S]             D * sin(2 pi F (t - start))
+    tumble:dwell=S,move=S[,poses=N][,start=S]      a multi-position calibration by hand: holds each of the
+                                                   first N (6..12, default 12) poses of TUMBLE_POSES for
+                                                   `dwell` s, turning to the next in `move` s (smoothly, no
+                                                   jerk at either end), then starts over; drives both angles
 
-A is `pitch` or `roll`. Before `start` (default 0) a term contributes 0. `rise` (default 0) is how long a
-step takes: 0 is an ideal step, which the simulator samples on its 1 kHz internal grid, so the angle
-moves within one internal sample and the gyro sees a one-sample rate pulse whose integral is the step.
+A is `pitch` or `roll`. Before `start` (default 0) a term contributes 0 (a tumble holds its first pose).
+`rise` (default 0) is how long a step takes: 0 is an ideal step, which the simulator samples on its 1 kHz
+internal grid, so the angle moves within one internal sample and the gyro sees a one-sample rate pulse
+whose integral is the step. Pitch may reach 90 deg in total (past it the Z-Y-X angles wrap), roll 180.
 
 Angles follow hilstation/filters/tilt.py: pitch is a right-hand rotation about +Y, roll about +X, applied
 as R = R_y(pitch) R_x(roll) (Z-Y-X Euler angles with zero yaw), so an ideal accelerometer gives back
 exactly these angles through roll = atan2(a_y, a_z), pitch = atan2(-a_x, sqrt(a_y^2 + a_z^2)).
 
 Examples: "steps:axis=pitch,amp=10,dwell=5", "ramp:axis=roll,rate=5,amp=20,hold=4",
-"static:pitch=3;sine:axis=roll,amp=2,freq=0.5".
+"static:pitch=3;sine:axis=roll,amp=2,freq=0.5", "tumble:dwell=12,move=4".
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +40,24 @@ from hilstation.errors import UsageError
 F64Array = npt.NDArray[np.float64]
 
 AXES = ("pitch", "roll")
-KINDS = ("static", "steps", "ramp", "sine")
+KINDS = ("static", "steps", "ramp", "sine", "tumble")
+# (pitch, roll) in degrees: the six faces up (+z, +y, -z, -y, -x, +x), then six tilted poses that put
+# gravity between the axes, so a fit sees cross-axis terms as well as offsets and scales.
+TUMBLE_POSES: tuple[tuple[float, float], ...] = (
+    (0.0, 0.0),
+    (0.0, 90.0),
+    (0.0, 180.0),
+    (0.0, -90.0),
+    (90.0, 0.0),
+    (-90.0, 0.0),
+    (45.0, 45.0),
+    (-45.0, 135.0),
+    (30.0, -60.0),
+    (-35.0, -150.0),
+    (60.0, 120.0),
+    (-20.0, -30.0),
+)
+PITCH_LIMIT_DEG = 90.0  # Z-Y-X pitch lives in [-90, 90]; past it the angles wrap
 _EPS = 1e-9  # keeps k * dwell on the grid from landing one sample late through float rounding
 
 
@@ -126,7 +149,34 @@ class Sine:
         return self.amp_deg
 
 
-Term = Static | Steps | Ramp | Sine
+@dataclass(frozen=True, slots=True)
+class TumbleAxis:
+    """One angle of a tumble: hold each pose dwell_s, turn to the next in move_s (cosine ease), repeat."""
+
+    axis: str
+    poses_deg: tuple[float, ...]  # this axis's angle in each pose
+    dwell_s: float
+    move_s: float
+    start_s: float = 0.0
+
+    def angle_at(self, t_s: F64Array) -> F64Array:
+        poses = np.asarray(self.poses_deg)
+        step = self.dwell_s + self.move_s
+        tau = np.maximum(t_s - self.start_s, 0.0)
+        k = np.floor(tau / step + _EPS)
+        into = tau - k * step
+        here = poses[np.mod(k, poses.size).astype(np.int64)]
+        there = poses[np.mod(k + 1, poses.size).astype(np.int64)]
+        frac = np.clip((into - self.dwell_s) / self.move_s, 0.0, 1.0)
+        ease = 0.5 - 0.5 * np.cos(np.pi * frac)  # zero rate at both ends of a turn
+        return np.asarray(here + (there - here) * ease, dtype=np.float64)
+
+    @property
+    def max_abs_deg(self) -> float:
+        return float(max(abs(a) for a in self.poses_deg))
+
+
+Term = Static | Steps | Ramp | Sine | TumbleAxis
 
 
 @dataclass(frozen=True, slots=True)
@@ -159,6 +209,7 @@ _KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "steps": (("axis", "amp", "dwell"), ("rise", "start")),
     "ramp": (("axis", "rate", "amp"), ("hold", "start")),
     "sine": (("axis", "amp", "freq"), ("start",)),
+    "tumble": (("dwell", "move"), ("poses", "start")),
 }
 
 
@@ -177,7 +228,7 @@ def parse_motion(text: str | None) -> MotionScript:
         terms.extend(_parse_term(text, part))
     if not terms:
         raise UsageError(f"motion script {text!r} has no terms (e.g. 'steps:axis=pitch,amp=10,dwell=5')")
-    for axis, limit in (("pitch", 89.0), ("roll", 180.0)):
+    for axis, limit in (("pitch", PITCH_LIMIT_DEG), ("roll", 180.0)):
         total = sum(t.max_abs_deg for t in terms if t.axis == axis)
         if total > limit:
             raise UsageError(f"motion script {text!r}: {axis} reaches {total:g} deg; the limit is {limit:g} deg")
@@ -222,6 +273,8 @@ def _parse_term(text: str, part: str) -> list[Term]:
 
     if kind == "static":
         return [Static(axis, num(axis, 0.0)) for axis in AXES if axis in values]
+    if kind == "tumble":
+        return _tumble(text, values, num)
     axis = values["axis"].lower()
     if axis not in AXES:
         raise UsageError(f"motion script {text!r}: axis must be one of {', '.join(AXES)}, got {values['axis']!r}")
@@ -236,3 +289,13 @@ def _parse_term(text: str, part: str) -> list[Term]:
         rate = num("rate", 0.0, positive=True)
         return [Ramp(axis, rate, num("amp", 0.0, positive=True), num("hold", 0.0, non_negative=True), start)]
     return [Sine(axis, num("amp", 0.0, positive=True), num("freq", 0.0, positive=True), start)]
+
+
+def _tumble(text: str, values: dict[str, str], num: Callable[..., float]) -> list[Term]:
+    count = num("poses", float(len(TUMBLE_POSES)), positive=True)
+    if count != int(count) or not 6 <= count <= len(TUMBLE_POSES):
+        raise UsageError(f"motion script {text!r}: poses must be a whole number from 6 to {len(TUMBLE_POSES)}")
+    poses = TUMBLE_POSES[: int(count)]
+    dwell, move = num("dwell", 0.0, positive=True), num("move", 0.0, positive=True)
+    start = num("start", 0.0, non_negative=True)
+    return [TumbleAxis(axis, tuple(p[i] for p in poses), dwell, move, start) for i, axis in enumerate(AXES)]

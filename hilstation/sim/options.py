@@ -1,6 +1,6 @@
 """Options of a simulated device, from a sim:// URL query or the `hilstation sim` command line.
 
-    sim://?profile=paper&seed=1&speed=max&orientation=+z&corrupt=1e-4&disconnect=600:5
+    sim://?profile=paper&seed=1&speed=max&orientation=+z&corrupt=1e-4&disconnect=600:5&reset=1200
 
 Every option has a default, so `sim://` alone is a paper-profile board in real time.
 """
@@ -56,6 +56,9 @@ class SimOptions:
     device_drop: float = 0.0  # probability per sample that the device drops it (counted in STATUS)
     slow_reader_bps: float = 0.0  # host drains at most this many bytes/s (0: as fast as it reads)
     outages: tuple[Outage, ...] = field(default_factory=tuple)
+    resets: tuple[float, ...] = field(
+        default_factory=tuple
+    )  # the MCU resets (watchdog, brown-out) at these times; USB stays
     power_cut_on_save: int = 0  # the Nth SAVE is cut by a power loss halfway through writing (0: never)
     unplug_on: RequestOutage | None = None  # the link drops when the Nth request of a type arrives
     filter_fault: bool = False  # a deliberately wrong firmware filter (b - 0.01), for hardware-in-the-loop tests
@@ -68,7 +71,7 @@ class SimOptions:
 
 _FLOATS = {"corrupt", "drop_bytes", "corrupt_rx", "device_drop", "slow_reader_bps", "boot_ms"}
 _ALIASES = {"drop": "drop_bytes", "slow_reader": "slow_reader_bps"}
-_KNOWN = {f.name for f in fields(SimOptions)} | set(_ALIASES) | {"disconnect"}
+_KNOWN = ({f.name for f in fields(SimOptions)} - {"resets"}) | set(_ALIASES) | {"disconnect", "reset"}
 
 
 def parse_request_outage(text: str) -> RequestOutage:
@@ -106,6 +109,17 @@ def parse_outage(text: str) -> Outage:
     return Outage(at, duration)
 
 
+def parse_reset(text: str) -> float:
+    """'1200' -> the MCU resets 1200 s into the simulation."""
+    try:
+        at = float(text)
+    except ValueError:
+        raise UsageError(f"reset must be AT_S, seconds of simulated time (e.g. 1200), got {text!r}") from None
+    if not at >= 0:
+        raise UsageError(f"reset needs AT_S >= 0, got {text!r}")
+    return at
+
+
 def _probability(name: str, value: float) -> float:
     if name in ("corrupt", "drop_bytes", "corrupt_rx", "device_drop") and not 0.0 <= value <= 1.0:
         raise UsageError(f"{name} is a probability in [0, 1], got {value}")
@@ -118,12 +132,15 @@ def options_from_pairs(pairs: list[tuple[str, str]]) -> SimOptions:
     """SimOptions from (key, value) pairs; unknown keys and bad values raise UsageError."""
     values: dict[str, object] = {}
     outages: list[Outage] = []
+    resets: list[float] = []
     for raw_key, value in pairs:
         key = _ALIASES.get(raw_key, raw_key)
         if raw_key not in _KNOWN:
             raise UsageError(f"unknown sim option {raw_key!r}; known: {', '.join(sorted(_KNOWN))}")
         if key == "disconnect":
             outages += [parse_outage(v) for v in value.split(",") if v]
+        elif key == "reset":
+            resets += [parse_reset(v) for v in value.split(",") if v]
         elif key == "speed":
             values[key] = parse_speed(value)
         elif key == "unplug_on":
@@ -145,6 +162,8 @@ def options_from_pairs(pairs: list[tuple[str, str]]) -> SimOptions:
     opts = replace(SimOptions(), **values)  # type: ignore[arg-type]
     if outages:
         opts = replace(opts, outages=tuple(sorted(outages, key=lambda o: o.at_s)))
+    if resets:
+        opts = replace(opts, resets=tuple(sorted(resets)))
     if opts.baud <= 0:
         raise UsageError(f"baud must be positive, got {opts.baud}")
     return opts

@@ -290,3 +290,26 @@ def test_every_json_message_carries_its_host_time(tmp_path: Path) -> None:
             kinds.setdefault(channel.topic, set()).add(record.get("kind", ""))
     assert {"/device/status", "/capture/event"} <= set(kinds)
     assert {"capture_start", "gap", "outage_start", "outage_end", "capture_stop"} <= kinds["/capture/event"]
+
+
+def test_a_board_that_resets_mid_capture_is_handshaken_again_and_the_capture_completes(
+    tmp_path: Path, sims: list[Sim]
+) -> None:
+    """The MCU resets (watchdog, brown-out) while USB stays up: no outage, just a silent stream that wants HELLO."""
+    sim = Sim(tmp_path, "--speed", "4", "--reset", "6")  # accelerated real time over a pty
+    sims.append(sim)
+    out = tmp_path / "reset.mcap"
+    proc = capture("--port", str(sim.link), "--duration", "20s", "--out", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.rstrip().endswith("complete")
+    c = load_capture(out)
+    assert c.samples.size == 2000  # 20 s of device time, the restart's pause not counted as time
+    kinds = [e["kind"] for e in c.events]
+    assert kinds.count("device_restart") == 1 and kinds.count("stream_restarted") == 1
+    assert "outage_start" not in kinds
+    restart = next(e for e in c.events if e["kind"] == "stream_restarted")
+    assert "reset" in restart["reason"]
+    assert c.meta("hilstation.summary")["restarts"] == 1
+    # the new boot's counter (already past the old one at speed 4) is no loss, its clock no device time
+    assert c.lost_samples == 0 and c.meta("hilstation.summary")["lost"] == 0
+    assert abs(c.device_span_s - 19.99) < 0.011

@@ -32,3 +32,14 @@ def test_wrap_is_counted_across_the_top() -> None:
     for s in [2**32 - 2, 2**32 - 1, 1]:
         t.add(s)
     assert (t.lost, t.restarts) == (1, 0)
+
+
+def test_a_known_new_boot_is_a_restart_even_when_its_counter_is_past_the_old_one() -> None:
+    t = SequenceTracker()
+    for seq in range(100, 110):
+        t.add(seq)
+    t.new_boot()  # the board asked for a new HELLO: it booted, and has counted 786 samples since
+    first = t.add(786)
+    assert first.restarted and first.lost_before == 0
+    assert t.add(788).lost_before == 1  # after it, gaps count again
+    assert (t.restarts, t.lost, t.gaps, t.received) == (1, 1, 1, 12)

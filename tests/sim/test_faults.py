@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import serial
 
-from hilstation.protocol.messages import DeviceInfo, Hello, Status, StatusRequest, StreamStart
+from hilstation.protocol.messages import DeviceInfo, Hello, NackReason, Status, StatusRequest, StreamStart
 from hilstation.sim import bench
 from tests.sim.client import Client
 from tests.sim.conftest import sim_url
@@ -141,3 +141,19 @@ def test_same_seed_same_bytes(tmp_path: Path) -> None:
     a, b = run(), run()
     assert len(a) > 100_000
     assert a[: min(len(a), len(b))] == b[: min(len(a), len(b))]
+
+
+def test_a_reset_restarts_the_mcu_while_the_link_stays_up(tmp_path: Path) -> None:
+    c = connect(sim_url(tmp_path, reset="5"))
+    with pytest.raises(TimeoutError):
+        c.pump_samples(2000, timeout_s=3.0)  # the stream ends at the reset, 5 s in; no error on the port
+    before = [s.sample_seq for s in c.seen.samples]
+    assert 450 <= len(before) <= 500 and before == list(range(before[0], before[-1] + 1))
+    nack = c.expect_nack(StatusRequest())  # a fresh boot wants a HELLO first (PROTOCOL.md 3)
+    assert nack.reason == NackReason.WRONG_STATE
+    assert any("parameters from" in log.text for log in c.seen.logs)  # the boot banner
+    assert isinstance(c.request(Hello(proto_major=1)), DeviceInfo)
+    c.request(StreamStart(streams=3))
+    after = c.pump_samples(100)
+    assert after[0].sample_seq < before[-1]  # its counter restarted
+    assert c.port.device.firmware.boots == 2 and c.port.device.link.stats.outages_started == 0

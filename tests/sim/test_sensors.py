@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import re
 import sys
 import time
 from dataclasses import replace
@@ -370,3 +371,34 @@ def test_paper_profile_reproduces_the_four_figures(paper: SensorProfile) -> None
     )
     assert max(errors) < 0.10, dict(zip(tool.LABELS, got, strict=True))
     assert block.spikes == 0
+
+
+def test_a_tumble_holds_every_pose_and_the_gyro_sees_the_turns(ideal: SensorProfile) -> None:
+    from hilstation.sim.motion import TUMBLE_POSES
+
+    dwell, move = 3.0, 2.0
+    sim = SensorSimulator(ideal, seed=1, motion=f"tumble:dwell={dwell:g},move={move:g}")
+    block = sim.next_block(int(len(TUMBLE_POSES) * (dwell + move) * 100))
+    a = block.accel_raw_lsb.astype(float) / 256.0
+    for k, (pitch, roll) in enumerate(TUMBLE_POSES):
+        i = int((k * (dwell + move) + dwell / 2) * 100)  # the middle of the k-th dwell
+        th, ph = np.radians(pitch), np.radians(roll)
+        gravity = [-np.sin(th), np.sin(ph) * np.cos(th), np.cos(ph) * np.cos(th)]
+        np.testing.assert_allclose(a[i], gravity, atol=1.5 / 256, err_msg=f"pose {k} {pitch, roll}")
+        assert np.all(block.true_rate_dps[i] == 0.0)  # held still
+    turning = np.linalg.norm(block.true_rate_dps, axis=1) > 0
+    assert 0.3 < turning.mean() < 0.5  # 2 s of every 5 s
+    assert np.abs(block.true_rate_dps).max() < 2000  # within the ITG-3200's range
+
+
+@pytest.mark.parametrize(
+    ("motion", "message"),
+    [
+        ("tumble:dwell=5", "tumble is missing move"),
+        ("tumble:dwell=5,move=2,poses=5", "poses must be a whole number from 6 to 12"),
+        ("tumble:dwell=5,move=2;static:pitch=10", "pitch reaches 100 deg"),
+    ],
+)
+def test_bad_tumbles_are_refused(motion: str, message: str) -> None:
+    with pytest.raises(UsageError, match=re.escape(message)):
+        parse_motion(motion)

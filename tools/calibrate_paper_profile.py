@@ -14,8 +14,6 @@ This is how the paper profile was tuned (docs/sim-paper-profile.md). The test te
 imports paper_figures() from here, so the figures have one definition.
 """
 
-# ruff: noqa: T201  (a command-line tool: printing the table is its job)
-
 from __future__ import annotations
 
 import argparse

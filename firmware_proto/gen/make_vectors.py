@@ -319,6 +319,11 @@ def raw_frame(body: bytes) -> bytes:
     return cobs.encode(body + struct.pack("<I", crc32(body))) + b"\x00"
 
 
+# counters the vectors leave out: bytes_in, and lead_in_bytes of a host decoder opened mid-stream (the C side
+# listens from boot and has no such mode)
+HOST_ONLY_STATS = ("bytes_in", "lead_in_bytes")
+
+
 def stream_vectors() -> list[dict[str, Any]]:
     hello = frame(Hello(proto_major=1), seq=1)
     get = frame(ParamGet(param_id=3), seq=2)
@@ -368,7 +373,7 @@ def stream_vectors() -> list[dict[str, Any]]:
                 "chunks": [c.hex() for c in chunks],
                 "events": events,
                 "pending_bytes": dec.pending,
-                "stats": {f.name: getattr(stats, f.name) for f in dc_fields(stats) if f.name != "bytes_in"},
+                "stats": {f.name: getattr(stats, f.name) for f in dc_fields(stats) if f.name not in HOST_ONLY_STATS},
             }
         )
     return out

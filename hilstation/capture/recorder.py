@@ -13,6 +13,7 @@ import contextlib
 import getpass
 import platform
 import queue
+import shlex
 import socket
 import sys
 import time
@@ -221,7 +222,7 @@ class Recorder:
                 "notes": o.notes,
                 "raw_frames": o.raw_frames,
                 "reconnect_timeout_s": o.reconnect_timeout_s,
-                "command": " ".join(sys.argv),
+                "command": shlex.join(["hilstation", *sys.argv[1:]]),  # as typed, whichever way it was started
             },
         )
         writer.metadata(layout.META_DEVICE, _device_record(session.info))

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import SUMMARY, hilstation
-from tests.log.test_import import MPU, XSENS, as_published
+from tests.log.test_import import as_published
+from tests.sample_logs import MPU_10MIN, XSENS
 
 PAPER = {"gyro_sigma_dps": 0.0473, "drift_deg": 15.0, "accel_pitch_sigma_deg": 0.7872}
 
@@ -74,9 +75,7 @@ def test_default_record_goes_to_calibration_by_uid(paper_hour: Path, tmp_path: P
 
 
 def test_mpu6050_published_figures(tmp_path: Path) -> None:
-    cap = tmp_path / "mpu.mcap"
-    assert hilstation("import", str(MPU), "--preset", "mpu6050", "--out", str(cap)).returncode == 0
-    proc = hilstation("calibrate", str(cap), "--up=-z", "--out", str(tmp_path / "cal.json"))
+    proc = hilstation("calibrate", str(MPU_10MIN), "--up=-z", "--out", str(tmp_path / "cal.json"))
     assert proc.returncode == 0, proc.stderr
     st = json.loads((tmp_path / "cal.json").read_text())["stationary"]
     gyro = st["gyro"]
@@ -90,20 +89,7 @@ def test_mpu6050_published_figures(tmp_path: Path) -> None:
 
 
 def test_xsens_multi_position(tmp_path: Path) -> None:
-    cap = tmp_path / "xsens.mcap"
-    assert (
-        hilstation(
-            "import",
-            str(XSENS / "xsens_acc.txt"),
-            str(XSENS / "xsens_gyro.txt"),
-            "--preset",
-            "xsens-imutk",
-            "--out",
-            str(cap),
-        ).returncode
-        == 0
-    )
-    proc = hilstation("calibrate", str(cap), "--tumble", "--out", str(tmp_path / "cal.json"))
+    proc = hilstation("calibrate", str(XSENS), "--tumble", "--out", str(tmp_path / "cal.json"))
     assert proc.returncode == 0, proc.stderr
     mp = json.loads((tmp_path / "cal.json").read_text())["multi_position"]
     assert mp["poses"] >= 12
@@ -118,28 +104,15 @@ def test_xsens_multi_position(tmp_path: Path) -> None:
 
 
 def test_refusals_are_one_line_with_a_reason(tmp_path: Path) -> None:
-    cap = tmp_path / "xsens.mcap"
-    hilstation(
-        "import",
-        str(XSENS / "xsens_acc.txt"),
-        str(XSENS / "xsens_gyro.txt"),
-        "--preset",
-        "xsens-imutk",
-        "--out",
-        str(cap),
-    )
-    proc = hilstation("calibrate", str(cap), "--out", str(tmp_path / "x.json"))  # a tumble is not stationary
+    proc = hilstation("calibrate", str(XSENS), "--out", str(tmp_path / "x.json"))  # a tumble is not stationary
     assert proc.returncode == 2
     assert ("motion in" in proc.stderr or "moved throughout" in proc.stderr) and proc.stderr.count("\n") == 1
-    cap2 = tmp_path / "mpu.mcap"
-    hilstation("import", str(MPU), "--preset", "mpu6050", "--out", str(cap2))
-    proc = hilstation("calibrate", str(cap2), "--tumble", "--out", str(tmp_path / "y.json"))
+    proc = hilstation("calibrate", str(MPU_10MIN), "--tumble", "--out", str(tmp_path / "y.json"))
     assert proc.returncode == 2 and "static poses, need at least 6" in proc.stderr
 
 
 def test_plot_writes_the_allan_and_drift_figures(tmp_path: Path) -> None:
-    cap = tmp_path / "mpu.mcap"
-    assert hilstation("import", str(MPU), "--preset", "mpu6050", "--out", str(cap)).returncode == 0
+    cap = MPU_10MIN
     proc = hilstation("calibrate", str(cap), "--out", str(tmp_path / "r.json"), "--plot", str(tmp_path / "fig"))
     assert proc.returncode == 0, proc.stderr
     for name in ("allan-gyro.png", "allan-accel.png", "drift.png"):

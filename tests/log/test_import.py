@@ -1,4 +1,4 @@
-"""`hilstation import` on the real recordings in ../shared/realdata."""
+"""`hilstation import` on the real recordings: their original files, rebuilt from sample_logs/ bit for bit."""
 
 from __future__ import annotations
 
@@ -9,11 +9,22 @@ import numpy as np
 import pytest
 
 from hilstation.log.reader import load_capture
-from tests.conftest import ROOT, hilstation
+from tests.conftest import hilstation
+from tests.sample_logs import MPU_10MIN, XSENS, rebuild_sources
 
-REAL = ROOT.parent / "shared" / "realdata"
-MPU = REAL / "mpu6050-stationary" / "unmoved-with-x-pointing-forward-10min.csv"
-XSENS = REAL / "xsens-multipos"
+
+@pytest.fixture(scope="module")
+def mpu_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The MPU-6050 data set's 10-minute CSV, exactly as published (its sha256 is checked in test_sample_logs)."""
+    (path,) = rebuild_sources(MPU_10MIN, tmp_path_factory.mktemp("mpu6050"))
+    return path
+
+
+@pytest.fixture(scope="module")
+def xsens_txt(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """IMU-TK's xsens_acc.txt and xsens_gyro.txt, exactly as published."""
+    acc, gyro = rebuild_sources(XSENS, tmp_path_factory.mktemp("xsens"))
+    return acc, gyro
 
 
 def as_published(values: object, published: list[str]) -> bool:
@@ -26,13 +37,15 @@ def as_published(values: object, published: list[str]) -> bool:
     return True
 
 
-def test_mpu6050_counts_and_published_figures(tmp_path: Path) -> None:
+def test_mpu6050_counts_and_published_figures(tmp_path: Path, mpu_csv: Path) -> None:
     out = tmp_path / "mpu.mcap"
-    proc = hilstation("import", str(MPU), "--preset", "mpu6050", "--out", str(out))
+    proc = hilstation("import", str(mpu_csv), "--preset", "mpu6050", "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     c = load_capture(out)
-    with MPU.open() as f:
-        rows = np.array([[int(x) if i else 0 for i, x in enumerate(r)] for r in list(csv.reader(f))[1:]])
+    with mpu_csv.open() as f:
+        table = list(csv.reader(f))[1:]
+    rows = np.array([[int(x) if i else 0 for i, x in enumerate(r)] for r in table])
+    t_host_s = np.array([float(r[0]) for r in table])
     assert c.samples.size == 65067
     assert np.array_equal(c.samples["gyro_raw_lsb"], rows[:, 1:4])  # every count, exactly
     assert np.array_equal(c.samples["accel_raw_lsb"], rows[:, 4:7])
@@ -44,27 +57,23 @@ def test_mpu6050_counts_and_published_figures(tmp_path: Path) -> None:
     assert as_published(c.accel_g.mean(axis=0), ["0.0407945", "0.0657738", "-1.03408"])
     assert as_published(c.accel_g.std(axis=0, ddof=1), ["0.00312796", "0.00311681", "0.00497871"])
     assert as_published([c.temp_degc.mean()], ["25.3068"])
+    assert np.array_equal(c.host_time_ns, np.rint(t_host_s * 1e9))  # each row's own time, kept as log_time
+    # the same as the committed conversion, sample for sample
+    assert c.samples.tobytes() == load_capture(MPU_10MIN).samples.tobytes()
     source = c.meta("hilstation.source")
     assert source["preset"] == "mpu6050" and source["files"][0]["rows"] == 65067
     info = hilstation("info", str(out))
     assert "imported (csv, preset mpu6050)" in info.stdout and "sha256" in info.stdout
 
 
-def test_xsens_pair(tmp_path: Path) -> None:
+def test_xsens_pair(tmp_path: Path, xsens_txt: tuple[Path, Path]) -> None:
     out = tmp_path / "xsens.mcap"
-    proc = hilstation(
-        "import",
-        str(XSENS / "xsens_acc.txt"),
-        str(XSENS / "xsens_gyro.txt"),
-        "--preset",
-        "xsens-imutk",
-        "--out",
-        str(out),
-    )
+    acc, gyro = xsens_txt
+    proc = hilstation("import", str(acc), str(gyro), "--preset", "xsens-imutk", "--out", str(out))
     assert proc.returncode == 0, proc.stderr
     c = load_capture(out)
     assert c.samples.size == 51175
-    first = np.loadtxt(XSENS / "xsens_acc.txt", max_rows=1)
+    first = np.loadtxt(acc, max_rows=1)
     assert tuple(c.samples["accel_raw_lsb"][0]) == tuple(int(v) - 32768 for v in first[1:])
     assert np.linalg.norm(c.accel_g[:5000].mean(axis=0)) == pytest.approx(1.0, abs=1e-3)
     assert c.meta("hilstation.source")["gyro_scale_known"] is False

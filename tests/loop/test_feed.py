@@ -13,7 +13,7 @@ from hilstation.sim.feed import decode_records
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
 from tests.conftest import hilstation
-from tests.log.test_import import MPU
+from tests.sample_logs import MPU_10MIN
 
 
 def test_model_records_are_the_simulators_counts(tmp_path: Path) -> None:
@@ -35,8 +35,7 @@ def test_model_records_are_the_simulators_counts(tmp_path: Path) -> None:
 
 
 def test_a_capture_of_another_sensor_is_converted_to_reference_counts(tmp_path: Path) -> None:
-    cap = tmp_path / "mpu.mcap"
-    assert hilstation("import", str(MPU), "--preset", "mpu6050", "--out", str(cap)).returncode == 0
+    cap = MPU_10MIN
     out = tmp_path / "mpu.bin"
     proc = hilstation("sensor-feed", str(out), "--capture", str(cap))
     assert proc.returncode == 0, proc.stderr

@@ -13,7 +13,7 @@ from hilstation.filters import FilterParams, run_chain
 from hilstation.tune.grid import Grid
 from hilstation.tune.search import TuneInputs, candidates, choose, evaluate_b, find, pareto, prepare, settling_s
 from tests.conftest import SUMMARY, hilstation
-from tests.log.test_import import MPU
+from tests.sample_logs import MPU_10MIN
 
 GRID = Grid(
     b=(0.97, 0.98, 0.985, 0.99, 0.995),
@@ -119,9 +119,7 @@ def test_beats_the_paper_on_a_paper_hour(tmp_path: Path) -> None:
 
 
 def test_tunes_the_real_mpu6050(tmp_path: Path) -> None:
-    cap = tmp_path / "mpu.mcap"
-    assert hilstation("import", str(MPU), "--preset", "mpu6050", "--out", str(cap)).returncode == 0
-    proc = hilstation("tune", str(cap), "--json", "--plot", str(tmp_path / "front.png"), cwd=tmp_path)
+    proc = hilstation("tune", str(MPU_10MIN), "--json", "--plot", str(tmp_path / "front.png"), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     r = json.loads(proc.stdout)
     assert r["winner"]["sigma_pitch_deg"] <= r["paper"]["sigma_pitch_deg"]

@@ -8,11 +8,13 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import pytest
+
+T = TypeVar("T")
 
 ROOT = Path(__file__).resolve().parents[1]
 PROTO = ROOT / "firmware_proto"
@@ -33,6 +35,20 @@ def hilstation(*args: str, cwd: Path | None = None, timeout: float = 600) -> sub
         check=False,
         cwd=cwd,
     )
+
+
+def poll_until(predicate: Callable[[], T | None], timeout_s: float, what: str, interval_s: float = 0.02) -> T:
+    """Wait for an event that has no notification of its own (a file growing, a process catching a signal):
+    look every interval_s until predicate() is truthy and return it. timeout_s only bounds a hang, so make it
+    generous: a busy machine may take many times the usual."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout_s:g} s waiting for {what}")
+        time.sleep(interval_s)
 
 
 def terminate(proc: subprocess.Popen[str], timeout_s: float = 20.0) -> tuple[int, str]:

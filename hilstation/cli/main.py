@@ -10,11 +10,12 @@ Start-up is kept short: only the chosen subcommand's module is imported (`hilsta
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 if TYPE_CHECKING:
     import argparse
@@ -98,7 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         if debug:
             raise
-        code = _interrupted()
+        _interrupted()
     except BrokenPipeError:
         # `hilstation ... | head`: the reader left, nothing to report; what is still buffered goes nowhere
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -108,10 +109,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     return code
 
 
-def _interrupted() -> int:
+def _interrupted() -> NoReturn:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # one line, however many times Ctrl-C is pressed now
     print("hilstation: interrupted", file=sys.stderr)
-    return EXIT_INTERRUPTED
+    # Python 3.11 marks a KeyboardInterrupt raised inside exec() of a string (dataclasses and namedtuples do
+    # that while modules load) as unhandled even when it was caught, and then ends the process by SIGINT
+    # instead of the exit status. Leave now, with everything written out; the finally blocks have run.
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
+    os._exit(EXIT_INTERRUPTED)
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ import argparse
 import json
 import multiprocessing
 import os
+import signal
 import time
 import tomllib
 from concurrent.futures import ProcessPoolExecutor
@@ -58,6 +59,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 _SHARED: dict[str, Any] = {}  # the pre-filtered variants, inherited by forked workers instead of pickled
+
+
+def _quiet_worker() -> None:
+    """A terminal's Ctrl-C reaches the whole process group: the parent answers it, the workers ignore it
+    (else each would print a KeyboardInterrupt traceback of its own)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _work(b: float) -> BResult:
@@ -126,8 +133,11 @@ def run(args: argparse.Namespace) -> int:
     _SHARED["variants"] = variants
     jobs = max(1, min(args.jobs, len(grid.b)))
     if jobs > 1:
-        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+        pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=_quiet_worker)
+        try:
             results = list(pool.map(_work, grid.b))
+        finally:  # Ctrl-C: nothing more is started; what runs finishes in a moment, silently
+            pool.shutdown(wait=True, cancel_futures=True)
     else:
         results = [_work(b) for b in grid.b]
     cands = candidates(results, variants)

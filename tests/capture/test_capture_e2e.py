@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -17,7 +18,7 @@ import numpy as np
 import pytest
 
 from hilstation.log.reader import load_capture
-from tests.conftest import SUMMARY
+from tests.conftest import SUMMARY, poll_until
 
 HILSTATION = [sys.executable, "-m", "hilstation"]
 
@@ -137,6 +138,23 @@ def test_corruption_and_disconnect_loss_equals_what_the_simulator_dropped(tmp_pa
     SUMMARY.append(f"capture e2e: corruption + 4 s unplug: reported loss {reported_lost} = simulator's {sim_dropped}")
 
 
+def samples_on_disk(path: Path) -> int:
+    """Samples a running capture has flushed so far (0 before its first chunk)."""
+    return int(load_capture(path).samples.size) if path.exists() and path.stat().st_size > 0 else 0
+
+
+def chunk_spans_s(path: Path) -> list[float]:
+    """Host-time span of each complete chunk: what a kill at the worst moment could lose is one open chunk."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    chunks: list[Chunk] = []
+    # the file ends mid-record (it was killed): the chunks before that are what counts
+    with path.open("rb") as f, contextlib.suppress(Exception):
+        chunks.extend(r for r in StreamReader(f, emit_chunks=True).records if isinstance(r, Chunk))
+    return [(c.message_end_time - c.message_start_time) / 1e9 for c in chunks if c.message_end_time]
+
+
 def test_sigkill_loses_at_most_about_a_second(tmp_path: Path, sims: list[Sim]) -> None:
     sim = Sim(tmp_path)  # real time: device time runs with the wall clock
     sims.append(sim)
@@ -146,20 +164,20 @@ def test_sigkill_loses_at_most_about_a_second(tmp_path: Path, sims: list[Sim]) -
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
-    deadline = time.monotonic() + 30
-    while not (out.exists() and out.stat().st_size > 2000) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(4.0)
-    streamed_s = 4.0
+    on_disk = poll_until(lambda: (n := samples_on_disk(out)) >= 400 and n, 120, "4 s of samples flushed to disk")
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     c = load_capture(out)
     assert c.truncated is not None and "did not finish" in c.truncated
-    kept_s = c.device_span_s
-    assert kept_s >= streamed_s - 1.6, (kept_s, c.truncated)  # ~1 s flush interval, plus start-up slack
+    assert c.samples.size >= on_disk  # everything flushed before the kill is still there
+    spans = chunk_spans_s(out)
+    assert len(spans) >= 3 and max(spans) <= 1.5, spans  # flushed every second: a kill loses at most that
     info = subprocess.run([*HILSTATION, "info", str(out)], capture_output=True, text=True, check=False)
     assert info.returncode == 0 and "NOTE: the file ends" in info.stdout
-    SUMMARY.append(f"capture e2e: SIGKILL after {streamed_s:.0f} s of streaming kept {kept_s:.2f} s")
+    SUMMARY.append(
+        f"capture e2e: SIGKILL once {on_disk / 100:.1f} s were on disk kept {c.device_span_s:.2f} s; "
+        f"the longest chunk held {max(spans):.2f} s of samples (what a kill loses at most)"
+    )
 
 
 def test_ctrl_c_ends_with_a_complete_file(tmp_path: Path, sims: list[Sim]) -> None:
@@ -172,9 +190,9 @@ def test_ctrl_c_ends_with_a_complete_file(tmp_path: Path, sims: list[Sim]) -> No
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(3.0)
+    poll_until(lambda: samples_on_disk(out) > 200, 120, "the capture to be recording")
     proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=30)
+    stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
     assert "interrupted" in stdout and "Traceback" not in stderr
     c = load_capture(out)

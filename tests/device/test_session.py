@@ -16,7 +16,7 @@ from hilstation.device.collect import StreamCollector
 from hilstation.protocol import SCHEMA_HASH, MessageDecoder, Received, encode_message
 from hilstation.protocol.messages import DeviceInfo, Hello, Sample, Status, StatusRequest, StreamStart
 from hilstation.sim import bench
-from tests.conftest import SimProcess
+from tests.conftest import SimProcess, poll_until
 
 
 @pytest.fixture(autouse=True)
@@ -44,7 +44,7 @@ def test_stream_frames_keep_flowing_while_requests_wait() -> None:
         s.request(StreamStart(streams=1))
         for _ in range(30):
             s.request(StatusRequest())
-        time.sleep(0.2)
+        poll_until(lambda: len(seen) > 100, 60, "100 samples")
     assert len(seen) > 100
     assert seen == list(range(seen[0], seen[0] + len(seen)))  # not one sample lost around the requests
 

@@ -44,3 +44,10 @@ def test_bench_tune_prints_ratios() -> None:
     assert re.search(r"grid: \d+ combinations", out), out
     assert re.search(r"straightforward loop.*ratio\s+[\d.]+x", out), out
     SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
+
+
+def test_bench_startup_prints_ratios() -> None:
+    out = run("bench_startup.py", "--quick", "--repeats", "3")
+    for name in ("--version", "--help", "info"):
+        assert re.search(rf"hilstation {name}\s+[\d.]+ s\s+ratio\s+[\d.]+x python -c pass", out), out
+    SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())

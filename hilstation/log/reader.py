@@ -30,6 +30,9 @@ _REC = struct.Struct("<BQ")
 _MSG_HEAD = struct.Struct("<HIQQ")  # channel_id, sequence, log_time, publish_time
 _CHUNK_HEAD = struct.Struct("<QQQI")  # start, end, uncompressed_size, uncompressed_crc
 _SAMPLE_RECORD_LEN = _MSG_HEAD.size + layout.SAMPLE_BYTES
+_SAMPLE_RECORD_STEP = _REC.size + _SAMPLE_RECORD_LEN  # one whole sample record: opcode, length, body
+_PREFIX_BYTES = _REC.size + 2  # opcode, length and channel id: the same bytes in every sample record
+_ZSTD = zstandard.ZstdDecompressor()
 
 
 class CaptureFormatError(HilstationError):
@@ -151,7 +154,7 @@ def _decompress(kind: str, data: memoryview, size: int) -> bytes:
     if kind == "":
         return bytes(data)
     if kind == "zstd":
-        return zstandard.ZstdDecompressor().decompress(bytes(data), max_output_size=size)
+        return _ZSTD.decompress(bytes(data), max_output_size=size)
     if kind == "lz4":
         return bytes(lz4.frame.decompress(bytes(data)))
     raise CaptureFormatError(f"unsupported chunk compression {kind!r}")
@@ -161,7 +164,8 @@ def _decompress(kind: str, data: memoryview, size: int) -> bytes:
 class _State:
     channels: dict[int, str] = field(default_factory=dict)
     sample_channel: int | None = None
-    chunks: list[tuple[npt.NDArray[np.uint8], list[int]]] = field(default_factory=list)
+    # each complete chunk's records and its runs of sample records: (offset of the first payload, how many)
+    chunks: list[tuple[bytes, list[tuple[int, int]]]] = field(default_factory=list)
     json: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
@@ -193,12 +197,29 @@ def _message(state: _State, body: memoryview, chunk: bytes, start: int) -> int |
     return None
 
 
-def _records(state: _State, data: bytes, *, in_chunk: bool) -> tuple[int, list[int]]:
-    """Walk records; returns (bytes consumed, sample payload offsets)."""
+def _sample_run(data: npt.NDArray[np.uint8], pos: int, end: int, prefix: npt.NDArray[np.uint8]) -> int:
+    """How many sample records follow one another from pos (the one at pos is one): they all have the same
+    length, so a run is found with a few vector comparisons instead of a Python step per record."""
+    run, look = 0, 128  # a capture writes a STATUS among every 100 samples
+    while True:
+        n = min(look, (end - pos) // _SAMPLE_RECORD_STEP)
+        if n == 0:
+            return run
+        records = data[pos : pos + n * _SAMPLE_RECORD_STEP].reshape(n, _SAMPLE_RECORD_STEP)
+        same = (records[:, :_PREFIX_BYTES] == prefix).all(axis=1)
+        if not same.all():
+            return run + int(np.argmin(same))
+        run, pos, look = run + n, pos + n * _SAMPLE_RECORD_STEP, min(look * 4, 1 << 16)
+
+
+def _records(state: _State, data: bytes, *, in_chunk: bool) -> tuple[int, list[tuple[int, int]]]:
+    """Walk records; returns (bytes consumed, runs of sample records as (first payload offset, count))."""
     view = memoryview(data)
+    array = np.frombuffer(data, dtype=np.uint8) if in_chunk else None
+    prefix: npt.NDArray[np.uint8] | None = None
     pos = 0
     end = len(data)
-    samples: list[int] = []
+    samples: list[tuple[int, int]] = []
     sample_channel = state.sample_channel
     while pos + 9 <= end:
         op, length = _REC.unpack_from(view, pos)
@@ -206,15 +227,18 @@ def _records(state: _State, data: bytes, *, in_chunk: bool) -> tuple[int, list[i
         if body_start + length > end:
             break
         if (
-            in_chunk
+            array is not None
             and op == OP_MESSAGE
             and length == _SAMPLE_RECORD_LEN
             and sample_channel is not None
             and view[body_start] | view[body_start + 1] << 8 == sample_channel
         ):
-            # the hot path: a sample (count it, remember where its payload starts)
-            samples.append(body_start + _MSG_HEAD.size)
-            pos = body_start + length
+            # the hot path: a run of samples (remember where the first payload starts and how many follow)
+            if prefix is None:
+                prefix = array[pos : pos + _PREFIX_BYTES].copy()
+            run = _sample_run(array, pos, end, prefix)
+            samples.append((pos + _REC.size + _MSG_HEAD.size, run))
+            pos += run * _SAMPLE_RECORD_STEP
             continue
         body = view[body_start : body_start + length]
         if op == OP_CHANNEL:
@@ -223,7 +247,7 @@ def _records(state: _State, data: bytes, *, in_chunk: bool) -> tuple[int, list[i
         elif op == OP_MESSAGE:
             offset = _message(state, body, data, body_start)
             if offset is not None:
-                samples.append(offset)
+                samples.append((offset, 1))  # a sample record of another length: read as far as the layout goes
         elif op == OP_METADATA:
             name, p = _string(body, 0)
             (map_len,) = struct.unpack_from("<I", body, p)
@@ -255,9 +279,9 @@ def _chunk(state: _State, body: memoryview) -> None:
     if crc and zlib.crc32(raw) != crc:
         state.bad_chunks += 1  # a chunk torn by a crash: its CRC tells, skip it
         return
-    _, offsets = _records(state, raw, in_chunk=True)
-    if offsets:
-        state.chunks.append((np.frombuffer(raw, dtype=np.uint8), offsets))
+    _, runs = _records(state, raw, in_chunk=True)
+    if runs:
+        state.chunks.append((raw, runs))
 
 
 def load_capture(path: Path | str) -> Capture:
@@ -307,14 +331,26 @@ def load_capture(path: Path | str) -> Capture:
 
 
 def _gather(state: _State) -> tuple[npt.NDArray[Any], npt.NDArray[np.int64]]:
-    parts: list[npt.NDArray[Any]] = []
-    times: list[npt.NDArray[np.int64]] = []
-    width = np.arange(layout.SAMPLE_BYTES)
-    for raw, offsets in state.chunks:
-        idx = np.asarray(offsets, dtype=np.int64)
-        parts.append(raw[idx[:, None] + width].view(layout.SAMPLE_DTYPE).reshape(-1))
-        # log_time sits 16 bytes before the payload (after channel_id u16 and sequence u32)
-        times.append(raw[(idx - 16)[:, None] + np.arange(8)].view("<i8").reshape(-1))
-    if not parts:
+    """Every sample of every chunk, in record order. The records of a run are equally spaced, so a run is a
+    (count, record length) byte matrix whose payload and log_time columns are sliced out; one concatenation
+    of those bytes makes the result."""
+    payload = _REC.size + _MSG_HEAD.size  # where the payload starts in a sample record
+    rows: list[npt.NDArray[np.uint8]] = []
+    stamps: list[npt.NDArray[np.uint8]] = []
+    for raw, runs in state.chunks:
+        data = np.frombuffer(raw, dtype=np.uint8)
+        for offset, count in runs:
+            if offset + layout.SAMPLE_BYTES > len(raw):
+                continue  # a short sample record at the very end of a chunk: nothing to read
+            start = offset - payload
+            block = data[start : start + count * _SAMPLE_RECORD_STEP].reshape(count, -1) if count > 1 else None
+            if block is None:  # one record, perhaps of another length: its first payload bytes
+                block = data[start : offset + layout.SAMPLE_BYTES].reshape(1, -1)
+            rows.append(block[:, payload : payload + layout.SAMPLE_BYTES])
+            # log_time sits 16 bytes before the payload (after channel_id u16 and sequence u32)
+            stamps.append(block[:, payload - 16 : payload - 8])
+    if not rows:
         return np.zeros(0, dtype=layout.SAMPLE_DTYPE), np.zeros(0, dtype=np.int64)
-    return np.concatenate(parts), np.concatenate(times)
+    samples = np.concatenate(rows).view(layout.SAMPLE_DTYPE).reshape(-1)
+    times = np.concatenate(stamps).view("<i8").reshape(-1).astype(np.int64)
+    return samples, times

@@ -43,6 +43,7 @@ from hilstation.protocol.messages import (
     ParamValue,
     Sample,
     Status,
+    StatusFlag,
     StatusRequest,
     StreamStart,
     StreamStop,
@@ -345,7 +346,9 @@ class Recorder:
         session = self.session
         try:
             try:
-                session.request(StatusRequest())
+                status = session.request(StatusRequest())
+                if isinstance(status, Status) and status.status_flags & StatusFlag.SAMPLING:
+                    return  # the board streams: the samples are late (a busy host), not missing
                 why = "the board stopped streaming"
             except DeviceNackError as exc:
                 if exc.reason != NackReason.WRONG_STATE:

@@ -135,7 +135,14 @@ def run(args: argparse.Namespace) -> int:
     if jobs > 1:
         pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=_quiet_worker)
         try:
-            results = list(pool.map(_work, grid.b))
+            # The workers are forked by the first submit. A Ctrl-C during a fork would be dropped by the fork's
+            # own hooks in this process, or reach a child before it ignores it: hold it until they exist.
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+            try:
+                futures = [pool.submit(_work, b) for b in grid.b]
+            finally:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+            results = [f.result() for f in futures]
         finally:  # Ctrl-C: nothing more is started; what runs finishes in a moment, silently
             pool.shutdown(wait=True, cancel_futures=True)
     else:

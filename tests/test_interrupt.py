@@ -12,6 +12,7 @@ import os
 import signal
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -20,6 +21,16 @@ from tests.conftest import poll_until
 from tests.sample_logs import PAPER_10MIN
 
 _NUMERIC = ("/numpy", "/scipy", "/zstandard", "/mcap")
+
+
+@pytest.fixture(autouse=True)
+def _foreground_job() -> Iterator[None]:
+    """What a shell gives a foreground job: SIGINT not ignored. A test run started in the background (as CI may
+    start it) inherits SIGINT ignored, its children would too, and Python honours that; a handler of ours
+    instead is reset to the default in the child at exec."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
 
 
 def numeric_libraries(pid: int) -> int:

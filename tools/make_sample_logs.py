@@ -241,6 +241,14 @@ def check(out: Path, only: str, realdata: Path | None) -> int:
             print(f"{real.name}: {'the same bytes' if same else 'DIFFERS'}")
     for line in problems:
         print(f"  {line}", file=sys.stderr)
+    if problems:
+        print(
+            "make_sample_logs: sample_logs/ is not what this tree makes. If hilstation's capture, import or simulator "
+            "changed on purpose, or an upgrade of numpy, scipy, mcap or zstandard changed the simulator's random "
+            "streams or the compressed bytes, make them again (the real recordings from their sources: "
+            "tests/sample_logs.py rebuild_sources writes those) and say so in the commit.",
+            file=sys.stderr,
+        )
     return 1 if problems else 0
 
 

@@ -89,10 +89,22 @@ def _run(argv: list[str]) -> int:
     return result
 
 
+_SIGINT = {"seen": False}
+
+
+def _on_sigint(signum: int, frame: object) -> None:
+    """Python's own Ctrl-C handling, remembering that it happened: a KeyboardInterrupt raised while a compiled
+    extension loads can come out as another exception (numpy turns it into an ImportError)."""
+    _SIGINT["seen"] = True
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     command = chosen_command(args)
     debug = "--debug" in (args[: args.index(command)] if command else args)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when started with SIGINT ignored
+        signal.signal(signal.SIGINT, _on_sigint)
     try:
         code = _run(args)
         sys.stdout.flush()
@@ -104,6 +116,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         # `hilstation ... | head`: the reader left, nothing to report; what is still buffered goes nowhere
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         code = 0
+    except Exception:
+        if debug or not _SIGINT["seen"]:
+            raise
+        _interrupted()  # whatever the interrupt became on its way out
     # The work is done and reported: a Ctrl-C while the interpreter shuts down must not print a traceback.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     return code

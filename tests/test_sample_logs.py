@@ -55,3 +55,17 @@ def test_the_readme_lists_every_file_with_its_size_and_licence() -> None:
         assert f"LICENSES/{licence.name}" in readme
     assert all(p.suffix in (".mcap", ".md", ".txt") for p in SAMPLE_LOGS.rglob("*") if p.is_file())
     assert sum(p.stat().st_size for p in SAMPLE_LOGS.glob("*.mcap")) < 15e6  # small enough for every clone
+
+
+def test_nothing_in_the_repository_reaches_outside_it() -> None:
+    """A clone has no ../shared beside it: code, tests, tools and build files refer only to what the tree holds."""
+    outside = re.compile(r"\.\./shared|[\"']shared[\"']|ROOT\.parent|parents\[\d\]\.parent")
+    offenders = []
+    for path in ROOT.rglob("*"):
+        rel = path.relative_to(ROOT)
+        if rel.parts[0] in (".venv", ".git") or "build" in rel.parts or not path.is_file() or path == Path(__file__):
+            continue
+        if path.suffix in (".py", ".sh", ".toml", ".c", ".h") or path.name in ("Makefile", "run"):
+            text = path.read_text(errors="replace")
+            offenders += [f"{rel}:{n}" for n, line in enumerate(text.splitlines(), 1) if outside.search(line)]
+    assert offenders == [], offenders

@@ -1,14 +1,15 @@
 """Make sample_logs/: the recordings a user can try every command on, and that the tests use.
 
-  python tools/make_sample_logs.py                       everything (the real recordings need --realdata)
+  python tools/make_sample_logs.py --realdata DIR        everything; without --realdata the simulated only
   python tools/make_sample_logs.py --only sim --out DIR  the simulated captures only, into DIR
   python tools/make_sample_logs.py --check               make them again in a temporary folder, compare
 
 Simulated captures are made by `hilstation capture` from the simulated board at max speed, where what the
 board sends depends only on its options and the host's requests: making them again gives the same samples,
 events, statuses and records (only host times, host names and wall-clock figures differ). The real
-recordings are converted by `hilstation import` from the public data sets in ../shared/realdata (or
---realdata DIR, laid out the same way); a conversion is the same file byte for byte every time
+recordings are converted by `hilstation import` from the public data sets in --realdata DIR (as published:
+mpu6050-stationary/ and xsens-multipos/; tests/sample_logs.py rebuild_sources writes them from sample_logs/
+itself, bit for bit); a conversion is the same file byte for byte every time
 (SOURCE_DATE_EPOCH fixes its one timestamp). sample_logs/README.md says where each file came from.
 
 Exit status: 0 done (or --check found no difference), 1 --check found differences, 2 bad use.
@@ -34,7 +35,6 @@ import numpy as np
 from hilstation.log.reader import Capture, load_capture
 
 SAMPLE_LOGS = ROOT / "sample_logs"
-REALDATA = ROOT.parent / "shared" / "realdata"
 IMPORT_EPOCH = "1797292800"  # 2026-12-15T00:00:00Z, when sample_logs/ was made: `started_utc` of every conversion
 
 
@@ -261,15 +261,16 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, default=SAMPLE_LOGS, help="where to write [sample_logs/]")
     parser.add_argument("--only", choices=("sim", "real", "all"), default="all", help="which logs [all]")
-    parser.add_argument("--realdata", type=Path, help=f"the public data sets [{REALDATA}]")
+    parser.add_argument("--realdata", type=Path, help="the public data sets (mpu6050-stationary/, xsens-multipos/)")
     parser.add_argument("--check", action="store_true", help="make them in a temporary folder and compare")
     args = parser.parse_args()
-    realdata: Path | None = (args.realdata or REALDATA).resolve()
-    if not (realdata / MPU).is_dir():
-        if args.realdata is not None or args.only == "real":
-            parser.error(f"{realdata} does not hold the public data sets ({MPU}/, xsens-multipos/)")
-        print(f"make_sample_logs: no {realdata}: the real recordings are left as they are", file=sys.stderr)
-        realdata = None
+    realdata: Path | None = None if args.realdata is None else args.realdata.resolve()
+    if realdata is not None and not (realdata / MPU).is_dir():
+        parser.error(f"{realdata} does not hold the public data sets ({MPU}/, xsens-multipos/)")
+    if realdata is None:
+        if args.only == "real":
+            parser.error("--only real needs --realdata DIR")
+        print("make_sample_logs: no --realdata: the real recordings are left as they are", file=sys.stderr)
     if args.check:
         with tempfile.TemporaryDirectory(prefix="sample-logs-") as tmp:
             return check(Path(tmp), args.only, realdata)

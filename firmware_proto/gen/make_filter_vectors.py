@@ -11,7 +11,6 @@ Usage: python firmware_proto/gen/make_filter_vectors.py [--check]
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 from pathlib import Path
 
@@ -21,11 +20,12 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from hilstation.filters import FilterParams, run_chain
+from hilstation.log.reader import load_capture
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
 
 OUT = ROOT / "firmware_proto" / "vectors" / "filter"
-REAL = ROOT.parent / "shared" / "realdata" / "mpu6050-stationary" / "rotations" / "rotate-ccw-around-z-pointing-up.csv"
+REAL = ROOT / "sample_logs" / "mpu6050-rotate-z-up.mcap"  # every count of the public recording (sample_logs/)
 N = 3000
 
 
@@ -37,10 +37,10 @@ def simulated(profile: str, motion: str | None, seed: int) -> tuple[np.ndarray, 
 
 def real_rotation() -> tuple[np.ndarray, np.ndarray]:
     """The MPU-6050 turned about Z, board turned over about X (y, z negated, exact in counts): away from +-180."""
-    with REAL.open() as f:
-        rows = np.array([[int(v) for v in r[1:7]] for r in list(csv.reader(f))[1:]], dtype=np.int64)
+    samples = load_capture(REAL).samples
+    gyro, accel = samples["gyro_raw_lsb"].astype(np.int64), samples["accel_raw_lsb"].astype(np.int64)
     flip = np.array([1, -1, -1])
-    return rows[:N, :3] * flip, rows[:N, 3:6] * flip
+    return gyro[:N] * flip, accel[:N] * flip
 
 
 def cases() -> list[tuple[str, FilterParams, np.ndarray, np.ndarray]]:

@@ -135,11 +135,11 @@ def test_a_decoder_started_mid_stream_counts_the_tail_as_lead_in_not_as_an_error
     assert dec.stats.errors == 0
     lead = 0 if whole_first else len(junk) + len(frames[0]) - cut - 1  # the delimiter is not counted
     assert dec.stats.lead_in_bytes == lead
-    # the same bytes to a decoder that was listening from the start: the tail is a damaged frame
-    if not whole_first:
-        strict = MessageDecoder()
-        strict.feed(stream)
-        assert strict.stats.errors == 1 and strict.stats.lead_in_bytes == 0
+    # the same bytes to a decoder that was listening from the start: the tail is a damaged frame (a lone
+    # delimiter, when the port opened on the first frame's last byte, is idle line to either)
+    strict = MessageDecoder()
+    strict.feed(stream)
+    assert strict.stats.errors == (1 if lead else 0) and strict.stats.lead_in_bytes == 0
 
 
 def test_after_the_first_delimiter_errors_count_again() -> None:

@@ -41,28 +41,31 @@ class SequenceTracker:
         whatever its value (a counter that restarted may already be past the old one)."""
         self._new_boot = True
 
+    def starts_new_boot(self, seq: int) -> bool:
+        """Whether add(seq) would count a restart (without counting anything)."""
+        last = self.last
+        if last is None:
+            return False
+        return self._new_boot or (seq < last and not (last > SEQ_MOD - _WRAP_WINDOW and seq < _WRAP_WINDOW))
+
     def add(self, seq: int) -> SeqEvent:
-        if self._new_boot and self.last is not None:
+        last = self.last
+        if last is None:
+            self.received += 1
+            self.last = seq
+            self._new_boot = False
+            return SeqEvent(0, False, False)
+        if self.starts_new_boot(seq):
             self._new_boot = False
             self.received += 1
             self.restarts += 1
             self.last = seq
             return SeqEvent(0, True, False)
-        self._new_boot = False
-        last = self.last
-        self.received += 1
-        if last is None:
-            self.last = seq
-            return SeqEvent(0, False, False)
         step = (seq - last) % SEQ_MOD
         if step == 0:
             self.duplicates += 1
-            self.received -= 1
             return SeqEvent(0, False, True)
-        if seq < last and not (last > SEQ_MOD - _WRAP_WINDOW and seq < _WRAP_WINDOW):
-            self.restarts += 1
-            self.last = seq
-            return SeqEvent(0, True, False)
+        self.received += 1
         self.last = seq
         missing = step - 1
         if missing:

@@ -158,7 +158,10 @@ class Recorder:
         self.tracker = SequenceTracker()
         self.progress = Progress(duration_s=options.duration_s)
         self._outages: list[dict[str, Any]] = []
-        self._first_time_us: int | None = None
+        # run time of a sample = its device time - _origin_us; a new boot moves the origin (integer us: exact)
+        self._origin_us: int | None = None
+        self._run_us = 0  # run time of the last sample kept
+        self._period_us = 0
         self._last_status: Status | None = None
         self._generation: int | None = None
         self._mark_next = 0  # host_flags for the next sample
@@ -186,7 +189,8 @@ class Recorder:
         identity = identity_of(opts.port)
         session = self._connect(opts.port)
         uid = session.info.device_uid
-        self._period_s = session.info.sample_period_us / 1e6
+        self._period_us = session.info.sample_period_us
+        self._period_s = self._period_us / 1e6
         try:
             writer = CaptureWriter(opts.out, raw_frames=opts.raw_frames, overwrite=opts.overwrite)
         except BaseException:
@@ -287,7 +291,13 @@ class Recorder:
             )
 
     def _sample(self, writer: CaptureWriter, host_ns: int, s: Sample) -> None:
-        if self._first_time_us is not None and s.device_time_us - self._first_time_us >= self.options.duration_s * 1e6:
+        if self._origin_us is None:
+            self._origin_us = s.device_time_us
+        elif self.tracker.starts_new_boot(s.sample_seq):
+            # the new boot's clock restarted: its first sample comes one period after the last one kept
+            self._origin_us = s.device_time_us - (self._run_us + self._period_us)
+        run_us = s.device_time_us - self._origin_us
+        if run_us >= round(self.options.duration_s * 1e6):
             self._done = True  # an hour is [0, 3600) s: 360,000 samples at 100 Hz
             return
         seen = self.tracker.add(s.sample_seq)
@@ -305,7 +315,6 @@ class Recorder:
         if seen.restarted:
             flags |= layout.HOST_NEW_BOOT
             writer.json(layout.EVENT_TOPIC, {"kind": "device_restart", "seq": s.sample_seq}, host_time_ns=host_ns)
-            self._first_time_us = s.device_time_us - int(self.progress.device_s * 1e6)
         if self._generation is not None and s.param_generation != self._generation:
             writer.json(
                 layout.EVENT_TOPIC,
@@ -313,9 +322,8 @@ class Recorder:
                 host_time_ns=host_ns,
             )
         self._generation = s.param_generation
-        if self._first_time_us is None:
-            self._first_time_us = s.device_time_us
-        self.progress.device_s = (s.device_time_us - self._first_time_us) / 1e6 + self._period_s
+        self._run_us = run_us
+        self.progress.device_s = (run_us + self._period_us) / 1e6
         payload = layout.pack_sample_cdr(
             s.device_time_us,
             s.sample_seq,

@@ -331,3 +331,15 @@ def test_a_board_that_resets_mid_capture_is_handshaken_again_and_the_capture_com
     # the new boot's counter (already past the old one at speed 4) is no loss, its clock no device time
     assert c.lost_samples == 0 and c.meta("hilstation.summary")["lost"] == 0
     assert abs(c.device_span_s - 19.99) < 0.011
+    assert c.meta("hilstation.summary")["device_s"] == 20.0  # counted in whole microseconds: exact
+
+
+@pytest.mark.parametrize("reset_s", ["3.005", "7", "12.3456"])
+def test_the_run_length_across_a_reset_is_exact(tmp_path: Path, reset_s: str) -> None:
+    out = tmp_path / "reset.mcap"
+    port = f"sim://?speed=max&flash=none&reset={reset_s}"
+    proc = capture("--port", port, "--duration", "20s", "--out", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    c = load_capture(out)
+    summary = c.meta("hilstation.summary")
+    assert (c.samples.size, summary["device_s"], summary["restarts"], c.lost_samples) == (2000, 20.0, 1, 0)

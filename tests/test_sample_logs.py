@@ -58,7 +58,7 @@ def test_the_readme_lists_every_file_with_its_size_and_licence() -> None:
 
 
 def test_nothing_in_the_repository_reaches_outside_it() -> None:
-    """A clone has no ../shared beside it: code, tests, tools and build files refer only to what the tree holds."""
+    """A clone has nothing beside it: code, tests, tools and build files refer only to what the tree holds."""
     outside = re.compile(r"\.\./shared|[\"']shared[\"']|ROOT\.parent|parents\[\d\]\.parent")
     offenders = []
     for path in ROOT.rglob("*"):

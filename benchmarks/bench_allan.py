@@ -9,10 +9,8 @@ Medians of several runs, ratios measured in the same run.
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import allantools
@@ -21,18 +19,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.bench_load import make_file
+from benchmarks.timing import median
 from hilstation.calib.allan import log_spaced_m, overlapping_avar
 from hilstation.calib.calibrate import Inputs, stationary
 from hilstation.log.reader import load_capture
-
-
-def median(fn: object, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()  # type: ignore[operator]
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main() -> int:

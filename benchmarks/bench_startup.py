@@ -11,16 +11,15 @@ machine is shared and noisy. The targets (issue 10): --version within 0.3 s, inf
 from __future__ import annotations
 
 import argparse
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.bench_load import make_file
+from benchmarks.timing import median
 
 TARGETS_S = {"--version": 0.3, "info": 0.6}
 
@@ -31,13 +30,8 @@ def hilstation_command() -> list[str]:
     return [str(script)] if script.exists() else [sys.executable, "-m", "hilstation"]
 
 
-def median_wall(command: list[str], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+def run_quietly(command: list[str]) -> None:
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
 def main() -> int:
@@ -57,8 +51,8 @@ def main() -> int:
             "info": [*hs, "info", str(capture)],
         }
         for command in cases.values():  # once each first: the page cache holds every file afterwards
-            subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        wall = {name: median_wall(command, args.repeats) for name, command in cases.items()}
+            run_quietly(command)
+        wall = {name: median(lambda c=command: run_quietly(c), args.repeats) for name, command in cases.items()}
     base = wall["python -c pass"]
     print(f"start-up, medians of {args.repeats} fresh processes; info on {n} samples ({n / 360_000:.2f} h at 100 Hz)")
     for name, seconds in wall.items():

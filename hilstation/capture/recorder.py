@@ -167,7 +167,6 @@ class Recorder:
         self._mark_next = 0  # host_flags for the next sample
         self._link_errors_before = 0  # decoder errors of sessions that ended
         self._done = False
-        self._period_s = 0.0
         self._last_sample_wall = time.monotonic()
 
     # -- sinks (reader thread) ----------------------------------------------------------------------
@@ -190,7 +189,6 @@ class Recorder:
         session = self._connect(opts.port)
         uid = session.info.device_uid
         self._period_us = session.info.sample_period_us
-        self._period_s = self._period_us / 1e6
         try:
             writer = CaptureWriter(opts.out, raw_frames=opts.raw_frames, overwrite=opts.overwrite)
         except BaseException:
@@ -258,7 +256,7 @@ class Recorder:
                 return "complete"
             if self._should_stop():
                 return "interrupted"
-            if self.session.alive and now - self._last_sample_wall > max(STALL_S, STALL_PERIODS * self._period_s):
+            if self.session.alive and now - self._last_sample_wall > self._stall_s():
                 self._restart_stream(writer, uid)
             if not self.session.alive:
                 try:
@@ -345,6 +343,10 @@ class Recorder:
             except queue.Empty:
                 return
             self._handle(writer, host_ns, item)
+
+    def _stall_s(self) -> float:
+        """Wall seconds without a sample, the link up, after which the board is asked what happened."""
+        return max(STALL_S, STALL_PERIODS * self._period_us / 1e6)
 
     def _restart_stream(self, writer: CaptureWriter, uid: bytes) -> None:
         """The stream stopped with the link up. A board that reset wants a new HELLO (it NACKs with WRONG_STATE):

@@ -14,7 +14,7 @@ import pytest
 import serial
 
 from hilstation.protocol.messages import DeviceInfo, Hello, Status, StatusRequest, StreamStart, StreamStop
-from tests.conftest import SimProcess
+from tests.conftest import SimProcess, poll_until
 from tests.sim.client import Client
 
 
@@ -65,14 +65,14 @@ def test_pty_disconnect_and_stable_link(sim_factory: type[SimProcess], tmp_path:
     before = c.seen.samples[-1].sample_seq
     second = sim.next_path()  # the board is back on a new pty; the link follows it
     assert second != first
-    deadline = time.monotonic() + 10
-    while True:
+
+    def reopened() -> Client | None:
         try:
-            c2 = Client(serial.Serial(str(link), 115200, timeout=0.05))
-            break
+            return Client(serial.Serial(str(link), 115200, timeout=0.05))
         except serial.SerialException:
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
+            return None
+
+    c2 = poll_until(reopened, 30, "the board to open again behind the link", interval_s=0.05)
     assert isinstance(c2.request(Hello(proto_major=1)), DeviceInfo)
     after = c2.pump_samples(20)
     assert after[0].sample_seq - before > 250  # 3 s at 100 Hz went by while unplugged

@@ -24,8 +24,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from hilstation.cli import tune_cmd
-from hilstation.cli.tune_cmd import load_grid
+from hilstation.bench import tune as tune_cmd
+from hilstation.bench.tune import load_grid
 from hilstation.filters import FilterParams, run_chain
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
@@ -49,7 +49,7 @@ def main() -> int:
         variants = prepare(inp, grid)
         tune_cmd._SHARED["variants"] = variants
         with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as pool:
-            results = list(pool.map(tune_cmd._work, grid.b))
+            results = list(pool.map(tune_cmd.work, grid.b))
         cands = candidates(results, variants)
         runs.append(time.perf_counter() - start)
     ours = statistics.median(runs)

@@ -150,8 +150,10 @@ class Recorder:
         options: CaptureOptions,
         progress: Callable[[Progress], None] | None = None,
         should_stop: Callable[[], bool] = lambda: False,
+        tap: Callable[[Received], None] | None = None,
     ) -> None:
         self.options = options
+        self._tap = tap  # a watcher of the stream (a live view), called on the reader thread
         self._should_stop = should_stop  # checked between records: Ctrl-C never tears a record
         self._progress_cb = progress or (lambda p: None)
         self._queue: queue.SimpleQueue[tuple[int, Received | bytes]] = queue.SimpleQueue()
@@ -173,6 +175,8 @@ class Recorder:
 
     def _on_stream(self, item: Received) -> None:
         self._queue.put((time.time_ns(), item))
+        if self._tap is not None:
+            self._tap(item)
 
     def _on_raw(self, data: bytes) -> None:
         self._queue.put((time.time_ns(), data))

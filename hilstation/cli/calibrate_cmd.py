@@ -16,27 +16,17 @@ import argparse
 import contextlib
 import json
 import sys
-import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from hilstation import __version__
-from hilstation.calib.accel import MultiPosition
-from hilstation.calib.calibrate import Inputs, Stationary, stationary, tumble
-from hilstation.calib.record import (
-    kalibr_yaml,
-    multi_record,
-    parameters_from,
-    stationary_record,
-)
-from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
+from hilstation.bench.calibrate import CalibrateRequest, calibrate
+from hilstation.calib.record import kalibr_yaml
 from hilstation.cli.outputs import is_stdout, require_file, write_text
 from hilstation.errors import UsageError
-from hilstation.log.reader import load_capture
-from hilstation.protocol import SCHEMA_HASH
-from hilstation.records import default_record_path, read_record, write_record
+
+if TYPE_CHECKING:
+    from hilstation.calib.accel import MultiPosition
+    from hilstation.calib.calibrate import Stationary
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -58,32 +48,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(run=run)
 
 
-def _inputs(path: Path) -> tuple[Inputs, dict[str, Any]]:
-    c = load_capture(path)
-    if c.samples.size == 0:
-        raise UsageError(f"{path} holds no samples")
-    device = c.device
-    temp = c.temp_degc if c.meta("hilstation.source").get("temperature", True) else None
-    inputs = Inputs(
-        gyro_dps=c.gyro_dps,
-        accel_g=c.accel_g,
-        accel_raw=c.samples["accel_raw_lsb"].astype(np.float64),
-        temp_degc=temp,
-        ts_s=c.sample_period_s,
-        gyro_lsb_per_dps=float(device["gyro_lsb_per_dps"]),
-        accel_lsb_per_g=float(device["accel_lsb_per_g"]),
-    )
-    meta = {
-        "device_uid": device.get("device_uid", "unknown"),
-        "board": device.get("board_name", "?"),
-        "capture": str(path),
-        "samples": int(c.samples.size),
-        "lost_samples": c.lost_samples,
-        "truncated": c.truncated,
-    }
-    return inputs, meta
-
-
 def _check_outputs(args: argparse.Namespace) -> None:
     if args.plot is not None and args.tumble:
         raise UsageError("--plot draws the stationary figures; a --tumble run has none")
@@ -96,26 +60,21 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     _check_outputs(args)
-    inputs, meta = _inputs(args.capture)
-    st: Stationary | None = None
-    mp: MultiPosition | None = None
-    if args.tumble:
-        mp = tumble(inputs)
-    else:
-        st = stationary(inputs, up=args.up)
-    if args.kalibr is not None and st is None:
+    if args.kalibr is not None and args.tumble:
         raise UsageError("--kalibr needs a stationary run (noise terms), not --tumble")
-    out: Path = args.out or default_record_path(meta["device_uid"])
+    request = CalibrateRequest(
+        capture=args.capture, up=args.up, tumble=args.tumble, out=args.out, write=not is_stdout(args.out)
+    )
+    result = calibrate(request)
+    inputs, meta, st, mp, record = result.inputs, result.meta, result.stationary, result.multi_position, result.record
+    out: Path = result.record_path or args.out
     # stdout carries one output alone when one is asked for there; the report then goes to stderr
     report_to = sys.stderr if is_stdout(out) or is_stdout(args.kalibr) else sys.stdout
-    record = _merge(None if is_stdout(out) else out, meta, st, mp)
     with contextlib.redirect_stdout(report_to):
         if not args.json:
             _report(meta, st, mp, inputs.ts_s)
     if args.json or is_stdout(out):
         print(json.dumps(record, indent=1), flush=True)
-    if not is_stdout(out):
-        write_record(out, record)
     if args.kalibr is not None:
         assert st is not None
         write_text(args.kalibr, kalibr_yaml(st, rate_hz=1.0 / inputs.ts_s))
@@ -134,33 +93,6 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             print("figures: " + ", ".join(str(p) for p in paths), file=report_to)
     return 0
-
-
-def _merge(out: Path | None, meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | None) -> dict[str, Any]:
-    """The record at out (none for stdout) updated with this run's results."""
-    record = {} if out is None else read_record(out, missing_ok=True)
-    record.update(
-        {
-            "format": RECORD_FORMAT,
-            "version": RECORD_VERSION,
-            "device_uid": meta["device_uid"],
-            "board": meta["board"],
-            "updated_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-            "hilstation": __version__,
-            "parameter_schema_hash": f"0x{SCHEMA_HASH:08X}",
-        }
-    )
-    params = dict(record.get("parameters", {}))
-    if st is not None:
-        record["stationary"] = {"source": meta, **stationary_record(st)}
-        params.update({k: v for k, v in parameters_from(st, None).items() if k.startswith("gyro")})
-        if "multi_position" not in record:
-            params.update({k: v for k, v in parameters_from(st, None).items() if k.startswith("accel")})
-    if mp is not None:
-        record["multi_position"] = {"source": meta, **multi_record(mp)}
-        params.update({k: v for k, v in parameters_from(None, mp).items() if k.startswith("accel")})
-    record["parameters"] = params
-    return record
 
 
 def _fmt(value: float | None, spec: str, unit: str) -> str:

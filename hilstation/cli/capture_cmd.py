@@ -21,10 +21,10 @@ import sys
 from pathlib import Path
 from types import FrameType
 
-from hilstation.capture.recorder import CaptureOptions, Progress, Recorder
+from hilstation.bench.capture import CaptureRequest, capture
+from hilstation.bench.progress import Cancel, Step
 from hilstation.cli.outputs import require_file
 from hilstation.durations import format_duration_s, parse_duration_s
-from hilstation.errors import UsageError
 
 EXIT_INTERRUPTED = 130
 EXIT_DEVICE_LOST = 4
@@ -51,20 +51,21 @@ class _ProgressLine:
         self.tty = sys.stderr.isatty()
         self._last_decile = -1
 
-    def __call__(self, p: Progress) -> None:
+    def __call__(self, step: Step) -> None:
         if self.quiet:
             return
-        frac = min(1.0, p.device_s / p.duration_s) if p.duration_s else 0.0
-        state = "" if p.connected else "  [board disconnected, reconnecting]"
+        f = step.figures
+        frac = step.fraction or 0.0
+        state = "" if f["connected"] else "  [board disconnected, reconnecting]"
         text = (
-            f"{format_duration_s(p.device_s)} / {format_duration_s(p.duration_s)} "
-            f"(remaining {format_duration_s(max(0.0, p.duration_s - p.device_s))})  {p.rate_hz:6.2f} Hz  "
-            f"lost {p.lost}  link errors {p.link_errors}  outages {p.outages}{state}"
+            f"{format_duration_s(f['device_s'])} / {format_duration_s(f['duration_s'])} "
+            f"(remaining {format_duration_s(f['remaining_s'])})  {f['rate_hz']:6.2f} Hz  "
+            f"lost {f['lost']}  link errors {f['link_errors']}  outages {f['outages']}{state}"
         )
         if self.tty:
             bar = "#" * int(frac * 20)
             print(f"\r[{bar:<20}] {text}\x1b[K", end="", file=sys.stderr, flush=True)
-        elif int(frac * 10) > self._last_decile or not p.connected:
+        elif int(frac * 10) > self._last_decile or not f["connected"]:
             self._last_decile = int(frac * 10)
             print(f"capture: {100 * frac:3.0f}%  {text}", file=sys.stderr, flush=True)
 
@@ -78,21 +79,17 @@ def run(args: argparse.Namespace) -> int:
     reconnect = parse_duration_s(args.reconnect_timeout)
     out: Path = args.out
     require_file(out, "--out", "a capture is a file (indexed at the end, synced to disk every second)")
-    if not out.parent.exists():
-        raise UsageError(f"the directory {out.parent} does not exist")
-    if out.exists() and not args.force:
-        raise UsageError(f"{out} exists; choose another name or pass --force to replace it")
-    stop = {"flag": False}
+    cancel = Cancel()
 
     def on_signal(signum: int, frame: FrameType | None) -> None:
-        stop["flag"] = True
+        cancel.cancel()
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     if hasattr(signal, "SIGXFSZ"):
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a file-size limit is an I/O error, not a kill
     progress = _ProgressLine(args.quiet)
-    options = CaptureOptions(
+    request = CaptureRequest(
         port=args.port,
         out=out,
         duration_s=duration,
@@ -103,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         reconnect_timeout_s=reconnect,
     )
     try:
-        result = Recorder(options, progress, should_stop=lambda: stop["flag"]).run()
+        result = capture(request, progress, cancel)
     finally:
         progress.done()
     outages = len(result.outages)

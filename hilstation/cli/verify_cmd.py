@@ -14,19 +14,16 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from hilstation.device import DeviceSession
-from hilstation.device.collect import StreamCollector
-from hilstation.device.params import read_values, sample_stream
+from hilstation.bench.verify import VerifyRequest, verify
 from hilstation.durations import parse_duration_s
-from hilstation.errors import UsageError
-from hilstation.filters import FilterParams
-from hilstation.filters.board import params_from_board
-from hilstation.protocol.messages import Sample
-from hilstation.verify.replay import DEFAULT_TOLERANCE_DEG, BoardStream, Comparison, compare, warmup
+from hilstation.verify.replay import DEFAULT_TOLERANCE_DEG
+
+if TYPE_CHECKING:
+    from hilstation.filters import FilterParams
+    from hilstation.protocol.messages import Sample
+    from hilstation.verify.replay import Comparison
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,88 +39,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(run=run)
 
 
-def _params(session: DeviceSession) -> tuple[FilterParams, int]:
-    values = read_values(session)
-    info = session.info
-    params = params_from_board(
-        values.bits,
-        ts_s=info.sample_period_us / 1e6,
-        gyro_lsb_per_dps=info.gyro_lsb_per_dps,
-        accel_lsb_per_g=info.accel_lsb_per_g,
-    )
-    return params, values.generation
-
-
-def _stream(rows: list[Sample]) -> BoardStream:
-    return BoardStream(
-        sample_seq=np.array([r.sample_seq for r in rows], dtype=np.int64),
-        sample_flags=np.array([r.sample_flags for r in rows], dtype=np.int64),
-        gyro_raw_lsb=np.array([r.gyro_raw_lsb for r in rows], dtype=np.int64).reshape(-1, 3),
-        accel_raw_lsb=np.array([r.accel_raw_lsb for r in rows], dtype=np.int64).reshape(-1, 3),
-        pitch_deg=np.array([r.pitch_deg for r in rows], dtype=np.float64),
-        roll_deg=np.array([r.roll_deg for r in rows], dtype=np.float64),
-    )
-
-
 def run(args: argparse.Namespace) -> int:
-    duration_s = parse_duration_s(args.duration)
-    if not args.tolerance > 0:
-        raise UsageError(f"--tolerance must be positive, got {args.tolerance}")
-    sink = StreamCollector()
-    with DeviceSession(args.port, on_stream=sink) as session:
-        params, generation = _params(session)
-        with sample_stream(session):
-            sink.wait_for_span(session, duration_s)
-        with sink.lock:
-            rows = list(sink.samples)
-    # only samples computed with the parameters read above count; a change during the run ends the check
-    changed = next((i for i, r in enumerate(rows) if r.param_generation != generation), None)
-    if changed == 0:
-        raise UsageError(f"the board's parameters changed (generation {generation}) before the first sample")
-    used = rows if changed is None else rows[:changed]
-    result = compare(_stream(used), params)
-    ok = result.passed(args.tolerance)
-    info = session.info
-    summary = _summary(args, params, generation, result, ok, len(rows) - len(used), info.device_uid.hex())
+    request = VerifyRequest(port=args.port, duration_s=parse_duration_s(args.duration), tolerance_deg=args.tolerance)
+    done = verify(request)
     if args.json:
-        print(json.dumps(summary, indent=1))
+        print(json.dumps(done.summary, indent=1))
     else:
-        _report(summary, params, result, used)
-    return 0 if ok else 1
-
-
-def _summary(  # noqa: PLR0917
-    args: argparse.Namespace,
-    params: FilterParams,
-    generation: int,
-    result: Comparison,
-    ok: bool,
-    after_change: int,
-    uid: str,
-) -> dict[str, Any]:
-    return {
-        "port": args.port,
-        "device_uid": uid,
-        "generation": generation,
-        "parameters": {
-            "cf_b": params.b,
-            "gyro_median_len": params.gyro_median_len,
-            "gyro_avg_len": params.gyro_avg_len,
-            "accel_median_len": params.accel_median_len,
-            "accel_avg_len": params.accel_avg_len,
-            "gyro_bias_dps": list(params.gyro_bias_dps),
-            "accel_offset_g": list(params.accel_offset_g),
-        },
-        "samples": result.samples,
-        "compared": result.compared,
-        "stretches": result.stretches,
-        "warmup_samples": warmup(params),
-        "samples_after_a_parameter_change": after_change,
-        "max_pitch_err_deg": result.max_pitch_err_deg,
-        "max_roll_err_deg": result.max_roll_err_deg,
-        "tolerance_deg": args.tolerance,
-        "passed": ok,
-    }
+        _report(done.summary, done.params, done.comparison, done.rows)
+    return 0 if done.passed else 1
 
 
 def _report(summary: dict[str, Any], params: FilterParams, result: Comparison, rows: list[Sample]) -> None:

@@ -1,0 +1,130 @@
+"""The calibrate workflow: a capture in, the estimates and an updated calibration record out.
+
+Stationary: gyro bias (with its Allan-model interval), noise, drift, Allan terms, accelerometer noise and
+single-position offsets, pitch/roll noise, temperature. Tumble: the multi-position accelerometer fit. The
+record (docs/calibration-record.md) keeps what this run does not estimate.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hilstation import __version__
+from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
+from hilstation.calib.accel import MultiPosition
+from hilstation.calib.calibrate import Inputs, Stationary, stationary, tumble
+from hilstation.calib.record import multi_record, parameters_from, stationary_record
+from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
+from hilstation.errors import UsageError
+from hilstation.log.reader import load_capture
+from hilstation.protocol import SCHEMA_HASH
+from hilstation.records import default_record_path, read_record, write_record
+
+
+@dataclass(frozen=True)
+class CalibrateRequest:
+    """capture: a .mcap. up: the axis that pointed up in a stationary run (+z -z +x -x +y -y). tumble: a
+    multi-position run. out: the record to update (None: calibration/<device uid>.json). write: False to build
+    the record without writing it (a UI that shows or prints it instead)."""
+
+    capture: Path
+    up: str = "+z"
+    tumble: bool = False
+    out: Path | None = None
+    write: bool = True
+
+
+@dataclass(frozen=True)
+class CalibrationRun:
+    """The estimates of one run. meta: device_uid, board, capture, samples, lost_samples, truncated."""
+
+    inputs: Inputs
+    meta: dict[str, Any]
+    stationary: Stationary | None
+    multi_position: MultiPosition | None
+    record: dict[str, Any]
+    record_path: Path | None  # where the record was written (None when write was False)
+
+
+def load_inputs(path: Path) -> tuple[Inputs, dict[str, Any]]:
+    """The calibration inputs of a capture (deg/s, g, degC, s) and what the record says of their source."""
+    c = load_capture(path)
+    if c.samples.size == 0:
+        raise UsageError(f"{path} holds no samples")
+    device = c.device
+    temp = c.temp_degc if c.meta("hilstation.source").get("temperature", True) else None
+    inputs = Inputs(
+        gyro_dps=c.gyro_dps,
+        accel_g=c.accel_g,
+        accel_raw=c.samples["accel_raw_lsb"].astype(np.float64),
+        temp_degc=temp,
+        ts_s=c.sample_period_s,
+        gyro_lsb_per_dps=float(device["gyro_lsb_per_dps"]),
+        accel_lsb_per_g=float(device["accel_lsb_per_g"]),
+    )
+    meta = {
+        "device_uid": device.get("device_uid", "unknown"),
+        "board": device.get("board_name", "?"),
+        "capture": str(path),
+        "samples": int(c.samples.size),
+        "lost_samples": c.lost_samples,
+        "truncated": c.truncated,
+    }
+    return inputs, meta
+
+
+def merge_record(
+    out: Path | None, meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | None
+) -> dict[str, Any]:
+    """The record at out (none: a new one) updated with this run's results."""
+    record = {} if out is None else read_record(out, missing_ok=True)
+    record.update(
+        {
+            "format": RECORD_FORMAT,
+            "version": RECORD_VERSION,
+            "device_uid": meta["device_uid"],
+            "board": meta["board"],
+            "updated_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "hilstation": __version__,
+            "parameter_schema_hash": f"0x{SCHEMA_HASH:08X}",
+        }
+    )
+    params = dict(record.get("parameters", {}))
+    if st is not None:
+        record["stationary"] = {"source": meta, **stationary_record(st)}
+        params.update({k: v for k, v in parameters_from(st, None).items() if k.startswith("gyro")})
+        if "multi_position" not in record:
+            params.update({k: v for k, v in parameters_from(st, None).items() if k.startswith("accel")})
+    if mp is not None:
+        record["multi_position"] = {"source": meta, **multi_record(mp)}
+        params.update({k: v for k, v in parameters_from(None, mp).items() if k.startswith("accel")})
+    record["parameters"] = params
+    return record
+
+
+def calibrate(
+    req: CalibrateRequest, progress: ProgressFn = ignore_progress, cancel: Cancel | None = None
+) -> CalibrationRun:
+    """Load, estimate, merge and (with write) write the record atomically. Cancelling before the write leaves
+    the record as it was. Raises UsageError for a capture that cannot be calibrated (the reason in the message)."""
+    cancel = cancel or Cancel()
+    progress(Step("load", f"loading {req.capture}", 0.0))
+    inputs, meta = load_inputs(req.capture)
+    cancel.check("nothing was written")
+    kind = "multi-position fit" if req.tumble else "stationary estimates (Allan deviation of six axes)"
+    progress(Step("estimate", f"{meta['samples']:,} samples: {kind}", 0.2, {"samples": meta["samples"]}))
+    st = None if req.tumble else stationary(inputs, up=req.up)
+    mp = tumble(inputs) if req.tumble else None
+    cancel.check("nothing was written")
+    out = (req.out or default_record_path(meta["device_uid"])) if req.write else None
+    record = merge_record(out, meta, st, mp)
+    if out is not None:
+        progress(Step("write", f"writing {out}", 0.95))
+        write_record(out, record)
+    progress(Step("done", "calibrated", 1.0))
+    return CalibrationRun(inputs, meta, st, mp, record, out)

@@ -1,0 +1,266 @@
+"""The tune workflow: a grid search of the filter chain on a stationary capture, and the record it updates.
+
+Objective: the lowest stationary pitch sigma (noise and drift over the run) among the combinations whose
+settling time and pre-filter delay are no worse than the paper's configuration (b 0.985, median 5 and
+average 5 on both sensors), or than the budgets given. Every b of the grid is one task; with jobs > 1 the
+tasks run in worker processes that inherit the pre-filtered variants (fork) instead of receiving them.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+import threading
+import time
+import tomllib
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
+from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
+from hilstation.errors import UsageError
+from hilstation.log.reader import load_capture
+from hilstation.protocol import SCHEMA_HASH
+from hilstation.records import default_record_path, read_record, write_record
+from hilstation.tune.grid import PAPER_B, PAPER_WINDOWS, Grid, parse_grid
+from hilstation.tune.search import (
+    BResult,
+    Candidate,
+    Choice,
+    TuneInputs,
+    Variants,
+    candidates,
+    choose,
+    evaluate_b,
+    find,
+    pareto,
+    prepare,
+)
+
+MIN_SAMPLES = 6000
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class TuneRequest:
+    """capture: a stationary .mcap. record: the calibration record to read bias/offsets from and update (None:
+    calibration/<uid>.json). max_settling_s / max_delay_s: budgets (None: the paper configuration's)."""
+
+    capture: Path
+    grid: Path | None = None
+    record: Path | None = None
+    max_settling_s: float | None = None
+    max_delay_s: float | None = None
+    jobs: int = 1
+
+
+@dataclass(frozen=True)
+class TuneRun:
+    """Every candidate, the paper's configuration, the choice within the budgets and the Pareto front.
+
+    summary: what the record's "tuning" section and `tune --json` hold (units in the keys)."""
+
+    candidates: list[Candidate]
+    paper: Candidate
+    choice: Choice
+    front: list[Candidate]
+    summary: dict[str, Any]
+    record_path: Path
+    jobs: int
+
+
+def default_grid_path() -> Path:
+    """calibration/tune-grid.toml of the source tree, or the copy an installed wheel carries."""
+    here = Path(__file__).resolve()
+    for candidate in (here.parents[1] / "tune" / "tune-grid.toml", here.parents[2] / "calibration" / "tune-grid.toml"):
+        if candidate.exists():
+            return candidate
+    raise UsageError("the default tuning grid calibration/tune-grid.toml is missing; give --grid FILE")
+
+
+def load_grid(path: Path | None) -> Grid:
+    """The grid of b values and window lengths (the default one for None)."""
+    path = path or default_grid_path()
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise UsageError(f"cannot read the grid {path}: {exc}") from exc
+    return parse_grid(data, str(path))
+
+
+_SHARED: dict[str, Any] = {}  # the pre-filtered variants, inherited by forked workers instead of pickled
+
+
+def _init_worker(variants: Variants | None) -> None:
+    """A terminal's Ctrl-C reaches the whole process group: the parent answers it, the workers ignore it
+    (else each would print a KeyboardInterrupt traceback of its own)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if variants is not None:
+        _SHARED["variants"] = variants
+
+
+def work(b: float) -> BResult:
+    """One task: every window combination at this b (in a worker, on the variants it inherited)."""
+    variants: Variants = _SHARED["variants"]
+    return evaluate_b(variants, b, variants.accel_keys)
+
+
+def _vec3(values: Any) -> Vec3:
+    a, b, c = (float(v) for v in values)
+    return (a, b, c)
+
+
+def _calibration(record_path: Path, c: Any) -> tuple[Vec3, Vec3, str]:
+    if record_path.exists():
+        params = read_record(record_path).get("parameters", {})
+        bias = _vec3(params.get(f"gyro_bias_{a}_dps", 0.0) for a in "xyz")
+        offset = _vec3(params.get(f"accel_offset_{a}_g", 0.0) for a in "xyz")
+        return bias, offset, f"bias and offsets from {record_path}"
+    bias = _vec3(c.gyro_dps.mean(axis=0))
+    offset = _vec3(c.accel_g.mean(axis=0) - np.array([0.0, 0.0, 1.0]))
+    return bias, offset, f"no record at {record_path}: bias and offsets estimated from this capture (+z up)"
+
+
+def _pool(jobs: int, variants: Variants) -> ProcessPoolExecutor:
+    # fork shares the variants for free, but forking a process with other threads running (a UI, a device
+    # session's reader) can copy a lock held by one of them: then the workers start fresh and get a copy
+    if threading.active_count() == 1:
+        return ProcessPoolExecutor(
+            jobs, mp_context=multiprocessing.get_context("fork"), initializer=_init_worker, initargs=(None,)
+        )
+    return ProcessPoolExecutor(
+        jobs, mp_context=multiprocessing.get_context("forkserver"), initializer=_init_worker, initargs=(variants,)
+    )
+
+
+def _run_grid(grid: Grid, variants: Variants, jobs: int, progress: ProgressFn, cancel: Cancel) -> list[BResult]:
+    total = len(grid.b)
+    if jobs <= 1:
+        results = []
+        for i, b in enumerate(grid.b):
+            cancel.check("nothing was written")
+            results.append(work(b))
+            progress(Step("search", f"b {b:g}", 0.1 + 0.85 * (i + 1) / total, {"done": i + 1, "of": total}))
+        return results
+    pool = _pool(jobs, variants)
+    try:
+        # The workers are forked by the first submit. A Ctrl-C during a fork would be dropped by the fork's own
+        # hooks in this process, or reach a child before it ignores it: hold it until they exist.
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            futures: list[Future[BResult]] = [pool.submit(work, b) for b in grid.b]
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        pending = set(futures)
+        while pending:
+            cancel.check("nothing was written")
+            _done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+            finished = total - len(pending)
+            progress(Step("search", "", 0.1 + 0.85 * finished / total, {"done": finished, "of": total}))
+        return [f.result() for f in futures]
+    finally:  # cancelled or Ctrl-C: nothing more is started; what runs finishes in a moment, silently
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def candidate_record(c: Candidate) -> dict[str, Any]:
+    """A candidate as the record and `tune --json` hold it."""
+    return {
+        **c.params(),
+        "sigma_pitch_deg": c.sigma_pitch_deg,
+        "sigma_roll_deg": c.sigma_roll_deg,
+        "track_rms_deg": c.track_rms_deg,
+        "settling_s": c.settling_s,
+        "gyro_delay_s": c.gyro_delay_s,
+        "accel_delay_s": c.accel_delay_s,
+    }
+
+
+def write_tuning(path: Path, uid: str, summary: dict[str, Any], chosen: Candidate) -> None:
+    """The record at path with its tuning section and the chosen candidate's parameters (atomically)."""
+    record = read_record(path, missing_ok=True)
+    record.setdefault("format", RECORD_FORMAT)
+    record.setdefault("version", RECORD_VERSION)
+    record.setdefault("device_uid", uid)
+    record["parameter_schema_hash"] = f"0x{SCHEMA_HASH:08X}"  # the schema the parameters were checked against
+    record["tuning"] = {k: v for k, v in summary.items() if k != "pareto"} | {"pareto_size": len(summary["pareto"])}
+    params = dict(record.get("parameters", {}))
+    params.update(chosen.params())
+    record["parameters"] = params
+    write_record(path, record)
+
+
+def adopt(run: TuneRun, chosen: Candidate) -> TuneRun:
+    """Make another candidate (one of the front, picked by the user) the record's parameters; the tuning
+    section then says it was chosen by hand and keeps the search's own winner beside it."""
+    summary = dict(run.summary)
+    summary["winner"] = candidate_record(chosen)
+    summary["chosen_by"] = "the user, from the Pareto front" if chosen != run.choice.winner else "the objective"
+    summary["objective_winner"] = candidate_record(run.choice.winner)
+    summary["margin_sigma_pitch_percent"] = 100 * (1 - chosen.sigma_pitch_deg / run.paper.sigma_pitch_deg)
+    uid = str(read_record(run.record_path, missing_ok=True).get("device_uid", "unknown"))
+    write_tuning(run.record_path, uid, summary, chosen)
+    return TuneRun(run.candidates, run.paper, run.choice, run.front, summary, run.record_path, run.jobs)
+
+
+def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cancel | None = None) -> TuneRun:
+    """Search the grid and write the winner into the record. Cancelling leaves the record as it was.
+    Raises UsageError (too short a capture, an unreadable grid, budgets nothing meets) or CancelledError."""
+    cancel = cancel or Cancel()
+    started = time.perf_counter()
+    progress(Step("load", f"loading {req.capture}", 0.0))
+    c = load_capture(req.capture)
+    if c.samples.size < MIN_SAMPLES:
+        raise UsageError(f"{req.capture} holds {c.samples.size} samples; tuning wants at least a minute")
+    uid = c.device.get("device_uid", "unknown")
+    record_path: Path = req.record or default_record_path(uid)
+    bias, offset, source = _calibration(record_path, c)
+    grid = load_grid(req.grid)
+    inputs = TuneInputs(
+        c.samples["gyro_raw_lsb"].astype(np.int64),
+        c.samples["accel_raw_lsb"].astype(np.int64),
+        c.sample_period_s,
+        float(c.device["gyro_lsb_per_dps"]),
+        float(c.device["accel_lsb_per_g"]),
+        bias,
+        offset,
+    )
+    progress(Step("prepare", "pre-filtering every window of the grid", 0.05))
+    variants = prepare(inputs, grid)
+    _SHARED["variants"] = variants
+    jobs = max(1, min(req.jobs, len(grid.b)))
+    results = _run_grid(grid, variants, jobs, progress, cancel)
+    cands = candidates(results, variants)
+    paper = find(cands, PAPER_B, *PAPER_WINDOWS)
+    try:
+        choice = choose(
+            cands,
+            paper,
+            max_settling_s=req.max_settling_s,
+            max_delay_s=None if req.max_delay_s is None else req.max_delay_s / 1000,
+        )
+    except ValueError:
+        raise UsageError("no combination of the grid meets the settling and delay budgets; relax them") from None
+    front = pareto(cands)
+    summary: dict[str, Any] = {
+        "capture": str(req.capture),
+        "source_of_calibration": source,
+        "combinations": len(cands),
+        "seconds": time.perf_counter() - started,
+        "jobs": jobs,
+        "objective": "lowest stationary pitch sigma within the budgets",
+        "budgets": {"max_settling_s": choice.max_settling_s, "max_delay_s": choice.max_delay_s},
+        "winner": candidate_record(choice.winner),
+        "paper": candidate_record(paper),
+        "why": choice.why,
+        "margin_sigma_pitch_percent": 100 * (1 - choice.winner.sigma_pitch_deg / paper.sigma_pitch_deg),
+        "pareto": [candidate_record(p) for p in front],
+    }
+    cancel.check("nothing was written")
+    progress(Step("write", f"writing {record_path}", 0.97))
+    write_tuning(record_path, uid, summary, choice.winner)
+    progress(Step("done", "tuned", 1.0))
+    return TuneRun(cands, paper, choice, front, summary, record_path, jobs)

@@ -16,6 +16,7 @@ from hilstation.device.session import StreamSink
 from hilstation.errors import UsageError
 
 DAY_S = 24 * 3600.0
+__all__ = ["CaptureRequest", "CaptureResult", "capture", "check_request", "progress_step"]
 
 
 @dataclass(frozen=True)

@@ -23,8 +23,9 @@ from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress,
 from hilstation.device import DeviceError, DeviceSession, LinkLostError, PushError
 from hilstation.device.params import BoardValues, GenerationWatch, confirm_generation, read_values
 from hilstation.device.push import CommitUnknownError, abort, apply_changes, new_txn_id, save
+from hilstation.device.session import StreamSink
 from hilstation.errors import UsageError
-from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, from_bits
+from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, Received, from_bits
 from hilstation.protocol.messages import REBOOT_MAGIC, Ack, DeviceInfo, Reboot, ResultCode, Status, StatusRequest
 from hilstation.push.plan import (
     Change,
@@ -177,8 +178,9 @@ def _seq_restarted(ack_seq: int, now_seq: int | None) -> bool:
 class _Push:
     """One push: the session, the values before it, and what to do when it fails."""
 
-    def __init__(self, req: PushRequest, progress: ProgressFn, cancel: Cancel) -> None:
+    def __init__(self, req: PushRequest, progress: ProgressFn, cancel: Cancel, tap: StreamSink | None) -> None:
         self.req = req
+        self.tap = tap
         self.progress = progress
         self.cancel = cancel
         self.watch = GenerationWatch()
@@ -193,8 +195,13 @@ class _Push:
         say(self.progress, stage, line)
 
     def open(self) -> DeviceSession:
-        self.session = DeviceSession(self.req.port, on_stream=self.watch)
+        self.session = DeviceSession(self.req.port, on_stream=self._on_stream)
         return self.session
+
+    def _on_stream(self, item: Received) -> None:
+        self.watch(item)
+        if self.tap is not None:
+            self.tap(item)
 
     def close(self) -> None:
         if self.session is not None:
@@ -262,16 +269,22 @@ def _pre_target(req: PushRequest) -> tuple[dict[int, int] | None, str | None, st
     return None, None, None
 
 
-def push(req: PushRequest, progress: ProgressFn = ignore_progress, cancel: Cancel | None = None) -> PushOutcome:
+def push(
+    req: PushRequest,
+    progress: ProgressFn = ignore_progress,
+    cancel: Cancel | None = None,
+    *,
+    tap: StreamSink | None = None,
+) -> PushOutcome:
     """Run a push (or a dry run, or a rollback) as the module docstring says.
 
     Raises UsageError (bad request, wrong board: nothing opened or written), PushError (the message says what
     the board runs now), DeviceError/PortError (the board or port failed before anything was written) or
-    CancelledError."""
+    CancelledError. tap: a watcher of the stream (a live view), called on the session's reader thread."""
     check_request(req)
     cancel = cancel or Cancel()
     target, target_uid, source = _pre_target(req)
-    job = _Push(req, progress, cancel)
+    job = _Push(req, progress, cancel, tap)
     with contextlib.ExitStack() as stack:
         progress(Step("connect", f"connecting to {req.port}", 0.0))
         session = job.open()

@@ -95,12 +95,10 @@ def load_grid(path: Path | None) -> Grid:
 _SHARED: dict[str, Any] = {}  # the pre-filtered variants, inherited by forked workers instead of pickled
 
 
-def _init_worker(variants: Variants | None) -> None:
+def _init_worker() -> None:
     """A terminal's Ctrl-C reaches the whole process group: the parent answers it, the workers ignore it
     (else each would print a KeyboardInterrupt traceback of its own)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if variants is not None:
-        _SHARED["variants"] = variants
 
 
 def work(b: float) -> BResult:
@@ -125,18 +123,6 @@ def _calibration(record_path: Path, c: Any) -> tuple[Vec3, Vec3, str]:
     return bias, offset, f"no record at {record_path}: bias and offsets estimated from this capture (+z up)"
 
 
-def _pool(jobs: int, variants: Variants) -> ProcessPoolExecutor:
-    # fork shares the variants for free, but forking a process with other threads running (a UI, a device
-    # session's reader) can copy a lock held by one of them: then the workers start fresh and get a copy
-    if threading.active_count() == 1:
-        return ProcessPoolExecutor(
-            jobs, mp_context=multiprocessing.get_context("fork"), initializer=_init_worker, initargs=(None,)
-        )
-    return ProcessPoolExecutor(
-        jobs, mp_context=multiprocessing.get_context("forkserver"), initializer=_init_worker, initargs=(variants,)
-    )
-
-
 def _run_grid(grid: Grid, variants: Variants, jobs: int, progress: ProgressFn, cancel: Cancel) -> list[BResult]:
     total = len(grid.b)
     if jobs <= 1:
@@ -146,7 +132,7 @@ def _run_grid(grid: Grid, variants: Variants, jobs: int, progress: ProgressFn, c
             results.append(work(b))
             progress(Step("search", f"b {b:g}", 0.1 + 0.85 * (i + 1) / total, {"done": i + 1, "of": total}))
         return results
-    pool = _pool(jobs, variants)
+    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=_init_worker)
     try:
         # The workers are forked by the first submit. A Ctrl-C during a fork would be dropped by the fork's own
         # hooks in this process, or reach a child before it ignores it: hold it until they exist.
@@ -232,6 +218,11 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
     variants = prepare(inputs, grid)
     _SHARED["variants"] = variants
     jobs = max(1, min(req.jobs, len(grid.b)))
+    if threading.active_count() > 1:
+        # Forking a process with other threads running (a UI, a device session's reader) can copy a lock one of
+        # them holds into the workers, and a fresh interpreter per worker fails where stdio is not a file: a
+        # threaded caller searches in its own process (about 8 s for an hour at 100 Hz).
+        jobs = 1
     results = _run_grid(grid, variants, jobs, progress, cancel)
     cands = candidates(results, variants)
     paper = find(cands, PAPER_B, *PAPER_WINDOWS)

@@ -17,11 +17,15 @@ from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
 from hilstation.device import DeviceSession
 from hilstation.device.collect import StreamCollector
 from hilstation.device.params import read_values, sample_stream
+from hilstation.device.session import StreamSink
 from hilstation.errors import UsageError
 from hilstation.filters import FilterParams
 from hilstation.filters.board import params_from_board
+from hilstation.protocol import Received
 from hilstation.protocol.messages import Sample
 from hilstation.verify.replay import DEFAULT_TOLERANCE_DEG, BoardStream, Comparison, compare, warmup
+
+__all__ = ["DEFAULT_TOLERANCE_DEG", "Verification", "VerifyRequest", "verify"]
 
 
 @dataclass(frozen=True)
@@ -68,15 +72,27 @@ def _stream(rows: list[Sample]) -> BoardStream:
     )
 
 
-def verify(req: VerifyRequest, progress: ProgressFn = ignore_progress, cancel: Cancel | None = None) -> Verification:
-    """Stream, compare, judge. Cancelling stops the stream it started and writes nothing.
-    Raises UsageError, DeviceError/PortError or CancelledError."""
+def verify(
+    req: VerifyRequest,
+    progress: ProgressFn = ignore_progress,
+    cancel: Cancel | None = None,
+    *,
+    tap: StreamSink | None = None,
+) -> Verification:
+    """Stream, compare, judge. Cancelling stops the stream it started and writes nothing. tap: a watcher of the
+    stream (a live view). Raises UsageError, DeviceError/PortError or CancelledError."""
     if not req.tolerance_deg > 0:
         raise UsageError(f"--tolerance must be positive, got {req.tolerance_deg}")
     cancel = cancel or Cancel()
     sink = StreamCollector()
     progress(Step("connect", f"connecting to {req.port}", 0.0))
-    with DeviceSession(req.port, on_stream=sink) as session:
+
+    def on_stream(item: Received) -> None:
+        sink(item)
+        if tap is not None:
+            tap(item)
+
+    with DeviceSession(req.port, on_stream=on_stream) as session:
         params, generation = _params(session)
         uid = session.info.device_uid.hex()
 

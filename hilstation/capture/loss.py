@@ -35,6 +35,12 @@ class SequenceTracker:
         self.restarts = 0
         self.duplicates = 0
         self._new_boot = False
+        self._resumed = False
+
+    def resumed(self) -> None:
+        """The stream was stopped on purpose and started again: the board went on counting samples it did not
+        send, so the jump to the next sample is a pause, not loss (a counter that went back is still a restart)."""
+        self._resumed = True
 
     def new_boot(self) -> None:
         """The board is known to have booted (it asked for a new HELLO): the next sample starts a new count,
@@ -53,10 +59,10 @@ class SequenceTracker:
         if last is None:
             self.received += 1
             self.last = seq
-            self._new_boot = False
+            self._new_boot = self._resumed = False
             return SeqEvent(0, False, False)
         if self.starts_new_boot(seq):
-            self._new_boot = False
+            self._new_boot = self._resumed = False
             self.received += 1
             self.restarts += 1
             self.last = seq
@@ -67,6 +73,9 @@ class SequenceTracker:
             return SeqEvent(0, False, True)
         self.received += 1
         self.last = seq
+        if self._resumed:
+            self._resumed = False
+            return SeqEvent(0, False, False)
         missing = step - 1
         if missing:
             self.lost += missing

@@ -16,9 +16,8 @@ import argparse
 import json
 from typing import TYPE_CHECKING, Any
 
-from hilstation.bench.verify import VerifyRequest, verify
+from hilstation.bench.verify import DEFAULT_TOLERANCE_DEG, VerifyRequest, verify
 from hilstation.durations import parse_duration_s
-from hilstation.verify.replay import DEFAULT_TOLERANCE_DEG
 
 if TYPE_CHECKING:
     from hilstation.filters import FilterParams

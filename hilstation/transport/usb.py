@@ -41,3 +41,35 @@ def find_again(port: str, identity: UsbIdentity | None) -> str:
     if identity.serial_number:
         candidates = [p for p in candidates if p.serial_number == identity.serial_number]
     return candidates[0].device if len(candidates) == 1 else port
+
+
+MBED_VID = 0x0D28  # ARM mbed / DAPLink interface firmware (the LPC1768's USB serial)
+
+
+@dataclass(frozen=True, slots=True)
+class SerialPortInfo:
+    """One serial port the OS lists: its path and what USB says about it (None where nothing)."""
+
+    device: str
+    description: str
+    vid: int | None
+    pid: int | None
+    serial_number: str | None
+    manufacturer: str | None
+
+    @property
+    def vid_pid(self) -> str:
+        return "" if self.vid is None else f"{self.vid:04x}:{self.pid or 0:04x}"
+
+    @property
+    def is_mbed(self) -> bool:
+        return self.vid == MBED_VID or "mbed" in f"{self.description} {self.manufacturer or ''}".lower()
+
+
+def serial_ports() -> list[SerialPortInfo]:
+    """The serial ports pyserial lists, USB ones first, then by path."""
+    found = [
+        SerialPortInfo(p.device, p.description or "", p.vid, p.pid, p.serial_number, p.manufacturer)
+        for p in list_ports.comports()
+    ]
+    return sorted(found, key=lambda p: (p.vid is None, p.device))

@@ -1,252 +1,336 @@
-"""`hilstation tui`: the board at a glance — who it is, its live stream, its parameters.
+"""`hilstation tui`: the whole bench job in the terminal.
 
-Keys: space starts/stops the sample stream, r starts/stops recording to an MCAP capture (the same recorder
-as `hilstation capture`: reconnects, loss accounting, a file that survives a crash), p reads the
-parameters again, q quits. The session is opened in a worker thread (a handshake can take seconds); the
-stream arrives on the session's reader thread and is shown twice a second, so the screen never waits on
-the port. While recording, the recorder holds the port; the live view resumes afterwards.
+Tabs (their number is the key that shows them): 1 Connect, 2 Live, 3 Capture, 4 Calibrate, 5 Tumble,
+6 Tune, 7 Push, 8 Parameters. Every action is a key shown in the footer and an entry of the command
+palette (ctrl+p). The workflows are hilstation.bench's, run in Textual thread workers; the screen never
+waits on the port. One BoardLink holds the port for the live view; a workflow that needs the port (capture,
+push, verify, parameter commits) gets it handed over and hands it back, and the live view watches its
+stream meanwhile.
 """
 
 from __future__ import annotations
 
+import contextlib
 import threading
-import time
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import ClassVar
+from typing import ClassVar, TypeVar
 
-from textual.app import App, ComposeResult
+from textual.app import App, ComposeResult, SystemCommand
 from textual.binding import Binding, BindingType
-from textual.containers import Horizontal, Vertical
-from textual.widgets import DataTable, Footer, Header, Sparkline, Static
+from textual.css.query import NoMatches
+from textual.screen import Screen
+from textual.widget import Widget
+from textual.widgets import Footer, Static, TabbedContent, TabPane
 
-from hilstation.capture.recorder import CaptureOptions, CaptureResult, Progress, Recorder
-from hilstation.device import DeviceError, DeviceSession
-from hilstation.device.params import read_values
-from hilstation.errors import HilstationError, UsageError
-from hilstation.protocol import PARAM_SPECS
-from hilstation.protocol.messages import StreamMask, StreamStart, StreamStop
-from hilstation.protocol.paramspec import format_bits
-from hilstation.tui.live import LiveStream, LiveView
+from hilstation.bench.board import BoardLink, describe
+from hilstation.bench.live import LiveStream
+from hilstation.bench.ports import PortChoice, port_choices
+from hilstation.bench.progress import Cancel
+from hilstation.errors import HilstationError
+from hilstation.protocol.messages import DeviceInfo
+from hilstation.tui.panes.base import Pane
+from hilstation.tui.panes.calibrate import CalibratePane
+from hilstation.tui.panes.capture import CapturePane
+from hilstation.tui.panes.connect import ConnectPane
+from hilstation.tui.panes.live import LivePane
+from hilstation.tui.panes.params import ParamsPane
+from hilstation.tui.panes.push import PushPane
+from hilstation.tui.panes.tumble import TumblePane
+from hilstation.tui.panes.tune import TunePane
 
-RECORD_LIMIT_S = 24 * 3600.0  # a recording runs until r is pressed again, or a day of device time
-
-STATS = (
-    ("rate", "Hz"),
-    ("samples", ""),
-    ("lost", "samples"),
-    ("link errors", "frames"),
-    ("device pitch", "deg"),
-    ("device roll", "deg"),
-    ("gyro mean x / y / z", "deg/s"),
-    ("accel mean x / y / z", "g"),
-    ("parameter generation", ""),
-    ("board dropped", "samples"),
+T = TypeVar("T")
+P = TypeVar("P", bound=Widget)
+PANES: tuple[type[Pane], ...] = (
+    ConnectPane,
+    LivePane,
+    CapturePane,
+    CalibratePane,
+    TumblePane,
+    TunePane,
+    PushPane,
+    ParamsPane,
 )
+TICK_S = 1 / 15  # the live view redraws 15 times a second (at least 10 on a busy machine)
 
 
 class BenchApp(App[int]):
-    """The bench view of one board."""
+    """The bench: one board, its live stream, and the workflows of the job."""
 
     TITLE = "hilstation"
     CSS = """
-    #device { height: auto; padding: 0 1; }
-    #stats { width: 1fr; }
-    #params { width: 1fr; }
-    #pitch { height: 6; margin: 0 1; }
-    #message { height: auto; padding: 0 1; color: $warning; }
+    Screen { layout: vertical; }
+    #device { height: auto; max-height: 2; padding: 0 1; background: $boost; }
+    #message { height: auto; max-height: 3; padding: 0 1; color: $warning; }
+    #message.error { color: $error; text-style: bold; }
+    TabbedContent { height: 1fr; }
+    TabPane { padding: 0; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("space", "toggle_stream", "start/stop stream"),
-        Binding("r", "toggle_record", "record"),
-        Binding("p", "read_params", "read parameters"),
+        *(Binding(str(i + 1), f"show_tab('{p.PANE_ID}')", p.TITLE, show=False) for i, p in enumerate(PANES)),
+        Binding("space", "toggle_stream", "stream on/off"),
+        Binding("escape", "leave_field", "leave field", show=False),
         Binding("q", "quit", "quit"),
     ]
 
-    def __init__(self, port: str, *, captures: Path = Path("captures")) -> None:
+    def __init__(
+        self,
+        port: str | None = None,
+        *,
+        captures: Path = Path("captures"),
+        root: Path = Path("calibration"),
+        ports: Callable[[], list[PortChoice]] = port_choices,
+        live_tick_s: float = TICK_S,
+    ) -> None:
         super().__init__()
         self.port = port
         self.captures = captures
-        self.session: DeviceSession | None = None
-        self.live: LiveStream | None = None
-        self.streaming = False
-        self.recording: Path | None = None
-        self.last_capture: CaptureResult | None = None
-        self._stop_recording = threading.Event()
-        self.sub_title = port
+        self.root = root
+        self.list_ports = ports
+        self.live_tick_s = live_tick_s
+        self.link: BoardLink | None = None
+        self.job: str | None = None  # the workflow that holds the port or the CPU now
+        self.job_cancel = Cancel()
+        self.last_capture: Path | None = None
+        self.last_record: Path | None = None
+        self._device_lock = threading.Lock()  # one device request sequence at a time from the workers
+
+    # -- layout ---------------------------------------------------------------------------------------
 
     def compose(self) -> ComposeResult:
-        yield Header()
-        yield Static(f"connecting to {self.port} ...", id="device")
-        with Horizontal():
-            with Vertical(id="stats"):
-                yield DataTable(id="stats-table", show_cursor=False)
-            with Vertical(id="params"):
-                yield DataTable(id="params-table", show_cursor=False)
-        yield Static("device pitch, last 5 s", id="pitch-label")
-        yield Sparkline([], id="pitch")
+        yield Static("not connected: pick a port (1 Connect)", id="device")
+        with TabbedContent(initial=PANES[1].PANE_ID if self.port else PANES[0].PANE_ID):
+            for i, pane in enumerate(PANES):
+                with TabPane(f"{i + 1} {pane.TITLE}", id=pane.PANE_ID):
+                    yield pane(id=f"{pane.PANE_ID}-pane")
         yield Static("", id="message")
         yield Footer()
 
     def on_mount(self) -> None:
-        stats = self.query_one("#stats-table", DataTable)
-        stats.add_column("live", key="name")
-        stats.add_column("value", key="value", width=32)
-        stats.add_column("unit", key="unit")
-        for name, unit in STATS:
-            stats.add_row(name, "-", unit, key=name)
-        params = self.query_one("#params-table", DataTable)
-        params.add_columns("parameter", "value", "unit")
-        self.set_interval(0.5, self.refresh_live)
-        self.run_worker(self._connect, thread=True, exclusive=True, group="device")
+        self.set_interval(self.live_tick_s, self._tick)
+        if self.port:
+            self.connect(self.port)
 
-    # -- device (worker threads) --------------------------------------------------------------------
+    def pane(self, kind: type[P]) -> P:
+        return self.query_one(kind)
 
-    def _connect(self, *, keep_message: bool = False) -> None:
-        live = LiveStream()
-        try:
-            session = DeviceSession(self.port, on_stream=live)
-        except HilstationError as exc:
-            self.call_from_thread(self._say, f"cannot connect: {exc}")
+    @property
+    def active_pane(self) -> Pane | None:
+        active = self.query_one(TabbedContent).active
+        return next((p for p in self.query(Pane) if active == p.PANE_ID), None)
+
+    def _tick(self) -> None:
+        pane = self.active_pane
+        if pane is not None and pane.is_mounted:
+            with contextlib.suppress(NoMatches):  # the app is closing: its widgets are going away
+                pane.tick()
+
+    def action_show_tab(self, pane_id: str) -> None:
+        self.query_one(TabbedContent).active = pane_id
+        pane = self.active_pane
+        if pane is not None:
+            pane.focus_first()
+            self.call_after_refresh(pane.focus_first)  # a pane that was hidden takes focus once it is shown
+
+    def action_leave_field(self) -> None:
+        """Out of a text field, back to the tab's keys."""
+        pane = self.active_pane
+        if pane is not None:
+            pane.focus_first()
+
+    def on_tabbed_content_tab_activated(self, event: TabbedContent.TabActivated) -> None:
+        self.refresh_bindings()
+        pane = self.active_pane
+        if pane is not None:
+            pane.shown()
+
+    # -- messages -------------------------------------------------------------------------------------
+
+    def say(self, text: str, *, error: bool = False) -> None:
+        """The message line (an error in its own colour); safe from any thread."""
+        if threading.get_ident() != self._thread_id:
+            self.call_from_thread(self.say, text, error=error)
             return
-        info = session.info
-        live.set_scales(info.gyro_lsb_per_dps, info.accel_lsb_per_g)
-        self.session, self.live = session, live
-        text = (
-            f"{info.board_name}  uid {info.device_uid.hex()}  firmware {info.fw_major}.{info.fw_minor}."
-            f"{info.fw_patch}  protocol {info.proto_major}.{info.proto_minor}  "
-            f"{1e6 / info.sample_period_us:.0f} Hz  schema 0x{info.schema_hash:08X}"
-        )
-        self.call_from_thread(self.query_one("#device", Static).update, text)
-        self._read_params()
-        self._set_stream(True, quiet=keep_message)
+        message = self.query_one("#message", Static)
+        message.update(text)
+        message.set_class(error, "error")
 
-    def _read_params(self) -> None:
-        session = self.session
-        if session is None:
+    def ui(self, fn: Callable[..., object], *args: object) -> None:
+        """Run fn(*args) on the event loop, from a worker thread (or directly when already there)."""
+        if threading.get_ident() == self._thread_id:
+            fn(*args)
+        else:
+            self.call_from_thread(fn, *args)
+
+    # -- the board ------------------------------------------------------------------------------------
+
+    def connect(self, url: str) -> None:
+        if self.job is not None:
+            self.say(f"{self.job} is running: stop it before connecting elsewhere", error=True)
             return
-        try:
-            values = read_values(session)
-        except DeviceError as exc:
-            self.call_from_thread(self._say, f"reading parameters failed: {exc}")
+        self.say(f"connecting to {url} ...")
+        self.run_worker(lambda: self._connect(url), thread=True, group="device", exclusive=True)
+
+    def _connect(self, url: str) -> None:
+        with self._device_lock:
+            if self.link is not None:
+                self.link.close()
+            link = BoardLink(url)
+            try:
+                info = link.open()
+                link.set_stream(True)
+            except HilstationError as exc:
+                link.close()
+                self.link = None
+                self.ui(self._set_device, f"not connected ({url})")
+                self.say(f"cannot connect: {exc}", error=True)
+                return
+            self.ui(self._connected, link, url, info)
+
+    def _connected(self, link: BoardLink, url: str, info: DeviceInfo) -> None:
+        self.link, self.port = link, url
+        self._set_device(describe(info, url))
+        self.say(f"connected: {info.board_name}, streaming (space stops)")
+        self.action_show_tab(LivePane.PANE_ID)
+        self.pane_params_reload()
+
+    def pane_params_reload(self) -> None:
+        self.pane(ParamsPane).reload(quiet=True)
+
+    def _set_device(self, text: str) -> None:
+        self.query_one("#device", Static).update(text)
+        self.sub_title = text
+
+    def need_link(self) -> BoardLink | None:
+        """The board link, or None with the reason on the message line."""
+        if self.link is None or not self.link.alive:
+            self.say("not connected: pick a port on 1 Connect", error=True)
+            return None
+        if self.job is not None:
+            self.say(f"{self.job} holds the port: wait for it or stop it", error=True)
+            return None
+        return self.link
+
+    def device_call(self, what: str, fn: Callable[[BoardLink], T], done: Callable[[T], None] | None = None) -> None:
+        """fn(link) in a worker; done(result) on the event loop; errors on the message line."""
+        link = self.need_link()
+        if link is None:
             return
-        rows = [
-            (s.name, format_bits(s.type, values.bits[s.id]) + ("  *" if s.id in values.unsaved else ""), s.unit)
-            for s in PARAM_SPECS
-        ]
-        self.call_from_thread(self._show_params, rows, len(values.unsaved))
 
-    def _set_stream(self, on: bool, *, quiet: bool = False) -> None:
-        session = self.session
-        if session is None:
-            return
-        try:
-            mask = int(StreamMask.SAMPLE | StreamMask.STATUS)
-            session.request(StreamStart(streams=mask) if on else StreamStop(streams=mask))
-        except DeviceError as exc:
-            self.call_from_thread(self._say, f"stream {'start' if on else 'stop'} failed: {exc}")
-            return
-        self.streaming = on
-        if not quiet:
-            self.call_from_thread(self._say, "" if on else "stream stopped (space starts it)")
+        def work() -> None:
+            try:
+                with self._device_lock:
+                    result = fn(link)
+            except HilstationError as exc:
+                self.say(f"{what} failed: {exc}", error=True)
+                return
+            if done is not None:
+                self.ui(done, result)
 
-    # -- screen (event loop) ------------------------------------------------------------------------
-
-    def _say(self, text: str) -> None:
-        self.query_one("#message", Static).update(text)
-
-    def _show_params(self, rows: list[tuple[str, str, str]], unsaved: int) -> None:
-        table = self.query_one("#params-table", DataTable)
-        table.clear()
-        for row in rows:
-            table.add_row(*row, key=row[0])
-        if unsaved:
-            self._say(f"{unsaved} parameter(s) differ from the board's flash (*)")
-
-    def refresh_live(self) -> None:
-        if self.live is None or self.session is None or self.recording is not None:
-            return
-        v = self.live.view()
-        table = self.query_one("#stats-table", DataTable)
-        for name, text in _stat_texts(v, self.session.stats.errors).items():
-            table.update_cell(name, "value", text)
-        if v.pitch_history_deg:
-            self.query_one("#pitch", Sparkline).data = list(v.pitch_history_deg)
-            low, high = min(v.pitch_history_deg), max(v.pitch_history_deg)
-            span_s = len(v.pitch_history_deg) / max(v.rate_hz, 1e-9)
-            label = f"device pitch, last {span_s:.0f} s: {low:+.3f} .. {high:+.3f} deg"
-            self.query_one("#pitch-label", Static).update(label)
-        if not self.session.alive:
-            self._say(f"the link to {self.port} is down")
+        self.run_worker(work, thread=True, group="device")
 
     def action_toggle_stream(self) -> None:
-        self.run_worker(lambda: self._set_stream(not self.streaming), thread=True, group="device")
+        def toggle(link: BoardLink) -> bool:
+            link.set_stream(not link.streaming)
+            return link.streaming
 
-    def action_toggle_record(self) -> None:
-        if self.recording is not None:
-            self._stop_recording.set()
-            self._say(f"stopping the recording into {self.recording} ...")
-            return
-        if self.session is None:
-            self._say("not connected")
-            return
-        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        self.recording = self.captures / f"{self.session.info.device_uid.hex()[:8]}-{stamp}.mcap"
-        self._stop_recording.clear()
-        self._say(f"recording into {self.recording} (r stops)")
-        self.run_worker(self._record, thread=True, group="device")
+        self.device_call(
+            "the stream",
+            toggle,
+            lambda on: self.say("streaming (space stops)" if on else "stream stopped (space starts it)"),
+        )
 
-    def _record(self) -> None:
-        """Hand the port to the recorder (it opens its own session), then take it back for the live view."""
-        path = self.recording
-        assert path is not None
-        session, self.session = self.session, None
-        if session is not None:
-            session.close()
-        options = CaptureOptions(port=self.port, out=path, duration_s=RECORD_LIMIT_S)
-        recorder = Recorder(options, self._record_progress, should_stop=self._stop_recording.is_set)
-        try:
+    @property
+    def live(self) -> LiveStream | None:
+        return None if self.link is None else self.link.live
+
+    # -- jobs -----------------------------------------------------------------------------------------
+
+    def start_job(
+        self,
+        name: str,
+        work: Callable[[Cancel], T],
+        done: Callable[[T], None],
+        *,
+        needs_port: bool,
+        failed: Callable[[HilstationError], None] | None = None,
+    ) -> bool:
+        """Run a workflow in a worker: with needs_port, the board link hands the port over and takes it back
+        after (the stream as it was). done(result) or failed(error) run on the event loop."""
+        if self.job is not None:
+            self.say(f"{self.job} is running: wait for it or stop it first", error=True)
+            return False
+        link = self.link
+        if needs_port and (link is None or not link.alive):
+            self.say("not connected: pick a port on 1 Connect", error=True)
+            return False
+        self.job = name
+        self.job_cancel = Cancel()
+        cancel = self.job_cancel
+        self.refresh_bindings()
+
+        def run() -> None:
+            streaming = False
+            outcome: tuple[bool, object] | None = None
             try:
-                path.parent.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise UsageError(f"cannot create {path.parent}: {exc.strerror or exc}") from None
-            result = recorder.run()
-            self.last_capture = result
-            done = (
-                f"saved {path}: {result.samples:,} samples, {result.device_s:.0f} s of device time, "
-                f"{result.lost} lost, {result.link_errors} link errors"
-            )
+                if needs_port and link is not None:
+                    with self._device_lock:
+                        streaming = link.release()
+                try:
+                    outcome = (True, work(cancel))
+                except HilstationError as exc:
+                    self.say(f"{name} failed: {exc}" if str(exc) else f"{name} failed", error=True)
+                    outcome = (False, exc)
+            finally:
+                if needs_port and link is not None:
+                    self._take_back(link, streaming)
+                self.job = None  # before done() runs: it may start the next job
+                self.ui(self.refresh_bindings)
+            if outcome is None:
+                return
+            ok, value = outcome
+            if ok:
+                self.ui(done, value)
+            elif failed is not None:
+                self.ui(failed, value)
+
+        self.run_worker(run, thread=True, group="job")
+        return True
+
+    def _take_back(self, link: BoardLink, streaming: bool) -> None:
+        try:
+            with self._device_lock:
+                link.reopen(stream=streaming)
         except HilstationError as exc:
-            done = f"recording failed: {exc}"
-        self.recording = None
-        self.call_from_thread(self._say, done)
-        self._connect(keep_message=True)
+            self.say(f"the board did not answer after the job: {exc} (1 Connect to try again)", error=True)
 
-    def _record_progress(self, p: Progress) -> None:
-        text = f"recording {self.recording}: {p.samples:,} samples, {p.device_s:.0f} s, lost {p.lost} (r stops)"
-        self.call_from_thread(self._say, text)
+    def cancel_job(self) -> None:
+        if self.job is not None:
+            self.job_cancel.cancel()
+            self.say(f"stopping {self.job} ...")
 
-    def action_read_params(self) -> None:
-        self.run_worker(self._read_params, thread=True, group="device")
+    # -- bindings and the command palette -------------------------------------------------------------
+
+    def get_system_commands(self, screen: Screen[object]) -> Iterable[SystemCommand]:
+        yield from super().get_system_commands(screen)
+        for i, pane in enumerate(PANES):
+            yield SystemCommand(
+                f"Show {pane.TITLE} ({i + 1})", pane.HELP, lambda p=pane.PANE_ID: self.action_show_tab(p)
+            )
+        yield SystemCommand("Stream on/off (space)", "start or stop the board's live stream", self.action_toggle_stream)
+        for pane_widget in self.query(Pane):
+            for binding in pane_widget.pane_bindings():
+                yield SystemCommand(
+                    f"{pane_widget.TITLE}: {binding.description} ({binding.key})",
+                    binding.tooltip or binding.description,
+                    lambda p=pane_widget, a=binding.action: self._palette_run(p, a),
+                )
+
+    def _palette_run(self, pane: Pane, action: str) -> None:
+        self.action_show_tab(pane.PANE_ID)
+        self.call_later(pane.invoke, action)
 
     def on_unmount(self) -> None:
-        self._stop_recording.set()  # the recorder finishes its file; its worker ends with the app
-        if self.session is not None:
-            self.session.close()
-
-
-def _stat_texts(v: LiveView, link_errors: int) -> dict[str, str]:
-    def vec(values: tuple[float, float, float] | None, fmt: str) -> str:
-        return "-" if values is None else " / ".join(format(x, fmt) for x in values)
-
-    return {
-        "rate": f"{v.rate_hz:.2f}",
-        "samples": f"{v.samples:,}",
-        "lost": f"{v.lost:,}",
-        "link errors": f"{link_errors:,}",
-        "device pitch": "-" if v.pitch_deg is None else f"{v.pitch_deg:+.3f}",
-        "device roll": "-" if v.roll_deg is None else f"{v.roll_deg:+.3f}",
-        "gyro mean x / y / z": vec(v.gyro_mean_dps, "+.4f"),
-        "accel mean x / y / z": vec(v.accel_mean_g, "+.4f"),
-        "parameter generation": "-" if v.generation is None else str(v.generation),
-        "board dropped": "-" if v.status is None else f"{v.status.samples_dropped:,}",
-    }
+        self.job_cancel.cancel()  # a recording finishes its file; its worker ends with the app
+        if self.link is not None:
+            self.link.close()

@@ -1,92 +1,411 @@
-"""The TUI driven headless with Textual's pilot against the simulated board (real time, sim://)."""
+"""Each tab of the TUI driven with Textual's pilot against the simulated board (sim://, real or accelerated time)."""
 
 from __future__ import annotations
 
 import asyncio
-import time
+import json
+import os
+from dataclasses import replace
 from pathlib import Path
 
-from textual.widgets import DataTable, Static
+import numpy as np
+import pytest
+from textual.widgets import DataTable, Input
 
+from hilstation.bench.ports import PortChoice, port_choices, recent_ports, remember_port
+from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.log.reader import load_capture
+from hilstation.protocol import SCHEMA_HASH
+from hilstation.protocol.messages import DeviceInfo
 from hilstation.tui.app import BenchApp
+from hilstation.tui.panes.calibrate import CalibratePane
+from hilstation.tui.panes.capture import CapturePane
+from hilstation.tui.panes.params import ParamsPane
+from hilstation.tui.panes.push import PushPane
+from hilstation.tui.panes.tumble import TumblePane
+from hilstation.tui.panes.tune import TunePane
+from hilstation.tui.plot import Plot
+from tests.conftest import SUMMARY
+from tests.device.test_session import fake_board
+from tests.tui.helpers import connected, idle, message, rows, text, until
 
-PORT = "sim://?profile=paper&seed=2&speed=4&flash=none&name=tui-test"
-
-
-async def _until(pilot_app: BenchApp, check: object, timeout_s: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not check():  # type: ignore[operator]
-        if time.monotonic() > deadline:
-            raise AssertionError("timed out waiting for the TUI")
-        await asyncio.sleep(0.1)
-
-
-def _cell(app: BenchApp, table_id: str, row: str, column: str | int) -> str:
-    table = app.query_one(table_id, DataTable)
-    if isinstance(column, int):
-        return str(table.get_row(row)[column])
-    return str(table.get_cell(row, column))
+ROOT = Path(__file__).resolve().parents[2]
+RECORD = {"format": RECORD_FORMAT, "version": RECORD_VERSION}
+TEN_MIN = ROOT / "sample_logs" / "paper-10min.mcap"
 
 
-def test_connects_streams_shows_parameters_and_stops() -> None:
+def sim(name: str, speed: str = "4", extra: str = "") -> str:
+    return f"sim://{name}?profile=paper&seed=2&speed={speed}&flash=none{extra}"
+
+
+@pytest.fixture(autouse=True)
+def _in_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Records, snapshots and recent ports go into the test's folder."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+
+
+def test_connect_lists_ports_presets_and_recent_ones_and_connects(tmp_path: Path) -> None:
+    remember_port("/dev/ttyACM7")
+    serial = PortChoice("/dev/ttyACM0", "serial", "mbed Serial Port", "0d28:0204", "0240000034", "mbed Serial Port")
+
     async def scenario() -> None:
-        app = BenchApp(PORT)
-        async with app.run_test(size=(150, 40)) as pilot:
-            await _until(app, lambda: app.session is not None and app.query_one("#params-table", DataTable).row_count)
-            assert "mbed-LPC1768-sim" in str(app.query_one("#device", Static).render())
-            assert _cell(app, "#params-table", "cf_b", 1) == "0.985"
-            assert app.query_one("#params-table", DataTable).row_count == 14
-            await _until(app, lambda: app.live is not None and app.live.view().samples > 300)
-            await pilot.pause(0.6)
-            assert float(_cell(app, "#stats-table", "rate", "value")) == 100.0  # device time, not wall time
-            assert _cell(app, "#stats-table", "lost", "value") == "0"
-            gyro = [float(x) for x in _cell(app, "#stats-table", "gyro mean x / y / z", "value").split(" / ")]
-            assert all(abs(x) < 0.5 for x in gyro)  # deg/s of a still board, not raw counts
-            accel_z = float(_cell(app, "#stats-table", "accel mean x / y / z", "value").split(" / ")[2])
-            assert 0.9 < accel_z < 1.1  # g, +z up
-            await pilot.press("space")
-            await _until(app, lambda: not app.streaming)
-            assert app.live is not None
-            stopped_at = app.live.view().samples
-            await pilot.pause(0.5)
-            assert app.live.view().samples - stopped_at < 30  # at most what was in flight
-            assert "stream stopped" in str(app.query_one("#message", Static).render())
+        app = BenchApp(None, ports=lambda: [serial, *port_choices()])
+        async with app.run_test(size=(120, 40)) as pilot:
+            listed = rows(app, "#ports")
+            assert listed[0][:4] == ["/dev/ttyACM0", "serial", "0d28:0204", "0240000034"]
+            assert "mbed" in listed[0][4]
+            assert any(r[1] == "sim" for r in listed) and ["/dev/ttyACM7", "recent"] in [r[:2] for r in listed]
+            assert not app.link
+            url = app.query_one("#url", Input)
+            url.value = sim("tui-connect")
+            url.focus()
+            await pilot.press("enter")
+            await until(lambda: connected(app), what="the handshake")
+            assert "mbed-LPC1768-sim" in text(app, "#device") and "connected" in message(app)
+            assert app.query_one("TabbedContent").active == "live"  # type: ignore[attr-defined]
             await pilot.press("q")
-        assert app.session is not None and not app.session.alive  # closed on exit
+        assert recent_ports()[0] == sim("tui-connect")
 
     asyncio.run(scenario())
+
+
+@pytest.mark.parametrize(
+    ("change", "refusal"),
+    [
+        ({"proto_major": 2, "proto_minor": 3}, "speaks protocol 2.3, this hilstation speaks 1.0"),
+        ({"schema_hash": 0x12345678}, "parameter schema 0x12345678, this hilstation has 0x"),
+    ],
+)
+def test_a_board_of_another_protocol_or_schema_is_refused_on_screen(change: dict[str, int], refusal: str) -> None:
+    info = DeviceInfo(proto_major=1, proto_minor=0, schema_hash=SCHEMA_HASH, sample_period_us=10000, board_name="fake")
+    path, stop, fds = fake_board(replace(info, **change))
+
+    async def scenario() -> None:
+        app = BenchApp(path)
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: "cannot connect" in message(app), what="the refusal")
+            assert refusal in message(app).replace("\n", " ")
+            assert app.link is None and "not connected" in text(app, "#device")
+            await pilot.press("q")
+
+    try:
+        asyncio.run(scenario())
+    finally:
+        stop.set()
+        for fd in fds:
+            os.close(fd)
 
 
 def test_a_port_that_does_not_exist_is_reported_on_screen() -> None:
     async def scenario() -> None:
         app = BenchApp("/dev/hilstation-no-such-port")
-        async with app.run_test(size=(150, 40)) as pilot:
-            message = app.query_one("#message", Static)
-            await _until(app, lambda: "cannot connect" in str(message.render()))
-            assert "/dev/hilstation-no-such-port" in str(message.render())
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: "cannot connect" in message(app))
+            assert "/dev/hilstation-no-such-port" in message(app)
             await pilot.press("q")
 
     asyncio.run(scenario())
 
 
-def test_r_records_a_capture_and_the_live_view_comes_back(tmp_path: Path) -> None:
+def test_live_view_at_100_hz_loses_nothing_counts_a_stopped_stream_as_no_loss_and_redraws_10_times_a_second() -> None:
     async def scenario() -> None:
-        app = BenchApp(PORT.replace("tui-test", "tui-rec"), captures=tmp_path / "captures")
-        async with app.run_test(size=(150, 40)) as pilot:
-            await _until(app, lambda: app.session is not None and app.streaming)
-            await pilot.press("r")
-            message = app.query_one("#message", Static)
-            await _until(app, lambda: "recording" in str(message.render()) and "samples" in str(message.render()))
-            await pilot.pause(1.0)
-            await pilot.press("r")
-            await _until(app, lambda: app.last_capture is not None and app.session is not None and app.streaming)
-            assert "saved" in str(message.render())
+        app = BenchApp(sim("tui-live", speed="1"))
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app) and app.live is not None and app.live.samples >= 200)
+            live = app.live
+            assert live is not None
+            plot = app.query_one("#gyro-plot", Plot)
+            loop = asyncio.get_running_loop()
+            draws0, t0 = plot.draws, loop.time()
+            await until(lambda: loop.time() - t0 >= 2.0, what="two seconds of redraws")
+            rate = (plot.draws - draws0) / (loop.time() - t0)
+            view = live.view()
+            assert view.rate_hz == pytest.approx(100.0, abs=0.01)  # device time, not wall time
+            assert view.lost == 0 and view.gaps == 0
+            # every sample of the 10 s window is there: contiguous sequence numbers, 10 ms apart
+            assert np.allclose(np.diff(view.t_s), 0.01)
+            await pilot.press("space")
+            await until(lambda: app.link is not None and not app.link.streaming, what="the stream to stop")
+            stopped_at = live.samples
+            await until(lambda: "stream stopped" in message(app))
+            t1 = loop.time()
+            await until(lambda: loop.time() - t1 >= 1.5, what="a paused stream")
+            assert live.samples - stopped_at < 5  # at most what was in flight
+            await pilot.press("space")
+            await until(lambda: live.samples > stopped_at + 100, what="the stream to resume")
+            await pilot.pause(0.3)
+            again = live.view()
+            assert again.lost == 0 and again.gaps == 0  # the pause was no loss
+            assert rows(app, "#figures")[2][:2] == ["lost", "0"]
+            units = {r[0]: r[2] for r in rows(app, "#figures")}
+            assert units["lost"] == "samples" and units["link errors"] == "frames"  # nothing clipped
+            SUMMARY.append(f"TUI live view at 100 Hz: {rate:.1f} redraws/s, 0 lost over a stop and restart")
+            assert rate >= 10.0
             await pilot.press("q")
-        result = app.last_capture
-        assert result is not None and result.reason == "interrupted"  # stopped by r, as Ctrl-C stops a capture
+
+    asyncio.run(scenario())
+
+
+def test_capture_records_a_complete_file_while_the_live_view_keeps_running(tmp_path: Path) -> None:
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-capture", speed="10"), captures=tmp_path / "captures")
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app))
+            await pilot.press("3")
+            pane = app.query_one(CapturePane)
+            app.query_one("#cap-duration", Input).value = "20s"
+            app.query_one("#cap-label", Input).value = "bench A"
+            await pilot.press("r")
+            await until(lambda: app.job == "capture", what=f"the recording to start ({message(app)})")
+            live = app.live
+            assert live is not None
+            await until(lambda: live.samples > 300, what="the live view during the recording")
+            await until(lambda: pane.result is not None and app.job is None, 60, "the end of the recording")
+            assert app.link is not None and app.link.streaming  # the port came back to the live view
+            await pilot.press("q")
+        result = pane.result
+        assert result is not None and result.reason == "complete"
         c = load_capture(result.path)
+        assert c.samples.size == result.samples == 2000 and c.lost_samples == 0 and not c.truncated
+        assert c.meta("hilstation.capture")["label"] == "bench A"
         assert result.path.parent == tmp_path / "captures"
-        assert c.samples.size == result.samples >= 100 and c.lost_samples == 0 and not c.truncated
+
+    asyncio.run(scenario())
+
+
+def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-stop", speed="4"), captures=tmp_path / "captures")
+        async with app.run_test(size=(80, 24)) as pilot:
+            await until(lambda: connected(app))
+            await pilot.press("3")
+            await pilot.pause()
+            await pilot.press("r")
+            await until(lambda: app.live is not None and app.job == "capture" and app.live.samples > 150)
+            await pilot.press("r")
+            pane = app.query_one(CapturePane)
+            await until(lambda: pane.result is not None and connected(app), what="the stop")
+            await pilot.press("q")
+        result = pane.result
+        assert result is not None and result.reason == "interrupted"
+        c = load_capture(result.path)
+        assert c.samples.size == result.samples > 100 and c.lost_samples == 0 and not c.truncated
+
+    asyncio.run(scenario())
+
+
+def test_calibrate_shows_the_report_as_tables_with_units_and_the_allan_deviation(tmp_path: Path) -> None:
+    async def scenario() -> None:
+        app = BenchApp(None)
+        async with app.run_test(size=(120, 40)) as pilot:
+            await pilot.press("4")
+            app.query_one("#cal-file", Input).value = str(TEN_MIN)
+            await pilot.press("c")
+            pane = app.query_one(CalibratePane)
+            await until(lambda: pane.run_result is not None and idle(app), 60, "the calibration")
+            gyro = rows(app, "#cal-gyro")
+            assert [r[0] for r in gyro] == ["x", "y", "z"]
+            assert all(abs(float(r[1])) < 2 for r in gyro)  # deg/s
+            assert all(float(r[2]) > 0 for r in gyro)  # its 95 % interval
+            accel = rows(app, "#cal-accel")
+            assert [r[0] for r in accel] == ["x", "y", "z"]
+            notes = text(app, "#cal-notes")
+            assert "60,000 samples" in notes and "pitch sigma" in notes and "degC" in notes
+            await pilot.press("a")
+            allan = app.query_one("#cal-allan", Plot)
+            assert allan.log_x and allan.log_y and len(allan.series) == 3
+            await pilot.press("q")
+        record = json.loads((tmp_path / "calibration" / f"{pane.run_result.meta['device_uid']}.json").read_text())
+        assert record["parameters"]["gyro_bias_x_dps"] == pytest.approx(float(gyro[0][1]), abs=1e-5)
+
+    asyncio.run(scenario())
+
+
+def test_calibrate_says_why_a_capture_cannot_be_calibrated() -> None:
+    async def scenario() -> None:
+        app = BenchApp(None)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await pilot.press("4")
+            app.query_one("#cal-file", Input).value = "no-such.mcap"
+            await pilot.press("c")
+            await until(lambda: "calibrate failed" in message(app) and idle(app))
+            assert "no-such.mcap" in message(app)
+            await pilot.press("q")
+
+    asyncio.run(scenario())
+
+
+def test_tune_shows_paper_and_winner_draws_the_front_and_the_user_can_choose_another(tmp_path: Path) -> None:
+    record = tmp_path / "paper.json"
+
+    async def scenario() -> None:
+        app = BenchApp(None)
+        app.last_record = record
+        async with app.run_test(size=(120, 40)) as pilot:
+            await pilot.press("6")
+            app.query_one("#tune-file", Input).value = str(TEN_MIN)
+            app.query_one("#tune-jobs", Input).value = "2"
+            await pilot.press("t")
+            pane = app.query_one(TunePane)
+            await until(lambda: pane.run_result is not None and idle(app), 120, "the search")
+            summary = rows(app, "#tune-summary")
+            assert [r[0] for r in summary] == ["paper", "in record"]
+            assert summary[0][1:4] == ["0.985", "5/5", "5/5"]
+            front = rows(app, "#tune-front")
+            assert len(front) == len(pane.front) >= 3
+            assert app.query_one("#tune-plot", Plot).series[1].x.size == len(front)
+            table = app.query_one("#tune-front", DataTable)
+            other = next(i for i, c in enumerate(pane.front) if c != pane.run_result.choice.winner)
+            table.focus()
+            table.move_cursor(row=other)
+            await pilot.press("u")
+            chosen = pane.front[other]
+            await until(lambda: "the record now holds" in message(app))
+            params = json.loads(record.read_text())["parameters"]
+            assert params["cf_b"] == pytest.approx(chosen.b)
+            assert params["gyro_median_len"] == chosen.gyro_median_len
+            tuning = json.loads(record.read_text())["tuning"]
+            assert tuning["chosen_by"] == "the user, from the Pareto front"
+            assert tuning["objective_winner"]["cf_b"] == pytest.approx(pane.run_result.choice.winner.b)
+            await pilot.press("q")
+
+    asyncio.run(scenario())
+
+
+def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() -> None:
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-params"))
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app))
+            await pilot.press("8")
+            pane = app.query_one(ParamsPane)
+            await until(lambda: pane.params is not None)
+            table = app.query_one("#params-table", DataTable)
+            head = rows(app, "#params-table")[0]
+            assert len(head) == 8
+            names = [r[0] for r in rows(app, "#params-table")]
+            cf_b = rows(app, "#params-table")[names.index("cf_b")]
+            assert cf_b[1:7] == ["0.985", "1", "0", "0.9999", "0.985", "same"]  # value unit min max default flash
+            generation = pane.params.generation
+            table.focus()
+            table.move_cursor(row=names.index("cf_b"))
+            await pilot.press("e")
+            edit = app.query_one("#edit-value", Input)
+            edit.value = "1.5"
+            await pilot.press("enter")
+            assert "cf_b = 1.5 is outside [0, 0.9999]" in message(app)
+            assert not pane.staged  # refused before anything is sent
+            edit.value = "0.99"
+            await pilot.press("enter")
+            table.move_cursor(row=names.index("gyro_median_len"))
+            await pilot.press("e")
+            edit.value = "7"
+            await pilot.press("enter")
+            assert pane.staged == {"cf_b": "0.99", "gyro_median_len": "7"}
+            await pilot.press("c")
+            await pilot.press("y")
+            await until(lambda: "committed 2 change(s)" in message(app), what="the commit")
+            await until(lambda: pane.params is not None and pane.params.generation == generation + 1)
+            values = {r.name: r for r in pane.params.rows}
+            assert values["cf_b"].value == "0.99" and values["gyro_median_len"].value == "7"
+            assert not values["cf_b"].unsaved  # saved on commit
+            await pilot.press("q")
+
+    asyncio.run(scenario())
+
+
+def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_back(tmp_path: Path) -> None:
+    record = tmp_path / "record.json"
+    record.write_text(json.dumps({**RECORD, "parameters": {"cf_b": 0.99, "accel_avg_len": 9}}))
+
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-push"), root=tmp_path / "calibration")
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app))
+            await pilot.press("7")
+            app.query_one("#push-record", Input).value = str(record)
+            app.query_one("#push-reboot").value = True  # type: ignore[attr-defined]
+            await pilot.press("a")
+            assert "d shows the diff first" in message(app)
+            await pilot.press("d")
+            pane = app.query_one(PushPane)
+            await until(lambda: pane.plan is not None and idle(app), what="the diff")
+            assert rows(app, "#push-diff") == [
+                ["cf_b", "1", "0.985", "->", "0.99"],
+                ["accel_avg_len", "samples", "5", "->", "9"],
+            ]
+            await pilot.press("a")
+            await pilot.press("y")
+            await until(lambda: pane.outcome is not None and connected(app), 60, "the push")
+            outcome = pane.outcome
+            assert outcome.saved is not None and outcome.reboot_s is not None and outcome.snapshot is not None
+            log = "\n".join(str(line) for line in app.query_one("#push-log").lines)  # type: ignore[attr-defined]
+            for line in ("2 of 2 differ", "read back bit for bit", "saved to flash slot", "rebooted: the board"):
+                assert line in log
+            await pilot.press("v")
+            await until(lambda: pane.verification is not None and connected(app), 60, "verify")
+            assert pane.verification.passed and "PASS" in message(app)
+            await pilot.press("b")
+            await pilot.press("y")
+            await until(lambda: "pushed" in message(app) and connected(app) and pane.outcome is not outcome, 60)
+            assert pane.outcome is not None and pane.outcome.plan.rollback
+            values = {c.spec.name: c.new for c in pane.outcome.plan.changes}
+            assert values == {"cf_b": pytest.approx(0.985), "accel_avg_len": 5}
+            await pilot.press("q")
+
+    asyncio.run(scenario())
+
+
+def test_a_push_the_board_refuses_shows_the_cli_message(tmp_path: Path) -> None:
+    record = tmp_path / "bad.json"
+    record.write_text(json.dumps({**RECORD, "parameters": {"cf_b": 2.0}}))  # beyond the schema
+
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-refuse"), root=tmp_path / "calibration")
+        async with app.run_test(size=(80, 24)) as pilot:
+            await until(lambda: connected(app))
+            await pilot.press("7")
+            app.query_one("#push-record", Input).value = str(record)
+            await pilot.press("d")
+            await until(lambda: "diff failed" in message(app) and connected(app))
+            assert f"{record}: cf_b = 2.0 is outside [0, 0.9999] 1; nothing was sent" in message(app).replace("\n", " ")
+            await pilot.press("q")
+
+    asyncio.run(scenario())
+
+
+def test_guided_tumble_names_each_face_detects_it_records_one_capture_and_fits(tmp_path: Path) -> None:
+    async def scenario() -> None:
+        port = sim("tui-tumble", speed="8", extra="&motion=tumble:dwell=12,move=4")
+        app = BenchApp(port, captures=tmp_path / "captures")
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app))
+            await pilot.press("5")
+            pane = app.query_one(TumblePane)
+            await pilot.press("g")
+            await until(lambda: pane.state is not None, what="the guide")
+            assert "next: turn the board" in text(app, "#pose")
+            await until(lambda: pane.fit is not None or "refused" in text(app, "#tumble-result"), 120, "six faces")
+            assert pane.state is not None and sorted(pane.state.done) == sorted(("+x", "-x", "+y", "-y", "+z", "-z"))
+            assert pane.fit is not None, text(app, "#tumble-result")
+            mp = pane.fit.multi_position
+            assert mp is not None and mp.poses >= 6 and mp.residual_rms_mg < 5
+            assert "residual |a| - 1 g" in text(app, "#tumble-result")
+            await pilot.press("q")
+
+    asyncio.run(scenario())
+
+
+def test_every_action_is_in_the_command_palette() -> None:
+    async def scenario() -> None:
+        app = BenchApp(None)
+        async with app.run_test(size=(120, 40)) as pilot:
+            titles = [c.title for c in app.get_system_commands(app.screen)]
+            for pane in app.query("Pane"):
+                for binding in pane.pane_bindings():  # type: ignore[attr-defined]
+                    assert f"{pane.TITLE}: {binding.description} ({binding.key})" in titles  # type: ignore[attr-defined]
+            assert "Show Calibrate (4)" in titles and "Stream on/off (space)" in titles
+            await pilot.press("q")
 
     asyncio.run(scenario())

@@ -1,0 +1,127 @@
+"""3 Capture: record the board's stream to an MCAP capture while the live view keeps running."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import ClassVar
+
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Horizontal
+from textual.widgets import Input, Label, ProgressBar, Static
+
+from hilstation.bench.capture import CaptureRequest, CaptureResult, capture
+from hilstation.bench.progress import Cancel, Step
+from hilstation.durations import format_duration_s, parse_duration_s
+from hilstation.errors import HilstationError, UsageError
+from hilstation.tui.panes.base import Pane
+
+
+class CapturePane(Pane):
+    TITLE = "Capture"
+    PANE_ID = "capture"
+    HELP = "record a stretch of device time to an MCAP capture (the live view keeps running)"
+    DEFAULT_CSS = """
+    CapturePane Horizontal { height: 3; }
+    CapturePane Label { width: 12; padding: 1 0 0 1; }
+    CapturePane Input { width: 1fr; }
+    CapturePane #cap-progress { margin: 1 1 0 1; }
+    CapturePane #cap-figures { height: auto; padding: 0 1; }
+    """
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("r", "toggle_record", "record/stop"),
+    ]
+
+    def __init__(self, *, id: str | None = None) -> None:
+        super().__init__(id=id)
+        self.result: CaptureResult | None = None
+        self.recording: Path | None = None
+        self._started = 0.0
+
+    def compose(self) -> ComposeResult:
+        with Horizontal():
+            yield Label("duration")
+            yield Input("1h", id="cap-duration", placeholder="device time: 90s, 10m, 1h")
+            yield Label("label")
+            yield Input("", id="cap-label", placeholder="a short name for the run")
+        with Horizontal():
+            yield Label("notes")
+            yield Input("", id="cap-notes", placeholder="setup, temperature, ...")
+        with Horizontal():
+            yield Label("file")
+            yield Input("", id="cap-out", placeholder="captures/<uid>-<UTC>.mcap")
+        yield ProgressBar(total=1.0, id="cap-progress", show_eta=False)
+        yield Static(
+            "r starts a recording (the duration is device time); r again stops it with a complete file",
+            id="cap-figures",
+        )
+
+    def default_out(self) -> Path:
+        link = self.bench.link
+        uid = link.info.device_uid.hex()[:8] if link is not None and link.info is not None else "board"
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        return self.bench.captures / f"{uid}-{stamp}.mcap"
+
+    def action_toggle_record(self) -> None:
+        if self.recording is not None:
+            self.bench.cancel_job()
+            return
+        try:
+            duration_s = parse_duration_s(self.query_one("#cap-duration", Input).value)
+        except UsageError as exc:
+            self.bench.say(str(exc), error=True)
+            return
+        text = self.query_one("#cap-out", Input).value.strip()
+        out = Path(text) if text else self.default_out()
+        link = self.bench.link
+        request = CaptureRequest(
+            port=self.bench.port or "",
+            out=out,
+            duration_s=duration_s,
+            label=self.query_one("#cap-label", Input).value,
+            notes=self.query_one("#cap-notes", Input).value,
+            make_parent=not text,
+        )
+        if link is None:
+            self.bench.say("not connected: pick a port on 1 Connect", error=True)
+            return
+        live = link.live
+
+        def work(cancel: Cancel) -> CaptureResult:
+            return capture(request, self._progress, cancel, tap=live)
+
+        if self.bench.start_job("capture", work, self._done, needs_port=True, failed=self._failed):
+            self.recording = out
+            self._started = time.monotonic()
+            self.bench.say(f"recording into {out} (r stops)")
+
+    def _progress(self, step: Step) -> None:
+        self.bench.ui(self._show_progress, step)
+
+    def _show_progress(self, step: Step) -> None:
+        f = step.figures
+        self.query_one("#cap-progress", ProgressBar).update(progress=step.fraction or 0.0)
+        state = "" if f["connected"] else "   BOARD DISCONNECTED: reconnecting"
+        self.query_one("#cap-figures", Static).update(
+            f"{self.recording}\n"
+            f"device {format_duration_s(f['device_s'])} of {format_duration_s(f['duration_s'])}, remaining "
+            f"{format_duration_s(f['remaining_s'])}, wall {format_duration_s(time.monotonic() - self._started)}\n"
+            f"{f['samples']:,} samples at {f['rate_hz']:.2f} Hz   lost {f['lost']:,}   link errors "
+            f"{f['link_errors']:,}   outages/reconnects {f['outages']}{state}"
+        )
+
+    def _done(self, result: CaptureResult) -> None:
+        self.recording = None
+        self.result = result
+        self.bench.last_capture = result.path
+        outages = len(result.outages)
+        self.query_one("#cap-figures", Static).update(
+            f"{result.path}: {result.samples:,} samples, {format_duration_s(result.device_s)} of device time in "
+            f"{format_duration_s(result.wall_s)}; {result.lost} lost in {result.gaps} gaps, {result.link_errors} "
+            f"link errors, {outages} outage{'s' * (outages != 1)}; {result.reason}"
+        )
+        self.bench.say(f"saved {result.path} ({result.reason}); 4 Calibrate uses it")
+
+    def _failed(self, exc: HilstationError) -> None:
+        self.recording = None

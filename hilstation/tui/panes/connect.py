@@ -1,0 +1,94 @@
+"""1 Connect: the serial ports pyserial lists, the simulated board's presets and recent ports."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.widgets import DataTable, Input, Static
+
+from hilstation.bench.ports import PortChoice
+from hilstation.tui.panes.base import Pane
+
+
+class ConnectPane(Pane):
+    TITLE = "Connect"
+    PANE_ID = "connect"
+    HELP = "pick a serial port, a simulated board or a recent port and connect"
+    DEFAULT_CSS = """
+    ConnectPane #ports { height: 1fr; }
+    ConnectPane #url { margin: 0 0; }
+    ConnectPane #connect-help { height: auto; color: $text-muted; padding: 0 1; }
+    """
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("c", "connect", "connect"),
+        Binding("l", "rescan", "list ports"),
+        Binding("u", "edit_url", "type a port"),
+        Binding("x", "disconnect", "disconnect"),
+    ]
+
+    def __init__(self, *, id: str | None = None) -> None:
+        super().__init__(id=id)
+        self.choices: list[PortChoice] = []
+
+    def compose(self) -> ComposeResult:
+        yield DataTable(id="ports", cursor_type="row", zebra_stripes=True)
+        yield Input(placeholder="or type a port: /dev/ttyACM0, socket://HOST:PORT, sim://?OPTIONS", id="url")
+        yield Static("enter or c connects the highlighted port; an mbed LPC1768 shows as mbed", id="connect-help")
+
+    def on_mount(self) -> None:
+        table = self.query_one("#ports", DataTable)
+        table.add_column("port", key="port")
+        table.add_column("kind", key="kind")
+        table.add_column("VID:PID", key="vid")
+        table.add_column("serial", key="serial")
+        table.add_column("description", key="label")
+        self.action_rescan()
+
+    def action_rescan(self) -> None:
+        self.choices = self.bench.list_ports()
+        table = self.query_one("#ports", DataTable)
+        table.clear()
+        for i, c in enumerate(self.choices):
+            table.add_row(c.url, c.kind, c.vid_pid or "-", c.serial_number or "-", c.label, key=str(i))
+        serial = sum(c.kind == "serial" for c in self.choices)
+        self.bench.say(f"{serial} serial port{'s' * (serial != 1)} found; {len(self.choices) - serial} other choices")
+
+    def highlighted(self) -> PortChoice | None:
+        table = self.query_one("#ports", DataTable)
+        if not self.choices or table.cursor_row < 0 or table.cursor_row >= len(self.choices):
+            return None
+        return self.choices[table.cursor_row]
+
+    def action_connect(self) -> None:
+        url_input = self.query_one("#url", Input)
+        if url_input.has_focus and url_input.value.strip():
+            self.bench.connect(url_input.value.strip())
+            return
+        choice = self.highlighted()
+        if choice is None:
+            self.bench.say("no port highlighted", error=True)
+            return
+        self.bench.connect(choice.url)
+
+    def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
+        self.action_connect()
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        if event.value.strip():
+            self.bench.connect(event.value.strip())
+
+    def action_edit_url(self) -> None:
+        self.query_one("#url", Input).focus()
+
+    def action_disconnect(self) -> None:
+        bench = self.bench
+        if bench.job is not None:
+            bench.say(f"{bench.job} is running: stop it first", error=True)
+            return
+        if bench.link is not None:
+            bench.link.close()
+            bench.link = None
+        bench.query_one("#device", Static).update("not connected: pick a port (1 Connect)")
+        bench.say("disconnected")

@@ -1,0 +1,141 @@
+"""5 Tumble: guided multi-position calibration of the accelerometer, face by face, into one capture."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import ClassVar
+
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.widgets import Static
+
+from hilstation.bench.calibrate import CalibrateRequest, CalibrationRun, calibrate
+from hilstation.bench.capture import DAY_S, CaptureRequest, CaptureResult, capture
+from hilstation.bench.poses import FACE_NAMES, FACES, PoseGuide, PoseState
+from hilstation.bench.progress import Cancel
+from hilstation.errors import HilstationError
+from hilstation.tui.panes.base import Pane
+
+
+class TumblePane(Pane):
+    TITLE = "Tumble"
+    PANE_ID = "tumble"
+    HELP = "guided six-face accelerometer calibration: the screen names each pose, detects it, then fits"
+    DEFAULT_CSS = """
+    TumblePane #faces { height: auto; padding: 1 2; }
+    TumblePane #pose { height: auto; padding: 0 2; text-style: bold; }
+    TumblePane #tumble-result { height: auto; padding: 1 2; }
+    """
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("g", "guide", "start/stop guide"),
+    ]
+
+    def __init__(self, *, id: str | None = None, dwell_s: float = 5.0) -> None:
+        super().__init__(id=id)
+        self.guide: PoseGuide | None = None
+        self.dwell_s = dwell_s
+        self.recording: Path | None = None
+        self.state: PoseState | None = None
+        self.fit: CalibrationRun | None = None
+
+    def compose(self) -> ComposeResult:
+        yield Static(self._faces_text(()), id="faces")
+        yield Static(
+            "g starts: the board is recorded while you turn it; hold each face still for a few seconds", id="pose"
+        )
+        yield Static("", id="tumble-result")
+
+    @staticmethod
+    def _faces_text(done: tuple[str, ...], current: str | None = None) -> Text:
+        text = Text()
+        for face in FACES:
+            mark = "[x]" if face in done else ("[>]" if face == current else "[ ]")
+            style = "green" if face in done else ("yellow" if face == current else "")
+            text.append(f"{mark} {face:<3} {FACE_NAMES[face]}\n", style=style)
+        return text
+
+    def action_guide(self) -> None:
+        if self.recording is not None:
+            self.bench.cancel_job()
+            return
+        link = self.bench.link
+        if link is None or link.info is None:
+            self.bench.say("not connected: pick a port on 1 Connect", error=True)
+            return
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        out = self.bench.captures / f"{link.info.device_uid.hex()[:8]}-tumble-{stamp}.mcap"
+        request = CaptureRequest(
+            port=self.bench.port or "", out=out, duration_s=DAY_S, label="tumble", make_parent=True
+        )
+        live = link.live
+
+        def work(cancel: Cancel) -> CaptureResult:
+            return capture(request, lambda _step: None, cancel, tap=live)
+
+        self.guide = PoseGuide(dwell_s=self.dwell_s)
+        self.fit = None
+        if self.bench.start_job("tumble capture", work, self._captured, needs_port=True, failed=self._failed):
+            self.recording = out
+            self.query_one("#tumble-result", Static).update("")
+            self.bench.say(f"recording the tumble into {out} (g stops)")
+
+    def tick(self) -> None:
+        live, guide = self.bench.live, self.guide
+        if live is None or guide is None or self.recording is None:
+            return
+        v = live.view()
+        last = v.t_s >= -1.0
+        state = self.state = guide.update(v.device_time_s, v.gyro_dps[last], v.accel_g[last])
+        self.query_one("#faces", Static).update(self._faces_text(state.done, state.current))
+        if state.next_face is None:
+            self.query_one("#pose", Static).update("all six faces done: fitting ...")
+            self.bench.cancel_job()
+            return
+        now = "moving" if state.current is None else f"still on {state.current} for {state.still_s:.1f} s"
+        if state.current is not None and state.current in state.done:
+            now += " (done already)"
+        self.query_one("#pose", Static).update(
+            f"next: turn the board {state.next_face} up ({FACE_NAMES[state.next_face]}), hold it still "
+            f"{self.dwell_s:g} s   now: {now}"
+        )
+
+    def _captured(self, result: CaptureResult) -> None:
+        self.recording = None
+        self.bench.last_capture = result.path
+        guide = self.guide
+        if guide is None or not guide.complete:
+            self.query_one("#pose", Static).update(f"stopped before all faces were done; {result.path} kept")
+            return
+        request = CalibrateRequest(capture=result.path, tumble=True)
+
+        def work(cancel: Cancel) -> CalibrationRun:
+            return calibrate(request, lambda _s: None, cancel)
+
+        self.bench.start_job("tumble fit", work, self._fitted, needs_port=False, failed=self._refused)
+
+    def _fitted(self, run: CalibrationRun) -> None:
+        self.fit = run
+        mp = run.multi_position
+        assert mp is not None
+        rows = [
+            f"{mp.poses} static poses in {run.meta['capture']}",
+            f"residual |a| - 1 g: rms {mp.residual_rms_mg:.3f} mg, max {mp.residual_max_mg:.3f} mg "
+            f"(before: rms {mp.residual_before_rms_mg:.1f} mg)",
+        ]
+        rows += [
+            f"  {axis}  offset {off:+.5f} g   scale error {k:+.5f}   misalignment {ang:+.4f} deg"
+            for axis, off, k, ang in zip("xyz", mp.offset_g, mp.scale_error, mp.misalignment_deg, strict=True)
+        ]
+        rows.append(f"record written to {run.record_path}")
+        self.query_one("#pose", Static).update("fitted")
+        self.query_one("#tumble-result", Static).update("\n".join(rows))
+        self.bench.say(f"tumble fit: residual rms {mp.residual_rms_mg:.3f} mg; record {run.record_path}")
+
+    def _refused(self, exc: HilstationError) -> None:
+        self.query_one("#pose", Static).update("the fit refused the capture")
+        self.query_one("#tumble-result", Static).update(f"refused: {exc}")
+
+    def _failed(self, exc: HilstationError) -> None:
+        self.recording = None

@@ -1,0 +1,219 @@
+"""6 Tune: grid search of b and the pre-filter windows; the paper's configuration beside the winner, the
+Pareto front drawn and listed, any front member adoptable as the record's parameters."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Horizontal
+from textual.widgets import DataTable, Input, Label, ProgressBar, Static
+
+from hilstation.bench.progress import Cancel, Step
+from hilstation.bench.tune import TuneRequest, TuneRun, adopt, tune
+from hilstation.errors import HilstationError
+from hilstation.tui.panes.base import Pane
+from hilstation.tui.plot import Plot, Series
+
+if TYPE_CHECKING:
+    from hilstation.tune.search import Candidate
+
+
+def _budget(text: str, what: str) -> float | None:
+    text = text.strip()
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"{what} {text!r} is not a number") from None
+    if not value > 0:
+        raise ValueError(f"{what} must be positive")
+    return value
+
+
+def cells(label: str, c: Candidate) -> tuple[str, ...]:
+    return (
+        label,
+        f"{c.b:g}",
+        f"{c.gyro_median_len}/{c.gyro_avg_len}",
+        f"{c.accel_median_len}/{c.accel_avg_len}",
+        f"{c.sigma_pitch_deg:.4f}",
+        f"{c.track_rms_deg:.3f}",
+        f"{c.settling_s:.2f}",
+        f"{1000 * c.delay_s:.0f}",
+    )
+
+
+COLUMNS = ("", "b", "gyro m/a", "accel m/a", "sigma deg", "track deg", "settle s", "delay ms")
+
+
+class TunePane(Pane):
+    TITLE = "Tune"
+    PANE_ID = "tune"
+    HELP = "grid search of the filter chain against the stated objective, within editable budgets"
+    DEFAULT_CSS = """
+    TunePane .row { height: 3; }
+    TunePane .row Label { width: auto; padding: 1 1 0 1; }
+    TunePane #tune-file { width: 1fr; }
+    TunePane #tune-settle, TunePane #tune-delay, TunePane #tune-jobs { width: 9; }
+    TunePane #tune-progress { height: 1; padding: 0 1; }
+    TunePane #tune-stage { width: 1fr; padding: 0 1; }
+    TunePane #tune-bar { width: auto; }
+    TunePane #tune-summary { height: auto; max-height: 4; }
+    TunePane #tune-front { width: 1fr; height: 1fr; }
+    TunePane #tune-plot { width: 1fr; }
+    TunePane #tune-why { height: auto; max-height: 2; padding: 0 1; color: $text-muted; }
+    """
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("t", "tune", "tune"),
+        Binding("u", "use_candidate", "use highlighted"),
+    ]
+
+    def __init__(self, *, id: str | None = None) -> None:
+        super().__init__(id=id)
+        self.run_result: TuneRun | None = None
+        self.front: list[Candidate] = []
+
+    def compose(self) -> ComposeResult:
+        with Horizontal(classes="row"):
+            yield Label("capture")
+            yield Input("", id="tune-file", placeholder="a stationary capture")
+            yield Label("settle s")
+            yield Input("", id="tune-settle", placeholder="paper")
+            yield Label("delay ms")
+            yield Input("", id="tune-delay", placeholder="paper")
+            yield Label("jobs")
+            yield Input(str(os.cpu_count() or 1), id="tune-jobs")
+        with Horizontal(id="tune-progress"):
+            yield ProgressBar(total=1.0, id="tune-bar", show_eta=False)
+            yield Static("", id="tune-stage")
+        yield DataTable(id="tune-summary", show_cursor=False)
+        yield Static("t searches the grid; budgets empty = no worse than the paper's configuration", id="tune-why")
+        with Horizontal():
+            yield DataTable(id="tune-front", cursor_type="row")
+            yield Plot("Pareto front: sigma deg vs settling s", id="tune-plot", x_unit="s")
+
+    def on_mount(self) -> None:
+        self.query_one("#tune-summary", DataTable).add_columns(*COLUMNS)
+        self.query_one("#tune-front", DataTable).add_columns(*COLUMNS)
+
+    def shown(self) -> None:
+        file_input = self.query_one("#tune-file", Input)
+        if not file_input.value and self.bench.last_capture is not None:
+            file_input.value = str(self.bench.last_capture)
+
+    def action_tune(self) -> None:
+        text = self.query_one("#tune-file", Input).value.strip()
+        if not text:
+            self.bench.say("no capture: record one on 3 Capture or type its path", error=True)
+            return
+        try:
+            settle = _budget(self.query_one("#tune-settle", Input).value, "settling budget")
+            delay = _budget(self.query_one("#tune-delay", Input).value, "delay budget")
+            jobs = int(self.query_one("#tune-jobs", Input).value or "1")
+        except ValueError as exc:
+            self.bench.say(str(exc), error=True)
+            return
+        request = TuneRequest(
+            capture=Path(text),
+            record=self.bench.last_record,
+            max_settling_s=settle,
+            max_delay_s=delay,
+            jobs=jobs,
+        )
+
+        def work(cancel: Cancel) -> TuneRun:
+            return tune(request, self._progress, cancel)
+
+        if self.bench.start_job("tune", work, self.show_run, needs_port=False, failed=self._failed):
+            self.bench.say(f"tuning on {text} ...")
+
+    def _progress(self, step: Step) -> None:
+        self.bench.ui(self._show_step, step)
+
+    def _show_step(self, step: Step) -> None:
+        self.query_one("#tune-bar", ProgressBar).update(progress=step.fraction or 0.0)
+        f = step.figures
+        self.query_one("#tune-stage", Static).update(f"b {f['done']} of {f['of']}" if "done" in f else step.message)
+
+    def show_run(self, run: TuneRun) -> None:
+        self.run_result = run
+        self.bench.last_record = run.record_path
+        self.query_one("#tune-bar", ProgressBar).update(progress=1.0)
+        summary = self.query_one("#tune-summary", DataTable)
+        summary.clear()
+        summary.add_row(*cells("paper", run.paper))
+        chosen = run.summary.get("winner", {})
+        winner = next((c for c in run.candidates if c.params() == {k: chosen.get(k) for k in c.params()}), None)
+        summary.add_row(*cells("in record", winner or run.choice.winner))
+        margin = run.summary["margin_sigma_pitch_percent"]
+        self.query_one("#tune-why", Static).update(
+            f"{run.summary['combinations']} combinations in {run.summary['seconds']:.1f} s: sigma "
+            f"{abs(margin):.1f}% {'lower' if margin >= 0 else 'higher'} than the paper's; {run.choice.why}"
+        )
+        self.front = list(run.front)
+        front = self.query_one("#tune-front", DataTable)
+        front.clear()
+        for i, c in enumerate(self.front):
+            mark = "winner" if c == run.choice.winner else ("paper" if c == run.paper else "")
+            front.add_row(*cells(mark, c), key=str(i))
+        everyone = run.candidates
+        self.query_one("#tune-plot", Plot).set_data(
+            [
+                Series(
+                    np.array([c.settling_s for c in everyone]),
+                    np.array([c.sigma_pitch_deg for c in everyone]),
+                    "grey50",
+                    "all",
+                    points=True,
+                ),
+                Series(
+                    np.array([c.settling_s for c in self.front]),
+                    np.array([c.sigma_pitch_deg for c in self.front]),
+                    "cyan",
+                    "front",
+                    points=True,
+                ),
+                Series(
+                    np.array([run.paper.settling_s]),
+                    np.array([run.paper.sigma_pitch_deg]),
+                    "yellow",
+                    "paper",
+                    points=True,
+                ),
+                Series(
+                    np.array([run.choice.winner.settling_s]),
+                    np.array([run.choice.winner.sigma_pitch_deg]),
+                    "green",
+                    "winner",
+                    points=True,
+                ),
+            ],
+            subtitle="grey all, cyan front, yellow paper, green winner",
+        )
+        self.bench.say(f"tuned: parameters written to {run.record_path} (u uses the highlighted front row instead)")
+
+    def action_use_candidate(self) -> None:
+        run = self.run_result
+        table = self.query_one("#tune-front", DataTable)
+        if run is None or not self.front or not 0 <= table.cursor_row < len(self.front):
+            self.bench.say("nothing to choose: run t first", error=True)
+            return
+        chosen = self.front[table.cursor_row]
+        try:
+            self.show_run(adopt(run, chosen))
+        except HilstationError as exc:
+            self.bench.say(f"cannot write the record: {exc}", error=True)
+            return
+        self.bench.say(
+            f"the record now holds b {chosen.b:g}, windows {chosen.gyro_median_len}/{chosen.gyro_avg_len}/"
+            f"{chosen.accel_median_len}/{chosen.accel_avg_len} ({run.record_path})"
+        )
+
+    def _failed(self, exc: HilstationError) -> None:
+        self.query_one("#tune-stage", Static).update(f"failed: {exc}")

@@ -87,16 +87,16 @@ def parse_edit(name: str, text: str) -> ParamNumber:
 
 
 def _row(spec: ParamSpec, bits: int, unsaved: bool) -> ParamRow:
-    def fmt(b: int) -> str:
-        return format_bits(spec.type, b)
+    def limit(value: ParamNumber) -> str:
+        return f"{value:g}"  # limits and defaults are round numbers: -100, not -1e+02
 
     return ParamRow(
         spec.name,
         spec.unit,
-        fmt(bits),
-        fmt(spec.default_bits),
-        fmt(spec.min_bits),
-        fmt(spec.max_bits),
+        format_bits(spec.type, bits),  # the active value to its last bit (shortest round trip)
+        limit(spec.default),
+        limit(spec.min),
+        limit(spec.max),
         spec.read_only,
         unsaved,
         spec.doc,

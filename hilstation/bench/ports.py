@@ -28,16 +28,13 @@ class PortChoice:
     description: str = ""
 
 
+# sim:// alone is the paper board in real time (hilstation.sim.options): the presets say only what differs
 SIM_PRESETS: tuple[PortChoice, ...] = (
-    PortChoice("sim://?profile=paper", "sim", "simulated paper board (ITG-3200 + ADXL345), real time"),
-    PortChoice("sim://?profile=paper&speed=10", "sim", "simulated paper board, 10x real time"),
-    PortChoice(
-        "sim://?profile=paper&motion=tumble:dwell=12,move=4&speed=4", "sim", "simulated board turned through 12 poses"
-    ),
-    PortChoice(
-        "sim://?profile=paper&corrupt=2e-4&disconnect=20:3", "sim", "simulated board on a bad cable (noise, unplug)"
-    ),
-    PortChoice("sim://?profile=ideal", "sim", "simulated ideal sensors (no noise, no bias)"),
+    PortChoice("sim://", "sim", "paper board (ITG-3200 + ADXL345), real time"),
+    PortChoice("sim://?speed=10", "sim", "paper board, 10x real time"),
+    PortChoice("sim://?motion=tumble:dwell=12,move=4&speed=4", "sim", "paper board turned through 12 poses"),
+    PortChoice("sim://?corrupt=2e-4&disconnect=20:3", "sim", "paper board on a bad cable (noise, unplug)"),
+    PortChoice("sim://?profile=ideal", "sim", "ideal sensors (no noise, no bias)"),
 )
 
 

@@ -17,6 +17,7 @@ from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.protocol.messages import DeviceInfo
+from hilstation.transport.usb import SerialPortInfo
 from hilstation.tui.app import BenchApp
 from hilstation.tui.panes.calibrate import CalibratePane
 from hilstation.tui.panes.capture import CapturePane
@@ -53,9 +54,9 @@ def test_connect_lists_ports_presets_and_recent_ones_and_connects(tmp_path: Path
         app = BenchApp(None, ports=lambda: [serial, *port_choices()])
         async with app.run_test(size=(120, 40)) as pilot:
             listed = rows(app, "#ports")
-            assert listed[0][:4] == ["/dev/ttyACM0", "serial", "0d28:0204", "0240000034"]
-            assert "mbed" in listed[0][4]
-            assert any(r[1] == "sim" for r in listed) and ["/dev/ttyACM7", "recent"] in [r[:2] for r in listed]
+            assert listed[0] == ["/dev/ttyACM0\nmbed Serial Port", "0d28:0204", "0240000034"]
+            assert any(r[0].startswith("sim://") for r in listed)
+            assert ["/dev/ttyACM7\nused before", "-", "-"] in listed
             assert not app.link
             url = app.query_one("#url", Input)
             url.value = sim("tui-connect")
@@ -68,6 +69,13 @@ def test_connect_lists_ports_presets_and_recent_ones_and_connects(tmp_path: Path
         assert recent_ports()[0] == sim("tui-connect")
 
     asyncio.run(scenario())
+
+
+def test_an_mbed_is_named_as_such_by_its_usb_vendor_or_its_description() -> None:
+    assert SerialPortInfo("/dev/ttyACM0", "DAPLink CMSIS-DAP", 0x0D28, 0x0204, "0240", "ARM").is_mbed
+    assert SerialPortInfo("/dev/ttyACM1", "mbed Serial Port", None, None, None, None).is_mbed
+    assert not SerialPortInfo("/dev/ttyUSB0", "CP2102 USB to UART", 0x10C4, 0xEA60, "0001", "Silicon Labs").is_mbed
+    assert SerialPortInfo("/dev/ttyUSB0", "", 0x10C4, 0xEA60, None, None).vid_pid == "10c4:ea60"
 
 
 @pytest.mark.parametrize(
@@ -283,10 +291,10 @@ def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() 
             await until(lambda: pane.params is not None)
             table = app.query_one("#params-table", DataTable)
             head = rows(app, "#params-table")[0]
-            assert len(head) == 8
+            assert len(head) == 6
             names = [r[0] for r in rows(app, "#params-table")]
             cf_b = rows(app, "#params-table")[names.index("cf_b")]
-            assert cf_b[1:7] == ["0.985", "1", "0", "0.9999", "0.985", "same"]  # value unit min max default flash
+            assert cf_b[1:6] == ["0.985", "1", "0 .. 0.9999", "0.985", "same"]  # value unit range default flash
             generation = pane.params.generation
             table.focus()
             table.move_cursor(row=names.index("cf_b"))

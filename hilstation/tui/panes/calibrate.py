@@ -7,7 +7,7 @@ from typing import ClassVar
 
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
-from textual.containers import Horizontal, Vertical
+from textual.containers import Horizontal, VerticalScroll
 from textual.widgets import Checkbox, ContentSwitcher, DataTable, Input, Label, ProgressBar, Static
 
 from hilstation.bench.calibrate import CalibrateRequest, CalibrationRun, calibrate
@@ -21,7 +21,8 @@ AXIS_COLORS = ("red", "green", "dodger_blue1")
 
 
 def fmt(value: float | None, spec: str) -> str:
-    return "not reached" if value is None else format(value, spec)
+    """A figure, or a dash for a term the record does not reach (the notes say why)."""
+    return "-" if value is None else format(value, spec)
 
 
 class CalibratePane(Pane):
@@ -36,7 +37,7 @@ class CalibratePane(Pane):
     CalibratePane #cal-progress { height: 1; padding: 0 1; }
     CalibratePane #cal-stage { width: 1fr; padding: 0 1; }
     CalibratePane #cal-bar { width: auto; }
-    CalibratePane DataTable { height: auto; max-height: 5; }
+    CalibratePane DataTable { height: auto; max-height: 6; }
     CalibratePane #cal-notes { height: auto; padding: 0 1; color: $text-muted; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
@@ -60,7 +61,7 @@ class CalibratePane(Pane):
             yield ProgressBar(total=1.0, id="cal-bar", show_eta=False)
             yield Static("", id="cal-stage")
         with ContentSwitcher(initial="cal-tables", id="cal-view"):
-            with Vertical(id="cal-tables"):
+            with VerticalScroll(id="cal-tables"):
                 yield DataTable(id="cal-gyro", show_cursor=False)
                 yield DataTable(id="cal-accel", show_cursor=False)
                 yield Static("c runs the calibration of the capture above", id="cal-notes")
@@ -68,9 +69,20 @@ class CalibratePane(Pane):
 
     def on_mount(self) -> None:
         gyro = self.query_one("#cal-gyro", DataTable)
-        gyro.add_columns("gyro", "bias deg/s", "+-95%", "sigma", "drift deg", "ARW deg/rt(h)", "BI deg/h", "RRW")
+        gyro.header_height = 2
+        gyro.add_columns(
+            "gyro",
+            "bias\ndeg/s",
+            "+-95%\ndeg/s",
+            "sigma\ndeg/s",
+            "drift\ndeg",
+            "ARW\ndeg/rt(h)",
+            "BI\ndeg/h",
+            "RRW\ndeg/h/rt(h)",
+        )
         accel = self.query_one("#cal-accel", DataTable)
-        accel.add_columns("accel", "sigma g", "VRW m/s/rt(h)", "offset g", "scale error", "misalign deg")
+        accel.header_height = 2
+        accel.add_columns("accel", "sigma\ng", "VRW\nm/s/rt(h)", "offset\ng", "scale\nerror", "misalign\ndeg")
 
     def shown(self) -> None:
         file_input = self.query_one("#cal-file", Input)
@@ -146,10 +158,10 @@ class CalibratePane(Pane):
             if st.temperature is not None:
                 t = st.temperature
                 notes.append(f"temperature {t.range_degc[0]:.2f} .. {t.range_degc[1]:.2f} degC ({t.note})")
-            for name in ("Q", "K", "R"):
+            for name, label in (("N", "ARW"), ("B", "BI"), ("K", "RRW"), ("Q", "Q"), ("R", "R")):
                 reasons = {g.fit.terms[name].note for g in st.gyro if g.fit.terms[name].value is None}
                 if reasons:
-                    notes.append(f"gyro {name} not reached: {'; '.join(sorted(reasons))}")
+                    notes.append(f"gyro {label} ({name}) not reached: {'; '.join(sorted(reasons))}")
             self.query_one("#cal-allan", Plot).set_data(
                 [Series(g.curve.tau_s, g.curve.adev, AXIS_COLORS[i], g.axis) for i, g in enumerate(st.gyro)],
                 log_x=True,

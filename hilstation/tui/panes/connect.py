@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.widgets import DataTable, Input, Static
@@ -40,10 +41,8 @@ class ConnectPane(Pane):
     def on_mount(self) -> None:
         table = self.query_one("#ports", DataTable)
         table.add_column("port", key="port")
-        table.add_column("kind", key="kind")
         table.add_column("VID:PID", key="vid")
-        table.add_column("serial", key="serial")
-        table.add_column("description", key="label")
+        table.add_column("serial number", key="serial")
         self.action_rescan()
 
     def action_rescan(self) -> None:
@@ -51,7 +50,10 @@ class ConnectPane(Pane):
         table = self.query_one("#ports", DataTable)
         table.clear()
         for i, c in enumerate(self.choices):
-            table.add_row(c.url, c.kind, c.vid_pid or "-", c.serial_number or "-", c.label, key=str(i))
+            # two lines a port: its path or URL, and what it is (an mbed says so) - nothing clipped at 80 columns
+            port = Text(c.url, style="bold")
+            port.append(f"\n{c.label}", style="dim")
+            table.add_row(port, c.vid_pid or "-", c.serial_number or "-", key=str(i), height=2)
         serial = sum(c.kind == "serial" for c in self.choices)
         self.bench.say(f"{serial} serial port{'s' * (serial != 1)} found; {len(self.choices) - serial} other choices")
 

@@ -58,7 +58,7 @@ class LivePane(Pane):
                 yield Plot("board pitch roll deg", id="angle-plot", x_unit="s")
             with Vertical(id="side"):
                 yield DataTable(id="figures", show_cursor=False)
-                yield RichLog(id="logs", max_lines=200, wrap=False, markup=False)
+                yield RichLog(id="logs", max_lines=200, wrap=True, markup=False)
 
     def on_mount(self) -> None:
         table = self.query_one("#figures", DataTable)

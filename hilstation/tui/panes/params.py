@@ -5,19 +5,20 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal
 from textual.widgets import Checkbox, DataTable, Input, Label
 
-from hilstation.bench.board import BoardLink, Parameters, parse_edit, staged_values
+from hilstation.bench.board import BoardLink, Parameters, ParamRow, parse_edit, staged_values
 from hilstation.bench.progress import Cancel
 from hilstation.bench.push import PushOutcome, PushRequest, push
 from hilstation.errors import HilstationError, UsageError
 from hilstation.tui.panes.base import Pane
 from hilstation.tui.panes.confirm import Confirm
 
-COLUMNS = ("parameter", "value", "unit", "min", "max", "default", "flash", "staged")
+COLUMNS = ("parameter", "value", "unit", "range", "default", "flash")
 
 
 class ParamsPane(Pane):
@@ -72,10 +73,7 @@ class ParamsPane(Pane):
         row = table.cursor_row
         table.clear()
         for r in params.rows:
-            flash = "read-only" if r.read_only else ("differs" if r.unsaved else "same")
-            table.add_row(
-                r.name, r.value, r.unit, r.minimum, r.maximum, r.default, flash, self.staged.get(r.name, ""), key=r.name
-            )
+            self._add_row(table, r.name, r.value, r.unit, f"{r.minimum} .. {r.maximum}", r.default, _flash(r))
         if 0 <= row < table.row_count:
             table.move_cursor(row=row)
         unsaved = params.unsaved
@@ -85,6 +83,12 @@ class ParamsPane(Pane):
             f"{len(params.rows)} parameters read, generation {params.generation}"
             + (f"; {unsaved} differ from the board's flash" if unsaved else "; all as in flash")
         )
+
+    def _add_row(self, table: DataTable[object], name: str, value: str, *cells: str) -> None:
+        """A parameter's row; a staged edit shows under the board's value (two lines, nothing clipped)."""
+        staged = self.staged.get(name)
+        shown: str | Text = value if staged is None else Text(f"{value}\n-> {staged}")
+        table.add_row(name, shown, *cells, key=name, height=1 if staged is None else 2)
 
     def _highlighted(self) -> str | None:
         table = self.query_one("#params-table", DataTable)
@@ -123,15 +127,15 @@ class ParamsPane(Pane):
         self.editing = None
         self.query_one("#edit-label", Label).update("edit")
         event.input.value = ""
-        self.query_one("#params-table", DataTable).update_cell(name, "staged", self.staged[name])
+        if self.params is not None:
+            self.show(self.params, quiet=True)
         self.query_one("#params-table", DataTable).focus()
         self.bench.say(f"{len(self.staged)} edit(s) staged: c commits them in one transaction, x discards")
 
     def action_discard(self) -> None:
-        table = self.query_one("#params-table", DataTable)
-        for name in self.staged:
-            table.update_cell(name, "staged", "")
         self.staged.clear()
+        if self.params is not None:
+            self.show(self.params, quiet=True)
         self.bench.say("staged edits discarded")
 
     def action_commit(self) -> None:
@@ -172,3 +176,7 @@ class ParamsPane(Pane):
 
     def _failed(self, exc: HilstationError) -> None:
         self.bench.say(f"commit failed: {exc}", error=True)
+
+
+def _flash(row: ParamRow) -> str:
+    return "fixed" if row.read_only else ("DIFFERS" if row.unsaved else "same")

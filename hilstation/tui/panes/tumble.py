@@ -88,10 +88,15 @@ class TumblePane(Pane):
         v = live.view()
         last = v.t_s >= -1.0
         state = self.state = guide.update(v.device_time_s, v.gyro_dps[last], v.accel_g[last])
+        self.show_state(state)
+        if state.next_face is None:
+            self.bench.cancel_job()
+
+    def show_state(self, state: PoseState) -> None:
+        """The faces done, the face the board shows now and the next one to turn to."""
         self.query_one("#faces", Static).update(self._faces_text(state.done, state.current))
         if state.next_face is None:
             self.query_one("#pose", Static).update("all six faces done: fitting ...")
-            self.bench.cancel_job()
             return
         now = "moving" if state.current is None else f"still on {state.current} for {state.still_s:.1f} s"
         if state.current is not None and state.current in state.done:

@@ -11,7 +11,7 @@ import numpy as np
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal
-from textual.widgets import DataTable, Input, Label, ProgressBar, Static
+from textual.widgets import ContentSwitcher, DataTable, Input, Label, ProgressBar, Static
 
 from hilstation.bench.progress import Cancel, Step
 from hilstation.bench.tune import TuneRequest, TuneRun, adopt, tune
@@ -49,7 +49,7 @@ def cells(label: str, c: Candidate) -> tuple[str, ...]:
     )
 
 
-COLUMNS = ("", "b", "gyro m/a", "accel m/a", "sigma deg", "track deg", "settle s", "delay ms")
+COLUMNS = ("", "b", "gyro\nmed/avg", "accel\nmed/avg", "sigma\ndeg", "track\ndeg", "settle\ns", "delay\nms")
 
 
 class TunePane(Pane):
@@ -64,14 +64,14 @@ class TunePane(Pane):
     TunePane #tune-progress { height: 1; padding: 0 1; }
     TunePane #tune-stage { width: 1fr; padding: 0 1; }
     TunePane #tune-bar { width: auto; }
-    TunePane #tune-summary { height: auto; max-height: 4; }
-    TunePane #tune-front { width: 1fr; height: 1fr; }
-    TunePane #tune-plot { width: 1fr; }
+    TunePane #tune-summary { height: auto; max-height: 5; }
+    TunePane #tune-view { height: 1fr; }
     TunePane #tune-why { height: auto; max-height: 2; padding: 0 1; color: $text-muted; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("t", "tune", "tune"),
         Binding("u", "use_candidate", "use highlighted"),
+        Binding("f", "toggle_front", "front table/plot"),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:
@@ -94,13 +94,19 @@ class TunePane(Pane):
             yield Static("", id="tune-stage")
         yield DataTable(id="tune-summary", show_cursor=False)
         yield Static("t searches the grid; budgets empty = no worse than the paper's configuration", id="tune-why")
-        with Horizontal():
+        with ContentSwitcher(initial="tune-front", id="tune-view"):
             yield DataTable(id="tune-front", cursor_type="row")
-            yield Plot("Pareto front: sigma deg vs settling s", id="tune-plot", x_unit="s")
+            yield Plot("Pareto front: stationary pitch sigma deg vs settling time s", id="tune-plot", x_unit="s")
 
     def on_mount(self) -> None:
-        self.query_one("#tune-summary", DataTable).add_columns(*COLUMNS)
-        self.query_one("#tune-front", DataTable).add_columns(*COLUMNS)
+        for table_id in ("#tune-summary", "#tune-front"):
+            table = self.query_one(table_id, DataTable)
+            table.header_height = 2
+            table.add_columns(*COLUMNS)
+
+    def action_toggle_front(self) -> None:
+        view = self.query_one("#tune-view", ContentSwitcher)
+        view.current = "tune-plot" if view.current == "tune-front" else "tune-front"
 
     def shown(self) -> None:
         file_input = self.query_one("#tune-file", Input)

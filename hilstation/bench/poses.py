@@ -2,9 +2,10 @@
 
 As QGroundControl's accelerometer page does it: the board is turned so each of its six faces points up in
 turn and held still; a pose counts once the board has been still for `dwell_s` in an orientation not yet
-done. Still: the gyro rate within `still_dps` of its mean and the accelerometer magnitude within
-`still_g` of its mean over the last second; the face up is the axis whose mean acceleration is nearest
-+-1 g, if it is within `face_tolerance_g` of it.
+done. Still: over the last second the standard deviation of every gyro axis below `still_dps` and of every
+accelerometer axis below `still_g` (standard deviations, not peaks: a low-cost accelerometer's own noise,
+0.02 g on the ADXL345, must not read as motion, while turning the board moves both far more); the face up is
+the axis whose mean acceleration is nearest +-1 g, if it is within `face_tolerance_g` of it.
 """
 
 from __future__ import annotations
@@ -41,8 +42,8 @@ class PoseState:
 @dataclass
 class PoseGuide:
     dwell_s: float = 5.0
-    still_dps: float = 1.5
-    still_g: float = 0.02
+    still_dps: float = 1.0
+    still_g: float = 0.05
     face_tolerance_g: float = 0.15
     done: list[str] = field(default_factory=list)
     _face: str | None = None
@@ -52,11 +53,7 @@ class PoseGuide:
         """The face up in this stretch of samples ((N, 3) deg/s and g), or None when moving or between faces."""
         if accel_g.shape[0] < 10:
             return None
-        rate_dev = np.abs(gyro_dps - gyro_dps.mean(axis=0)).max()
-        norm = np.linalg.norm(accel_g, axis=1)
-        if rate_dev > self.still_dps * 3 or np.abs(norm - norm.mean()).max() > self.still_g * 3:
-            return None
-        if np.abs(gyro_dps.mean(axis=0)).max() > 20 * self.still_dps:
+        if gyro_dps.std(axis=0).max() > self.still_dps or accel_g.std(axis=0).max() > self.still_g:
             return None
         mean = accel_g.mean(axis=0)
         axis = int(np.argmax(np.abs(mean)))

@@ -155,6 +155,7 @@ class BoardLink:
         """Close the session so a workflow can open the port; returns whether the stream was running."""
         was = self.streaming
         self.close()
+        self.live.resumed()  # what the board sends while nobody holds the port is not loss of the live view
         return was
 
     def reopen(self, *, stream: bool = True) -> DeviceInfo:

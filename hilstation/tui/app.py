@@ -68,7 +68,7 @@ class BenchApp(App[int]):
     """
     BINDINGS: ClassVar[list[BindingType]] = [
         *(Binding(str(i + 1), f"show_tab('{p.PANE_ID}')", p.TITLE, show=False) for i, p in enumerate(PANES)),
-        Binding("space", "toggle_stream", "stream on/off"),
+        Binding("space", "toggle_stream", "stream"),
         Binding("escape", "leave_field", "leave field", show=False),
         Binding("q", "quit", "quit"),
     ]
@@ -104,7 +104,7 @@ class BenchApp(App[int]):
                 with TabPane(f"{i + 1} {pane.TITLE}", id=pane.PANE_ID):
                     yield pane(id=f"{pane.PANE_ID}-pane")
         yield Static("", id="message")
-        yield Footer()
+        yield Footer(compact=True)
 
     def on_mount(self) -> None:
         self.set_interval(self.live_tick_s, self._tick)

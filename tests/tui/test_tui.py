@@ -253,7 +253,6 @@ def test_tune_shows_paper_and_winner_draws_the_front_and_the_user_can_choose_ano
         async with app.run_test(size=(120, 40)) as pilot:
             await pilot.press("6")
             app.query_one("#tune-file", Input).value = str(TEN_MIN)
-            app.query_one("#tune-jobs", Input).value = "2"
             await pilot.press("t")
             pane = app.query_one(TunePane)
             await until(lambda: pane.run_result is not None and idle(app), 120, "the search")

@@ -42,7 +42,7 @@ class CalibratePane(Pane):
     """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("c", "calibrate", "calibrate"),
-        Binding("o", "pick", "pick a capture"),
+        Binding("o", "pick", "pick file"),
         Binding("a", "toggle_allan", "tables/Allan"),
     ]
 

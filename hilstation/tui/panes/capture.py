@@ -105,7 +105,8 @@ class CapturePane(Pane):
         state = "" if f["connected"] else "   BOARD DISCONNECTED: reconnecting"
         self.query_one("#cap-figures", Static).update(
             f"{self.recording}\n"
-            f"device {format_duration_s(f['device_s'])} of {format_duration_s(f['duration_s'])}, remaining "
+            f"device {format_duration_s(f['device_s'])} of {format_duration_s(f['duration_s'])} "
+            f"({100 * (step.fraction or 0.0):.0f}%), remaining "
             f"{format_duration_s(f['remaining_s'])}, wall {format_duration_s(time.monotonic() - self._started)}\n"
             f"{f['samples']:,} samples at {f['rate_hz']:.2f} Hz   lost {f['lost']:,}   link errors "
             f"{f['link_errors']:,}   outages/reconnects {f['outages']}{state}"

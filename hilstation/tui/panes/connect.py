@@ -24,8 +24,8 @@ class ConnectPane(Pane):
     """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("c", "connect", "connect"),
-        Binding("l", "rescan", "list ports"),
-        Binding("u", "edit_url", "type a port"),
+        Binding("l", "rescan", "rescan"),
+        Binding("u", "edit_url", "type port"),
         Binding("x", "disconnect", "disconnect"),
     ]
 

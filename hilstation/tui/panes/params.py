@@ -33,9 +33,9 @@ class ParamsPane(Pane):
     """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("e", "edit", "edit"),
-        Binding("c", "commit", "commit edits"),
-        Binding("x", "discard", "discard edits"),
-        Binding("r", "reload", "read again"),
+        Binding("c", "commit", "commit"),
+        Binding("x", "discard", "discard"),
+        Binding("r", "reload", "reread"),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:

@@ -29,7 +29,7 @@ class TumblePane(Pane):
     TumblePane #tumble-result { height: auto; padding: 1 2; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("g", "guide", "start/stop guide"),
+        Binding("g", "guide", "guide on/off"),
     ]
 
     def __init__(self, *, id: str | None = None, dwell_s: float = 5.0) -> None:

@@ -3,7 +3,6 @@ Pareto front drawn and listed, any front member adoptable as the record's parame
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
@@ -60,7 +59,7 @@ class TunePane(Pane):
     TunePane .row { height: 3; }
     TunePane .row Label { width: auto; padding: 1 1 0 1; }
     TunePane #tune-file { width: 1fr; }
-    TunePane #tune-settle, TunePane #tune-delay, TunePane #tune-jobs { width: 9; }
+    TunePane #tune-settle, TunePane #tune-delay { width: 9; }
     TunePane #tune-progress { height: 1; padding: 0 1; }
     TunePane #tune-stage { width: 1fr; padding: 0 1; }
     TunePane #tune-bar { width: auto; }
@@ -70,8 +69,8 @@ class TunePane(Pane):
     """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("t", "tune", "tune"),
-        Binding("u", "use_candidate", "use highlighted"),
-        Binding("f", "toggle_front", "front table/plot"),
+        Binding("u", "use_candidate", "use row"),
+        Binding("f", "toggle_front", "table/plot"),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:
@@ -87,8 +86,6 @@ class TunePane(Pane):
             yield Input("", id="tune-settle", placeholder="paper")
             yield Label("delay ms")
             yield Input("", id="tune-delay", placeholder="paper")
-            yield Label("jobs")
-            yield Input(str(os.cpu_count() or 1), id="tune-jobs")
         with Horizontal(id="tune-progress"):
             yield ProgressBar(total=1.0, id="tune-bar", show_eta=False)
             yield Static("", id="tune-stage")
@@ -121,7 +118,6 @@ class TunePane(Pane):
         try:
             settle = _budget(self.query_one("#tune-settle", Input).value, "settling budget")
             delay = _budget(self.query_one("#tune-delay", Input).value, "delay budget")
-            jobs = int(self.query_one("#tune-jobs", Input).value or "1")
         except ValueError as exc:
             self.bench.say(str(exc), error=True)
             return
@@ -130,8 +126,7 @@ class TunePane(Pane):
             record=self.bench.last_record,
             max_settling_s=settle,
             max_delay_s=delay,
-            jobs=jobs,
-        )
+        )  # one process: forking the TUI's threaded process is not safe (hilstation.bench.tune)
 
         def work(cancel: Cancel) -> TuneRun:
             return tune(request, self._progress, cancel)

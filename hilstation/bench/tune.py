@@ -41,7 +41,7 @@ from hilstation.tune.search import (
     prepare,
 )
 
-MIN_SAMPLES = 6000
+MIN_DEVICE_S = 60.0  # of device time, samples lost on the way included (a board that dropped a few still ran a minute)
 Vec3 = tuple[float, float, float]
 
 
@@ -199,8 +199,11 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
     started = time.perf_counter()
     progress(Step("load", f"loading {req.capture}", 0.0))
     c = load_capture(req.capture)
-    if c.samples.size < MIN_SAMPLES:
-        raise UsageError(f"{req.capture} holds {c.samples.size} samples; tuning wants at least a minute")
+    device_s = (c.samples.size + c.lost_samples) * c.sample_period_s
+    if device_s < MIN_DEVICE_S - 1e-9:
+        raise UsageError(
+            f"{req.capture} holds {c.samples.size} samples ({device_s:.1f} s); tuning wants at least a minute"
+        )
     uid = c.device.get("device_uid", "unknown")
     record_path: Path = req.record or default_record_path(uid)
     bias, offset, source = _calibration(record_path, c)

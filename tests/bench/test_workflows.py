@@ -136,3 +136,17 @@ def test_cancelled_tune_and_calibrate_leave_the_record_as_it_was(tmp_path: Path)
     assert done.record_path == record and json.loads(record.read_text())["parameters"]["gyro_bias_x_dps"] == (
         pytest.approx(done.stationary.gyro[0].bias_dps)  # type: ignore[union-attr]
     )
+
+
+def test_tune_wants_a_minute_of_device_time_and_counts_what_the_board_dropped_as_time(tmp_path: Path) -> None:
+    short = tmp_path / "short.mcap"
+    capture(CaptureRequest(sim("wf-short"), short, duration_s=59))
+    with pytest.raises(UsageError, match=r"holds 5900 samples \(59\.0 s\); tuning wants at least a minute"):
+        tune(TuneRequest(short, record=tmp_path / "r.json", jobs=1))
+    assert not (tmp_path / "r.json").exists()
+    # a minute on a noisy link: samples lost on the way still count as device time (the board ran a minute)
+    lossy = tmp_path / "lossy.mcap"
+    result = capture(CaptureRequest(f"{sim('wf-lossy')}&corrupt=5e-4", lossy, duration_s=60))
+    assert result.lost > 0 and result.samples + result.lost == 6000
+    done = tune(TuneRequest(lossy, record=tmp_path / "r.json", jobs=1))
+    assert done.summary["combinations"] > 0 and (tmp_path / "r.json").exists()

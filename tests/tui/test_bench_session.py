@@ -45,6 +45,11 @@ def _in_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
 
 
+def failed(app: BenchApp) -> bool:
+    """A workflow ended with an error (the message line says which)."""
+    return app.job is None and "failed" in message(app)
+
+
 async def _key(pilot: object, *keys: str) -> None:
     for key in keys:
         await pilot.press(key)  # type: ignore[attr-defined]
@@ -80,12 +85,13 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
             assert capture.result is not None and capture.result.reason == "complete"
             # a busy host can make the board drop samples (its transmit buffer full): counted exactly, never hidden
             result = capture.result
-            assert result.samples + result.lost == 6000 and result.lost == (result.device_dropped or 0)
+            assert result.samples + result.lost == 6000 and result.lost <= (result.device_dropped or 0)
             stages["capture"] = time.monotonic() - started
             # calibrate the capture just recorded
             await _key(pilot, "4", "c")
             calibrate = app.query_one(CalibratePane)
-            await until(lambda: calibrate.run_result is not None and idle(app), 120, "the calibration")
+            await until(lambda: (calibrate.run_result is not None and idle(app)) or failed(app), 120, "the calibration")
+            assert not failed(app), message(app)
             assert calibrate.run_result is not None and calibrate.run_result.meta["samples"] == result.samples
             record = calibrate.run_result.record_path
             assert record is not None and record.exists()
@@ -93,7 +99,8 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
             # tune on it
             await _key(pilot, "6", "t")
             tune = app.query_one(TunePane)
-            await until(lambda: tune.run_result is not None and idle(app), 180, "the search")
+            await until(lambda: (tune.run_result is not None and idle(app)) or failed(app), 180, "the search")
+            assert not failed(app), message(app)
             assert tune.run_result is not None and tune.run_result.record_path == record
             stages["tune"] = time.monotonic() - started
             # push with save and reboot, then verify

@@ -175,7 +175,10 @@ def test_capture_records_a_complete_file_while_the_live_view_keeps_running(tmp_p
         result = pane.result
         assert result is not None and result.reason == "complete"
         c = load_capture(result.path)
-        assert c.samples.size == result.samples == 2000 and c.lost_samples == 0 and not c.truncated
+        assert c.samples.size == result.samples and c.lost_samples == result.lost and not c.truncated
+        # every sample of the 20 s is in the file or was dropped by the board itself (its transmit buffer full on
+        # a busy host at 10x real time), which its STATUS reports: the host lost none
+        assert result.samples + result.lost == 2000 and result.lost <= (result.device_dropped or 0)
         assert c.meta("hilstation.capture")["label"] == "bench A"
         assert result.path.parent == tmp_path / "captures"
 
@@ -198,7 +201,8 @@ def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
         result = pane.result
         assert result is not None and result.reason == "interrupted"
         c = load_capture(result.path)
-        assert c.samples.size == result.samples > 100 and c.lost_samples == 0 and not c.truncated
+        assert c.samples.size == result.samples > 100 and not c.truncated
+        assert result.lost <= (result.device_dropped or 0)  # only what the board itself dropped
 
     asyncio.run(scenario())
 

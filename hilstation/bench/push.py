@@ -143,6 +143,13 @@ def snapshot_target(path: Path) -> tuple[dict[int, int], str]:
     return target_bits(values, source=str(path), record_schema_hash=schema), uid
 
 
+def diff_rows(changes: tuple[Change, ...]) -> list[tuple[str, str, str, str]]:
+    """(name, unit, board value, new value) of each change, the values to their last bit as the CLI shows them."""
+    return [
+        (c.spec.name, c.spec.unit, format_value(c.spec, c.old_bits), format_value(c.spec, c.new_bits)) for c in changes
+    ]
+
+
 def board_line(port: str, info: DeviceInfo, values: BoardValues) -> str:
     """The board, its firmware and its parameter generation, on one line."""
     return (

@@ -12,7 +12,7 @@ from textual.containers import Horizontal
 from textual.widgets import Checkbox, DataTable, Input, Label, ProgressBar, RichLog
 
 from hilstation.bench.progress import Cancel, Step
-from hilstation.bench.push import LATEST, PushOutcome, PushRequest, push
+from hilstation.bench.push import LATEST, PushOutcome, PushRequest, diff_rows, push
 from hilstation.bench.verify import Verification, VerifyRequest, verify
 from hilstation.durations import parse_duration_s
 from hilstation.errors import HilstationError, UsageError
@@ -93,8 +93,8 @@ class PushPane(Pane):
     def _show_diff(self, outcome: PushOutcome) -> None:
         table = self.query_one("#push-diff", DataTable)
         table.clear()
-        for c in outcome.plan.changes:
-            table.add_row(c.spec.name, c.spec.unit, f"{c.old:.7g}", "->", f"{c.new:.7g}")
+        for name, unit, old, new in diff_rows(outcome.plan.changes):
+            table.add_row(name, unit, old, "->", new)
         if not outcome.plan.changes:
             table.add_row("(nothing differs)", "", "", "", "")
 

@@ -9,15 +9,26 @@ from collections.abc import Callable
 from textual.widgets import DataTable, Static
 
 from hilstation.tui.app import BenchApp
+from hilstation.tui.panes.confirm import Confirm
 
 
-async def until(check: Callable[[], object], timeout_s: float = 30.0, what: str = "the TUI") -> None:
-    """Let the app run until check() is true (polled every 50 ms), or fail after timeout_s."""
+async def until(
+    check: Callable[[], object], timeout_s: float = 30.0, what: str = "the TUI", app: BenchApp | None = None
+) -> None:
+    """Let the app run until check() is true (polled every 50 ms), or fail after timeout_s (saying what the
+    app's message line shows, when given the app)."""
     deadline = time.monotonic() + timeout_s
     while not check():
         if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+            shown = f"; the message line says {message(app)!r}" if app is not None else ""
+            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}{shown}")
         await asyncio.sleep(0.05)
+
+
+async def confirm(app: BenchApp, pilot: object) -> None:
+    """Answer y to the confirmation the last key opened, once it is on screen."""
+    await until(lambda: isinstance(app.screen, Confirm), 10, "the confirmation", app)
+    await pilot.press("y")  # type: ignore[attr-defined]
 
 
 def text(app: BenchApp, selector: str) -> str:

@@ -21,7 +21,7 @@ from hilstation.tui.panes.tune import TunePane
 from tests.conftest import SUMMARY
 from tests.fw.device import start_fw_host, stop_fw_host
 from tests.loop.boards import sensor_file
-from tests.tui.helpers import connected, idle, message, rows, until
+from tests.tui.helpers import confirm, connected, idle, message, rows, until
 
 
 @pytest.fixture(params=["sim", "fw-host"])
@@ -69,9 +69,9 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
             url.value = port
             url.focus()
             await _key(pilot, "enter")
-            await until(lambda: connected(app), what="the handshake")
+            await until(lambda: connected(app), what="the handshake", app=app)
             # live
-            await until(lambda: app.live is not None and app.live.samples > 200, what="the live view")
+            await until(lambda: app.live is not None and app.live.samples > 200, what="the live view", app=app)
             view = app.live.view() if app.live is not None else None
             # a board that dropped samples (its transmit buffer full on a busy host) says so in STATUS
             assert view is not None and view.samples > 200 and view.rate_hz == pytest.approx(100.0, abs=0.01)
@@ -81,7 +81,7 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
             app.query_one("#cap-duration", Input).value = "1m"
             await _key(pilot, "r")
             capture = app.query_one(CapturePane)
-            await until(lambda: capture.result is not None and connected(app), 120, "the one-minute capture")
+            await until(lambda: capture.result is not None and connected(app), 120, "the one-minute capture", app=app)
             assert capture.result is not None and capture.result.reason == "complete"
             # a busy host can make the board drop samples (its transmit buffer full): counted exactly, never hidden
             result = capture.result
@@ -90,7 +90,9 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
             # calibrate the capture just recorded
             await _key(pilot, "4", "c")
             calibrate = app.query_one(CalibratePane)
-            await until(lambda: (calibrate.run_result is not None and idle(app)) or failed(app), 120, "the calibration")
+            await until(
+                lambda: (calibrate.run_result is not None and idle(app)) or failed(app), 120, "the calibration", app=app
+            )
             assert not failed(app), message(app)
             assert calibrate.run_result is not None and calibrate.run_result.meta["samples"] == result.samples
             record = calibrate.run_result.record_path
@@ -99,7 +101,7 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
             # tune on it
             await _key(pilot, "6", "t")
             tune = app.query_one(TunePane)
-            await until(lambda: (tune.run_result is not None and idle(app)) or failed(app), 180, "the search")
+            await until(lambda: (tune.run_result is not None and idle(app)) or failed(app), 180, "the search", app=app)
             assert not failed(app), message(app)
             assert tune.run_result is not None and tune.run_result.record_path == record
             stages["tune"] = time.monotonic() - started
@@ -109,15 +111,16 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
             app.query_one("#push-reboot").value = True  # type: ignore[attr-defined]
             await _key(pilot, "d")
             push = app.query_one(PushPane)
-            await until(lambda: push.plan is not None and idle(app), 60, "the diff")
+            await until(lambda: push.plan is not None and idle(app), 60, "the diff", app=app)
             assert rows(app, "#push-diff")  # the calibration changed the biases at least
-            await _key(pilot, "a", "y")
-            await until(lambda: push.outcome is not None and connected(app), 120, "the push")
+            await _key(pilot, "a")
+            await confirm(app, pilot)
+            await until(lambda: push.outcome is not None and connected(app), 120, "the push", app=app)
             outcome = push.outcome
             assert outcome is not None and outcome.saved is not None and outcome.reboot_s is not None
             stages["push + save + reboot"] = time.monotonic() - started
             await _key(pilot, "v")
-            await until(lambda: push.verification is not None and connected(app), 120, "verify")
+            await until(lambda: push.verification is not None and connected(app), 120, "verify", app=app)
             assert push.verification is not None and push.verification.passed, message(app)
             stages["verify"] = time.monotonic() - started
             params = json.loads(record.read_text())["parameters"]

@@ -28,7 +28,7 @@ from hilstation.tui.panes.tune import TunePane
 from hilstation.tui.plot import Plot
 from tests.conftest import SUMMARY
 from tests.device.test_session import fake_board
-from tests.tui.helpers import connected, idle, message, rows, text, until
+from tests.tui.helpers import confirm, connected, idle, message, rows, text, until
 
 ROOT = Path(__file__).resolve().parents[2]
 RECORD = {"format": RECORD_FORMAT, "version": RECORD_VERSION}
@@ -62,7 +62,7 @@ def test_connect_lists_ports_presets_and_recent_ones_and_connects(tmp_path: Path
             url.value = sim("tui-connect")
             url.focus()
             await pilot.press("enter")
-            await until(lambda: connected(app), what="the handshake")
+            await until(lambda: connected(app), what="the handshake", app=app)
             assert "mbed-LPC1768-sim" in text(app, "#device") and "connected" in message(app)
             assert app.query_one("TabbedContent").active == "live"  # type: ignore[attr-defined]
             await pilot.press("q")
@@ -92,7 +92,7 @@ def test_a_board_of_another_protocol_or_schema_is_refused_on_screen(change: dict
     async def scenario() -> None:
         app = BenchApp(path)
         async with app.run_test(size=(120, 40)) as pilot:
-            await until(lambda: "cannot connect" in message(app), what="the refusal")
+            await until(lambda: "cannot connect" in message(app), what="the refusal", app=app)
             assert refusal in message(app).replace("\n", " ")
             assert app.link is None and "not connected" in text(app, "#device")
             await pilot.press("q")
@@ -109,7 +109,7 @@ def test_a_port_that_does_not_exist_is_reported_on_screen() -> None:
     async def scenario() -> None:
         app = BenchApp("/dev/hilstation-no-such-port")
         async with app.run_test(size=(120, 40)) as pilot:
-            await until(lambda: "cannot connect" in message(app))
+            await until(lambda: "cannot connect" in message(app), app=app)
             assert "/dev/hilstation-no-such-port" in message(app)
             await pilot.press("q")
 
@@ -120,13 +120,13 @@ def test_live_view_at_100_hz_loses_nothing_counts_a_stopped_stream_as_no_loss_an
     async def scenario() -> None:
         app = BenchApp(sim("tui-live", speed="1"))
         async with app.run_test(size=(120, 40)) as pilot:
-            await until(lambda: connected(app) and app.live is not None and app.live.samples >= 200)
+            await until(lambda: connected(app) and app.live is not None and app.live.samples >= 200, app=app)
             live = app.live
             assert live is not None
             plot = app.query_one("#gyro-plot", Plot)
             loop = asyncio.get_running_loop()
             draws0, t0 = plot.draws, loop.time()
-            await until(lambda: loop.time() - t0 >= 2.0, what="two seconds of redraws")
+            await until(lambda: loop.time() - t0 >= 2.0, what="two seconds of redraws", app=app)
             rate = (plot.draws - draws0) / (loop.time() - t0)
             view = live.view()
             assert view.rate_hz == pytest.approx(100.0, abs=0.01)  # device time, not wall time
@@ -134,14 +134,14 @@ def test_live_view_at_100_hz_loses_nothing_counts_a_stopped_stream_as_no_loss_an
             # every sample of the 10 s window is there: contiguous sequence numbers, 10 ms apart
             assert np.allclose(np.diff(view.t_s), 0.01)
             await pilot.press("space")
-            await until(lambda: app.link is not None and not app.link.streaming, what="the stream to stop")
+            await until(lambda: app.link is not None and not app.link.streaming, what="the stream to stop", app=app)
             stopped_at = live.samples
-            await until(lambda: "stream stopped" in message(app))
+            await until(lambda: "stream stopped" in message(app), app=app)
             t1 = loop.time()
-            await until(lambda: loop.time() - t1 >= 1.5, what="a paused stream")
+            await until(lambda: loop.time() - t1 >= 1.5, what="a paused stream", app=app)
             assert live.samples - stopped_at < 5  # at most what was in flight
             await pilot.press("space")
-            await until(lambda: live.samples > stopped_at + 100, what="the stream to resume")
+            await until(lambda: live.samples > stopped_at + 100, what="the stream to resume", app=app)
             await pilot.pause(0.3)
             again = live.view()
             assert again.lost == 0 and again.gaps == 0  # the pause was no loss
@@ -159,17 +159,17 @@ def test_capture_records_a_complete_file_while_the_live_view_keeps_running(tmp_p
     async def scenario() -> None:
         app = BenchApp(sim("tui-capture", speed="10"), captures=tmp_path / "captures")
         async with app.run_test(size=(120, 40)) as pilot:
-            await until(lambda: connected(app))
+            await until(lambda: connected(app), app=app)
             await pilot.press("3")
             pane = app.query_one(CapturePane)
             app.query_one("#cap-duration", Input).value = "20s"
             app.query_one("#cap-label", Input).value = "bench A"
             await pilot.press("r")
-            await until(lambda: app.job == "capture", what=f"the recording to start ({message(app)})")
+            await until(lambda: app.job == "capture", what=f"the recording to start ({message(app)})", app=app)
             live = app.live
             assert live is not None
-            await until(lambda: live.samples > 300, what="the live view during the recording")
-            await until(lambda: pane.result is not None and app.job is None, 60, "the end of the recording")
+            await until(lambda: live.samples > 300, what="the live view during the recording", app=app)
+            await until(lambda: pane.result is not None and app.job is None, 60, "the end of the recording", app=app)
             assert app.link is not None and app.link.streaming  # the port came back to the live view
             await pilot.press("q")
         result = pane.result
@@ -189,14 +189,14 @@ def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
     async def scenario() -> None:
         app = BenchApp(sim("tui-stop", speed="4"), captures=tmp_path / "captures")
         async with app.run_test(size=(80, 24)) as pilot:
-            await until(lambda: connected(app))
+            await until(lambda: connected(app), app=app)
             await pilot.press("3")
             await pilot.pause()
             await pilot.press("r")
-            await until(lambda: app.live is not None and app.job == "capture" and app.live.samples > 150)
+            await until(lambda: app.live is not None and app.job == "capture" and app.live.samples > 150, app=app)
             await pilot.press("r")
             pane = app.query_one(CapturePane)
-            await until(lambda: pane.result is not None and connected(app), what="the stop")
+            await until(lambda: pane.result is not None and connected(app), what="the stop", app=app)
             await pilot.press("q")
         result = pane.result
         assert result is not None and result.reason == "interrupted"
@@ -215,7 +215,7 @@ def test_calibrate_shows_the_report_as_tables_with_units_and_the_allan_deviation
             app.query_one("#cal-file", Input).value = str(TEN_MIN)
             await pilot.press("c")
             pane = app.query_one(CalibratePane)
-            await until(lambda: pane.run_result is not None and idle(app), 60, "the calibration")
+            await until(lambda: pane.run_result is not None and idle(app), 60, "the calibration", app=app)
             gyro = rows(app, "#cal-gyro")
             assert [r[0] for r in gyro] == ["x", "y", "z"]
             assert all(abs(float(r[1])) < 2 for r in gyro)  # deg/s
@@ -241,7 +241,7 @@ def test_calibrate_says_why_a_capture_cannot_be_calibrated() -> None:
             await pilot.press("4")
             app.query_one("#cal-file", Input).value = "no-such.mcap"
             await pilot.press("c")
-            await until(lambda: "calibrate failed" in message(app) and idle(app))
+            await until(lambda: "calibrate failed" in message(app) and idle(app), app=app)
             assert "no-such.mcap" in message(app)
             await pilot.press("q")
 
@@ -259,7 +259,7 @@ def test_tune_shows_paper_and_winner_draws_the_front_and_the_user_can_choose_ano
             app.query_one("#tune-file", Input).value = str(TEN_MIN)
             await pilot.press("t")
             pane = app.query_one(TunePane)
-            await until(lambda: pane.run_result is not None and idle(app), 120, "the search")
+            await until(lambda: pane.run_result is not None and idle(app), 120, "the search", app=app)
             summary = rows(app, "#tune-summary")
             assert [r[0] for r in summary] == ["paper", "in record"]
             assert summary[0][1:4] == ["0.985", "5/5", "5/5"]
@@ -272,7 +272,7 @@ def test_tune_shows_paper_and_winner_draws_the_front_and_the_user_can_choose_ano
             table.move_cursor(row=other)
             await pilot.press("u")
             chosen = pane.front[other]
-            await until(lambda: "the record now holds" in message(app))
+            await until(lambda: "the record now holds" in message(app), app=app)
             params = json.loads(record.read_text())["parameters"]
             assert params["cf_b"] == pytest.approx(chosen.b)
             assert params["gyro_median_len"] == chosen.gyro_median_len
@@ -288,10 +288,10 @@ def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() 
     async def scenario() -> None:
         app = BenchApp(sim("tui-params"))
         async with app.run_test(size=(120, 40)) as pilot:
-            await until(lambda: connected(app))
+            await until(lambda: connected(app), app=app)
             await pilot.press("8")
             pane = app.query_one(ParamsPane)
-            await until(lambda: pane.params is not None)
+            await until(lambda: pane.params is not None, app=app)
             table = app.query_one("#params-table", DataTable)
             head = rows(app, "#params-table")[0]
             assert len(head) == 6
@@ -315,9 +315,9 @@ def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() 
             await pilot.press("enter")
             assert pane.staged == {"cf_b": "0.99", "gyro_median_len": "7"}
             await pilot.press("c")
-            await pilot.press("y")
-            await until(lambda: "committed 2 change(s)" in message(app), what="the commit")
-            await until(lambda: pane.params is not None and pane.params.generation == generation + 1)
+            await confirm(app, pilot)
+            await until(lambda: "committed 2 change(s)" in message(app), what="the commit", app=app)
+            await until(lambda: pane.params is not None and pane.params.generation == generation + 1, app=app)
             values = {r.name: r for r in pane.params.rows}
             assert values["cf_b"].value == "0.99" and values["gyro_median_len"].value == "7"
             assert not values["cf_b"].unsaved  # saved on commit
@@ -333,7 +333,7 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
     async def scenario() -> None:
         app = BenchApp(sim("tui-push"), root=tmp_path / "calibration")
         async with app.run_test(size=(120, 40)) as pilot:
-            await until(lambda: connected(app))
+            await until(lambda: connected(app), app=app)
             await pilot.press("7")
             app.query_one("#push-record", Input).value = str(record)
             app.query_one("#push-reboot").value = True  # type: ignore[attr-defined]
@@ -341,25 +341,27 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             assert "d shows the diff first" in message(app)
             await pilot.press("d")
             pane = app.query_one(PushPane)
-            await until(lambda: pane.plan is not None and idle(app), what="the diff")
+            await until(lambda: pane.plan is not None and idle(app), what="the diff", app=app)
             assert rows(app, "#push-diff") == [
                 ["cf_b", "1", "0.985", "->", "0.99"],
                 ["accel_avg_len", "samples", "5", "->", "9"],
             ]
             await pilot.press("a")
-            await pilot.press("y")
-            await until(lambda: pane.outcome is not None and connected(app), 60, "the push")
+            await confirm(app, pilot)
+            await until(lambda: pane.outcome is not None and connected(app), 60, "the push", app=app)
             outcome = pane.outcome
             assert outcome.saved is not None and outcome.reboot_s is not None and outcome.snapshot is not None
             log = "\n".join(str(line) for line in app.query_one("#push-log").lines)  # type: ignore[attr-defined]
             for line in ("2 of 2 differ", "read back bit for bit", "saved to flash slot", "rebooted: the board"):
                 assert line in log
             await pilot.press("v")
-            await until(lambda: pane.verification is not None and connected(app), 60, "verify")
+            await until(lambda: pane.verification is not None and connected(app), 60, "verify", app=app)
             assert pane.verification.passed and "PASS" in message(app)
             await pilot.press("b")
-            await pilot.press("y")
-            await until(lambda: "pushed" in message(app) and connected(app) and pane.outcome is not outcome, 60)
+            await confirm(app, pilot)
+            await until(
+                lambda: "pushed" in message(app) and connected(app) and pane.outcome is not outcome, 60, app=app
+            )
             assert pane.outcome is not None and pane.outcome.plan.rollback
             values = {c.spec.name: c.new for c in pane.outcome.plan.changes}
             assert values == {"cf_b": pytest.approx(0.985), "accel_avg_len": 5}
@@ -375,11 +377,11 @@ def test_a_push_the_board_refuses_shows_the_cli_message(tmp_path: Path) -> None:
     async def scenario() -> None:
         app = BenchApp(sim("tui-refuse"), root=tmp_path / "calibration")
         async with app.run_test(size=(80, 24)) as pilot:
-            await until(lambda: connected(app))
+            await until(lambda: connected(app), app=app)
             await pilot.press("7")
             app.query_one("#push-record", Input).value = str(record)
             await pilot.press("d")
-            await until(lambda: "diff failed" in message(app) and connected(app))
+            await until(lambda: "diff failed" in message(app) and connected(app), app=app)
             assert f"{record}: cf_b = 2.0 is outside [0, 0.9999] 1; nothing was sent" in message(app).replace("\n", " ")
             await pilot.press("q")
 
@@ -391,13 +393,15 @@ def test_guided_tumble_names_each_face_detects_it_records_one_capture_and_fits(t
         port = sim("tui-tumble", speed="8", extra="&motion=tumble:dwell=12,move=4")
         app = BenchApp(port, captures=tmp_path / "captures")
         async with app.run_test(size=(120, 40)) as pilot:
-            await until(lambda: connected(app))
+            await until(lambda: connected(app), app=app)
             await pilot.press("5")
             pane = app.query_one(TumblePane)
             await pilot.press("g")
-            await until(lambda: pane.state is not None, what="the guide")
+            await until(lambda: pane.state is not None, what="the guide", app=app)
             assert "next: turn the board" in text(app, "#pose")
-            await until(lambda: pane.fit is not None or "refused" in text(app, "#tumble-result"), 120, "six faces")
+            await until(
+                lambda: pane.fit is not None or "refused" in text(app, "#tumble-result"), 120, "six faces", app=app
+            )
             assert pane.state is not None and sorted(pane.state.done) == sorted(("+x", "-x", "+y", "-y", "+z", "-z"))
             assert pane.fit is not None, text(app, "#tumble-result")
             mp = pane.fit.multi_position

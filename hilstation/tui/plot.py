@@ -116,14 +116,15 @@ def render_plot(
 
     xs = [tx(s.x, log_x) for s in series]
     ys = [tx(s.y, log_y) for s in series]
-    x0, x1 = _range(
-        xs,
-        None if x_range is None else (float(tx(np.array(x_range), log_x)[0]), float(tx(np.array(x_range), log_x)[1])),
-    )
-    y0, y1 = _range(
-        ys,
-        None if y_range is None else (float(tx(np.array(y_range), log_y)[0]), float(tx(np.array(y_range), log_y)[1])),
-    )
+    def fixed(r: tuple[float, float] | None, log: bool) -> tuple[float, float] | None:
+        if r is None:
+            return None
+        a = tx(np.array(r, dtype=np.float64), log)
+        return (float(a[0]), float(a[1]))
+
+    # a log axis spans whole decades (no margin); a linear one gets 5 % either side
+    x0, x1 = _range(xs, fixed(x_range, log_x), pad=not log_x)
+    y0, y1 = _range(ys, fixed(y_range, log_y), pad=not log_y)
     if log_y:
         y0, y1 = math.floor(y0 + 1e-9), math.ceil(y1 - 1e-9)
     if log_x:

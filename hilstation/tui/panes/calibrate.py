@@ -15,9 +15,8 @@ from hilstation.bench.progress import Cancel, Step
 from hilstation.errors import HilstationError
 from hilstation.tui.panes.base import Pane
 from hilstation.tui.panes.files import FilePicker, capture_files
+from hilstation.tui.panes.live import AXIS_COLORS, XYZ
 from hilstation.tui.plot import Plot, Series
-
-AXIS_COLORS = ("red", "green", "dodger_blue1")
 
 
 def fmt(value: float | None, spec: str) -> str:
@@ -39,6 +38,8 @@ class CalibratePane(Pane):
     CalibratePane #cal-bar { width: auto; }
     CalibratePane DataTable { height: auto; max-height: 6; }
     CalibratePane #cal-notes { height: auto; padding: 0 1; color: $text-muted; }
+    CalibratePane #cal-view { height: 1fr; }
+    CalibratePane #cal-allan { height: 1fr; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("c", "calibrate", "calibrate"),
@@ -65,7 +66,7 @@ class CalibratePane(Pane):
                 yield DataTable(id="cal-gyro", show_cursor=False)
                 yield DataTable(id="cal-accel", show_cursor=False)
                 yield Static("c runs the calibration of the capture above", id="cal-notes")
-            yield Plot("Allan deviation, gyro deg/s  x y z", id="cal-allan", x_unit="s")
+            yield Plot(f"Allan deviation, gyro deg/s vs tau s  {XYZ}", id="cal-allan", x_unit="s")
 
     def on_mount(self) -> None:
         gyro = self.query_one("#cal-gyro", DataTable)

@@ -15,6 +15,7 @@ from hilstation.tui.panes.base import Pane
 from hilstation.tui.plot import Plot, Series
 
 AXIS_COLORS = ("red", "green", "dodger_blue1")
+XYZ = " ".join(f"[{color}]{axis}[/]" for axis, color in zip("xyz", AXIS_COLORS, strict=True))  # the legend
 FIGURES = (
     ("rate", "Hz"),
     ("samples", ""),
@@ -53,9 +54,9 @@ class LivePane(Pane):
     def compose(self) -> ComposeResult:
         with Horizontal():
             with Vertical(id="plots"):
-                yield Plot("gyro deg/s  x y z", id="gyro-plot", x_unit="s")
-                yield Plot("accel g  x y z", id="accel-plot", x_unit="s")
-                yield Plot("board pitch roll deg", id="angle-plot", x_unit="s")
+                yield Plot(f"gyro deg/s  {XYZ}", id="gyro-plot", x_unit="s")
+                yield Plot(f"accel g  {XYZ}", id="accel-plot", x_unit="s")
+                yield Plot("board [yellow]pitch[/] [magenta]roll[/] deg", id="angle-plot", x_unit="s")
             with Vertical(id="side"):
                 yield DataTable(id="figures", show_cursor=False)
                 yield RichLog(id="logs", max_lines=200, wrap=True, markup=False)

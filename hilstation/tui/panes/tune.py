@@ -195,7 +195,7 @@ class TunePane(Pane):
                     points=True,
                 ),
             ],
-            subtitle="grey all, cyan front, yellow paper, green winner",
+            subtitle="[grey50]all[/] [cyan]front[/] [yellow]paper[/] [green]winner[/]",
         )
         self.bench.say(f"tuned: parameters written to {run.record_path} (u uses the highlighted front row instead)")
 

@@ -20,12 +20,12 @@ from pathlib import Path
 from typing import Any
 
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress, say
-from hilstation.device import DeviceError, DeviceSession, LinkLostError, PushError
+from hilstation.device import DeviceError, DeviceSession, DeviceTimeoutError, LinkLostError, PushError
 from hilstation.device.params import BoardValues, GenerationWatch, confirm_generation, read_values
 from hilstation.device.push import CommitUnknownError, abort, apply_changes, new_txn_id, save
 from hilstation.device.session import StreamSink
 from hilstation.errors import UsageError
-from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, Received, from_bits
+from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, Message, Received, from_bits
 from hilstation.protocol.messages import REBOOT_MAGIC, Ack, DeviceInfo, Reboot, ResultCode, Status, StatusRequest
 from hilstation.push.plan import (
     Change,
@@ -43,6 +43,7 @@ from hilstation.transport import PortError
 
 GENERATION_TIMEOUT_S = 3.0
 REBOOT_TIMEOUT_S = 10.0
+REBOOT_ACK_S = 1.0  # the ACK to REBOOT, sent once
 RECONNECT_TIMEOUT_S = 10.0
 LATEST = "latest"
 
@@ -415,10 +416,17 @@ def _reboot(job: _Push, session: DeviceSession) -> DeviceSession:
     uptime before REBOOT. The uptime alone is not enough: a board up for less time than a reboot takes would
     never look rebooted."""
     before_ms = _uptime_ms(session)
-    ack = session.request(Reboot(magic=REBOOT_MAGIC), retries=0)
-    if not isinstance(ack, Ack) or ack.result != ResultCode.OK:
+    status_seq = session.last_reply_seq or 0
+    # Never retried: a retry reaching the new run would reboot it again. An ACK that is late or lost (a busy
+    # host, a noisy link, a USB port that re-enumerates at reset) does not mean the board ignored REBOOT: look
+    # for a new run either way.
+    try:
+        ack: Message | None = session.request(Reboot(magic=REBOOT_MAGIC), retries=0, timeout_s=REBOOT_ACK_S)
+    except (DeviceTimeoutError, LinkLostError):
+        ack = None
+    if ack is not None and (not isinstance(ack, Ack) or ack.result != ResultCode.OK):
         raise PushError(f"the board refused REBOOT ({ack!r}); the new values are active and saved")
-    ack_seq = session.last_reply_seq or 0
+    ack_seq = (session.last_reply_seq or 0) if ack is not None else status_seq
     started = time.monotonic()
     deadline = started + REBOOT_TIMEOUT_S
     while True:
@@ -434,6 +442,11 @@ def _reboot(job: _Push, session: DeviceSession) -> DeviceSession:
         except DeviceError:
             pass  # still booting, or answered by the old run
         if time.monotonic() > deadline:
+            if ack is None:
+                raise PushError(
+                    f"the board did not answer REBOOT and did not restart within {REBOOT_TIMEOUT_S:g} s; "
+                    "the new values are active and saved"
+                )
             raise PushError(f"the board did not come back within {REBOOT_TIMEOUT_S:g} s of REBOOT")
 
 

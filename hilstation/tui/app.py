@@ -16,6 +16,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import ClassVar, TypeVar
 
+from textual import events
 from textual.app import App, ComposeResult, SystemCommand
 from textual.binding import Binding, BindingType
 from textual.css.query import NoMatches
@@ -116,7 +117,11 @@ class BenchApp(App[int]):
 
     @property
     def active_pane(self) -> Pane | None:
-        active = self.query_one(TabbedContent).active
+        """The pane of the tab shown, or None (before the tabs exist, or while the app closes)."""
+        try:
+            active = self.query_one(TabbedContent).active
+        except NoMatches:
+            return None
         return next((p for p in self.query(Pane) if active == p.PANE_ID), None)
 
     def _tick(self) -> None:
@@ -131,6 +136,22 @@ class BenchApp(App[int]):
         if pane is not None:
             pane.focus_first()
             self.call_after_refresh(pane.focus_first)  # a pane that was hidden takes focus once it is shown
+
+    def on_key(self, event: events.Key) -> None:
+        """A tab's key works whatever has the focus on that tab's screen (the tab bar, a pane that was just
+        shown and has not taken the focus yet): a key no focused widget used is the active pane's, if it has it.
+        A text field keeps its letters: it uses them first."""
+        pane = self.active_pane
+        if pane is None or self.screen is not self.screen_stack[0]:
+            return  # a modal (a confirmation, the file list) answers its own keys
+        focused = self.focused
+        if focused is not None and pane in focused.ancestors_with_self:
+            return  # the pane's own bindings see this key
+        for binding in pane.pane_bindings():
+            if event.key in binding.key.split(","):
+                event.stop()
+                pane.invoke(binding.action)
+                return
 
     def action_leave_field(self) -> None:
         """Out of a text field, back to the tab's keys."""

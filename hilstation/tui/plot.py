@@ -116,6 +116,7 @@ def render_plot(
 
     xs = [tx(s.x, log_x) for s in series]
     ys = [tx(s.y, log_y) for s in series]
+
     def fixed(r: tuple[float, float] | None, log: bool) -> tuple[float, float] | None:
         if r is None:
             return None

@@ -150,3 +150,13 @@ def test_tune_wants_a_minute_of_device_time_and_counts_what_the_board_dropped_as
     assert result.lost > 0 and result.samples + result.lost == 6000
     done = tune(TuneRequest(lossy, record=tmp_path / "r.json", jobs=1))
     assert done.summary["combinations"] > 0 and (tmp_path / "r.json").exists()
+
+
+def test_a_reboot_whose_ack_is_lost_is_still_recognised_by_the_new_run(tmp_path: Path) -> None:
+    """The link drops the moment REBOOT arrives (the board reboots, its ACK is lost, the USB port comes back
+    0.5 s later): the push waits for the new run instead of failing on the missing ACK."""
+    port = f"sim://wf-reboot?profile=paper&seed=4&speed=4&flash={tmp_path / 'b.flash'}&unplug_on=REBOOT:1:0.5"
+    outcome = push(PushRequest(port, record=_record(tmp_path), root=tmp_path / "cal", save=True, reboot=True))
+    assert outcome.reboot_s is not None and outcome.saved is not None
+    board = _board(port)
+    assert board["cf_b"] == "0.99" and board["accel_avg_len"] == "9"  # loaded from flash by the new run

@@ -190,9 +190,8 @@ def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
         app = BenchApp(sim("tui-stop", speed="4"), captures=tmp_path / "captures")
         async with app.run_test(size=(80, 24)) as pilot:
             await until(lambda: connected(app), app=app)
-            await pilot.press("3")
-            await pilot.pause()
-            await pilot.press("r")
+            app.query_one("ContentTabs").focus()  # a tab's keys work whatever has the focus, at once
+            await pilot.press("3", "r")
             await until(lambda: app.live is not None and app.job == "capture" and app.live.samples > 150, app=app)
             await pilot.press("r")
             pane = app.query_one(CapturePane)
@@ -200,6 +199,7 @@ def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
             await pilot.press("q")
         result = pane.result
         assert result is not None and result.reason == "interrupted"
+        assert list((tmp_path / "captures").iterdir()) == [result.path]  # one key, one recording
         c = load_capture(result.path)
         assert c.samples.size == result.samples > 100 and not c.truncated
         assert result.lost <= (result.device_dropped or 0)  # only what the board itself dropped

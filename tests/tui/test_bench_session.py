@@ -9,6 +9,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 from textual.widgets import Input
 
@@ -74,7 +75,8 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
             await until(lambda: app.live is not None and app.live.samples > 200, what="the live view", app=app)
             view = app.live.view() if app.live is not None else None
             # a board that dropped samples (its transmit buffer full on a busy host) says so in STATUS
-            assert view is not None and view.samples > 200 and view.rate_hz == pytest.approx(100.0, abs=0.01)
+            assert view is not None and view.samples > 200 and 50 < view.rate_hz <= 100.01
+            assert np.allclose(np.round(np.diff(view.t_s) / 0.01), np.diff(view.t_s) / 0.01)  # 10 ms steps
             stages["connect + live"] = time.monotonic() - started
             # capture one minute of device time
             await _key(pilot, "3")

@@ -65,7 +65,7 @@ class TunePane(Pane):
     TunePane #tune-bar { width: auto; }
     TunePane #tune-summary { height: auto; max-height: 5; }
     TunePane #tune-view { height: 1fr; }
-    TunePane #tune-why { height: auto; max-height: 2; padding: 0 1; color: $text-muted; }
+    TunePane #tune-why { height: auto; max-height: 4; padding: 0 1; color: $text-muted; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("t", "tune", "tune"),

@@ -5,6 +5,8 @@
 #   make fw-host      the firmware core (fw/) as a device on a pty: $(BUILD)/hs_fw_host
 #   make fw-test      firmware core unit tests (tests/test_fw.c) under ASan/UBSan
 #   make fw-arm-size  the firmware core + codec + filter linked for the LPC1768 (Cortex-M3): flash/RAM/stack
+#   make drivers-test the ITG-3200 and ADXL345 drivers (fw/drivers/) against register-level sensor models
+#   make drivers-arm-size  the same drivers compiled for the Cortex-M3: code size, deepest stack frame
 #   make FW_DEFAULTS=defaults.h ...   force-includes the header into every fw/codec/param source, so its
 #                     HS_DEFAULT_<NAME>_BITS macros replace the compiled-in parameter defaults
 #   make BUILD=dir    put objects and binaries in dir (default: build/)
@@ -27,9 +29,9 @@ ARM_CC ?= arm-none-eabi-gcc
 ARM_SIZE ?= arm-none-eabi-size
 ARM_FLAGS := -mcpu=cortex-m3 -mthumb -Os -ffunction-sections -fdata-sections -fstack-usage
 
-.PHONY: test vectors fuzz filter arm-size fw-host fw-test fw-arm-size clean FORCE
+.PHONY: test vectors fuzz filter arm-size fw-host fw-test fw-arm-size drivers-test drivers-arm-size clean FORCE
 
-test: vectors fuzz filter fw-test
+test: vectors fuzz filter fw-test drivers-test
 
 $(BUILD):
 	mkdir -p $(BUILD)
@@ -108,6 +110,22 @@ fw-arm-size: $(BUILD)/fwarm/hs_fw_lpc1768.elf
 	@# deepest single frames (bytes, function); a request's chain is hs_fw_rx -> hs_request -> hs_send ->
 	@# hs_frame_encode -> hs_cobs_encode
 	@find $(BUILD)/fwarm -name '*.su' | xargs cat | awk -F'\t' '{ print "stack:", $$2, "bytes", $$1 }' | sort -k2 -n -r | head -5
+
+# -- sensor drivers (fw/drivers/) -----------------------------------------------------------------------
+
+DRIVER_SRC := fw/drivers/hs_i2c.c fw/drivers/hs_itg3200.c fw/drivers/hs_adxl345.c
+DRIVER_HDR := $(wildcard fw/drivers/*.h)
+
+$(BUILD)/test_drivers: tests/test_drivers.c tests/sensor_models.c tests/sensor_models.h $(DRIVER_SRC) $(DRIVER_HDR) | $(BUILD)
+	$(CC) $(WARN) $(SAN) -Ifw/drivers -Itests tests/test_drivers.c tests/sensor_models.c $(DRIVER_SRC) -o $@
+
+drivers-test: $(BUILD)/test_drivers
+	$(BUILD)/test_drivers
+
+# the drivers as the LPC1768 build compiles them (-Werror, Cortex-M3): code size and deepest frame
+drivers-arm-size: $(patsubst %.c,$(BUILD)/fwarm/%.o,$(DRIVER_SRC))
+	$(ARM_SIZE) -t $^
+	@find $(BUILD)/fwarm/fw/drivers -name '*.su' | xargs cat | awk -F'\t' '{ print "stack:", $$2, "bytes", $$1 }' | sort -k2 -n -r | head -3
 
 clean:
 	rm -rf $(BUILD)

@@ -74,10 +74,11 @@ FW_HDR := $(wildcard fw/*.h)
 FW_REV := $(shell git -C $(CURDIR) rev-parse --short=8 HEAD 2>/dev/null)
 FW_DEFS := $(if $(FW_REV),-DHS_FW_BUILD=0x$(FW_REV)u) $(if $(FW_DEFAULTS),-include $(abspath $(FW_DEFAULTS)))
 # -ffp-contract=off: no fused multiply-add, so the float32 filter rounds as on the Cortex-M3
-FW_CFLAGS := $(WARN) -ffp-contract=off -Ic -Ifw
+FW_CFLAGS := $(WARN) -ffp-contract=off -Ic -Ifw -Ifw/drivers
 ARM_FW_FLAGS := -mcpu=cortex-m3 -mthumb -Os -ffunction-sections -fdata-sections -fstack-usage
 ARM_LINK := -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections -T fw/target/lpc1768.ld
-FW_ARM_SRC := $(CODEC_SRC) $(FILTER_SRC) $(FW_SRC) fw/target/lpc1768_hal.c fw/target/lpc1768_main.c
+FW_ARM_SRC := $(CODEC_SRC) $(FILTER_SRC) $(FW_SRC) fw/target/lpc1768_hal.c fw/target/lpc1768_main.c \
+	fw/target/lpc1768_i2c.c fw/drivers/hs_i2c.c fw/drivers/hs_itg3200.c fw/drivers/hs_adxl345.c
 
 # Rebuild when FW_DEFAULTS (its name or its content) or the revision changes: the stamp is rewritten only then.
 $(BUILD)/fw-config.stamp: FORCE | $(BUILD)
@@ -97,7 +98,7 @@ $(BUILD)/test_fw: tests/test_fw.c $(FW_SRC) $(FW_HDR) $(CODEC_SRC) $(FILTER_SRC)
 fw-test: $(BUILD)/test_fw
 	$(BUILD)/test_fw
 
-$(BUILD)/fwarm/%.o: %.c $(CODEC_HDR) $(FW_HDR) $(BUILD)/fw-config.stamp
+$(BUILD)/fwarm/%.o: %.c $(CODEC_HDR) $(FW_HDR) $(wildcard fw/drivers/*.h fw/target/*.h) $(BUILD)/fw-config.stamp
 	mkdir -p $(dir $@)
 	$(ARM_CC) $(FW_CFLAGS) $(FW_DEFS) $(ARM_FW_FLAGS) -c $< -o $@
 

@@ -1,13 +1,17 @@
 /*
  * hilstation firmware HAL for the mbed LPC1768 (Cortex-M3, 100 MHz, 512 KiB flash, 32 KiB RAM).
  *
- * A compile-and-size stub with the real structure: register addresses and IAP commands are the
- * LPC17xx user manual's (UM10360), but the sensor I2C transfers are placeholders. Flash slots are the
+ * Register addresses and IAP commands are the LPC17xx user manual's (UM10360); the sensors are read by
+ * fw/drivers/ over lpc1768_i2c.c. Not yet run on a board or an emulator (issue 12). Flash slots are the
  * 4 KiB sectors 14 and 15 (0xE000, 0xF000); the linker script keeps code below them.
  */
 #include "hs_hal.h"
 
 #include <string.h>
+
+#include "hs_adxl345.h"
+#include "hs_itg3200.h"
+#include "lpc1768_i2c.h"
 
 /* -- registers (UM10360) ------------------------------------------------------------------------ */
 #define REG32(addr) (*(volatile uint32_t *)(addr))
@@ -64,51 +68,41 @@ size_t hs_hal_uart_write(const uint8_t *data, size_t len)
     return n;
 }
 
-/* -- sensors: ITG-3200 (I2C 0x69) and ADXL345 (I2C 0x53) on I2C1 --------------------------------- */
+/* -- sensors: ITG-3200 (I2C 0x69, AD0 high) and ADXL345 (I2C 0x53) on I2C1 (mbed p9 SDA, p10 SCL) ---- */
 
-static uint8_t i2c_read_reg(uint8_t addr, uint8_t reg, uint8_t *dst, size_t len)
-{
-    /* placeholder for the I2C1 state machine (I2C1CONSET at 0x4005C000); reads a level board */
-    static const uint8_t itg_whoami = 0x69u, adxl_devid = 0xE5u;
-    memset(dst, 0, len);
-    if (addr == 0x69u && reg == 0x00u && len == 1u) {
-        dst[0] = itg_whoami;
-    } else if (addr == 0x53u && reg == 0x00u && len == 1u) {
-        dst[0] = adxl_devid;
-    } else if (addr == 0x53u && reg == 0x32u && len == 6u) {
-        dst[5] = 0x01u; /* z = 256: 1 g */
-    }
-    return 1u;
-}
+static hs_itg3200_t gyro_dev;
+static hs_adxl345_t accel_dev;
+static bool gyro_ok, accel_ok;
 
 bool hs_hal_sensors_init(hs_hal_sensor_ids_t *ids)
 {
-    uint8_t ok = i2c_read_reg(0x69u, 0x00u, &ids->gyro_chip_id, 1u);
-    ok &= i2c_read_reg(0x53u, 0x00u, &ids->accel_chip_id, 1u);
-    return ok != 0u && (ids->gyro_chip_id & 0x7Eu) == 0x68u && ids->accel_chip_id == 0xE5u;
+    lpc1768_i2c_init();
+    /* the core configures the rate and DLPF right after (hs_hal_sensors_configure): start at its defaults */
+    gyro_ok = hs_itg3200_init(&gyro_dev, &lpc1768_i2c1, HS_ITG3200_ADDR_AD0_HIGH, 9u, 3u) == HS_ITG3200_OK;
+    accel_ok = hs_adxl345_init(&accel_dev, &lpc1768_i2c1, HS_ADXL345_ADDR_ALT_LOW, HS_ADXL345_RATE_100HZ) ==
+               HS_ADXL345_OK;
+    ids->gyro_chip_id = gyro_dev.who_am_i;
+    ids->accel_chip_id = accel_dev.devid;
+    return gyro_ok && accel_ok;
 }
 
 void hs_hal_sensors_configure(uint32_t divider, uint32_t gyro_dlpf_cfg)
 {
-    /* ITG-3200: SMPLRT_DIV (0x15) = divider - 1 at 1 kHz internal rate, DLPF_FS (0x16) = FS_SEL 3 | cfg */
-    (void)divider;
-    (void)gyro_dlpf_cfg;
+    /* ITG-3200: 1 kHz internal rate (DLPF on) / (SMPLRT_DIV + 1) = the core's read rate */
+    if (gyro_ok && divider >= 1u && divider <= 256u && gyro_dlpf_cfg <= 6u) {
+        gyro_ok = hs_itg3200_configure(&gyro_dev, (uint8_t)(divider - 1u), (uint8_t)gyro_dlpf_cfg) == HS_ITG3200_OK;
+    }
 }
 
 unsigned hs_hal_read_sensors(int16_t gyro[3], int16_t accel[3], int16_t *temp)
 {
-    uint8_t g[8], a[6];
-    unsigned failed = 0u, i;
-    if (!i2c_read_reg(0x69u, 0x1Bu, g, sizeof g)) { /* TEMP_OUT_H .. GYRO_ZOUT_L, big-endian */
+    unsigned failed = 0u;
+    /* a part that failed is tried again every read: a loose wire that comes back is used again */
+    if (hs_itg3200_read(&gyro_dev, temp, gyro) != HS_ITG3200_OK) {
         failed |= HS_HAL_GYRO_FAILED;
     }
-    if (!i2c_read_reg(0x53u, 0x32u, a, sizeof a)) { /* DATAX0 .. DATAZ1, little-endian */
+    if (hs_adxl345_read(&accel_dev, accel) != HS_ADXL345_OK) {
         failed |= HS_HAL_ACCEL_FAILED;
-    }
-    *temp = (int16_t)(uint16_t)((unsigned)g[0] << 8 | g[1]);
-    for (i = 0; i < 3u; ++i) {
-        gyro[i] = (int16_t)(uint16_t)((unsigned)g[2u + 2u * i] << 8 | g[3u + 2u * i]);
-        accel[i] = (int16_t)(uint16_t)((unsigned)a[2u * i + 1u] << 8 | a[2u * i]);
     }
     return failed;
 }

@@ -8,16 +8,12 @@ static hs_adxl345_result_t bus_failed(hs_adxl345_t *dev, hs_i2c_status_t status)
 
 static hs_adxl345_result_t set(hs_adxl345_t *dev, uint8_t reg, uint8_t value)
 {
-    uint8_t back = 0;
-    hs_i2c_status_t s = hs_i2c_write_reg(dev->bus, dev->addr, reg, value);
+    int same = 0;
+    const hs_i2c_status_t s = hs_i2c_write_verify(dev->bus, dev->addr, reg, value, 0xFFu, &same);
     if (s != HS_I2C_OK) {
         return bus_failed(dev, s);
     }
-    s = hs_i2c_read_reg(dev->bus, dev->addr, reg, &back);
-    if (s != HS_I2C_OK) {
-        return bus_failed(dev, s);
-    }
-    return back == value ? HS_ADXL345_OK : HS_ADXL345_NOT_SET;
+    return same ? HS_ADXL345_OK : HS_ADXL345_NOT_SET;
 }
 
 hs_adxl345_result_t hs_adxl345_init(hs_adxl345_t *dev, const hs_i2c_bus_t *bus, uint8_t addr, uint8_t rate_code)

@@ -29,6 +29,11 @@ typedef struct {
 /* One register write: START, addr+W, reg, value, STOP. */
 hs_i2c_status_t hs_i2c_write_reg(const hs_i2c_bus_t *bus, uint8_t addr, uint8_t reg, uint8_t value);
 
+/* Write a register, then read it back: HS_I2C_OK with *same set to whether the bits under mask match
+ * (a part that is there but not listening shows up as *same == 0). */
+hs_i2c_status_t hs_i2c_write_verify(const hs_i2c_bus_t *bus, uint8_t addr, uint8_t reg, uint8_t value, uint8_t mask,
+                                    int *same);
+
 /* One register read. */
 hs_i2c_status_t hs_i2c_read_reg(const hs_i2c_bus_t *bus, uint8_t addr, uint8_t reg, uint8_t *value);
 

@@ -6,19 +6,14 @@ static hs_itg3200_result_t bus_failed(hs_itg3200_t *dev, hs_i2c_status_t status)
     return HS_ITG3200_BUS;
 }
 
-/* Write a register and read it back (a part that is there but not listening shows up here). */
 static hs_itg3200_result_t set(hs_itg3200_t *dev, uint8_t reg, uint8_t value, uint8_t mask)
 {
-    uint8_t back = 0;
-    hs_i2c_status_t s = hs_i2c_write_reg(dev->bus, dev->addr, reg, value);
+    int same = 0;
+    const hs_i2c_status_t s = hs_i2c_write_verify(dev->bus, dev->addr, reg, value, mask, &same);
     if (s != HS_I2C_OK) {
         return bus_failed(dev, s);
     }
-    s = hs_i2c_read_reg(dev->bus, dev->addr, reg, &back);
-    if (s != HS_I2C_OK) {
-        return bus_failed(dev, s);
-    }
-    return (uint8_t)(back & mask) == (uint8_t)(value & mask) ? HS_ITG3200_OK : HS_ITG3200_NOT_SET;
+    return same ? HS_ITG3200_OK : HS_ITG3200_NOT_SET;
 }
 
 hs_itg3200_result_t hs_itg3200_configure(hs_itg3200_t *dev, uint8_t smplrt_div, uint8_t dlpf_cfg)

@@ -158,15 +158,19 @@ static hs_i2c_status_t send(uint8_t byte, uint32_t expect)
     return state == expect ? HS_I2C_OK : failure(state);
 }
 
+/* START and the address with the write bit: the beginning of both transfers. */
+static hs_i2c_status_t begin_write(uint8_t addr)
+{
+    const hs_i2c_status_t s = start(ST_START);
+    return s == HS_I2C_OK ? send((uint8_t)(addr << 1), ST_SLAW_ACK) : s;
+}
+
 static hs_i2c_status_t bus_write(void *ctx, uint8_t addr, const uint8_t *data, size_t n)
 {
     hs_i2c_status_t s;
     size_t i;
     (void)ctx;
-    s = start(ST_START);
-    if (s == HS_I2C_OK) {
-        s = send((uint8_t)(addr << 1), ST_SLAW_ACK);
-    }
+    s = begin_write(addr);
     for (i = 0; s == HS_I2C_OK && i < n; ++i) {
         s = send(data[i], ST_DATA_ACK);
     }
@@ -178,10 +182,7 @@ static hs_i2c_status_t bus_write_read(void *ctx, uint8_t addr, uint8_t reg, uint
     hs_i2c_status_t s;
     size_t i;
     (void)ctx;
-    s = start(ST_START);
-    if (s == HS_I2C_OK) {
-        s = send((uint8_t)(addr << 1), ST_SLAW_ACK);
-    }
+    s = begin_write(addr);
     if (s == HS_I2C_OK) {
         s = send(reg, ST_DATA_ACK);
     }

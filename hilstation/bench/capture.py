@@ -7,9 +7,6 @@ watch the stream while it records (`tap`, called on the session's reader thread 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from pathlib import Path
-
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
 from hilstation.capture.recorder import CaptureOptions, CaptureResult, Progress, Recorder
 from hilstation.device.session import StreamSink
@@ -19,26 +16,16 @@ DAY_S = 24 * 3600.0
 __all__ = ["CaptureRequest", "CaptureResult", "capture", "check_request", "progress_step"]
 
 
-@dataclass(frozen=True)
-class CaptureRequest:
-    """duration_s: device time to record (an accelerated simulated hour takes seconds)."""
-
-    port: str
-    out: Path
-    duration_s: float
-    label: str = ""
-    notes: str = ""
-    raw_frames: bool = False
-    overwrite: bool = False
-    reconnect_timeout_s: float = 60.0
-    make_parent: bool = False  # create out's directory (a UI's default folder) instead of refusing
+# What to record is the recorder's own options (port, out, duration_s of device time, label, notes, ...).
+CaptureRequest = CaptureOptions
 
 
-def check_request(req: CaptureRequest) -> None:
-    """Refuse what cannot be recorded before the port is opened (raises UsageError)."""
+def check_request(req: CaptureRequest, *, make_parent: bool = False) -> None:
+    """Refuse what cannot be recorded before the port is opened (raises UsageError). make_parent: create the
+    output's directory (a UI's default folder) instead of refusing."""
     if not req.duration_s > 0:
         raise UsageError(f"the duration must be positive, got {req.duration_s:g} s")
-    if req.make_parent:
+    if make_parent:
         try:
             req.out.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -74,21 +61,12 @@ def capture(
     cancel: Cancel | None = None,
     *,
     tap: StreamSink | None = None,
+    make_parent: bool = False,
 ) -> CaptureResult:
     """Record; returns the result with reason "complete", "interrupted" (cancelled: the file is complete up to
     then) or "device lost" (the board did not come back within reconnect_timeout_s). Raises UsageError, PortError
     (the port cannot be opened) or DeviceError (the board failed at the start)."""
-    check_request(req)
+    check_request(req, make_parent=make_parent)
     cancel = cancel or Cancel()
-    options = CaptureOptions(
-        port=req.port,
-        out=req.out,
-        duration_s=req.duration_s,
-        label=req.label,
-        notes=req.notes,
-        raw_frames=req.raw_frames,
-        overwrite=req.overwrite,
-        reconnect_timeout_s=req.reconnect_timeout_s,
-    )
-    recorder = Recorder(options, lambda p: progress(progress_step(p)), should_stop=lambda: cancel.requested, tap=tap)
+    recorder = Recorder(req, lambda p: progress(progress_step(p)), should_stop=lambda: cancel.requested, tap=tap)
     return recorder.run()

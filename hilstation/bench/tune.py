@@ -8,6 +8,7 @@ tasks run in worker processes that inherit the pre-filtered variants (fork) inst
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import signal
 import threading
@@ -71,6 +72,7 @@ class TuneRun:
     summary: dict[str, Any]
     record_path: Path
     jobs: int
+    chosen: Candidate  # the record's parameters: the objective's winner, or the front member the user adopted
 
 
 def default_grid_path() -> Path:
@@ -189,7 +191,7 @@ def adopt(run: TuneRun, chosen: Candidate) -> TuneRun:
     summary["margin_sigma_pitch_percent"] = 100 * (1 - chosen.sigma_pitch_deg / run.paper.sigma_pitch_deg)
     uid = str(read_record(run.record_path, missing_ok=True).get("device_uid", "unknown"))
     write_tuning(run.record_path, uid, summary, chosen)
-    return TuneRun(run.candidates, run.paper, run.choice, run.front, summary, run.record_path, run.jobs)
+    return dataclasses.replace(run, summary=summary, chosen=chosen)
 
 
 def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cancel | None = None) -> TuneRun:
@@ -257,4 +259,4 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
     progress(Step("write", f"writing {record_path}", 0.97))
     write_tuning(record_path, uid, summary, choice.winner)
     progress(Step("done", "tuned", 1.0))
-    return TuneRun(cands, paper, choice, front, summary, record_path, jobs)
+    return TuneRun(cands, paper, choice, front, summary, record_path, jobs, choice.winner)

@@ -81,15 +81,15 @@ class CapturePane(Pane):
             duration_s=duration_s,
             label=self.query_one("#cap-label", Input).value,
             notes=self.query_one("#cap-notes", Input).value,
-            make_parent=not text,
         )
+        make_parent = not text  # the default folder is created; a folder the user typed must exist
         if link is None:
             self.bench.say("not connected: pick a port on 1 Connect", error=True)
             return
         live = link.live
 
         def work(cancel: Cancel) -> CaptureResult:
-            return capture(request, self._progress, cancel, tap=live)
+            return capture(request, self._progress, cancel, tap=live, make_parent=make_parent)
 
         if self.bench.start_job("capture", work, self._done, needs_port=True, failed=self._failed):
             self.recording = out

@@ -66,13 +66,11 @@ class TumblePane(Pane):
             return
         stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
         out = self.bench.captures / f"{link.info.device_uid.hex()[:8]}-tumble-{stamp}.mcap"
-        request = CaptureRequest(
-            port=self.bench.port or "", out=out, duration_s=DAY_S, label="tumble", make_parent=True
-        )
+        request = CaptureRequest(port=self.bench.port or "", out=out, duration_s=DAY_S, label="tumble")
         live = link.live
 
         def work(cancel: Cancel) -> CaptureResult:
-            return capture(request, lambda _step: None, cancel, tap=live)
+            return capture(request, lambda _step: None, cancel, tap=live, make_parent=True)
 
         self.guide = PoseGuide(dwell_s=self.dwell_s)
         self.fit = None

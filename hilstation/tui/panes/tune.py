@@ -149,9 +149,7 @@ class TunePane(Pane):
         summary = self.query_one("#tune-summary", DataTable)
         summary.clear()
         summary.add_row(*cells("paper", run.paper))
-        chosen = run.summary.get("winner", {})
-        winner = next((c for c in run.candidates if c.params() == {k: chosen.get(k) for k in c.params()}), None)
-        summary.add_row(*cells("in record", winner or run.choice.winner))
+        summary.add_row(*cells("in record", run.chosen))
         margin = run.summary["margin_sigma_pitch_percent"]
         self.query_one("#tune-why", Static).update(
             f"{run.summary['combinations']} combinations in {run.summary['seconds']:.1f} s: sigma "

@@ -5,6 +5,9 @@
 #   make fw-host      the firmware core (fw/) as a device on a pty: $(BUILD)/hs_fw_host
 #   make fw-test      firmware core unit tests (tests/test_fw.c) under ASan/UBSan
 #   make fw-arm-size  the firmware core + codec + filter linked for the LPC1768 (Cortex-M3): flash/RAM/stack
+#   make lpc1768-bin  $(BUILD)/hs_fw_lpc1768.bin, the image to copy onto the mbed LPC1768's USB drive
+#   make qemu-elf     the same core for QEMU's mps2-an385 (emulated Cortex-M3): $(BUILD)/fwarm/hs_fw_mps2.elf
+#   make qemu-run [SENSORS=records.bin]  runs it in qemu-system-arm with its UART on a pty
 #   make drivers-test the ITG-3200 and ADXL345 drivers (fw/drivers/) against register-level sensor models
 #   make drivers-arm-size  the same drivers compiled for the Cortex-M3: code size, deepest stack frame
 #   make FW_DEFAULTS=defaults.h ...   force-includes the header into every fw/codec/param source, so its
@@ -27,9 +30,12 @@ SAN := -g -O1 -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-f
 CC ?= gcc
 ARM_CC ?= arm-none-eabi-gcc
 ARM_SIZE ?= arm-none-eabi-size
+ARM_OBJCOPY ?= arm-none-eabi-objcopy
+comma := ,
 ARM_FLAGS := -mcpu=cortex-m3 -mthumb -Os -ffunction-sections -fdata-sections -fstack-usage
 
-.PHONY: test vectors fuzz filter arm-size fw-host fw-test fw-arm-size drivers-test drivers-arm-size clean FORCE
+.PHONY: test vectors fuzz filter arm-size fw-host fw-test fw-arm-size lpc1768-bin qemu-elf qemu-run drivers-test \
+	drivers-arm-size clean FORCE
 
 test: vectors fuzz filter fw-test drivers-test
 
@@ -74,11 +80,16 @@ FW_HDR := $(wildcard fw/*.h)
 FW_REV := $(shell git -C $(CURDIR) rev-parse --short=8 HEAD 2>/dev/null)
 FW_DEFS := $(if $(FW_REV),-DHS_FW_BUILD=0x$(FW_REV)u) $(if $(FW_DEFAULTS),-include $(abspath $(FW_DEFAULTS)))
 # -ffp-contract=off: no fused multiply-add, so the float32 filter rounds as on the Cortex-M3
-FW_CFLAGS := $(WARN) -ffp-contract=off -Ic -Ifw -Ifw/drivers
+FW_CFLAGS := $(WARN) -ffp-contract=off -Ic -Ifw -Ifw/drivers -Ifw/target
 ARM_FW_FLAGS := -mcpu=cortex-m3 -mthumb -Os -ffunction-sections -fdata-sections -fstack-usage
-ARM_LINK := -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections -T fw/target/lpc1768.ld
-FW_ARM_SRC := $(CODEC_SRC) $(FILTER_SRC) $(FW_SRC) fw/target/lpc1768_hal.c fw/target/lpc1768_main.c \
-	fw/target/lpc1768_i2c.c fw/drivers/hs_i2c.c fw/drivers/hs_itg3200.c fw/drivers/hs_adxl345.c
+ARM_LINK := -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections -Lfw/target
+DRIVER_SRC := fw/drivers/hs_i2c.c fw/drivers/hs_itg3200.c fw/drivers/hs_adxl345.c
+DRIVER_HDR := $(wildcard fw/drivers/*.h)
+# the core on a Cortex-M3 (fw/target/hs_main.c: reset, main loop, load figures), then each board's own files
+CM3_SRC := $(CODEC_SRC) $(FILTER_SRC) $(FW_SRC) fw/target/hs_main.c
+FW_ARM_SRC := $(CM3_SRC) fw/target/lpc1768_board.c fw/target/lpc1768_hal.c fw/target/lpc1768_i2c.c $(DRIVER_SRC)
+MPS2_SRC := $(CM3_SRC) fw/target/mps2_board.c fw/target/mps2_hal.c fw/target/semihost.c
+QEMU ?= qemu-system-arm
 
 # Rebuild when FW_DEFAULTS (its name or its content) or the revision changes: the stamp is rewritten only then.
 $(BUILD)/fw-config.stamp: FORCE | $(BUILD)
@@ -102,8 +113,30 @@ $(BUILD)/fwarm/%.o: %.c $(CODEC_HDR) $(FW_HDR) $(wildcard fw/drivers/*.h fw/targ
 	mkdir -p $(dir $@)
 	$(ARM_CC) $(FW_CFLAGS) $(FW_DEFS) $(ARM_FW_FLAGS) -c $< -o $@
 
-$(BUILD)/fwarm/hs_fw_lpc1768.elf: $(patsubst %.c,$(BUILD)/fwarm/%.o,$(FW_ARM_SRC)) fw/target/lpc1768.ld
-	$(ARM_CC) $(ARM_FW_FLAGS) $(ARM_LINK) $(filter %.o,$^) -lm -Wl,-Map=$(BUILD)/fwarm/hs_fw_lpc1768.map -o $@
+$(BUILD)/fwarm/hs_fw_lpc1768.elf: $(patsubst %.c,$(BUILD)/fwarm/%.o,$(FW_ARM_SRC)) fw/target/lpc1768.ld fw/target/cm3_sections.ld
+	$(ARM_CC) $(ARM_FW_FLAGS) $(ARM_LINK) -T fw/target/lpc1768.ld $(filter %.o,$^) -lm -Wl,-Map=$(BUILD)/fwarm/hs_fw_lpc1768.map -o $@
+
+# The image for the mbed's USB drive: raw binary from address 0, the boot ROM's vector checksum filled in.
+$(BUILD)/hs_fw_lpc1768.bin: $(BUILD)/fwarm/hs_fw_lpc1768.elf gen/lpc_checksum.py
+	$(ARM_OBJCOPY) -O binary $< $@.tmp
+	$(PYTHON) gen/lpc_checksum.py $@.tmp
+	mv $@.tmp $@
+
+lpc1768-bin: $(BUILD)/hs_fw_lpc1768.bin
+	@$(ARM_SIZE) $(BUILD)/fwarm/hs_fw_lpc1768.elf | awk 'NR == 2 { printf "flash %d B (text+data), RAM %d B (data+bss)\n", $$1 + $$2, $$2 + $$3 }'
+	@echo "$(abspath $(BUILD)/hs_fw_lpc1768.bin): copy it onto the mbed's USB drive (MBED), then press its reset button"
+
+# The same core for QEMU's mps2-an385 (an emulated Cortex-M3): fw/target/mps2_*.c
+$(BUILD)/fwarm/hs_fw_mps2.elf: $(patsubst %.c,$(BUILD)/fwarm/%.o,$(MPS2_SRC)) fw/target/mps2.ld fw/target/cm3_sections.ld
+	$(ARM_CC) $(ARM_FW_FLAGS) $(ARM_LINK) -T fw/target/mps2.ld $(filter %.o,$^) -lm -Wl,-Map=$(BUILD)/fwarm/hs_fw_mps2.map -o $@
+
+qemu-elf: $(BUILD)/fwarm/hs_fw_mps2.elf
+	@$(ARM_SIZE) $< | awk 'NR == 2 { printf "flash %d B (text+data), RAM %d B (data+bss)\n", $$1 + $$2, $$2 + $$3 }'
+
+# Runs it with UART0 on a pty (QEMU prints which) and SENSORS=file records, until Ctrl-C.
+qemu-run: $(BUILD)/fwarm/hs_fw_mps2.elf
+	$(QEMU) -M mps2-an385 -nographic -monitor none -serial pty -kernel $< \
+		-semihosting-config enable=on,target=native,arg=hs_fw_mps2$(if $(SENSORS),$(comma)arg=--sensors$(comma)arg=$(abspath $(SENSORS)))
 
 fw-arm-size: $(BUILD)/fwarm/hs_fw_lpc1768.elf
 	$(ARM_SIZE) $<
@@ -113,9 +146,6 @@ fw-arm-size: $(BUILD)/fwarm/hs_fw_lpc1768.elf
 	@find $(BUILD)/fwarm -name '*.su' | xargs cat | awk -F'\t' '{ print "stack:", $$2, "bytes", $$1 }' | sort -k2 -n -r | head -5
 
 # -- sensor drivers (fw/drivers/) -----------------------------------------------------------------------
-
-DRIVER_SRC := fw/drivers/hs_i2c.c fw/drivers/hs_itg3200.c fw/drivers/hs_adxl345.c
-DRIVER_HDR := $(wildcard fw/drivers/*.h)
 
 $(BUILD)/test_drivers: tests/test_drivers.c tests/sensor_models.c tests/sensor_models.h $(DRIVER_SRC) $(DRIVER_HDR) | $(BUILD)
 	$(CC) $(WARN) $(SAN) -Ifw/drivers -Itests tests/test_drivers.c tests/sensor_models.c $(DRIVER_SRC) -o $@

@@ -6,30 +6,6 @@ MEMORY
     FLASH (rx) : ORIGIN = 0x00000000, LENGTH = 0xE000
     RAM (rwx)  : ORIGIN = 0x10000000, LENGTH = 32K
 }
-ENTRY(Reset_Handler)
-_estack = ORIGIN(RAM) + LENGTH(RAM);
-
-SECTIONS
-{
-    .text : {
-        KEEP(*(.isr_vector))
-        *(.text*)
-        *(.rodata*)
-        . = ALIGN(4);
-    } > FLASH
-    .ARM.exidx : { *(.ARM.exidx*) } > FLASH
-    _sidata = LOADADDR(.data);
-    .data : {
-        _sdata = .;
-        *(.data*)
-        . = ALIGN(4);
-        _edata = .;
-    } > RAM AT > FLASH
-    .bss (NOLOAD) : {
-        _sbss = .;
-        *(.bss*)
-        *(COMMON)
-        . = ALIGN(4);
-        _ebss = .;
-    } > RAM
-}
+/* the IAP ROM routines use the top 32 bytes of RAM (UM10360 32.3.2.7): the stack starts below them */
+_estack = ORIGIN(RAM) + LENGTH(RAM) - 32;
+INCLUDE cm3_sections.ld

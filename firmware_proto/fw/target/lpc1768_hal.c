@@ -2,26 +2,24 @@
  * hilstation firmware HAL for the mbed LPC1768 (Cortex-M3, 100 MHz, 512 KiB flash, 32 KiB RAM).
  *
  * Register addresses and IAP commands are the LPC17xx user manual's (UM10360); the sensors are read by
- * fw/drivers/ over lpc1768_i2c.c. Not yet run on a board or an emulator (issue 12). Flash slots are the
- * 4 KiB sectors 14 and 15 (0xE000, 0xF000); the linker script keeps code below them.
+ * fw/drivers/ over lpc1768_i2c.c, the clocks, UART interrupts, timer and watchdog are lpc1768_board.c's.
+ * Flash slots are the 4 KiB sectors 14 and 15 (0xE000, 0xF000); the linker script keeps code below them.
  */
 #include "hs_hal.h"
 
 #include <string.h>
 
+#include "cm3.h"
 #include "hs_adxl345.h"
 #include "hs_itg3200.h"
+#include "lpc1768_board.h"
 #include "lpc1768_i2c.h"
 
 /* -- registers (UM10360) ------------------------------------------------------------------------ */
-#define REG32(addr) (*(volatile uint32_t *)(addr))
 #define U0THR REG32(0x4000C000u) /* UART0 transmit holding register */
 #define U0LSR REG32(0x4000C014u) /* UART0 line status */
 #define U0LSR_THRE 0x20u         /* transmit FIFO empty */
 #define UART_FIFO_BYTES 16u
-#define T0TC REG32(0x40004008u)  /* TIMER0 counter, prescaled to 1 MHz by the startup code */
-#define SCB_AIRCR REG32(0xE000ED0Cu)
-#define AIRCR_SYSRESET 0x05FA0004u /* VECTKEY | SYSRESETREQ */
 
 /* -- IAP (in-application programming) ROM entry ------------------------------------------------- */
 #define IAP_ENTRY 0x1FFF1FF1u
@@ -30,7 +28,6 @@
 #define IAP_ERASE 52u
 #define IAP_READ_SERIAL 58u
 #define IAP_CMD_SUCCESS 0u
-#define CCLK_KHZ 96000u /* the mbed runs the core at 96 MHz */
 #define SLOT_SECTOR0 14u
 #define SLOT_ADDR(slot) (0x0000E000u + (uint32_t)(slot) * HS_HAL_FLASH_SECTOR_BYTES)
 
@@ -46,10 +43,14 @@ static uint32_t iap(uint32_t cmd, uint32_t p1, uint32_t p2, uint32_t p3, uint32_
     command[2] = p2;
     command[3] = p3;
     command[4] = p4;
-    /* IAP needs interrupts off: the flash is not readable while it programs (the CPU stalls) */
-    __asm volatile("cpsid i" ::: "memory");
+    uint32_t primask;
+    /* IAP needs interrupts off: the flash (and so the vector table) is not readable while it programs */
+    __asm volatile("mrs %0, primask" : "=r"(primask));
+    cm3_irq_off();
     entry(command, result);
-    __asm volatile("cpsie i" ::: "memory");
+    if ((primask & 1u) == 0u) {
+        cm3_irq_on();
+    }
     if (out != NULL) {
         memcpy(out, &result[1], 4u * sizeof(uint32_t));
     }
@@ -60,7 +61,7 @@ size_t hs_hal_uart_write(const uint8_t *data, size_t len)
 {
     size_t n = 0;
     if ((U0LSR & U0LSR_THRE) == 0u) {
-        return 0u; /* FIFO still busy: the core keeps the bytes in its ring */
+        return 0u; /* FIFO still busy: its THRE interrupt comes back for the rest (lpc1768_board.c) */
     }
     while (n < len && n < UART_FIFO_BYTES) {
         U0THR = data[n++];
@@ -123,7 +124,7 @@ bool hs_hal_flash_erase(uint8_t slot)
         return false;
     }
     return iap(IAP_PREPARE, sector, sector, 0u, 0u, NULL) == IAP_CMD_SUCCESS &&
-           iap(IAP_ERASE, sector, sector, CCLK_KHZ, 0u, NULL) == IAP_CMD_SUCCESS;
+           iap(IAP_ERASE, sector, sector, lpc1768_cclk_hz / 1000u, 0u, NULL) == IAP_CMD_SUCCESS;
 }
 
 bool hs_hal_flash_program(uint8_t slot, uint32_t offset, const uint8_t *src, size_t len)
@@ -135,7 +136,8 @@ bool hs_hal_flash_program(uint8_t slot, uint32_t offset, const uint8_t *src, siz
         return false;
     }
     return iap(IAP_PREPARE, sector, sector, 0u, 0u, NULL) == IAP_CMD_SUCCESS &&
-           iap(IAP_COPY_RAM_TO_FLASH, SLOT_ADDR(slot) + offset, (uint32_t)(uintptr_t)src, (uint32_t)len, CCLK_KHZ,
+           iap(IAP_COPY_RAM_TO_FLASH, SLOT_ADDR(slot) + offset, (uint32_t)(uintptr_t)src, (uint32_t)len,
+               lpc1768_cclk_hz / 1000u,
                NULL) == IAP_CMD_SUCCESS;
 }
 
@@ -151,15 +153,5 @@ void hs_hal_device_uid(uint8_t uid[16])
 
 void hs_hal_reboot(void)
 {
-    __asm volatile("dsb" ::: "memory");
-    SCB_AIRCR = AIRCR_SYSRESET;
-    for (;;) {
-    }
-}
-
-/* Microseconds since reset, 32 bits (wraps after 71 minutes; lpc1768_main.c extends it). */
-uint32_t lpc1768_micros(void);
-uint32_t lpc1768_micros(void)
-{
-    return T0TC;
+    cm3_system_reset();
 }

@@ -1,0 +1,116 @@
+/*
+ * The firmware's main loop on a Cortex-M3 board, the same for the LPC1768 and the emulated mps2-an385:
+ * reset handler (.data copied, .bss cleared), the core run between sleeps, its transmit ring drained by the
+ * UART's interrupt, and the load it puts on the CPU measured as it runs.
+ *
+ * Each pass: feed the watchdog; with the transmit interrupt held off, run the core up to now (samples,
+ * STATUS, timeouts), hand it what the UART received and start the transmitter; then sleep until the core's
+ * next event or the next received byte. The transmit interrupt keeps the UART busy while the CPU sleeps.
+ */
+#include <stdint.h>
+#include <string.h>
+
+#include "hs_board.h"
+#include "hs_fw.h"
+#include "hs_messages.h"
+
+#define RX_CHUNK_BYTES 64u
+#define LOAD_PERIODS 100u /* load figures are summed over this many sample periods */
+
+int main(void);
+void Reset_Handler(void);
+void Default_Handler(void);
+
+static hs_fw_t fw;
+
+/* Load accounting: a period runs from one sample's pass to the next one's, so it holds the sample's
+ * work and the transmit interrupts that send its frame. */
+typedef struct {
+    uint32_t periods;
+    uint32_t busy_ticks;   /* awake, in all */
+    uint32_t core_ticks;   /* of which in the core (hs_fw_poll/rx/drain) */
+    uint32_t period_ticks; /* awake in the current period */
+    uint32_t max_period_ticks;
+    uint32_t produced; /* samples_produced at the last pass */
+} load_t;
+
+static load_t load;
+
+void hs_main_tx_ready(void)
+{
+    hs_fw_tx_drain(&fw);
+}
+
+static void account(uint32_t pass_busy, uint32_t pass_core)
+{
+    uint32_t produced = fw.counters.samples_produced;
+    if (produced != load.produced) { /* this pass made a sample: the previous period is complete */
+        uint32_t n = produced - load.produced;
+        load.produced = produced;
+        if (load.period_ticks > load.max_period_ticks) {
+            load.max_period_ticks = load.period_ticks;
+        }
+        load.period_ticks = 0u;
+        load.periods += n;
+        if (load.periods >= LOAD_PERIODS) {
+            hs_board_load_report(load.periods, load.busy_ticks, load.core_ticks, load.max_period_ticks,
+                                 (fw.streams & HS_STREAM_MASK_SAMPLE) != 0u);
+            load.periods = 0u;
+            load.busy_ticks = 0u;
+            load.core_ticks = 0u;
+            load.max_period_ticks = 0u;
+        }
+    }
+    load.period_ticks += pass_busy;
+    load.busy_ticks += pass_busy;
+    load.core_ticks += pass_core;
+}
+
+int main(void)
+{
+    uint32_t pass_start;
+    hs_board_init();
+    hs_fw_init(&fw, hs_board_fw_config(), hs_board_now_us());
+    pass_start = hs_board_ticks();
+    for (;;) {
+        uint8_t rx[RX_CHUNK_BYTES];
+        size_t n;
+        uint32_t core_done, asleep, pass_end;
+        uint64_t now = hs_board_now_us();
+
+        hs_board_watchdog_feed();
+        hs_board_tx_hold();
+        while (!hs_fw_poll(&fw, now)) {
+        }
+        while ((n = hs_board_rx_take(rx, sizeof rx)) > 0u) {
+            hs_fw_rx(&fw, rx, n, now);
+        }
+        hs_fw_tx_drain(&fw); /* starts the transmitter; its interrupt takes over */
+        core_done = hs_board_ticks();
+        hs_board_tx_release();
+
+        asleep = hs_board_sleep_until(hs_fw_next_event_us(&fw));
+        pass_end = hs_board_ticks();
+        account(pass_end - pass_start - asleep, core_done - pass_start);
+        pass_start = pass_end;
+    }
+}
+
+/* -- reset ----------------------------------------------------------------------------------------- */
+extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss;
+
+void Reset_Handler(void)
+{
+    memcpy(&_sdata, &_sidata, (size_t)((uintptr_t)&_edata - (uintptr_t)&_sdata));
+    memset(&_sbss, 0, (size_t)((uintptr_t)&_ebss - (uintptr_t)&_sbss));
+    (void)main();
+    for (;;) {
+    }
+}
+
+/* Faults and unexpected interrupts stop here; the watchdog then resets the board. */
+void Default_Handler(void)
+{
+    for (;;) {
+    }
+}

@@ -135,8 +135,8 @@ qemu-elf: $(BUILD)/fwarm/hs_fw_mps2.elf
 
 # Runs it with UART0 on a pty (QEMU prints which) and SENSORS=file records, until Ctrl-C.
 qemu-run: $(BUILD)/fwarm/hs_fw_mps2.elf
-	$(QEMU) -M mps2-an385 -nographic -monitor none -serial pty -kernel $< \
-		-semihosting-config enable=on,target=native,arg=hs_fw_mps2$(if $(SENSORS),$(comma)arg=--sensors$(comma)arg=$(abspath $(SENSORS)))
+	$(QEMU) -M mps2-an385 -nographic -monitor none -serial pty -kernel $< -chardev stdio,id=semi \
+		-semihosting-config enable=on,target=native,chardev=semi,arg=hs_fw_mps2$(if $(SENSORS),$(comma)arg=--sensors$(comma)arg=$(abspath $(SENSORS)))
 
 fw-arm-size: $(BUILD)/fwarm/hs_fw_lpc1768.elf
 	$(ARM_SIZE) $<

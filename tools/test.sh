@@ -11,7 +11,7 @@ apt_install() {
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     echo "tools/test.sh: installing $* ($why)"
     apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq ${APT_EXTRA:-} "$@" >/dev/null
   else
     echo "tools/test.sh: $why; install $* (or run as root to let this script do it)" >&2
     exit 1
@@ -24,6 +24,11 @@ command -v make >/dev/null || need_apt+=(make)
 command -v arm-none-eabi-gcc >/dev/null || need_apt+=(gcc-arm-none-eabi libnewlib-arm-none-eabi)
 if [ ${#need_apt[@]} -gt 0 ]; then
   apt_install "the C toolchains are missing" "${need_apt[@]}"
+fi
+# the firmware's ARM binary runs in the loop on QEMU's emulated Cortex-M3 (tests/fw/test_qemu_board.py);
+# its recommends (GUI, EFI firmware, block drivers) are of no use to a headless Cortex-M3
+if ! command -v qemu-system-arm >/dev/null; then
+  APT_EXTRA=--no-install-recommends apt_install "QEMU (qemu-system-arm) is missing" qemu-system-arm
 fi
 
 PY=${PYTHON:-python3}

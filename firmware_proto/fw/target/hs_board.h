@@ -42,10 +42,11 @@ uint32_t hs_board_sleep_until(uint64_t at_us);
 void hs_board_watchdog_feed(void);
 
 /* Load figures of the last `periods` sample periods (ticks as hs_board_ticks counts them): busy ticks in
- * all, of which in the core (sampling, filter chain, frames), and the busiest period. A board may ignore
- * them (the LPC1768 does); the emulated one prints them when asked to (mps2_board.c). */
+ * all (interrupts included), of which in the core (sampling, filter chain, frames queued, requests), the
+ * busiest period, and the deepest the stack has been since reset (bytes). A board may ignore them (the
+ * LPC1768 does); the emulated one prints them when asked to (mps2_board.c). */
 void hs_board_load_report(uint32_t periods, uint32_t busy_ticks, uint32_t core_ticks, uint32_t max_period_ticks,
-                          int streaming);
+                          int streaming, uint32_t stack_bytes);
 
 /* Called by the board's UART interrupt when the transmitter takes more bytes (hs_main.c). */
 void hs_main_tx_ready(void);

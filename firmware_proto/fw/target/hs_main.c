@@ -36,6 +36,30 @@ typedef struct {
 
 static load_t load;
 
+/* -- stack high-water: painted at reset, the untouched part found again ---------------------------- */
+extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
+#define STACK_PAINT 0xA5A5A5A5u
+
+static void paint_stack(void)
+{
+    uint32_t *p = &_ebss;
+    uint32_t *sp;
+    __asm volatile("mov %0, sp" : "=r"(sp));
+    while (p < sp - 16) { /* 64 bytes below this frame stay untouched */
+        *p++ = STACK_PAINT;
+    }
+}
+
+/* Bytes of stack ever used since reset: from the top down to the deepest word that lost its paint. */
+static uint32_t stack_used_bytes(void)
+{
+    const uint32_t *p = &_ebss;
+    while (p < &_estack && *p == STACK_PAINT) {
+        ++p;
+    }
+    return (uint32_t)((uintptr_t)&_estack - (uintptr_t)p);
+}
+
 void hs_main_tx_ready(void)
 {
     hs_fw_tx_drain(&fw);
@@ -54,7 +78,7 @@ static void account(uint32_t pass_busy, uint32_t pass_core)
         load.periods += n;
         if (load.periods >= LOAD_PERIODS) {
             hs_board_load_report(load.periods, load.busy_ticks, load.core_ticks, load.max_period_ticks,
-                                 (fw.streams & HS_STREAM_MASK_SAMPLE) != 0u);
+                                 (fw.streams & HS_STREAM_MASK_SAMPLE) != 0u, stack_used_bytes());
             load.periods = 0u;
             load.busy_ticks = 0u;
             load.core_ticks = 0u;
@@ -92,17 +116,17 @@ int main(void)
         asleep = hs_board_sleep_until(hs_fw_next_event_us(&fw));
         pass_end = hs_board_ticks();
         account(pass_end - pass_start - asleep, core_done - pass_start);
-        pass_start = pass_end;
+        pass_start = hs_board_ticks(); /* a load report (and its stack scan) is not the firmware's load */
     }
 }
 
 /* -- reset ----------------------------------------------------------------------------------------- */
-extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss;
 
 void Reset_Handler(void)
 {
     memcpy(&_sdata, &_sidata, (size_t)((uintptr_t)&_edata - (uintptr_t)&_sdata));
     memset(&_sbss, 0, (size_t)((uintptr_t)&_ebss - (uintptr_t)&_sbss));
+    paint_stack();
     (void)main();
     for (;;) {
     }

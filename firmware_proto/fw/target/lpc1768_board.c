@@ -342,13 +342,14 @@ void hs_board_watchdog_feed(void)
 }
 
 void hs_board_load_report(uint32_t periods, uint32_t busy_ticks, uint32_t core_ticks, uint32_t max_period_ticks,
-                          int streaming)
+                          int streaming, uint32_t stack_bytes)
 {
     (void)periods; /* measured on the emulated board (mps2_board.c); nothing here prints it */
     (void)busy_ticks;
     (void)core_ticks;
     (void)max_period_ticks;
     (void)streaming;
+    (void)stack_bytes;
 }
 
 /* -- vectors -------------------------------------------------------------------------------------- */

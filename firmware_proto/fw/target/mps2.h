@@ -33,7 +33,8 @@
 typedef struct {
     const char *sensors; /* record file, or NULL: a level board at rest */
     uint8_t uid[16];
-    int load; /* print the load figures (hs_board_load_report) */
+    int load;            /* print the load figures (hs_board_load_report) */
+    uint64_t hang_at_us; /* 0, or when the main loop hangs (the watchdog's test) */
 } mps2_options_t;
 
 extern mps2_options_t mps2_options;

@@ -8,7 +8,9 @@
  * - TIMER1 is the one-shot that wakes the CPU from WFI for the core's next event.
  * - The CMSDK watchdog resets the board when the main loop stops feeding it (its first expiry raises NMI,
  *   which resets at once).
- * - The command line (semihosting-config arg=...): [--sensors FILE] [--uid HEX32] [--load].
+ * - The command line (semihosting-config arg=...): [--sensors FILE] [--uid HEX32] [--load] [--hang-at-s S].
+ *   --hang-at-s makes the main loop hang (interrupts off, spinning) S seconds after power-on, once: the
+ *   watchdog's test. The flag that it happened survives the reset, like the flash slots.
  */
 #include <string.h>
 
@@ -40,6 +42,8 @@
 #define UART_BAUDDIV (MPS2_SYSCLK_HZ / 115200u)
 #define RX_QUEUE_BYTES 256u /* a power of two */
 #define WAKE_MAX_US 1000000u
+#define HANG_DONE (*(volatile uint32_t *)0x00010004u) /* beside mps2_hal.c's flash mark: kept across reset */
+#define HANG_DONE_VALUE 0x48414E47u                    /* "HANG" */
 #define CMDLINE_BYTES 512u
 
 void Reset_Handler(void);
@@ -77,7 +81,7 @@ static void usage_exit(const char *what)
 {
     semihost_write0("hs_fw_mps2: ");
     semihost_write0(what);
-    semihost_write0("\nusage: hs_fw_mps2 [--sensors FILE] [--uid HEX32] [--load]\n");
+    semihost_write0("\nusage: hs_fw_mps2 [--sensors FILE] [--uid HEX32] [--load] [--hang-at-s S]\n");
     semihost_exit(1u);
 }
 
@@ -110,6 +114,22 @@ static void parse_uid(const char *hex)
     }
 }
 
+static uint64_t parse_seconds_us(const char *text)
+{
+    uint64_t s = 0u;
+    const char *p = text;
+    if (*p == '\0') {
+        usage_exit("--hang-at-s wants whole seconds");
+    }
+    for (; *p != '\0'; ++p) {
+        if (*p < '0' || *p > '9' || s > 86400u) {
+            usage_exit("--hang-at-s wants whole seconds (at most a day)");
+        }
+        s = s * 10u + (uint64_t)(*p - '0');
+    }
+    return s * 1000000u;
+}
+
 /* The arguments QEMU joined with spaces; a path with a space in it cannot be told apart. */
 static void parse_cmdline(void)
 {
@@ -139,6 +159,9 @@ static void parse_cmdline(void)
             mps2_options.load = 1;
         } else if (strcmp(args[i], "--sensors") == 0 && v != NULL) {
             mps2_options.sensors = v;
+            ++i;
+        } else if (strcmp(args[i], "--hang-at-s") == 0 && v != NULL) {
+            mps2_options.hang_at_us = parse_seconds_us(v);
             ++i;
         } else if (strcmp(args[i], "--uid") == 0 && v != NULL) {
             parse_uid(v);
@@ -212,9 +235,22 @@ void TIMER1_Handler(void)
     TIMER1_INT = 1u;
 }
 
+/* --hang-at-s: a main loop stuck for good, as a driver spinning on a dead bus would be without its timeouts */
+static void hang_if_asked(uint64_t now_us)
+{
+    if (mps2_options.hang_at_us != 0u && now_us >= mps2_options.hang_at_us && HANG_DONE != HANG_DONE_VALUE) {
+        HANG_DONE = HANG_DONE_VALUE;
+        semihost_write0("hs_fw_mps2: main loop hangs (--hang-at-s)\n");
+        cm3_irq_off();
+        for (;;) {
+        }
+    }
+}
+
 uint32_t hs_board_sleep_until(uint64_t at_us)
 {
     uint32_t asleep = 0u;
+    hang_if_asked(hs_board_now_us());
     cm3_irq_off();
     for (;;) {
         uint64_t now = hs_board_now_us();
@@ -287,6 +323,7 @@ void hs_board_watchdog_feed(void)
 
 void NMI_Handler(void)
 {
+    semihost_write0("hs_fw_mps2: watchdog reset\n");
     cm3_system_reset(); /* the watchdog's first expiry: the main loop is stuck */
 }
 
@@ -313,9 +350,9 @@ static char *put_str(char *p, const char *s)
 }
 
 void hs_board_load_report(uint32_t periods, uint32_t busy_ticks, uint32_t core_ticks, uint32_t max_period_ticks,
-                          int streaming)
+                          int streaming, uint32_t stack_bytes)
 {
-    char line[160];
+    char line[192];
     char *p = line;
     if (!mps2_options.load) {
         return;
@@ -330,6 +367,8 @@ void hs_board_load_report(uint32_t periods, uint32_t busy_ticks, uint32_t core_t
     p = put_u32(p, max_period_ticks);
     p = put_str(p, " tick_ns=40 streaming=");
     p = put_u32(p, streaming ? 1u : 0u);
+    p = put_str(p, " stack_bytes=");
+    p = put_u32(p, stack_bytes);
     p = put_str(p, "\n");
     *p = '\0';
     semihost_write0(line);

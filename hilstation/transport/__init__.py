@@ -6,6 +6,8 @@ Every command that talks to a board goes through open_port(), so `sim://...` wor
 
 from __future__ import annotations
 
+import errno
+
 import serial
 
 from hilstation.errors import HilstationError
@@ -34,4 +36,14 @@ def open_port(url: str, *, baudrate: int = 115200, timeout: float | None = 0.05)
     try:
         return serial.serial_for_url(url, baudrate=baudrate, timeout=timeout, write_timeout=2.0)
     except (serial.SerialException, OSError, ValueError) as exc:
-        raise PortError(f"cannot open {url}: {exc}") from exc
+        raise PortError(f"cannot open {url}: {exc}{_hint(url, exc)}") from exc
+
+
+def _hint(url: str, exc: BaseException) -> str:
+    """What to do about an error the user can fix (pyserial keeps the OS errno on its exception)."""
+    if getattr(exc, "errno", None) == errno.EACCES:
+        return (
+            f"; your user may not use it: add yourself to its group (`ls -l {url}` shows it, usually dialout: "
+            "`sudo usermod -aG dialout $USER`, then log in again; docs/firmware.md has a udev rule)"
+        )
+    return ""

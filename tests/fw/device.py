@@ -15,6 +15,7 @@ Python sensor simulator.
 
 from __future__ import annotations
 
+import itertools
 import os
 import select
 import signal
@@ -226,6 +227,17 @@ def fw_device(fw_host_binary: Path, tmp_path: Path) -> Iterator[str]:
     finally:
         status = stop_fw_host(proc)
     assert status == 0, f"hs_fw_host exited with {status}"
+
+
+def assert_paced_across_a_divider_change(samples: list[Sample]) -> None:
+    """Samples streamed across sample_rate_divider 10 -> 5 (param_generation 0 -> 1): no gap and no drop, the
+    device time stepping 10 ms, then 5 ms."""
+    seqs = [x.sample_seq for x in samples]
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    slow = [x.device_time_us for x in samples if x.param_generation == 0]
+    fast = [x.device_time_us for x in samples if x.param_generation == 1]
+    assert {b - a for a, b in itertools.pairwise(slow)} == {10_000}
+    assert {b - a for a, b in itertools.pairwise(fast)} == {5_000}
 
 
 class StreamLog:

@@ -51,6 +51,7 @@ from tests.conftest import SUMMARY
 from tests.fw.device import (
     HANDSHAKE_S,
     StreamLog,
+    assert_paced_across_a_divider_change,
     paper_records,
     start_fw_host,
     stop_fw_host,
@@ -325,11 +326,7 @@ def test_streams_at_the_sample_rate_without_gaps(fw_device: str) -> None:
         samples = list(log.samples)
         statuses = list(log.statuses)
     seqs = [x.sample_seq for x in samples]
-    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # no gaps, no drops
-    slow = [x.device_time_us for x in samples if x.param_generation == 0]
-    fast = [x.device_time_us for x in samples if x.param_generation == 1]
-    assert set(np.diff(slow).tolist()) == {10_000}
-    assert set(np.diff(fast).tolist()) == {5_000}
+    assert_paced_across_a_divider_change(samples)
     assert all(st.uptime_ms % 1000 == 0 for st in statuses)  # at every whole second of uptime
     assert all(st.status_flags & StatusFlag.SAMPLING and st.samples_dropped == 0 for st in statuses)
     assert statuses[-1].samples_produced >= seqs[0]

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from hilstation.device import DeviceSession
+from hilstation.device.params import read_values
 from hilstation.filters.board import params_from_board
 from hilstation.filters.chain import run_chain
 from hilstation.log.reader import load_capture
@@ -32,7 +33,14 @@ from hilstation.protocol.messages import (
 )
 from hilstation.sim.firmware import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS
 from tests.conftest import SUMMARY, hilstation
-from tests.fw.device import HANDSHAKE_S, START_S, StreamLog, make, wait_until_ready
+from tests.fw.device import (
+    HANDSHAKE_S,
+    START_S,
+    StreamLog,
+    assert_paced_across_a_divider_change,
+    make,
+    wait_until_ready,
+)
 from tests.fw.qemu import Load, QemuBoard, build_mps2
 from tests.loop.conftest import TUNED, write_record
 
@@ -161,12 +169,7 @@ def test_the_timer_paces_sampling_at_the_parameters_rate(board: QemuBoard) -> No
         assert isinstance(r, ParamSetResult) and r.result == ResultCode.OK
         log.wait(lambda lg: sum(x.param_generation == 1 for x in lg.samples) >= 400, 30.0, "400 samples at 200 Hz")
         samples = list(log.samples)
-    seqs = [x.sample_seq for x in samples]
-    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # no gaps, no drops
-    slow = [x.device_time_us for x in samples if x.param_generation == 0]
-    fast = [x.device_time_us for x in samples if x.param_generation == 1]
-    assert set(np.diff(slow).tolist()) == {10_000}
-    assert set(np.diff(fast).tolist()) == {5_000}
+    assert_paced_across_a_divider_change(samples)
 
 
 def test_a_hung_main_loop_is_reset_by_the_watchdog_and_the_board_answers_again(elf: Path) -> None:
@@ -188,6 +191,22 @@ def test_a_hung_main_loop_is_reset_by_the_watchdog_and_the_board_answers_again(e
     assert after.uptime_ms < first.uptime_ms + elapsed_ms - 1500, (first.uptime_ms, after.uptime_ms, elapsed_ms)
 
 
+def test_an_exported_header_is_what_the_arm_binary_boots_with(tmp_path: Path) -> None:
+    record = write_record(tmp_path / "tuned.json", TUNED)
+    header = tmp_path / "hs_defaults.h"
+    assert hilstation("export", str(record), "--format", "c-header", "-o", str(header)).returncode == 0
+    make(tmp_path / "build", "qemu-elf", FW_DEFAULTS=str(header))
+    board = QemuBoard.start(tmp_path / "build" / "fwarm" / "hs_fw_mps2.elf")  # blank flash: the defaults run
+    try:
+        with DeviceSession(board.path, handshake_timeout_s=HANDSHAKE_S) as s:
+            values = read_values(s)
+    finally:
+        board.stop()
+    for name, value in TUNED.items():
+        spec = PARAMS_BY_NAME[name]
+        assert values.bits[spec.id] == to_bits(spec.type, value), name  # type: ignore[arg-type]
+
+
 def test_lpc1768_image_for_the_mbed_drive(tmp_path: Path) -> None:
     out = make(tmp_path, "lpc1768-bin")
     image = (tmp_path / "hs_fw_lpc1768.bin").read_bytes()
@@ -198,4 +217,12 @@ def test_lpc1768_image_for_the_mbed_drive(tmp_path: Path) -> None:
     assert len(image) < 0xE000  # below the parameter sectors
     m = re.search(r"flash (\d+) B \(text\+data\), RAM (\d+) B \(data\+bss\)", out)
     assert m, out
+    # with an exported header, its values are the image's compiled-in defaults
+    record = write_record(tmp_path / "tuned.json", TUNED)
+    header = tmp_path / "hs_defaults.h"
+    assert hilstation("export", str(record), "--format", "c-header", "-o", str(header)).returncode == 0
+    make(tmp_path / "tuned", "lpc1768-bin", FW_DEFAULTS=str(header))
+    tuned = (tmp_path / "tuned" / "hs_fw_lpc1768.bin").read_bytes()
+    cf_b = to_bits(PARAMS_BY_NAME["cf_b"].type, TUNED["cf_b"]).to_bytes(4, "little")
+    assert cf_b in tuned and cf_b not in image
     SUMMARY.append(f"make lpc1768-bin: {len(image):,} B image, flash {int(m.group(1)):,} B, RAM {int(m.group(2)):,} B")

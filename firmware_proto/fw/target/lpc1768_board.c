@@ -3,8 +3,8 @@
  * manual's (UM10360); the clock set-up is the one the mbed's own start-up code makes.
  *
  * - Clock: the 12 MHz crystal through PLL0 (M = 12, N = 1: 288 MHz) divided by 3, CCLK 96 MHz, with the
- *   flash accelerator at 5 clocks. Every wait is bounded: a crystal that does not start leaves the part on
- *   its 4 MHz internal oscillator, and the UART's divider follows, so the board still answers.
+ *   flash accelerator at 5 clocks. Every wait is bounded: a crystal that does not start gives PLL0 the 4 MHz
+ *   internal oscillator instead, and the UART's divider follows the clock reached, so the board answers.
  * - UART0 (P0.2 TXD0, P0.3 RXD0): the mbed interface chip's USB serial port, 115200 8N1; the receive FIFO
  *   interrupts at 8 bytes or on its character timeout, the transmit interrupt refills the 16-byte FIFO from
  *   the core's ring.
@@ -17,6 +17,7 @@
 #include "cm3.h"
 #include "hs_board.h"
 #include "hs_messages.h"
+#include "hs_rxq.h"
 #include "lpc1768_board.h"
 
 /* system control (UM10360 chapter 4) */
@@ -93,7 +94,6 @@
 #define DWT_CYCCNT REG32(0xE0001004u)
 #define DEMCR_TRCENA (1u << 24)
 
-#define RX_QUEUE_BYTES 256u /* a power of two */
 
 void Reset_Handler(void);
 void Default_Handler(void);
@@ -110,10 +110,7 @@ static const hs_fw_config_t fw_config = {
     0.0f,
 };
 
-static struct {
-    uint8_t buf[RX_QUEUE_BYTES];
-    volatile uint32_t head, tail; /* head: the interrupt's, tail: the main loop's */
-} rxq;
+static hs_rxq_t rxq;
 
 static uint32_t clock_ticks;
 static uint64_t clock_us;
@@ -137,9 +134,12 @@ static int wait_set(volatile uint32_t *reg, uint32_t mask)
     return 0;
 }
 
-/* UM10360 4.5.13, the order PLL0 must be set up in. Returns the core clock it reached. */
+/* UM10360 4.5.13, the order PLL0 must be set up in. Returns the core clock it reached: 96 MHz from the
+ * 12 MHz crystal (M = 12) or, should the crystal not start, from the 4 MHz RC oscillator (M = 36, 1% accurate:
+ * good enough for the UART); the source clock itself if PLL0 does not lock. */
 static uint32_t clock_init(void)
 {
+    uint32_t source_hz = IRC_HZ, m = 36u;
     if ((PLL0STAT & PLL0STAT_CONNECTED) != 0u) { /* a bootloader left it running: start from the IRC */
         PLL0CON = 1u;
         pll0_feed();
@@ -149,24 +149,24 @@ static uint32_t clock_init(void)
     CCLKCFG = 0u;
     CLKSRCSEL = 0u; /* IRC */
     SCS = SCS_OSCEN;
-    if (!wait_set(&SCS, SCS_OSCSTAT)) {
-        return IRC_HZ; /* no crystal: stay on the internal oscillator */
+    if (wait_set(&SCS, SCS_OSCSTAT)) {
+        CLKSRCSEL = 1u; /* the main oscillator: the mbed's 12 MHz crystal */
+        source_hz = 12000000u;
+        m = 12u;
     }
-    CLKSRCSEL = 1u;   /* main oscillator, 12 MHz */
-    PLL0CFG = 11u;    /* M - 1 = 11, N - 1 = 0: Fcco = 2 * 12 * 12 MHz = 288 MHz */
+    PLL0CFG = m - 1u; /* N - 1 = 0: Fcco = 2 * M * source = 288 MHz */
     pll0_feed();
-    PLL0CON = 1u;     /* enable */
+    PLL0CON = 1u; /* enable */
     pll0_feed();
-    CCLKCFG = 2u;     /* 288 / 3 = 96 MHz once connected */
     if (!wait_set(&PLL0STAT, PLL0STAT_LOCKED)) {
-        CCLKCFG = 0u;
-        return 12000000u; /* not locked: the crystal directly */
+        return source_hz;
     }
+    CCLKCFG = 2u;                 /* 288 / 3 = 96 MHz once connected */
     FLASHCFG = FLASHCFG_5_CLOCKS; /* before the clock goes up */
-    PLL0CON = 3u; /* enable and connect */
+    PLL0CON = 3u;                 /* enable and connect */
     pll0_feed();
     if (!wait_set(&PLL0STAT, PLL0STAT_ENABLED | PLL0STAT_CONNECTED)) {
-        return 12000000u;
+        return source_hz / 3u; /* not connected: the source through the divider */
     }
     return PLL_HZ;
 }
@@ -177,9 +177,9 @@ static void uart0_init(uint32_t pclk_hz)
 {
     uint32_t divisor = (pclk_hz + 8u * BAUD) / (16u * BAUD); /* 96 MHz: 52, 115,385 baud (+0.16%) */
     uint32_t fdr = 0x10u;                                     /* MULVAL 1, DIVADDVAL 0: no fraction */
-    if (divisor < 8u) {                                       /* a slow clock: the fractional divider */
+    if (divisor < 8u) { /* a slow clock (PLL0 did not lock): the fractional divider, 12 MHz -> 6 x 13/12 */
         divisor = pclk_hz / (16u * BAUD) > 0u ? pclk_hz / (16u * BAUD) : 1u;
-        fdr = (12u << 4) | 1u; /* x 12/13: 4 MHz -> divisor 2, 115,385 baud */
+        fdr = (12u << 4) | 1u; /* MULVAL 12, DIVADDVAL 1; the manual wants DLL >= 3 with a fraction */
     }
     PCONP |= PCONP_UART0;
     PINSEL0 = (PINSEL0 & ~0xF0u) | 0x50u; /* P0.2 TXD0, P0.3 RXD0 (function 1) */
@@ -214,8 +214,9 @@ static void watchdog_init(void)
 
 void hs_board_init(void)
 {
+    /* before PLL0 is connected (LPC176x errata PCLKSELx.1): TIMER0 at CCLK / 4 (bits 3:2 = 0), UART0 at CCLK */
+    PCLKSEL0 = (PCLKSEL0 & ~0xFCu) | (1u << 6);
     lpc1768_cclk_hz = clock_init();
-    PCLKSEL0 = (PCLKSEL0 & ~0xFCu) | (1u << 6); /* TIMER0 at CCLK / 4 (bits 3:2 = 0), UART0 at CCLK */
     timer0_init(lpc1768_cclk_hz / 4u);
     uart0_init(lpc1768_cclk_hz);
     DEMCR |= DEMCR_TRCENA;
@@ -258,7 +259,7 @@ uint32_t hs_board_sleep_until(uint64_t at_us)
         uint64_t now = hs_board_now_us();
         uint64_t wait;
         uint32_t t0;
-        if (rxq.head != rxq.tail || now >= at_us) {
+        if (!hs_rxq_empty(&rxq) || now >= at_us) {
             break;
         }
         wait = at_us - now;
@@ -287,12 +288,7 @@ void UART0_IRQHandler(void)
         case IIR_RDA:
         case IIR_CTI:
             while ((U0LSR & LSR_RDR) != 0u) {
-                uint8_t b = (uint8_t)U0RBR;
-                uint32_t head = rxq.head;
-                if (head - rxq.tail < RX_QUEUE_BYTES) {
-                    rxq.buf[head % RX_QUEUE_BYTES] = b;
-                    rxq.head = head + 1u;
-                }
+                hs_rxq_put(&rxq, (uint8_t)U0RBR);
             }
             break;
         case IIR_THRE:
@@ -307,14 +303,7 @@ void UART0_IRQHandler(void)
 
 size_t hs_board_rx_take(uint8_t *dst, size_t max)
 {
-    size_t n = 0;
-    uint32_t tail = rxq.tail;
-    while (n < max && tail != rxq.head) {
-        dst[n++] = rxq.buf[tail % RX_QUEUE_BYTES];
-        ++tail;
-    }
-    rxq.tail = tail;
-    return n;
+    return hs_rxq_take(&rxq, dst, max);
 }
 
 void hs_board_tx_hold(void)

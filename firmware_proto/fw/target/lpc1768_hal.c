@@ -69,19 +69,24 @@ size_t hs_hal_uart_write(const uint8_t *data, size_t len)
     return n;
 }
 
-/* -- sensors: ITG-3200 (I2C 0x69, AD0 high) and ADXL345 (I2C 0x53) on I2C1 (mbed p9 SDA, p10 SCL) ---- */
+/* -- sensors: ITG-3200 and ADXL345 on I2C1 (mbed p9 SDA, p10 SCL) ----------------------------------- */
 
 static hs_itg3200_t gyro_dev;
 static hs_adxl345_t accel_dev;
 static bool gyro_ok, accel_ok;
 
+/* Each part at the address of the paper's board first (ITG-3200 AD0 high, ADXL345 SDO low), then at its
+ * other one: a breakout strapped the other way works too. */
 bool hs_hal_sensors_init(hs_hal_sensor_ids_t *ids)
 {
     lpc1768_i2c_init();
     /* the core configures the rate and DLPF right after (hs_hal_sensors_configure): start at its defaults */
-    gyro_ok = hs_itg3200_init(&gyro_dev, &lpc1768_i2c1, HS_ITG3200_ADDR_AD0_HIGH, 9u, 3u) == HS_ITG3200_OK;
+    gyro_ok = hs_itg3200_init(&gyro_dev, &lpc1768_i2c1, HS_ITG3200_ADDR_AD0_HIGH, 9u, 3u) == HS_ITG3200_OK ||
+              hs_itg3200_init(&gyro_dev, &lpc1768_i2c1, HS_ITG3200_ADDR_AD0_LOW, 9u, 3u) == HS_ITG3200_OK;
     accel_ok = hs_adxl345_init(&accel_dev, &lpc1768_i2c1, HS_ADXL345_ADDR_ALT_LOW, HS_ADXL345_RATE_100HZ) ==
-               HS_ADXL345_OK;
+                   HS_ADXL345_OK ||
+               hs_adxl345_init(&accel_dev, &lpc1768_i2c1, HS_ADXL345_ADDR_ALT_HIGH, HS_ADXL345_RATE_100HZ) ==
+                   HS_ADXL345_OK;
     ids->gyro_chip_id = gyro_dev.who_am_i;
     ids->accel_chip_id = accel_dev.devid;
     return gyro_ok && accel_ok;

@@ -16,6 +16,7 @@
 
 #include "hs_board.h"
 #include "hs_messages.h"
+#include "hs_rxq.h"
 #include "mps2.h"
 #include "semihost.h"
 
@@ -40,7 +41,6 @@
 #define WDOG_TIMEOUT_TICKS (MPS2_SYSCLK_HZ / 2u) /* 0.5 s to NMI (the reset) without a feed */
 
 #define UART_BAUDDIV (MPS2_SYSCLK_HZ / 115200u)
-#define RX_QUEUE_BYTES 256u /* a power of two */
 #define WAKE_MAX_US 1000000u
 #define HANG_DONE (*(volatile uint32_t *)0x00010004u) /* beside mps2_hal.c's flash mark: kept across reset */
 #define HANG_DONE_VALUE 0x48414E47u                    /* "HANG" */
@@ -64,11 +64,7 @@ static const hs_fw_config_t fw_config = {
     0.0f,
 };
 
-/* written by the receive interrupt (head) and the main loop (tail) only */
-static struct {
-    uint8_t buf[RX_QUEUE_BYTES];
-    volatile uint32_t head, tail;
-} rxq;
+static hs_rxq_t rxq;
 
 static uint32_t clock_ticks; /* TIMER0 ticks already counted into clock_us */
 static uint64_t clock_us;
@@ -255,7 +251,7 @@ uint32_t hs_board_sleep_until(uint64_t at_us)
     for (;;) {
         uint64_t now = hs_board_now_us();
         uint32_t t0;
-        if (rxq.head != rxq.tail || now >= at_us) {
+        if (!hs_rxq_empty(&rxq) || now >= at_us) {
             break;
         }
         wake_after(at_us - now);
@@ -275,25 +271,13 @@ void UART0_RX_Handler(void)
 {
     UART0_INT = UART_INT_RX;
     while ((UART0_STATE & UART_STATE_RXFULL) != 0u) {
-        uint8_t b = (uint8_t)UART0_DATA;
-        uint32_t head = rxq.head;
-        if (head - rxq.tail < RX_QUEUE_BYTES) { /* full: the byte is lost, as a UART overrun loses it */
-            rxq.buf[head % RX_QUEUE_BYTES] = b;
-            rxq.head = head + 1u;
-        }
+        hs_rxq_put(&rxq, (uint8_t)UART0_DATA);
     }
 }
 
 size_t hs_board_rx_take(uint8_t *dst, size_t max)
 {
-    size_t n = 0;
-    uint32_t tail = rxq.tail;
-    while (n < max && tail != rxq.head) {
-        dst[n++] = rxq.buf[tail % RX_QUEUE_BYTES];
-        ++tail;
-    }
-    rxq.tail = tail;
-    return n;
+    return hs_rxq_take(&rxq, dst, max);
 }
 
 void UART0_TX_Handler(void)

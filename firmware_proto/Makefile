@@ -80,7 +80,7 @@ FW_HDR := $(wildcard fw/*.h)
 FW_REV := $(shell git -C $(CURDIR) rev-parse --short=8 HEAD 2>/dev/null)
 FW_DEFS := $(if $(FW_REV),-DHS_FW_BUILD=0x$(FW_REV)u) $(if $(FW_DEFAULTS),-include $(abspath $(FW_DEFAULTS)))
 # -ffp-contract=off: no fused multiply-add, so the float32 filter rounds as on the Cortex-M3
-FW_CFLAGS := $(WARN) -ffp-contract=off -Ic -Ifw -Ifw/drivers -Ifw/target
+FW_CFLAGS := $(WARN) -ffp-contract=off -Ic -Ifw -Ifw/drivers -Ifw/target -Ifw/models
 ARM_FW_FLAGS := -mcpu=cortex-m3 -mthumb -Os -ffunction-sections -fdata-sections -fstack-usage
 ARM_LINK := -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections -Lfw/target
 DRIVER_SRC := fw/drivers/hs_i2c.c fw/drivers/hs_itg3200.c fw/drivers/hs_adxl345.c
@@ -88,7 +88,8 @@ DRIVER_HDR := $(wildcard fw/drivers/*.h)
 # the core on a Cortex-M3 (fw/target/hs_main.c: reset, main loop, load figures), then each board's own files
 CM3_SRC := $(CODEC_SRC) $(FILTER_SRC) $(FW_SRC) fw/target/hs_main.c
 FW_ARM_SRC := $(CM3_SRC) fw/target/lpc1768_board.c fw/target/lpc1768_hal.c fw/target/lpc1768_i2c.c $(DRIVER_SRC)
-MPS2_SRC := $(CM3_SRC) fw/target/mps2_board.c fw/target/mps2_hal.c fw/target/semihost.c
+MPS2_SRC := $(CM3_SRC) fw/target/mps2_board.c fw/target/mps2_hal.c fw/target/semihost.c $(DRIVER_SRC) \
+	fw/models/sensor_models.c
 QEMU ?= qemu-system-arm
 
 # Rebuild when FW_DEFAULTS (its name or its content) or the revision changes: the stamp is rewritten only then.
@@ -109,7 +110,7 @@ $(BUILD)/test_fw: tests/test_fw.c $(FW_SRC) $(FW_HDR) $(CODEC_SRC) $(FILTER_SRC)
 fw-test: $(BUILD)/test_fw
 	$(BUILD)/test_fw
 
-$(BUILD)/fwarm/%.o: %.c $(CODEC_HDR) $(FW_HDR) $(wildcard fw/drivers/*.h fw/target/*.h) $(BUILD)/fw-config.stamp
+$(BUILD)/fwarm/%.o: %.c $(CODEC_HDR) $(FW_HDR) $(wildcard fw/drivers/*.h fw/target/*.h fw/models/*.h) $(BUILD)/fw-config.stamp
 	mkdir -p $(dir $@)
 	$(ARM_CC) $(FW_CFLAGS) $(FW_DEFS) $(ARM_FW_FLAGS) -c $< -o $@
 
@@ -147,8 +148,8 @@ fw-arm-size: $(BUILD)/fwarm/hs_fw_lpc1768.elf
 
 # -- sensor drivers (fw/drivers/) -----------------------------------------------------------------------
 
-$(BUILD)/test_drivers: tests/test_drivers.c tests/sensor_models.c tests/sensor_models.h $(DRIVER_SRC) $(DRIVER_HDR) | $(BUILD)
-	$(CC) $(WARN) $(SAN) -Ifw/drivers -Itests tests/test_drivers.c tests/sensor_models.c $(DRIVER_SRC) -o $@
+$(BUILD)/test_drivers: tests/test_drivers.c fw/models/sensor_models.c fw/models/sensor_models.h $(DRIVER_SRC) $(DRIVER_HDR) | $(BUILD)
+	$(CC) $(WARN) $(SAN) -Ifw/drivers -Ifw/models tests/test_drivers.c fw/models/sensor_models.c $(DRIVER_SRC) -o $@
 
 drivers-test: $(BUILD)/test_drivers
 	$(BUILD)/test_drivers

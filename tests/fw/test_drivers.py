@@ -1,5 +1,5 @@
 """The paper board's sensor drivers (firmware_proto/fw/drivers/) against register-level models of the ITG-3200
-and the ADXL345 (firmware_proto/tests/sensor_models.c), under ASan/UBSan, and built for the Cortex-M3."""
+and the ADXL345 (firmware_proto/fw/models/sensor_models.c), under ASan/UBSan, and built for the Cortex-M3."""
 
 from __future__ import annotations
 

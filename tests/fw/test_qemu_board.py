@@ -155,7 +155,8 @@ def test_instruction_budget_of_a_sample_period(elf: Path, feed: Path, tmp_path: 
         f"ARM binary in QEMU, -icount shift=0: a 10 ms period streaming costs {busy:,.0f} instructions (median of "
         f"{len(streaming)} x 100 periods; {core:,.0f} in the core, the rest the UART interrupts; busiest period "
         f"{worst:,} incl. STATUS), stream off {busy_off:,.0f}; at 96 MHz that is {load_pct[0]:.2f}-{load_pct[1]:.2f}% "
-        f"of the CPU (1-1.5 cycles per instruction), I2C reads not included; deepest stack {stack} B"
+        f"of the CPU (1-1.5 cycles per instruction; the drivers read register models, the I2C wire time is not in it); "
+        f"deepest stack {stack} B"
     )
 
 

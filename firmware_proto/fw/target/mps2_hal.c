@@ -2,9 +2,12 @@
  * hilstation firmware HAL for QEMU's mps2-an385: the core's hardware as an emulated board offers it.
  *
  * - UART0 (CMSDK, one byte of buffer) carries the protocol: QEMU connects it to a pty or socket.
- * - The sensors are a file of `hilstation sensor-feed` records, read through semihosting: 7 little-endian
- *   int16 (gyro x y z, accel x y z, temperature raw), one per produced sample, rewound at its end, as
- *   hs_fw_host --sensors reads them. Without a file: a level board at rest (accel 0 0 256).
+ * - The sensors are the ITG-3200 and ADXL345 drivers (fw/drivers/, as on the LPC1768) reading register-level
+ *   models of both parts (fw/models/) at the paper board's addresses. What the models measure comes from a
+ *   file of `hilstation sensor-feed` records, read through semihosting: 7 little-endian int16 (gyro x y z,
+ *   accel x y z, temperature raw), one per produced sample, rewound at its end, as hs_fw_host --sensors
+ *   reads them. Without a file: a level board at rest (accel 0 0 256). So the drivers' identity checks,
+ *   configuration, burst reads and byte order run on the ARM binary too; only the I2C wire is not there.
  * - Flash: the two 4096-byte slots are the LPC1768's sectors 14 and 15 (0xE000, 0xF000), here in SSRAM1,
  *   outside the loaded image, so a reset (REBOOT, the watchdog) keeps them as flash would; programming can
  *   only clear bits, as on NOR flash, and has the LPC1768 IAP's size and alignment rules. They start erased
@@ -12,9 +15,12 @@
  */
 #include <string.h>
 
+#include "hs_adxl345.h"
 #include "hs_hal.h"
+#include "hs_itg3200.h"
 #include "mps2.h"
 #include "semihost.h"
+#include "sensor_models.h"
 
 #define RECORD_BYTES 14u
 #define FEED_RECORDS 128u /* records read per semihosting call */
@@ -72,21 +78,40 @@ static int16_t le16(const uint8_t *p)
     return (int16_t)(uint16_t)((uint32_t)p[0] | ((uint32_t)p[1] << 8));
 }
 
+static sensor_model_t gyro_part, accel_part;
+static fake_bus_t wire;
+static hs_i2c_bus_t bus;
+static hs_itg3200_t gyro_dev;
+static hs_adxl345_t accel_dev;
+static bool gyro_ok;
+
 bool hs_hal_sensors_init(hs_hal_sensor_ids_t *ids)
 {
+    bool accel_ok;
     mps2_feed_open();
-    ids->gyro_chip_id = 0x69u; /* what the paper's board's ITG-3200 (AD0 high) and ADXL345 answer */
-    ids->accel_chip_id = 0xE5u;
-    return true;
+    model_itg3200(&gyro_part, HS_ITG3200_ADDR_AD0_HIGH);
+    model_adxl345(&accel_part, HS_ADXL345_ADDR_ALT_LOW);
+    wire.models[0] = &gyro_part;
+    wire.models[1] = &accel_part;
+    wire.n = 2u;
+    bus = fake_bus(&wire);
+    /* as lpc1768_hal.c: the core configures the rate and DLPF right after */
+    gyro_ok = hs_itg3200_init(&gyro_dev, &bus, HS_ITG3200_ADDR_AD0_HIGH, 9u, 3u) == HS_ITG3200_OK;
+    accel_ok = hs_adxl345_init(&accel_dev, &bus, HS_ADXL345_ADDR_ALT_LOW, HS_ADXL345_RATE_100HZ) == HS_ADXL345_OK;
+    ids->gyro_chip_id = gyro_dev.who_am_i;
+    ids->accel_chip_id = accel_dev.devid;
+    return gyro_ok && accel_ok;
 }
 
 void hs_hal_sensors_configure(uint32_t divider, uint32_t gyro_dlpf_cfg)
 {
-    (void)divider; /* the records are the sensor's output at whatever rate the core reads them */
-    (void)gyro_dlpf_cfg;
+    if (gyro_ok && divider >= 1u && divider <= 256u && gyro_dlpf_cfg <= 6u) {
+        gyro_ok = hs_itg3200_configure(&gyro_dev, (uint8_t)(divider - 1u), (uint8_t)gyro_dlpf_cfg) == HS_ITG3200_OK;
+    }
 }
 
-unsigned hs_hal_read_sensors(int16_t gyro[3], int16_t accel[3], int16_t *temp)
+/* The next record, as the parts would measure it; false when the feed has no more. */
+static bool next_record(int16_t gyro[3], int16_t accel[3], int16_t *temp)
 {
     const uint8_t *r;
     unsigned i;
@@ -95,7 +120,7 @@ unsigned hs_hal_read_sensors(int16_t gyro[3], int16_t accel[3], int16_t *temp)
         accel[0] = accel[1] = 0;
         accel[2] = 256;
         *temp = -16000;
-        return 0u;
+        return true;
     }
     if (feed.pos + RECORD_BYTES > feed.len) {
         int32_t n = semihost_read(feed.handle, feed.buf, sizeof feed.buf);
@@ -103,7 +128,7 @@ unsigned hs_hal_read_sensors(int16_t gyro[3], int16_t accel[3], int16_t *temp)
             n = semihost_read(feed.handle, feed.buf, sizeof feed.buf);
         }
         if (n < (int32_t)RECORD_BYTES) {
-            return HS_HAL_NO_SAMPLE;
+            return false;
         }
         feed.len = (uint32_t)n - (uint32_t)n % RECORD_BYTES;
         feed.pos = 0u;
@@ -115,7 +140,22 @@ unsigned hs_hal_read_sensors(int16_t gyro[3], int16_t accel[3], int16_t *temp)
         accel[i] = le16(&r[6u + 2u * i]);
     }
     *temp = le16(&r[12]);
-    return 0u;
+    return true;
+}
+
+unsigned hs_hal_read_sensors(int16_t gyro[3], int16_t accel[3], int16_t *temp)
+{
+    unsigned failed = 0u;
+    if (!next_record(gyro_part.axes, accel_part.axes, &gyro_part.temp_raw)) {
+        return HS_HAL_NO_SAMPLE;
+    }
+    if (hs_itg3200_read(&gyro_dev, temp, gyro) != HS_ITG3200_OK) {
+        failed |= HS_HAL_GYRO_FAILED;
+    }
+    if (hs_adxl345_read(&accel_dev, accel) != HS_ADXL345_OK) {
+        failed |= HS_HAL_ACCEL_FAILED;
+    }
+    return failed;
 }
 
 /* -- flash -------------------------------------------------------------------------------------- */

@@ -1,5 +1,7 @@
 /*
- * Register-level models of the ITG-3200 and the ADXL345 on a fake I2C bus, for the driver tests.
+ * Register-level models of the ITG-3200 and the ADXL345 on a fake I2C bus: what the driver tests
+ * (tests/test_drivers.c) run the drivers against, and the sensors of the emulated board (QEMU's mps2-an385,
+ * fw/target/mps2_hal.c), where the drivers read each recorded sample through them.
  *
  * Each model holds its part's register map: which registers exist, which may be written, the reset values,
  * auto-increment on burst reads, and the data registers' byte order (ITG-3200 big-endian, ADXL345

@@ -351,9 +351,13 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             await until(lambda: pane.outcome is not None and connected(app), 60, "the push", app=app)
             outcome = pane.outcome
             assert outcome.saved is not None and outcome.reboot_s is not None and outcome.snapshot is not None
-            log = "\n".join(str(line) for line in app.query_one("#push-log").lines)  # type: ignore[attr-defined]
-            for line in ("2 of 2 differ", "read back bit for bit", "saved to flash slot", "rebooted: the board"):
-                assert line in log
+            expected = ("2 of 2 differ", "read back bit for bit", "saved to flash slot", "rebooted: the board")
+
+            def push_log() -> str:
+                return "\n".join(str(line) for line in app.query_one("#push-log").lines)  # type: ignore[attr-defined]
+
+            # the steps reach the log through the UI's queue, which may still hold some when the outcome is in
+            await until(lambda: all(line in push_log() for line in expected), what="the push log", app=app)
             await pilot.press("v")
             await until(lambda: pane.verification is not None and connected(app), 60, "verify", app=app)
             assert pane.verification.passed and "PASS" in message(app)

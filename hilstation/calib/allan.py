@@ -16,7 +16,7 @@ is 0.6643 B), K rate random walk (+1/2), R rate ramp (+1).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -129,9 +129,14 @@ def allan_curves(rate: npt.ArrayLike, ts_s: float, m: npt.ArrayLike | None = Non
     return curves
 
 
+FITTED = ("Q", "N", "B", "K")  # the rate ramp R is left out of the fit (fit_noise)
+# a term the curve barely shows still counts as one chi-square point of 2 degrees of freedom in the mean's interval
+MIN_TERM_DOF = 2.0
+
+
 @dataclass(frozen=True)
 class NoiseTerm:
-    """A fitted term where the curve supports it; `value` is None when its slope region is not reached."""
+    """A fitted term where the curve supports it; `value` is None when it does not (the note says why)."""
 
     name: str
     value: float | None  # in the rate's units: Q [u*s], N [u*sqrt(s)], B [u], K [u/sqrt(s)], R [u/s]
@@ -142,80 +147,105 @@ class NoiseTerm:
 @dataclass(frozen=True)
 class NoiseFit:
     terms: dict[str, NoiseTerm]
-    coefficients: dict[str, float]  # the raw NNLS fit, supported or not
+    coefficients: dict[str, float]  # the fit's value of every term (its square is the variance coefficient)
     min_adev: float
     min_tau_s: float
+    dof: dict[str, float] = field(default_factory=dict)  # how well the curve knows each term (fit_noise)
 
     def model_adev(self, tau_s: npt.ArrayLike) -> F64:
         """The fitted model (all fitted terms) at tau_s."""
         t = np.asarray(tau_s, dtype=np.float64)
-        return np.asarray(np.sqrt(_basis(t) @ np.array([self.coefficients[k] ** 2 for k in TERMS])), dtype=np.float64)
+        return np.asarray(np.sqrt(_basis(t) @ self._coef()), dtype=np.float64)
+
+    def _coef(self) -> F64:
+        return np.array([self.coefficients[k] ** 2 for k in TERMS])
+
+    def mean_sd(self, duration_s: float) -> tuple[float, float]:
+        """Standard deviation of the mean of a duration_s-long record under the fitted model, and its degrees
+        of freedom.
+
+        The variance is the model's Allan variance at tau = duration, N^2/T + (2 ln 2/pi) B^2 + K^2 T/3
+        (+ 3 Q^2/T^2): the variance of the mean for white noise and for rate random walk (about the rate at
+        the start) and, for flicker, when its spectrum reaches about a decade below 1/T. Its degrees of
+        freedom combine each term's (Satterthwaite), so a mean the fit can only extrapolate to (rate random
+        walk, read off the few longest clusters) gets a Student-t interval (docs/calibration-statistics.md).
+        """
+        psi = _basis(np.array([float(duration_s)]))[0]
+        parts = {name: float(psi[k]) * self.coefficients[name] ** 2 for k, name in enumerate(TERMS) if name != "R"}
+        var = sum(parts.values())
+        if var <= 0:
+            return 0.0, math.inf
+        spread = sum(v * v / max(self.dof.get(name, 0.0), MIN_TERM_DOF) for name, v in parts.items() if v > 0)
+        return math.sqrt(var), (var * var / spread if spread > 0 else math.inf)
 
 
 def _basis(tau: F64) -> F64:
     return np.column_stack([3 / tau**2, 1 / tau, np.full_like(tau, 2 * math.log(2) / math.pi), tau / 3, tau**2 / 2])
 
 
-def fit_noise(curve: AllanCurve, *, min_decades: float = 0.5) -> NoiseFit:
-    """Fit the five IEEE 952 terms by non-negative least squares on the Allan variance.
+def _weighted_nnls(basis: F64, avar: F64, edf: F64, iterations: int = 5) -> F64:
+    """Non-negative least squares of the Allan variances, each weighted by its own uncertainty,
+    sd = model * sqrt(2 / edf) (chi-square with edf degrees of freedom). The weights use the model, not the
+    data, so that points which came out low do not pull the fit down (a model a quarter of the point's value
+    at the least); iterated from the data."""
+    model = avar.copy()
+    coef = np.zeros(basis.shape[1])
+    for _ in range(iterations):
+        w = np.sqrt(edf / 2) / np.maximum(model, 0.25 * avar)
+        coef, _ = nnls(basis * w[:, None], avar * w)
+        model = basis @ coef
+    return np.asarray(coef, dtype=np.float64)
 
-    Each point is weighted by its confidence interval. A term is reported only if it dominates the model
-    (more than half its variance) over at least `min_decades` of tau; otherwise its value is None and the
-    note says that the curve does not reach its region.
+
+def fit_noise(curve: AllanCurve, *, min_decades: float = 0.5) -> NoiseFit:
+    """Fit the IEEE 952 terms Q, N, B, K jointly: non-negative least squares of the Allan variance, each
+    point weighted by its own chi-square uncertainty (its EDF) around the model, iterated (the maximum
+    likelihood fit for independent points).
+
+    A term is reported where it carries more than half the model's variance over at least `min_decades`
+    of the measured taus; otherwise its value is None and the note says why. R is not fitted.
     """
-    tau, adev = curve.tau_s, curve.adev
-    # relative residuals; points known better than 10% count equally (else the few shortest taus, with their
-    # huge degrees of freedom, decide everything and Q and N trade off there), noisier long taus count less
-    rel = np.maximum((curve.hi - curve.lo) / (2 * adev), 0.1)
-    weight = 1.0 / (adev**2 * rel)
+    tau, avar = curve.tau_s, curve.adev**2
     basis = _basis(tau)
-    coef, _ = nnls(basis * weight[:, None], adev**2 * weight)
+    fitted = [TERMS.index(t) for t in FITTED]
+    coef = np.zeros(len(TERMS))
+    coef[fitted] = _weighted_nnls(basis[:, fitted], avar, curve.edf)
     contributions = basis * coef
     total = contributions.sum(axis=1)
-    i_min = int(np.argmin(adev))
+    i_min = int(np.argmin(curve.adev))
     terms: dict[str, NoiseTerm] = {}
     for k, name in enumerate(TERMS):
         share = contributions[:, k] / np.maximum(total, 1e-300)
         span = _longest_run(np.log10(tau), share > 0.5)
-        if span is not None and span[1] - span[0] >= min_decades:
-            # read the term off its own slope, where it carries most of the variance (the joint fit only
-            # decides where that is: neighbouring terms leak into each other in a joint least squares)
-            core = (share > 0.8) if np.count_nonzero(share > 0.8) >= 3 else (share > 0.5)
-            value = _slope_readout(name, tau[core], adev[core], curve.edf[core])
-            terms[name] = NoiseTerm(
-                name,
-                value,
-                (10 ** span[0], 10 ** span[1]),
-                f"read on the slope {_SLOPE[name]:+g} line where it dominates",
-            )
-        else:
+        if name not in FITTED:
+            note = "not fitted: within one record a rate ramp cannot be told from rate random walk"
+            terms[name] = NoiseTerm(name, None, None, note)
+        elif span is None or span[1] - span[0] < min_decades:
             where = "beyond the longest tau" if _SLOPE[name] > 0 else "below the shortest tau"
             if name == "B":
-                where = "between the slopes, never flat for half a decade"
-            terms[name] = NoiseTerm(name, None, None, f"slope {_SLOPE[name]:+g} region not reached ({where})")
+                where = "between the slopes, never flat for long enough"
+            note = f"slope {_SLOPE[name]:+g} region not reached ({where})"
+            terms[name] = NoiseTerm(name, None, None, note)
+        else:
+            terms[name] = NoiseTerm(
+                name,
+                math.sqrt(coef[k]),
+                (10 ** span[0], 10 ** span[1]),
+                f"joint weighted fit; dominates {10 ** span[0]:.3g}-{10 ** span[1]:.3g} s",
+            )
+    # what the curve tells of each term: the EDF of the points it carries, weighted by its share squared (the
+    # information one chi-square point gives on a coefficient); overlapping clusters of neighbouring taus share
+    # their data, so each octave's points count as one
+    shares = contributions / np.maximum(total, 1e-300)[:, None]
+    per_octave = max(1.0, (tau.size - 1) / max(math.log2(tau[-1] / tau[0]), 1e-9)) if tau.size > 1 else 1.0
+    dof = {name: float(np.sum(curve.edf * shares[:, k] ** 2) / per_octave) for k, name in enumerate(TERMS)}
     return NoiseFit(
         terms,
         {n: math.sqrt(c) if c > 0 else 0.0 for n, c in zip(TERMS, coef, strict=True)},
-        float(adev[i_min]),
+        float(curve.adev[i_min]),
         float(tau[i_min]),
+        dof,
     )
-
-
-_READOUT = {  # adev as a function of tau for a lone term, inverted: the term from one (tau, adev) point
-    "Q": lambda t, a: a * t / math.sqrt(3.0),
-    "N": lambda t, a: a * np.sqrt(t),
-    "B": lambda t, a: a / BI_FACTOR,
-    "K": lambda t, a: a * np.sqrt(3.0 / t),
-    "R": lambda t, a: a * math.sqrt(2.0) / t,
-}
-
-
-def _slope_readout(name: str, tau: F64, adev: F64, edf: F64) -> float:
-    """The term's value from points on its slope: an EDF-weighted mean in log space (the flat B: the minimum)."""
-    if name == "B":
-        return float(np.min(adev) / BI_FACTOR)
-    values = np.log(_READOUT[name](tau, adev))
-    return float(np.exp(np.average(values, weights=edf)))
 
 
 def _longest_run(x: F64, mask: npt.NDArray[np.bool_]) -> tuple[float, float] | None:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from scipy.special import stdtrit
 
 from hilstation.calib.allan import AllanCurve, NoiseFit, allan_curves, fit_noise
 
@@ -19,7 +20,7 @@ class GyroAxis:
     axis: str
     bias_dps: float
     bias_lsb: float
-    bias_ci95_dps: float  # half-width, from the Allan model at tau = record length (not sigma/sqrt(N))
+    bias_ci95_dps: float  # half-width: the fitted noise model's sd of a record-long mean, Student-t on its dof
     bias_ci95_naive_dps: float  # sigma / sqrt(N), shown for comparison
     sigma_dps: float  # std of the rate at the sample rate (N - 1 normalisation)
     drift_deg: float  # raw rate integrated over the run, bias not removed
@@ -60,17 +61,15 @@ def gyro_axes(rate_dps: npt.ArrayLike, ts_s: float, lsb_per_dps: float) -> list[
         bias = float(r.mean())
         sigma = float(r.std(ddof=1))
         fit = fit_noise(curves[j])
-        # The std of a duration-long average is about the Allan deviation at tau = duration. The curve stops at a
-        # quarter of that, so extrapolate: by the fitted model, and from the last point along the curve's own
-        # end slope (clipped to white..random walk); take the larger, the fit can miss a late slope.
-        sigma_mean = max(float(fit.model_adev(np.array([duration_s]))[0]), _extrapolate(curves[j], duration_s))
+        sd, dof = fit.mean_sd(duration_s)  # the mean's sd under the fitted noise model
+        half = (float(stdtrit(dof, 0.975)) if math.isfinite(dof) else Z95) * sd
         angle = np.cumsum(r - bias) * ts_s
         out.append(
             GyroAxis(
                 axis=axis,
                 bias_dps=bias,
                 bias_lsb=bias * lsb_per_dps,
-                bias_ci95_dps=Z95 * max(sigma_mean, sigma / math.sqrt(n)),
+                bias_ci95_dps=half,
                 bias_ci95_naive_dps=Z95 * sigma / math.sqrt(n),
                 sigma_dps=sigma,
                 drift_deg=float(r.sum() * ts_s),
@@ -81,13 +80,6 @@ def gyro_axes(rate_dps: npt.ArrayLike, ts_s: float, lsb_per_dps: float) -> list[
             )
         )
     return out
-
-
-def _extrapolate(curve: AllanCurve, tau_s: float) -> float:
-    k = min(5, curve.tau_s.size)
-    slope = float(np.polyfit(np.log(curve.tau_s[-k:]), np.log(curve.adev[-k:]), 1)[0]) if k >= 2 else -0.5
-    slope = min(0.5, max(-0.5, slope))
-    return float(curve.hi[-1] * (tau_s / curve.tau_s[-1]) ** slope)
 
 
 @dataclass(frozen=True)

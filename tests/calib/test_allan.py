@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from hilstation.calib.allan import allan_curves, fit_noise, log_spaced_m, overlapping_avar
+from tests.calib.truth import GyroTruth, gyro_axis
 
 TS = 0.01
 
@@ -53,18 +54,15 @@ def test_confidence_intervals_cover_white_noise_truth() -> None:
     assert np.mean(inside) > 0.85  # 95% intervals: most points of most runs cover the truth
 
 
-def test_bias_instability_flat_region() -> None:
+def test_bias_instability_of_exact_flicker_within_20_percent() -> None:
+    # flicker of known B under white noise; read jointly, not off the minimum (which white noise lifts)
+    truth = GyroTruth(0.0, n=0.003, b=0.002)
     rng = np.random.default_rng(5)
-    n = 360_000
-    # a sum of Gauss-Markov processes with log-spaced correlation times approximates flicker (a flat region)
-    flicker = np.zeros(n)
-    for tc in (1, 3, 10, 30, 100, 300):
-        phi = np.exp(-TS / tc)
-        w = rng.normal(0, 0.002 * np.sqrt(1 - phi**2), n)
-        from scipy.signal import lfilter
-
-        flicker += lfilter([1], [1, -phi], w)
-    fit = fit_noise(allan_curves(rng.normal(0, 0.0005 / np.sqrt(TS), n) + flicker, TS)[0])
-    b = fit.terms["B"].value
-    assert b is not None
-    assert abs(fit.min_adev / b - 0.6643) < 0.25  # the flat minimum sits at about 0.664 B
+    errors = []
+    for _ in range(8):
+        fit = fit_noise(allan_curves(gyro_axis(truth, 360_000, rng), TS)[0])
+        b = fit.terms["B"].value
+        assert b is not None and fit.terms["B"].tau_range_s is not None
+        errors.append(b / truth.b - 1)
+    assert abs(float(np.median(errors))) < 0.1 and max(abs(e) for e in errors) < 0.4
+    assert fit.min_adev > 0.6643 * truth.b  # the minimum holds white noise too: B = min / 0.664 reads high

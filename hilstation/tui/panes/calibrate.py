@@ -162,7 +162,7 @@ class CalibratePane(Pane):
             for name, label in (("N", "ARW"), ("B", "BI"), ("K", "RRW"), ("Q", "Q"), ("R", "R")):
                 reasons = {g.fit.terms[name].note for g in st.gyro if g.fit.terms[name].value is None}
                 if reasons:
-                    notes.append(f"gyro {label} ({name}) not reached: {'; '.join(sorted(reasons))}")
+                    notes.append(f"gyro {label} ({name}) not reported: {'; '.join(sorted(reasons))}")
             self.query_one("#cal-allan", Plot).set_data(
                 [Series(g.curve.tau_s, g.curve.adev, AXIS_COLORS[i], g.axis) for i, g in enumerate(st.gyro)],
                 log_x=True,

@@ -16,6 +16,7 @@ is 0.6643 B), K rate random walk (+1/2), R rate ramp (+1).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -109,23 +110,56 @@ def local_alpha(tau_s: F64, adev: F64, *, half_width: int = 2) -> I64:
     return np.clip(np.round(-2 * slope - 1), -2, 2).astype(np.int64)
 
 
-def allan_curves(rate: npt.ArrayLike, ts_s: float, m: npt.ArrayLike | None = None) -> list[AllanCurve]:
-    """Allan deviation curves, one per column of rate (shape (N,) or (N, axes))."""
+def allan_curves(
+    rate: npt.ArrayLike,
+    ts_s: float,
+    m: npt.ArrayLike | None = None,
+    *,
+    segments: Sequence[tuple[int, int]] | None = None,
+) -> list[AllanCurve]:
+    """Allan deviation curves, one per column of rate (shape (N,) or (N, axes)).
+
+    segments: (start, stop) sample ranges of rate to use (default: all of it). Each cluster lies inside one
+    segment: the variance pools the squared differences of every segment long enough for the tau, and the
+    degrees of freedom add up, so a still record with the moving parts cut out is one curve without a
+    jump where the parts meet. The taus reach a quarter of the longest segment.
+    """
     y = np.asarray(rate, dtype=np.float64)
     flat = y.reshape(y.shape[0], -1)
-    ms = log_spaced_m(flat.shape[0]) if m is None else np.asarray(m, dtype=np.int64)
-    avar = overlapping_avar(flat, ts_s, ms).reshape(ms.size, -1)
+    spans = [(0, flat.shape[0])] if segments is None else [(int(a), int(b)) for a, b in segments if b - a >= 2]
+    if not spans:
+        raise ValueError("no segment of at least 2 samples")
+    longest = max(b - a for a, b in spans)
+    ms = log_spaced_m(longest) if m is None else np.asarray(m, dtype=np.int64)
+    sums = np.zeros((ms.size, flat.shape[1]))
+    counts = np.zeros(ms.size)
+    phases = []
+    for a, b in spans:
+        n_phase = b - a + 1
+        ok = 2 * ms < n_phase
+        if np.any(ok):
+            # overlapping_avar's mean times its count is the segment's sum of squared second differences
+            sums[ok] += (
+                overlapping_avar(flat[a:b], ts_s, ms[ok]).reshape(int(ok.sum()), -1) * (n_phase - 2 * ms[ok])[:, None]
+            )
+            counts[ok] += n_phase - 2 * ms[ok]
+        phases.append(n_phase)
+    avar = sums / counts[:, None]
     tau = np.asarray(ms * ts_s, dtype=np.float64)
     curves = []
-    n_phase = flat.shape[0] + 1
+    used = sum(b - a for a, b in spans)
     for j in range(flat.shape[1]):
         adev = np.asarray(np.sqrt(avar[:, j]), dtype=np.float64)
         alpha = local_alpha(tau, adev)
-        edf = np.array([edf_simple(n_phase, int(mi), int(a)) for mi, a in zip(ms, alpha, strict=True)])
-        edf = np.minimum(edf, 1.5 * (n_phase - 1) / ms)  # never more than the overlapping clusters support
+        edf = np.zeros(ms.size)
+        for n_phase in phases:
+            for i, (mi, al) in enumerate(zip(ms, alpha, strict=True)):
+                if 2 * mi < n_phase:
+                    # never more than the overlapping clusters support
+                    edf[i] += min(edf_simple(n_phase, int(mi), int(al)), 1.5 * (n_phase - 1) / mi)
         lo = adev * np.sqrt(edf / chdtri(edf, 0.025))
         hi = adev * np.sqrt(edf / chdtri(edf, 0.975))
-        curves.append(AllanCurve(tau, adev, lo, hi, edf, flat.shape[0], ts_s))
+        curves.append(AllanCurve(tau, adev, lo, hi, edf, used, ts_s))
     return curves
 
 

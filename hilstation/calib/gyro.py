@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,12 +50,17 @@ class GyroAxis:
         return self.fit.terms["Q"].value
 
 
-def gyro_axes(rate_dps: npt.ArrayLike, ts_s: float, lsb_per_dps: float) -> list[GyroAxis]:
-    """Everything per axis for rate_dps of shape (N, 3)."""
-    y = np.asarray(rate_dps, dtype=np.float64)
+def gyro_axes(
+    rate_dps: npt.ArrayLike, ts_s: float, lsb_per_dps: float, segments: Sequence[tuple[int, int]] | None = None
+) -> list[GyroAxis]:
+    """Everything per axis for rate_dps of shape (N, 3), from the samples of `segments` ((start, stop)
+    ranges; default: all). Drift figures integrate the used samples one after the other."""
+    whole = np.asarray(rate_dps, dtype=np.float64)
+    spans = [(0, whole.shape[0])] if segments is None else list(segments)
+    y = np.concatenate([whole[a:b] for a, b in spans]) if segments is not None else whole
     n = y.shape[0]
     duration_s = n * ts_s
-    curves = allan_curves(y, ts_s)
+    curves = allan_curves(whole, ts_s, segments=spans)
     out = []
     for j, axis in enumerate("xyz"):
         r = y[:, j]

@@ -66,8 +66,10 @@ def stationary_record(st: Stationary) -> dict[str, Any]:
         }
     return {
         "duration_s": st.duration_s,
-        "used_samples": [st.used.start, st.used.stop],
-        "excluded_samples": [[i.start, i.stop] for i in st.excluded],
+        "used_segments": [[i.start, i.stop] for i in st.used],
+        "excluded_segments": [
+            {"samples": [e.interval.start, e.interval.stop], "reason": e.reason} for e in st.excluded
+        ],
         "gyro": gyro,
         "accel": accel,
         "accel_single_position": {

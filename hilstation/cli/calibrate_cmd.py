@@ -107,8 +107,10 @@ def _report(meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | Non
     if meta["truncated"]:
         print(f"  NOTE: {meta['truncated']}")
     if st is not None:
-        moving = ", ".join(f"{i.start * ts_s:.1f}-{i.stop * ts_s:.1f} s" for i in st.excluded)
-        print(f"stationary: {st.duration_s:.1f} s used" + (f"; excluded as moving: {moving}" if moving else ""))
+        parts = f" in {len(st.used)} still stretches" if len(st.used) > 1 else ""
+        print(f"stationary: {st.duration_s:.1f} s used{parts}")
+        for e in st.excluded:
+            print(f"  excluded {e.interval.start * ts_s:.1f}-{e.interval.stop * ts_s:.1f} s: {e.reason}")
         print(
             "  gyro          bias deg/s (95%)          bias LSB   sigma deg/s  drift raw  drift -bias   "
             "ARW deg/rt(h)  BI deg/h     RRW deg/h/rt(h)"
@@ -121,8 +123,8 @@ def _report(meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | Non
                 f" {_fmt(g.rrw_deg_per_h_per_sqrt_h, '.3f', '')}"
             )
         print(
-            "    (bias interval from the Allan model at tau = the record's length; sigma/sqrt(N) would say "
-            f"+- {st.gyro[0].bias_ci95_naive_dps:.5f} on x)"
+            "    (bias interval: the fitted noise model's sd of the mean, docs/calibration-statistics.md; "
+            f"sigma/sqrt(N): +- {st.gyro[0].bias_ci95_naive_dps:.5f} on x)"
         )
         print("  accel         sigma g      VRW m/s/rt(h)   single-position offset g")
         for a, off in zip(st.accel, st.accel_offsets.offset_g, strict=True):

@@ -65,10 +65,11 @@ def allan_pngs(folder: Path, st: Stationary) -> list[Path]:
 
 
 def drift_png(path: Path, gyro_dps: npt.NDArray[np.float64], ts_s: float, st: Stationary) -> Path:
-    """The rate of the still stretch integrated over time, per axis: raw (solid) and bias removed (dashed).
+    """The rate of the still stretches integrated over time, per axis: raw (solid) and bias removed (dashed).
 
-    gyro_dps: the whole record, shape (N, 3); the stretch the calibration used is taken from `st`."""
-    rate = gyro_dps[st.used.start : st.used.stop]
+    gyro_dps: the whole record, shape (N, 3); the stretches the calibration used are taken from `st`, one after
+    the other (the time axis counts used time)."""
+    rate = st.used_samples(gyro_dps)
     t_min = np.arange(rate.shape[0]) * ts_s / 60.0
     w = plot_widget(
         f"gyro angle integrated from the raw rate over {st.duration_s / 60:.0f} min (bias removed: dashed)",

@@ -8,6 +8,7 @@ import pytest
 from hilstation.calib.accel import CalibrationRefused, multi_position, single_position
 from hilstation.calib.calibrate import Inputs, stationary, tumble
 from hilstation.calib.gyro import gyro_axes
+from hilstation.calib.stationary import Interval
 
 TS = 0.01
 
@@ -96,15 +97,52 @@ def test_multi_position_refuses_poor_coverage() -> None:
         multi_position(np.zeros((10, 3)), [], 256.0)
 
 
+def _roll(inp: Inputs, start: int, n: int, end_pose_deg: float) -> Inputs:
+    """The board rolled about x for n samples from start: 360 + end_pose_deg degrees, then still again."""
+    gyro, accel = inp.gyro_dps.copy(), inp.accel_g.copy()
+    angle = np.linspace(0.0, np.radians(360.0 + end_pose_deg), n)
+    gyro[start : start + n, 0] += np.gradient(np.degrees(angle), TS)
+    after = np.radians(end_pose_deg)
+    rot = np.array([[1, 0, 0], [0, np.cos(after), -np.sin(after)], [0, np.sin(after), np.cos(after)]])
+    g_moving = np.column_stack([np.zeros(n), -np.sin(angle), np.cos(angle)])
+    accel[start : start + n] = g_moving + inp.accel_g[start : start + n] - [0, 0, 1.0]
+    accel[start + n :] = (accel[start + n :] - [0, 0, 1.0]) + rot @ [0, 0, 1.0]
+    return Inputs(gyro, accel, accel * 256, None, TS, 14.375, 256.0)
+
+
+def test_a_roll_in_a_still_run_costs_only_the_roll_and_its_settling() -> None:
+    inp = stationary_inputs(180_000)  # 30 min
+    st = stationary(_roll(inp, 90_000, 3_000, 0.0))  # 30 s roll in the middle, back to the same pose
+    assert len(st.used) == 2 and st.used[0].start == 0 and st.used[-1].stop == 180_000
+    assert st.used[0].stop <= 90_000 and st.used[1].start >= 93_000
+    left_out = sum(e.interval.length for e in st.excluded) * TS
+    assert 30 <= left_out <= 30 + 2 * (2 + 1)  # the roll, 2 s of settling each side, a window's rounding
+    assert {e.reason.split(" ")[0] for e in st.excluded} == {"moving", "settling:"}
+    assert st.duration_s > 1760  # the still data on both sides (was: 900 s, one side)
+    g = st.gyro[0]
+    assert abs(g.bias_dps - 0.5) <= g.bias_ci95_dps and abs(g.sigma_dps / 0.05 - 1) < 0.01
+    # the pooled Allan curve holds no cluster across the cut: white noise stays on its -1/2 line
+    short = g.curve.tau_s <= 10
+    assert np.allclose(g.curve.adev[short] * np.sqrt(g.curve.tau_s[short]), 0.05 * np.sqrt(TS), rtol=0.1)
+
+
+def test_a_roll_into_another_pose_keeps_only_the_main_pose() -> None:
+    inp = stationary_inputs(180_000)
+    st = stationary(_roll(inp, 120_000, 3_000, 90.0))  # rolled onto its side for the last 10 min
+    assert len(st.used) == 1 and st.used[0] == Interval(0, st.used[0].stop) and st.used[0].stop <= 120_000
+    assert any("another pose" in e.reason for e in st.excluded)
+    np.testing.assert_allclose(st.accel_offsets.offset_g, (0.02, -0.01, 0.03), atol=1e-3)
+
+
 def test_motion_is_excluded_or_refused() -> None:
     inp = stationary_inputs(120_000)
     gyro = inp.gyro_dps.copy()
     gyro[100_000:103_000] += 30.0 * np.sin(np.linspace(0, 40, 3000))[:, None]  # 30 s of waving near the end
     st = stationary(Inputs(gyro, inp.accel_g, inp.accel_raw, None, TS, 14.375, 256.0))
-    assert st.excluded and st.used.stop <= 100_000
+    assert st.excluded and st.used[0].stop <= 100_000 and st.used[-1].start >= 103_000
     assert abs(st.gyro[0].bias_dps - 0.5) < 0.01
     gyro[:] += 30.0 * np.sin(np.linspace(0, 4000, 120_000))[:, None]
-    with pytest.raises(CalibrationRefused, match=r"moved throughout|motion in"):
+    with pytest.raises(CalibrationRefused, match=r"moved throughout|only \d+ s of"):
         stationary(Inputs(gyro, inp.accel_g, inp.accel_raw, None, TS, 14.375, 256.0))
 
 

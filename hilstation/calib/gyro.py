@@ -93,12 +93,54 @@ class TempSlope:
     range_degc: tuple[float, float]
     slope_dps_per_degc: tuple[float, float, float] | None
     note: str
+    slope_ci95_dps_per_degc: tuple[float, float, float] | None = None  # half-widths
+
+
+def _xlogx(x: F64) -> F64:
+    return np.where(x > 0, x * x * np.log(np.maximum(x, 1.0)), 0.0)
+
+
+def bin_structure(lags: npt.ArrayLike, bin_s: float, fit: NoiseFit) -> F64:
+    """Structure function of the bin means of noise with the fitted model: E[(e[i + k] - e[i])^2] at lag k
+    bins of bin_s, exact for each term. White: 2 N^2 / bin (k >= 1); rate random walk: K^2 bin (k - 1/3);
+    flicker (one-sided spectrum B^2 / (pi f), flat Allan variance (2 ln 2 / pi) B^2): (2 B^2 / pi) g(k) with
+    g(k) = ((k+1)^2 ln(k+1) + (k-1)^2 ln(k-1) - 2 k^2 ln k) / 2, which is 2 ln 2 at k = 1."""
+    k = np.asarray(lags, dtype=np.float64)
+    n2, b2, k2 = (fit.coefficients[name] ** 2 for name in ("N", "B", "K"))
+    g = (_xlogx(k + 1) + _xlogx(np.abs(k - 1)) - 2 * _xlogx(k)) / 2
+    d = 2 * n2 / bin_s + k2 * bin_s * (k - 1 / 3) + 2 * b2 / math.pi * g
+    return np.asarray(np.where(k >= 1, d, 0.0), dtype=np.float64)
+
+
+def _projection_variance(weights: F64, bin_s: float, fit: NoiseFit) -> float:
+    """Variance of sum(weights * e), e the bin means of the fitted noise, for weights summing to 0:
+    -1/2 sum_ij w_i w_j D(|i - j|) with D the bins' structure function (so the bias and the start of a random
+    walk drop out)."""
+    c = np.correlate(weights, weights, mode="full")[weights.size - 1 :]  # c[k] = sum_i w[i] w[i + k]
+    d = bin_structure(np.arange(weights.size), bin_s, fit)
+    return max(0.0, -float(np.dot(d[1:], c[1:])))
+
+
+def _slope_with_interval(
+    temp_bins: F64, rate_bins: F64, rate: F64, temp: F64, *, ts_s: float, bin_s: float
+) -> tuple[float, float]:
+    """Least-squares slope of the bin means and its 95% half-width from the noise of the rate with that slope
+    taken out (its own Allan curve and fit): the slow noise (flicker, random walk) that a slow temperature
+    change cannot be told from is what decides it."""
+    tc = temp_bins - temp_bins.mean()
+    sxx = float(np.dot(tc, tc))
+    slope = float(np.dot(tc, rate_bins - rate_bins.mean()) / sxx)
+    residual = rate - slope * (temp - temp.mean())
+    fit = fit_noise(allan_curves(residual, ts_s)[0])
+    var = _projection_variance(tc / sxx, bin_s, fit)
+    return slope, Z95 * math.sqrt(var)
 
 
 def temperature_slope(
     rate_dps: npt.ArrayLike, temp_degc: npt.ArrayLike, ts_s: float, *, min_range_degc: float = 1.0, bin_s: float = 10.0
 ) -> TempSlope:
-    """Bias against temperature: a straight line through bin averages, when the temperature moved enough."""
+    """Bias against temperature: a straight line through bin averages, with its 95% interval, when the
+    temperature moved enough ("range too small" otherwise)."""
     y = np.asarray(rate_dps, dtype=np.float64)
     t = np.asarray(temp_degc, dtype=np.float64)
     lo, hi = float(t.min()), float(t.max())
@@ -106,12 +148,19 @@ def temperature_slope(
         return TempSlope(
             (lo, hi),
             None,
-            f"temperature moved {hi - lo:.2f} degC, less than {min_range_degc:g} degC: "
+            f"range too small: the temperature moved {hi - lo:.2f} degC, less than {min_range_degc:g} degC; "
             "no slope can be told from the noise",
         )
     w = max(1, int(bin_s / ts_s))
     nb = y.shape[0] // w
     yb = y[: nb * w].reshape(nb, w, 3).mean(axis=1)
     tb = t[: nb * w].reshape(nb, w).mean(axis=1)
-    slopes = tuple(float(np.polyfit(tb, yb[:, j], 1)[0]) for j in range(3))
-    return TempSlope((lo, hi), (slopes[0], slopes[1], slopes[2]), f"least squares over {nb} bins of {bin_s:g} s")
+    fits = [
+        _slope_with_interval(tb, yb[:, j], y[: nb * w, j], t[: nb * w], ts_s=ts_s, bin_s=w * ts_s) for j in range(3)
+    ]
+    return TempSlope(
+        (lo, hi),
+        (fits[0][0], fits[1][0], fits[2][0]),
+        f"least squares over {nb} bins of {bin_s:g} s; 95% intervals from the residual rate's noise model",
+        (fits[0][1], fits[1][1], fits[2][1]),
+    )

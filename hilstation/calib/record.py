@@ -62,6 +62,7 @@ def stationary_record(st: Stationary) -> dict[str, Any]:
         temp = {
             "range_degc": st.temperature.range_degc,
             "slope_dps_per_degc": st.temperature.slope_dps_per_degc,
+            "slope_ci95_dps_per_degc": st.temperature.slope_ci95_dps_per_degc,
             "note": st.temperature.note,
         }
     return {

@@ -136,8 +136,11 @@ def _report(meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | Non
             t = st.temperature
             slope = (
                 ""
-                if t.slope_dps_per_degc is None
-                else "; slope deg/s/degC " + " ".join(f"{v:+.2e}" for v in t.slope_dps_per_degc)
+                if t.slope_dps_per_degc is None or t.slope_ci95_dps_per_degc is None
+                else "; slope deg/s/degC "
+                + " ".join(
+                    f"{v:+.2e} +- {h:.1e}" for v, h in zip(t.slope_dps_per_degc, t.slope_ci95_dps_per_degc, strict=True)
+                )
             )
             print(f"  temperature {t.range_degc[0]:.2f} .. {t.range_degc[1]:.2f} degC{slope} ({t.note})")
         for name in ("Q", "K", "R"):

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hilstation.calib.gyro import GyroAxis, gyro_axes
+from hilstation.calib.allan import NoiseFit
+from hilstation.calib.gyro import GyroAxis, bin_structure, gyro_axes, temperature_slope
 from tests.calib.truth import GyroTruth, gyro_axis
 from tests.conftest import SUMMARY
 
@@ -74,3 +75,37 @@ def test_bias_instability_is_read_without_the_white_noise_lift(axes: list[tuple[
         f"bias instability on {errors.size} axes where reported: error median {np.median(errors):+.1%}, "
         f"80% within {np.percentile(np.abs(errors), 80):.0%}"
     )
+
+
+def test_temperature_slope_within_its_interval_and_a_small_range_said() -> None:
+    rng = np.random.default_rng(21)
+    hits, widths = 0, []
+    for _ in range(60):
+        n = 180_000  # 30 min warming by 3-8 degC, the bias following at a known slope
+        truth = GyroTruth(0.2, n=0.005, b=0.001, k=2e-5, lsb_per_dps=LSB, ts_s=TS)
+        slope = float(rng.uniform(-0.02, 0.02))  # deg/s per degC
+        temp = 25 + float(rng.uniform(3, 8)) * (1 - np.exp(-np.arange(n) * TS / 600))
+        rates = np.column_stack([gyro_axis(truth, n, rng) + slope * (temp - 25) for _ in range(3)])
+        t = temperature_slope(rates, temp, TS)
+        assert t.slope_dps_per_degc is not None and t.slope_ci95_dps_per_degc is not None
+        hits += sum(abs(s - slope) <= h for s, h in zip(t.slope_dps_per_degc, t.slope_ci95_dps_per_degc, strict=True))
+        widths += list(t.slope_ci95_dps_per_degc)
+    coverage = hits / 180
+    assert 0.9 <= coverage <= 0.995, coverage
+    flat = temperature_slope(np.zeros((1000, 3)), 25 + np.linspace(0, 0.4, 1000), TS)
+    assert flat.slope_dps_per_degc is None and flat.note.startswith("range too small")
+    SUMMARY.append(
+        f"temperature slope on 180 axes of known truth: the 95% interval covers {coverage:.1%}, "
+        f"median half-width {np.median(widths):.1e} deg/s/degC"
+    )
+
+
+def test_the_bins_structure_function_is_twice_the_allan_variance_at_one_bin() -> None:
+    # D(1) = E[(e[i+1] - e[i])^2] = 2 AVAR(bin) by the Allan variance's definition, for every term alone
+    for coefficients in ({"N": 0.004}, {"B": 0.002}, {"K": 3e-5}, {"N": 0.004, "B": 0.002, "K": 3e-5}):
+        c = {"Q": 0.0, "N": 0.0, "B": 0.0, "K": 0.0, "R": 0.0, **coefficients}
+        fit = NoiseFit({}, c, 0.0, 0.0)
+        for bin_s in (0.1, 10.0):
+            d1 = float(bin_structure([1], bin_s, fit)[0])
+            assert d1 == pytest.approx(2 * float(fit.model_adev([bin_s])[0]) ** 2, rel=1e-12)
+    assert float(bin_structure([0], 10.0, fit)[0]) == 0.0

@@ -128,3 +128,21 @@ def calibrate(
         write_record(out, record)
     progress(Step("done", "calibrated", 1.0))
     return CalibrationRun(inputs, meta, st, mp, record, out)
+
+
+def multi_position_lines(mp: MultiPosition) -> list[str]:
+    """The multi-position fit per axis with standard errors, and what the poses could not determine: the
+    lines both UIs show."""
+
+    def angle(i: int) -> str:
+        if mp.misalignment_deg is None or mp.misalignment_se_deg is None:
+            return "misalignment not determined"
+        return f"misalignment {mp.misalignment_deg[i]:+.4f} +- {mp.misalignment_se_deg[i]:.4f} deg"
+
+    lines = [
+        f"  {axis}  offset {mp.offset_g[i]:+.5f} +- {mp.offset_se_g[i]:.5f} g   "
+        f"scale error {mp.scale_error[i]:+.5f} +- {mp.scale_se[i]:.5f}   {angle(i)}"
+        for i, axis in enumerate("xyz")
+    ]
+    lines.append(f"  (+- one standard error; condition number of the fit {mp.condition:.3g})")
+    return lines + [f"  NOTE: {n}" for n in mp.notes]

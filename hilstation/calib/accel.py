@@ -51,13 +51,20 @@ def single_position(accel_g: npt.ArrayLike, up: str) -> SinglePosition:
 class MultiPosition:
     offset_g: tuple[float, float, float]  # b expressed in g with the nominal scale
     scale_error: tuple[float, float, float]  # sensitivity (counts per g) / nominal - 1: +0.02 reads 2 % high
-    misalignment_deg: tuple[float, float, float]  # the three angles of T
+    misalignment_deg: tuple[float, float, float] | None  # the three angles of T; None when the poses cannot tell
     poses: int
     residual_rms_mg: float
     residual_max_mg: float
     residuals_mg: tuple[float, ...]  # |a_true| - 1 g per pose
     residual_before_rms_mg: float  # with nominal scale and no offset, for comparison
     intervals: tuple[Interval, ...]
+    # standard errors from the fit's Jacobian and the residuals (or the poses' own noise, when the fit has no
+    # residual degrees of freedom): g, 1, deg
+    offset_se_g: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    scale_se: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    misalignment_se_deg: tuple[float, float, float] | None = None
+    condition: float = math.nan  # of the Jacobian in g, relative scale and radians: large = poorly posed
+    notes: tuple[str, ...] = ()
 
 
 def detect_poses(
@@ -80,8 +87,60 @@ def _coverage_problem(directions: F64) -> str | None:
     return None
 
 
+UNDETERMINED = 1e-3  # a direction of the parameters whose singular value is below this share of the largest
+MISALIGNMENT_NOT_DETERMINED = (
+    "misalignment not determined by these poses: with gravity along one axis in every pose it changes |a| only "
+    "to second order (the fit's Jacobian has no rank for it); add poses with gravity between two axes (the "
+    "board on an edge, 45 degrees between faces), or tumble through 24 poses"
+)
+
+
+def _model(means: F64, p: F64) -> F64:
+    b, k = p[:3], p[3:6]
+    a1, a2, a3 = p[6:9] if p.size == 9 else (0.0, 0.0, 0.0)
+    t = np.array([[1.0, -a1, a2], [0.0, 1.0, -a3], [0.0, 0.0, 1.0]])
+    return np.asarray(((means - b) * k) @ t.T, dtype=np.float64)
+
+
+def _residual(means: F64, p: F64) -> F64:
+    return np.asarray(np.linalg.norm(_model(means, p), axis=1) - 1.0, dtype=np.float64)
+
+
+def _fit(means: F64, nominal_lsb_per_g: float, with_angles: bool) -> tuple[F64, F64]:
+    """Least squares of |a| = 1 g; the parameters and the Jacobian in natural units (columns: offsets per g,
+    scales per relative change, angles per radian)."""
+    k0 = 1.0 / nominal_lsb_per_g
+    p0 = np.array([0.0, 0.0, 0.0, k0, k0, k0] + ([0.0, 0.0, 0.0] if with_angles else []))
+    scale = np.array([nominal_lsb_per_g * 0.01] * 3 + [k0 * 0.01] * 3 + ([1e-3] * 3 if with_angles else []))
+    fit = least_squares(lambda p: _residual(means, p), p0, x_scale=scale)
+    natural = np.array([nominal_lsb_per_g] * 3 + [k0] * 3 + ([1.0] * 3 if with_angles else []))
+    return np.asarray(fit.x, dtype=np.float64), np.asarray(fit.jac, dtype=np.float64) * natural
+
+
+def _undetermined(jac: F64) -> npt.NDArray[np.bool_]:
+    """Per parameter: does it lie mostly in directions the poses do not determine (singular values below
+    UNDETERMINED x the largest, or missing because there are fewer poses than parameters)?"""
+    _, sv, vt = np.linalg.svd(jac, full_matrices=True)
+    strength = np.zeros(vt.shape[0])
+    strength[: sv.size] = sv
+    weak = strength < UNDETERMINED * strength.max()
+    return np.asarray(np.sum(vt[weak] ** 2, axis=0) > 0.5, dtype=np.bool_)
+
+
+def _standard_errors(jac: F64, residual: F64, pose_noise_g: float) -> F64:
+    """sigma^2 (J^T J)^-1 on the diagonal, sigma from the residuals when they have degrees of freedom, never
+    below the poses' own noise."""
+    dof = residual.size - jac.shape[1]
+    sigma = pose_noise_g
+    if dof > 0:
+        sigma = max(sigma, math.sqrt(float(np.dot(residual, residual)) / dof))
+    cov = sigma * sigma * np.linalg.pinv(jac.T @ jac)
+    return np.sqrt(np.maximum(np.diag(cov), 0.0))
+
+
 def multi_position(accel_raw: npt.ArrayLike, intervals: list[Interval], nominal_lsb_per_g: float) -> MultiPosition:
-    """Fit offsets, scales and misalignment to the static poses of a tumble record."""
+    """Fit offsets, scales and misalignment to the static poses of a tumble record; withhold what the pose
+    set cannot determine (its Jacobian's rank and conditioning), with standard errors for the rest."""
     raw = np.asarray(accel_raw, dtype=np.float64)
     if len(intervals) < 6:
         raise CalibrationRefused(
@@ -93,32 +152,54 @@ def multi_position(accel_raw: npt.ArrayLike, intervals: list[Interval], nominal_
     problem = _coverage_problem(directions)
     if problem:
         raise CalibrationRefused(problem)
-
-    def model(p: F64) -> F64:
-        b, k, (a1, a2, a3) = p[:3], p[3:6], p[6:]
-        t = np.array([[1.0, -a1, a2], [0.0, 1.0, -a3], [0.0, 0.0, 1.0]])
-        return np.asarray(((means - b) * k) @ t.T, dtype=np.float64)
-
-    def residual(p: F64) -> F64:
-        return np.asarray(np.linalg.norm(model(p), axis=1) - 1.0, dtype=np.float64)
-
+    # each pose mean's own noise in |a|, g: the spread of the pose's samples over the square root of their count
     k0 = 1.0 / nominal_lsb_per_g
-    p0 = np.array([0.0, 0.0, 0.0, k0, k0, k0, 0.0, 0.0, 0.0])
-    fit = least_squares(residual, p0, x_scale=np.array([nominal_lsb_per_g * 0.01] * 3 + [k0 * 0.01] * 3 + [1e-3] * 3))
-    res_mg = residual(fit.x) * 1000.0
+    pose_noise = float(
+        np.median(
+            [np.linalg.norm(raw[iv.start : iv.stop] * k0, axis=1).std() / math.sqrt(iv.length) for iv in intervals]
+        )
+    )
+    notes: list[str] = []
+    p, jac = _fit(means, nominal_lsb_per_g, with_angles=True)
+    undetermined = _undetermined(jac)
+    with_angles = not np.any(undetermined[6:])
+    if not with_angles:
+        notes.append(MISALIGNMENT_NOT_DETERMINED)
+        p, jac = _fit(means, nominal_lsb_per_g, with_angles=False)
+        undetermined = _undetermined(jac)
+    if np.any(undetermined[:6]):
+        raise CalibrationRefused(
+            "these poses cannot tell offsets from scales apart (the fit's Jacobian has no rank for them); "
+            "add poses with each axis up and down"
+        )
+    res = _residual(means, p)
+    se = _standard_errors(jac, res, pose_noise)
+    sv = np.linalg.svd(jac, compute_uv=False)
+    res_mg = res * 1000.0
     before = (np.linalg.norm(means * k0, axis=1) - 1.0) * 1000.0
-    b, k, ang = fit.x[:3], fit.x[3:6], fit.x[6:]
+    b, k = p[:3], p[3:6]
+    scale_error = 1.0 / (k * nominal_lsb_per_g) - 1.0
     return MultiPosition(
-        offset_g=tuple(float(v) for v in b / nominal_lsb_per_g),  # type: ignore[arg-type]
-        scale_error=tuple(float(v) for v in 1.0 / (k * nominal_lsb_per_g) - 1.0),  # type: ignore[arg-type]
-        misalignment_deg=tuple(float(math.degrees(v)) for v in ang),  # type: ignore[arg-type]
+        offset_g=_vec(b / nominal_lsb_per_g),
+        scale_error=_vec(scale_error),
+        misalignment_deg=_vec(np.degrees(p[6:9])) if with_angles else None,
         poses=len(intervals),
         residual_rms_mg=float(np.sqrt(np.mean(res_mg**2))),
         residual_max_mg=float(np.max(np.abs(res_mg))),
         residuals_mg=tuple(float(v) for v in res_mg),
         residual_before_rms_mg=float(np.sqrt(np.mean(before**2))),
         intervals=tuple(intervals),
+        offset_se_g=_vec(se[:3]),
+        scale_se=_vec(se[3:6] * (1 + scale_error) ** 2),  # d(1/k - 1) / d(k/k0) = -(k0/k)^2
+        misalignment_se_deg=_vec(np.degrees(se[6:9])) if with_angles else None,
+        condition=float(sv.max() / sv.min()) if sv.min() > 0 else math.inf,
+        notes=tuple(notes),
     )
+
+
+def _vec(v: npt.ArrayLike) -> tuple[float, float, float]:
+    a = np.asarray(v, dtype=np.float64)
+    return (float(a[0]), float(a[1]), float(a[2]))
 
 
 def tilt_sigma_deg(accel_g: npt.ArrayLike) -> tuple[float, float]:

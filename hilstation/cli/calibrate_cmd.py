@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from hilstation.bench.calibrate import CalibrateRequest, calibrate
+from hilstation.bench.calibrate import CalibrateRequest, calibrate, multi_position_lines
 from hilstation.calib.record import kalibr_yaml
 from hilstation.cli.outputs import is_stdout, require_file, write_text
 from hilstation.errors import UsageError
@@ -152,5 +152,5 @@ def _report(meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | Non
             f"multi-position: {mp.poses} static poses; residual |a| - 1 g: rms {mp.residual_rms_mg:.3f} mg, "
             f"max {mp.residual_max_mg:.3f} mg (before: rms {mp.residual_before_rms_mg:.1f} mg)"
         )
-        for axis, off, k, ang in zip("xyz", mp.offset_g, mp.scale_error, mp.misalignment_deg, strict=True):
-            print(f"    {axis}   offset {off:+.5f} g   scale error {k:+.5f}   misalignment {ang:+.4f} deg")
+        for line in multi_position_lines(mp):
+            print("  " + line)

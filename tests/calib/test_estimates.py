@@ -87,6 +87,36 @@ def test_multi_position_recovers_offsets_scales_misalignment() -> None:
     assert mp.residual_rms_mg < 0.5 < mp.residual_before_rms_mg
 
 
+EDGES = [(a, b, 0) for a in (1, -1) for b in (1, -1)] + [(a, 0, b) for a in (1, -1) for b in (1, -1)]
+EDGES += [(0, a, b) for a in (1, -1) for b in (1, -1)]
+CORNERS = [(1, 1, 1), (-1, -1, 1), (1, -1, -1), (-1, 1, -1), (1, 1, -1), (-1, -1, -1)]
+TRUE_ANGLES_DEG = np.degrees([-0.004, -0.003, -0.002])  # tumble_record's T, in the fit's convention
+
+
+def test_seven_axis_aligned_poses_withhold_the_misalignment_and_say_which_poses_would_tell() -> None:
+    mp = tumble(tumble_record([*SIX, (0, 0, 1)]))
+    assert mp.misalignment_deg is None and mp.misalignment_se_deg is None
+    assert len(mp.notes) == 1 and "second order" in mp.notes[0] and "24 poses" in mp.notes[0]
+    # offsets and scales are still determined, with standard errors that cover the truth
+    off_err = np.abs(np.array(mp.offset_g) - np.array([12.0, -7.0, 20.0]) / 256)
+    assert np.all(off_err <= 4 * np.array(mp.offset_se_g) + 1e-4)
+    assert np.all(np.isfinite(mp.offset_se_g)) and np.all(np.isfinite(mp.scale_se))
+
+
+def test_twenty_four_poses_recover_offsets_scales_and_misalignment() -> None:
+    poses = [*SIX, *EDGES, *CORNERS]
+    assert len(poses) == 24
+    mp = tumble(tumble_record(poses))
+    assert mp.poses == 24 and not mp.notes
+    assert mp.misalignment_deg is not None and mp.misalignment_se_deg is not None
+    np.testing.assert_allclose(mp.offset_g, np.array([12.0, -7.0, 20.0]) / 256, atol=3e-4)
+    np.testing.assert_allclose(mp.scale_error, (0.02, -0.02, 0.01), atol=1e-3)
+    np.testing.assert_allclose(mp.misalignment_deg, TRUE_ANGLES_DEG, atol=0.02)
+    err = np.abs(np.array(mp.misalignment_deg) - TRUE_ANGLES_DEG)
+    assert np.all(err <= 4 * np.array(mp.misalignment_se_deg))  # the standard errors are honest
+    assert mp.condition < 1e3
+
+
 def test_multi_position_refuses_poor_coverage() -> None:
     with pytest.raises(CalibrationRefused, match=r"found 5 static poses, need at least 6"):
         tumble(tumble_record(SIX[:5]))

@@ -170,8 +170,11 @@ class CalibratePane(Pane):
                 subtitle="N at tau 1 s: " + " ".join(fmt(g.fit.terms["N"].value, ".2e") for g in st.gyro),
             )
         if mp is not None:
-            for axis, off, k, ang in zip("xyz", mp.offset_g, mp.scale_error, mp.misalignment_deg, strict=True):
-                accel.add_row(axis, "-", "-", f"{off:+.5f}", f"{k:+.5f}", f"{ang:+.4f}")
+            angles = mp.misalignment_deg
+            for i, axis in enumerate("xyz"):
+                ang = "n/d" if angles is None else f"{angles[i]:+.4f}"
+                accel.add_row(axis, "-", "-", f"{mp.offset_g[i]:+.5f}", f"{mp.scale_error[i]:+.5f}", ang)
+            notes += list(mp.notes)
             notes.append(
                 f"{head}; {mp.poses} static poses; residual |a| - 1 g rms {mp.residual_rms_mg:.3f} mg, max "
                 f"{mp.residual_max_mg:.3f} mg (before {mp.residual_before_rms_mg:.1f} mg)"

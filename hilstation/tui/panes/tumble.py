@@ -11,7 +11,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.widgets import Static
 
-from hilstation.bench.calibrate import CalibrateRequest, CalibrationRun, calibrate
+from hilstation.bench.calibrate import CalibrateRequest, CalibrationRun, calibrate, multi_position_lines
 from hilstation.bench.capture import DAY_S, CaptureRequest, CaptureResult, capture
 from hilstation.bench.poses import FACE_NAMES, FACES, PoseGuide, PoseState
 from hilstation.bench.progress import Cancel
@@ -127,10 +127,7 @@ class TumblePane(Pane):
             f"residual |a| - 1 g: rms {mp.residual_rms_mg:.3f} mg, max {mp.residual_max_mg:.3f} mg "
             f"(before: rms {mp.residual_before_rms_mg:.1f} mg)",
         ]
-        rows += [
-            f"  {axis}  offset {off:+.5f} g   scale error {k:+.5f}   misalignment {ang:+.4f} deg"
-            for axis, off, k, ang in zip("xyz", mp.offset_g, mp.scale_error, mp.misalignment_deg, strict=True)
-        ]
+        rows += multi_position_lines(mp)
         rows.append(f"record written to {run.record_path}")
         self.query_one("#pose", Static).update("fitted")
         self.query_one("#tumble-result", Static).update("\n".join(rows))

@@ -119,21 +119,26 @@ def parameters_from(st: Stationary | None, mp: MultiPosition | None) -> dict[str
     return out
 
 
+def kalibr_random_walk_bound(curves: list[AllanCurve]) -> float:
+    """Upper bound on K (the curves' units per sqrt(s)), the worst of the curves: sigma^2(tau) >= K^2 tau / 3 at
+    every tau, so the +1/2 line through the longest cluster's upper 95% limit bounds K (one-sided 97.5%).
+    Through the point itself it would fall below the truth whenever that point, on few degrees of freedom,
+    came out low."""
+    return max(float(c.hi[-1] * math.sqrt(3.0 / c.tau_s[-1])) for c in curves)
+
+
 def kalibr_yaml(st: Stationary, *, rate_hz: float, topic: str = "/imu/sample") -> str:
     """Kalibr's imu.yaml: continuous-time noise densities and random walks in SI units.
 
     The noise density is N (the -1/2 line's value at tau = 1 s; per sqrt(s) is per sqrt(Hz)), the random
-    walk is K. Where a slope region is not reached, the value written is a bound from the curve and the
-    comment says so. The worst of the three axes is taken, as Kalibr has one number per sensor.
+    walk is K. Where K's slope region is not reached, the value written is an upper bound from the curve: the
+    +1/2 line through the longest cluster's upper 95% confidence limit; where N's is not, the shortest tau's
+    reading. The comment says which. The worst of the three axes is taken, as Kalibr has one number per sensor.
     """
 
     def worst(values: list[float | None]) -> float | None:
         known = [v for v in values if v is not None]
         return max(known) if known else None
-
-    def rw_bound(curves: list[AllanCurve]) -> float:
-        # the +1/2 line through the last point bounds K from above: sigma^2 >= K^2 tau / 3
-        return max(float(c.adev[-1] * math.sqrt(3.0 / c.tau_s[-1])) for c in curves)
 
     rad = math.pi / 180.0
     g_n = worst([g.fit.terms["N"].value for g in st.gyro])
@@ -151,7 +156,10 @@ def kalibr_yaml(st: Stationary, *, rate_hz: float, topic: str = "/imu/sample") -
         if value is not None:
             lines.append(f"{key}: {value * factor:.6e}   # [{unit}] fitted")
         elif is_rw:
-            lines.append(f"{key}: {rw_bound(curves) * factor:.6e}   # [{unit}] upper bound: slope +1/2 not reached")
+            lines.append(
+                f"{key}: {kalibr_random_walk_bound(curves) * factor:.6e}   "
+                f"# [{unit}] upper bound (97.5%): slope +1/2 not reached"
+            )
         else:
             lines.append(
                 f"{key}: {float(curves[0].adev[0] * math.sqrt(curves[0].tau_s[0])) * factor:.6e}"

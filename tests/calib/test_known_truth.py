@@ -12,6 +12,7 @@ import pytest
 
 from hilstation.calib.allan import NoiseFit
 from hilstation.calib.gyro import GyroAxis, bin_structure, gyro_axes, temperature_slope
+from hilstation.calib.record import kalibr_random_walk_bound
 from tests.calib.truth import GyroTruth, gyro_axis
 from tests.conftest import SUMMARY
 
@@ -109,3 +110,17 @@ def test_the_bins_structure_function_is_twice_the_allan_variance_at_one_bin() ->
             d1 = float(bin_structure([1], bin_s, fit)[0])
             assert d1 == pytest.approx(2 * float(fit.model_adev([bin_s])[0]) ** 2, rel=1e-12)
     assert float(bin_structure([0], 10.0, fit)[0]) == 0.0
+
+
+def test_the_kalibr_random_walk_bound_is_above_the_truth(axes: list[tuple[GyroAxis, GyroTruth, float]]) -> None:
+    # one record per population entry of three axes: the bound is for the worst axis, so compare with the
+    # largest true K of the three wherever the fit did not reach K on any of them
+    below, bounds = 0, 0
+    for i in range(0, len(axes), 3):
+        trio = axes[i : i + 3]
+        if any(g.fit.terms["K"].value is not None for g, _, _ in trio):
+            continue
+        bound = kalibr_random_walk_bound([g.curve for g, _, _ in trio])
+        bounds += 1
+        below += bound < max(t.k for _, t, _ in trio)
+    assert bounds >= 50 and below == 0, (bounds, below)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import nnls
-from scipy.special import chdtri  # chi2.ppf(q, df) = chdtri(df, 1 - q), without loading scipy.stats
+from scipy.special import chdtrc, chdtri  # chi2.sf(x, df) = chdtrc(df, x); chi2.ppf(q, df) = chdtri(df, 1 - q)
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -166,6 +166,9 @@ def allan_curves(
 FITTED = ("Q", "N", "B", "K")  # the rate ramp R is left out of the fit (fit_noise)
 # a term the curve barely shows still counts as one chi-square point of 2 degrees of freedom in the mean's interval
 MIN_TERM_DOF = 2.0
+# rate random walk is reported only when the rise it explains would come about by chance less often than this
+# under the other terms: flicker's own wander lifts the few longest clusters of a record as often as not
+K_SIGNIFICANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -176,6 +179,7 @@ class NoiseTerm:
     value: float | None  # in the rate's units: Q [u*s], N [u*sqrt(s)], B [u], K [u/sqrt(s)], R [u/s]
     tau_range_s: tuple[float, float] | None  # where the term dominates the fitted model
     note: str
+    ci95: tuple[float, float] | None = None  # 95% interval of the value (term_interval)
 
 
 @dataclass(frozen=True)
@@ -260,12 +264,21 @@ def fit_noise(curve: AllanCurve, *, min_decades: float = 0.5) -> NoiseFit:
                 where = "between the slopes, never flat for long enough"
             note = f"slope {_SLOPE[name]:+g} region not reached ({where})"
             terms[name] = NoiseTerm(name, None, None, note)
+        elif name == "K" and _rise_p_value(curve, basis, share) > K_SIGNIFICANCE:
+            terms[name] = NoiseTerm(
+                name,
+                None,
+                (10 ** span[0], 10 ** span[1]),
+                "slope +0.5 not told apart: the rise at the longest taus is within what flicker and white noise "
+                "give by chance there (few independent clusters); a longer record would tell",
+            )
         else:
             terms[name] = NoiseTerm(
                 name,
                 math.sqrt(coef[k]),
                 (10 ** span[0], 10 ** span[1]),
                 f"joint weighted fit; dominates {10 ** span[0]:.3g}-{10 ** span[1]:.3g} s",
+                _term_interval(float(coef[k]), share, curve.edf),
             )
     # what the curve tells of each term: the EDF of the points it carries, weighted by its share squared (the
     # information one chi-square point gives on a coefficient); overlapping clusters of neighbouring taus share
@@ -280,6 +293,30 @@ def fit_noise(curve: AllanCurve, *, min_decades: float = 0.5) -> NoiseFit:
         float(tau[i_min]),
         dof,
     )
+
+
+def _term_interval(c: float, share: F64, edf: F64) -> tuple[float, float]:
+    """95% interval of sqrt(c) for a fitted variance coefficient c, as a scaled chi-square on the degrees of
+    freedom of the single point that tells most of it (its EDF times the term's share there, squared). One
+    point, not the sum over points: overlapping clusters of neighbouring taus share their data, and the
+    longest ones, which decide B and K, are nearly the same clusters."""
+    dof = max(float(np.max(edf * share**2)), 1.0)
+    return math.sqrt(c * dof / float(chdtri(dof, 0.025))), math.sqrt(c * dof / float(chdtri(dof, 0.975)))
+
+
+def _rise_p_value(curve: AllanCurve, basis: F64, share_k: F64) -> float:
+    """How likely the curve's rise where K dominates is without K: the fit of Q, N and B alone, and at each
+    point where K carries half the model the chance of a point that high on its own EDF (chi-square); the
+    smallest of those, taken as one test because the points share their clusters."""
+    idx = [TERMS.index(t) for t in ("Q", "N", "B")]
+    avar = curve.adev**2
+    without = basis[:, idx] @ _weighted_nnls(basis[:, idx], avar, curve.edf)
+    p = [
+        float(chdtrc(curve.edf[i], curve.edf[i] * avar[i] / without[i]))
+        for i in np.flatnonzero(share_k > 0.5)
+        if without[i] > 0
+    ]
+    return min(p) if p else 1.0
 
 
 def _longest_run(x: F64, mask: npt.NDArray[np.bool_]) -> tuple[float, float] | None:

@@ -14,7 +14,7 @@ _UNITS = {"Q": "deg", "N": "deg/sqrt(s)", "B": "deg/s", "K": "deg/s/sqrt(s)", "R
 
 def _terms(fit: NoiseFit, units: dict[str, str]) -> dict[str, Any]:
     return {
-        name: {"value": t.value, "unit": units[name], "tau_range_s": t.tau_range_s, "note": t.note}
+        name: {"value": t.value, "ci95": t.ci95, "unit": units[name], "tau_range_s": t.tau_range_s, "note": t.note}
         for name, t in fit.terms.items()
     }
 

@@ -41,6 +41,8 @@ def test_rate_random_walk_recovered() -> None:
     n, k = fit.terms["N"].value, fit.terms["K"].value
     assert n is not None and abs(n / arw - 1) < 0.05
     assert k is not None and abs(k / rrw - 1) < 0.25  # few independent long-tau clusters in one hour
+    ci = fit.terms["K"].ci95
+    assert ci is not None and ci[0] <= rrw <= ci[1]
     assert fit.terms["K"].tau_range_s is not None and fit.terms["K"].tau_range_s[0] > 10
 
 

@@ -124,3 +124,18 @@ def test_the_kalibr_random_walk_bound_is_above_the_truth(axes: list[tuple[GyroAx
         bounds += 1
         below += bound < max(t.k for _, t, _ in trio)
     assert bounds >= 50 and below == 0, (bounds, below)
+
+
+def test_bias_instability_and_rate_random_walk_within_their_intervals_where_reported(
+    axes: list[tuple[GyroAxis, GyroTruth, float]],
+) -> None:
+    figures = []
+    for name, truth_of in (("B", lambda t: t.b), ("K", lambda t: t.k)):
+        reported = [(g.fit.terms[name], truth_of(t)) for g, t, _ in axes if g.fit.terms[name].value is not None]
+        inside = [term.ci95 is not None and term.ci95[0] <= truth <= term.ci95[1] for term, truth in reported]
+        if len(reported) >= 10:
+            assert sum(inside) >= 0.9 * len(reported), (name, sum(inside), len(reported))
+        else:  # rare by design (K): every one of them must hold
+            assert all(inside), (name, reported)
+        figures.append(f"{name} reported on {len(reported)}, within its 95% interval on {sum(inside)}")
+    SUMMARY.append(f"Allan terms on {len(axes)} known-truth axes: " + "; ".join(figures))

@@ -77,17 +77,23 @@ static int held(const fake_bus_t *bus)
     return 0;
 }
 
-static hs_i2c_status_t bus_write(void *ctx, uint8_t addr, const uint8_t *data, size_t n)
+/* The start of every transfer: counted, then the bus held or the address unanswered; else the part. */
+static hs_i2c_status_t address(fake_bus_t *bus, uint8_t addr, sensor_model_t **m)
 {
-    fake_bus_t *bus = ctx;
-    sensor_model_t *m;
     bus->transfers++;
     if (held(bus)) {
         return HS_I2C_TIMEOUT;
     }
-    m = find(bus, addr);
-    if (m == NULL) {
-        return HS_I2C_NACK_ADDR;
+    *m = find(bus, addr);
+    return *m == NULL ? HS_I2C_NACK_ADDR : HS_I2C_OK;
+}
+
+static hs_i2c_status_t bus_write(void *ctx, uint8_t addr, const uint8_t *data, size_t n)
+{
+    sensor_model_t *m = NULL;
+    const hs_i2c_status_t s = address(ctx, addr, &m);
+    if (s != HS_I2C_OK) {
+        return s;
     }
     if (n == 0) {
         return HS_I2C_OK;
@@ -115,15 +121,10 @@ static hs_i2c_status_t bus_write(void *ctx, uint8_t addr, const uint8_t *data, s
 
 static hs_i2c_status_t bus_write_read(void *ctx, uint8_t addr, uint8_t reg, uint8_t *dst, size_t n)
 {
-    fake_bus_t *bus = ctx;
-    sensor_model_t *m;
-    bus->transfers++;
-    if (held(bus)) {
-        return HS_I2C_TIMEOUT;
-    }
-    m = find(bus, addr);
-    if (m == NULL) {
-        return HS_I2C_NACK_ADDR;
+    sensor_model_t *m = NULL;
+    const hs_i2c_status_t s = address(ctx, addr, &m);
+    if (s != HS_I2C_OK) {
+        return s;
     }
     refresh(m);
     m->pointer = reg;

@@ -18,6 +18,7 @@
 #include "hs_adxl345.h"
 #include "hs_hal.h"
 #include "hs_itg3200.h"
+#include "hs_paper_sensors.h"
 #include "mps2.h"
 #include "semihost.h"
 #include "sensor_models.h"
@@ -81,33 +82,22 @@ static int16_t le16(const uint8_t *p)
 static sensor_model_t gyro_part, accel_part;
 static fake_bus_t wire;
 static hs_i2c_bus_t bus;
-static hs_itg3200_t gyro_dev;
-static hs_adxl345_t accel_dev;
-static bool gyro_ok;
 
 bool hs_hal_sensors_init(hs_hal_sensor_ids_t *ids)
 {
-    bool accel_ok;
     mps2_feed_open();
-    model_itg3200(&gyro_part, HS_ITG3200_ADDR_AD0_HIGH);
+    model_itg3200(&gyro_part, HS_ITG3200_ADDR_AD0_HIGH); /* the paper board's addresses */
     model_adxl345(&accel_part, HS_ADXL345_ADDR_ALT_LOW);
     wire.models[0] = &gyro_part;
     wire.models[1] = &accel_part;
     wire.n = 2u;
     bus = fake_bus(&wire);
-    /* as lpc1768_hal.c: the core configures the rate and DLPF right after */
-    gyro_ok = hs_itg3200_init(&gyro_dev, &bus, HS_ITG3200_ADDR_AD0_HIGH, 9u, 3u) == HS_ITG3200_OK;
-    accel_ok = hs_adxl345_init(&accel_dev, &bus, HS_ADXL345_ADDR_ALT_LOW, HS_ADXL345_RATE_100HZ) == HS_ADXL345_OK;
-    ids->gyro_chip_id = gyro_dev.who_am_i;
-    ids->accel_chip_id = accel_dev.devid;
-    return gyro_ok && accel_ok;
+    return hs_paper_sensors_init(&bus, ids);
 }
 
 void hs_hal_sensors_configure(uint32_t divider, uint32_t gyro_dlpf_cfg)
 {
-    if (gyro_ok && divider >= 1u && divider <= 256u && gyro_dlpf_cfg <= 6u) {
-        gyro_ok = hs_itg3200_configure(&gyro_dev, (uint8_t)(divider - 1u), (uint8_t)gyro_dlpf_cfg) == HS_ITG3200_OK;
-    }
+    hs_paper_sensors_configure(divider, gyro_dlpf_cfg);
 }
 
 /* The next record, as the parts would measure it; false when the feed has no more. */
@@ -145,17 +135,10 @@ static bool next_record(int16_t gyro[3], int16_t accel[3], int16_t *temp)
 
 unsigned hs_hal_read_sensors(int16_t gyro[3], int16_t accel[3], int16_t *temp)
 {
-    unsigned failed = 0u;
     if (!next_record(gyro_part.axes, accel_part.axes, &gyro_part.temp_raw)) {
         return HS_HAL_NO_SAMPLE;
     }
-    if (hs_itg3200_read(&gyro_dev, temp, gyro) != HS_ITG3200_OK) {
-        failed |= HS_HAL_GYRO_FAILED;
-    }
-    if (hs_adxl345_read(&accel_dev, accel) != HS_ADXL345_OK) {
-        failed |= HS_HAL_ACCEL_FAILED;
-    }
-    return failed;
+    return hs_paper_sensors_read(gyro, accel, temp);
 }
 
 /* -- flash -------------------------------------------------------------------------------------- */

@@ -60,11 +60,11 @@ class MultiPosition:
     intervals: tuple[Interval, ...]
     # standard errors from the fit's Jacobian and the residuals (or the poses' own noise, when the fit has no
     # residual degrees of freedom): g, 1, deg
-    offset_se_g: tuple[float, float, float] = (math.nan, math.nan, math.nan)
-    scale_se: tuple[float, float, float] = (math.nan, math.nan, math.nan)
-    misalignment_se_deg: tuple[float, float, float] | None = None
-    condition: float = math.nan  # of the Jacobian in g, relative scale and radians: large = poorly posed
-    notes: tuple[str, ...] = ()
+    offset_se_g: tuple[float, float, float]
+    scale_se: tuple[float, float, float]
+    misalignment_se_deg: tuple[float, float, float] | None
+    condition: float  # of the Jacobian in g, relative scale and radians: large = poorly posed
+    notes: tuple[str, ...]
 
 
 def detect_poses(
@@ -117,14 +117,16 @@ def _fit(means: F64, nominal_lsb_per_g: float, with_angles: bool) -> tuple[F64, 
     return np.asarray(fit.x, dtype=np.float64), np.asarray(fit.jac, dtype=np.float64) * natural
 
 
-def _undetermined(jac: F64) -> npt.NDArray[np.bool_]:
+def _undetermined(jac: F64) -> tuple[npt.NDArray[np.bool_], float]:
     """Per parameter: does it lie mostly in directions the poses do not determine (singular values below
-    UNDETERMINED x the largest, or missing because there are fewer poses than parameters)?"""
+    UNDETERMINED x the largest, or missing because there are fewer poses than parameters)? And the
+    Jacobian's condition number."""
     _, sv, vt = np.linalg.svd(jac, full_matrices=True)
     strength = np.zeros(vt.shape[0])
     strength[: sv.size] = sv
     weak = strength < UNDETERMINED * strength.max()
-    return np.asarray(np.sum(vt[weak] ** 2, axis=0) > 0.5, dtype=np.bool_)
+    condition = float(sv.max() / sv.min()) if sv.min() > 0 else math.inf
+    return np.asarray(np.sum(vt[weak] ** 2, axis=0) > 0.5, dtype=np.bool_), condition
 
 
 def _standard_errors(jac: F64, residual: F64, pose_noise_g: float) -> F64:
@@ -161,12 +163,12 @@ def multi_position(accel_raw: npt.ArrayLike, intervals: list[Interval], nominal_
     )
     notes: list[str] = []
     p, jac = _fit(means, nominal_lsb_per_g, with_angles=True)
-    undetermined = _undetermined(jac)
+    undetermined, condition = _undetermined(jac)
     with_angles = not np.any(undetermined[6:])
     if not with_angles:
         notes.append(MISALIGNMENT_NOT_DETERMINED)
         p, jac = _fit(means, nominal_lsb_per_g, with_angles=False)
-        undetermined = _undetermined(jac)
+        undetermined, condition = _undetermined(jac)
     if np.any(undetermined[:6]):
         raise CalibrationRefused(
             "these poses cannot tell offsets from scales apart (the fit's Jacobian has no rank for them); "
@@ -174,7 +176,6 @@ def multi_position(accel_raw: npt.ArrayLike, intervals: list[Interval], nominal_
         )
     res = _residual(means, p)
     se = _standard_errors(jac, res, pose_noise)
-    sv = np.linalg.svd(jac, compute_uv=False)
     res_mg = res * 1000.0
     before = (np.linalg.norm(means * k0, axis=1) - 1.0) * 1000.0
     b, k = p[:3], p[3:6]
@@ -192,7 +193,7 @@ def multi_position(accel_raw: npt.ArrayLike, intervals: list[Interval], nominal_
         offset_se_g=_vec(se[:3]),
         scale_se=_vec(se[3:6] * (1 + scale_error) ** 2),  # d(1/k - 1) / d(k/k0) = -(k0/k)^2
         misalignment_se_deg=_vec(np.degrees(se[6:9])) if with_angles else None,
-        condition=float(sv.max() / sv.min()) if sv.min() > 0 else math.inf,
+        condition=condition,
         notes=tuple(notes),
     )
 

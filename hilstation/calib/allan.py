@@ -27,7 +27,6 @@ from scipy.special import chdtrc, chdtri  # chi2.sf(x, df) = chdtrc(df, x); chi2
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 
-BI_FACTOR = math.sqrt(2 * math.log(2) / math.pi)  # 0.6643: the flat part of the curve is 0.6643 B
 TERMS = ("Q", "N", "B", "K", "R")
 _SLOPE = {"Q": -1.0, "N": -0.5, "B": 0.0, "K": 0.5, "R": 1.0}
 
@@ -110,6 +109,13 @@ def local_alpha(tau_s: F64, adev: F64, *, half_width: int = 2) -> I64:
     return np.clip(np.round(-2 * slope - 1), -2, 2).astype(np.int64)
 
 
+def chi2_interval(dof: npt.ArrayLike) -> tuple[F64, F64]:
+    """The factors that take a variance estimate on `dof` degrees of freedom (a scaled chi-square) to its 95%
+    interval: (dof / chi2_0.975, dof / chi2_0.025)."""
+    d = np.asarray(dof, dtype=np.float64)
+    return np.asarray(d / chdtri(d, 0.025), dtype=np.float64), np.asarray(d / chdtri(d, 0.975), dtype=np.float64)
+
+
 def allan_curves(
     rate: npt.ArrayLike,
     ts_s: float,
@@ -157,8 +163,8 @@ def allan_curves(
                 if 2 * mi < n_phase:
                     # never more than the overlapping clusters support
                     edf[i] += min(edf_simple(n_phase, int(mi), int(al)), 1.5 * (n_phase - 1) / mi)
-        lo = adev * np.sqrt(edf / chdtri(edf, 0.025))
-        hi = adev * np.sqrt(edf / chdtri(edf, 0.975))
+        lo_factor, hi_factor = chi2_interval(edf)
+        lo, hi = adev * np.sqrt(lo_factor), adev * np.sqrt(hi_factor)
         curves.append(AllanCurve(tau, adev, lo, hi, edf, used, ts_s))
     return curves
 
@@ -179,7 +185,7 @@ class NoiseTerm:
     value: float | None  # in the rate's units: Q [u*s], N [u*sqrt(s)], B [u], K [u/sqrt(s)], R [u/s]
     tau_range_s: tuple[float, float] | None  # where the term dominates the fitted model
     note: str
-    ci95: tuple[float, float] | None = None  # 95% interval of the value (term_interval)
+    ci95: tuple[float, float] | None = None  # 95% interval of the value (_term_interval)
 
 
 @dataclass(frozen=True)
@@ -249,11 +255,11 @@ def fit_noise(curve: AllanCurve, *, min_decades: float = 0.5) -> NoiseFit:
     coef = np.zeros(len(TERMS))
     coef[fitted] = _weighted_nnls(basis[:, fitted], avar, curve.edf)
     contributions = basis * coef
-    total = contributions.sum(axis=1)
+    shares = contributions / np.maximum(contributions.sum(axis=1), 1e-300)[:, None]
     i_min = int(np.argmin(curve.adev))
     terms: dict[str, NoiseTerm] = {}
     for k, name in enumerate(TERMS):
-        share = contributions[:, k] / np.maximum(total, 1e-300)
+        share = shares[:, k]
         span = _longest_run(np.log10(tau), share > 0.5)
         if name not in FITTED:
             note = "not fitted: within one record a rate ramp cannot be told from rate random walk"
@@ -283,7 +289,6 @@ def fit_noise(curve: AllanCurve, *, min_decades: float = 0.5) -> NoiseFit:
     # what the curve tells of each term: the EDF of the points it carries, weighted by its share squared (the
     # information one chi-square point gives on a coefficient); overlapping clusters of neighbouring taus share
     # their data, so each octave's points count as one
-    shares = contributions / np.maximum(total, 1e-300)[:, None]
     per_octave = max(1.0, (tau.size - 1) / max(math.log2(tau[-1] / tau[0]), 1e-9)) if tau.size > 1 else 1.0
     dof = {name: float(np.sum(curve.edf * shares[:, k] ** 2) / per_octave) for k, name in enumerate(TERMS)}
     return NoiseFit(
@@ -300,8 +305,8 @@ def _term_interval(c: float, share: F64, edf: F64) -> tuple[float, float]:
     freedom of the single point that tells most of it (its EDF times the term's share there, squared). One
     point, not the sum over points: overlapping clusters of neighbouring taus share their data, and the
     longest ones, which decide B and K, are nearly the same clusters."""
-    dof = max(float(np.max(edf * share**2)), 1.0)
-    return math.sqrt(c * dof / float(chdtri(dof, 0.025))), math.sqrt(c * dof / float(chdtri(dof, 0.975)))
+    lo, hi = chi2_interval(max(float(np.max(edf * share**2)), 1.0))
+    return math.sqrt(c * float(lo)), math.sqrt(c * float(hi))
 
 
 def _rise_p_value(curve: AllanCurve, basis: F64, share_k: F64) -> float:

@@ -19,7 +19,7 @@ from hilstation.calib.accel import (
 )
 from hilstation.calib.allan import AllanCurve, NoiseFit, allan_curves, fit_noise
 from hilstation.calib.gyro import GyroAxis, TempSlope, gyro_axes, temperature_slope
-from hilstation.calib.stationary import Interval, static_windows, window_std
+from hilstation.calib.stationary import Interval, join, static_windows, window_std
 
 F64 = npt.NDArray[np.float64]
 MIN_STATIONARY_S = 30.0
@@ -77,7 +77,7 @@ class Stationary:
 
     def used_samples(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """The rows of a whole-record array (N, ...) that the figures were computed from, one after the other."""
-        return np.concatenate([x[i.start : i.stop] for i in self.used])
+        return join(x, [(i.start, i.stop) for i in self.used])
 
 
 def motion_mask(inp: Inputs, window_s: float = 1.0) -> tuple[npt.NDArray[np.bool_], int]:
@@ -175,7 +175,7 @@ def stationary(inp: Inputs, *, up: str = "+z") -> Stationary:
     spans = [(i.start, i.stop) for i in used]
     gyro = gyro_axes(inp.gyro_dps, inp.ts_s, inp.gyro_lsb_per_dps, spans)
     accel_curves = allan_curves(inp.accel_g, inp.ts_s, segments=spans)
-    accel_used = np.concatenate([inp.accel_g[a:b] for a, b in spans])
+    accel_used = join(inp.accel_g, spans)
     accel = [
         AccelAxis(a, float(accel_used[:, j].std(ddof=1)), accel_curves[j], fit_noise(accel_curves[j]))
         for j, a in enumerate("xyz")
@@ -183,8 +183,7 @@ def stationary(inp: Inputs, *, up: str = "+z") -> Stationary:
     pitch_sigma, roll_sigma = tilt_sigma_deg(accel_used)
     temp = None
     if inp.temp_degc is not None:
-        temp_used = np.concatenate([inp.temp_degc[a:b] for a, b in spans])
-        temp = temperature_slope(np.concatenate([inp.gyro_dps[a:b] for a, b in spans]), temp_used, inp.ts_s)
+        temp = temperature_slope(join(inp.gyro_dps, spans), join(inp.temp_degc, spans), inp.ts_s)
     return Stationary(
         gyro,
         accel,

@@ -11,6 +11,7 @@ import numpy.typing as npt
 from scipy.special import stdtrit
 
 from hilstation.calib.allan import AllanCurve, NoiseFit, allan_curves, fit_noise
+from hilstation.calib.stationary import join
 
 F64 = npt.NDArray[np.float64]
 Z95 = 1.959964
@@ -57,7 +58,7 @@ def gyro_axes(
     ranges; default: all). Drift figures integrate the used samples one after the other."""
     whole = np.asarray(rate_dps, dtype=np.float64)
     spans = [(0, whole.shape[0])] if segments is None else list(segments)
-    y = np.concatenate([whole[a:b] for a, b in spans]) if segments is not None else whole
+    y = whole if segments is None else join(whole, spans)
     n = y.shape[0]
     duration_s = n * ts_s
     curves = allan_curves(whole, ts_s, segments=spans)
@@ -96,7 +97,8 @@ class TempSlope:
     slope_ci95_dps_per_degc: tuple[float, float, float] | None = None  # half-widths
 
 
-def _xlogx(x: F64) -> F64:
+def _x2lnx(x: F64) -> F64:
+    """x^2 ln x, 0 at x = 0."""
     return np.where(x > 0, x * x * np.log(np.maximum(x, 1.0)), 0.0)
 
 
@@ -107,7 +109,7 @@ def bin_structure(lags: npt.ArrayLike, bin_s: float, fit: NoiseFit) -> F64:
     g(k) = ((k+1)^2 ln(k+1) + (k-1)^2 ln(k-1) - 2 k^2 ln k) / 2, which is 2 ln 2 at k = 1."""
     k = np.asarray(lags, dtype=np.float64)
     n2, b2, k2 = (fit.coefficients[name] ** 2 for name in ("N", "B", "K"))
-    g = (_xlogx(k + 1) + _xlogx(np.abs(k - 1)) - 2 * _xlogx(k)) / 2
+    g = (_x2lnx(k + 1) + _x2lnx(np.abs(k - 1)) - 2 * _x2lnx(k)) / 2
     d = 2 * n2 / bin_s + k2 * bin_s * (k - 1 / 3) + 2 * b2 / math.pi * g
     return np.asarray(np.where(k >= 1, d, 0.0), dtype=np.float64)
 

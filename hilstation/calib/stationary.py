@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +19,11 @@ class Interval:
     @property
     def length(self) -> int:
         return self.stop - self.start
+
+
+def join(x: npt.NDArray[np.float64], spans: Sequence[tuple[int, int]]) -> npt.NDArray[np.float64]:
+    """The rows of x (N, ...) inside the (start, stop) spans, one span after the other."""
+    return np.concatenate([x[a:b] for a, b in spans])
 
 
 def window_std(x: npt.ArrayLike, window: int) -> F64:

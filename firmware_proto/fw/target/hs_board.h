@@ -9,6 +9,7 @@
 #ifndef HS_BOARD_H
 #define HS_BOARD_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -34,11 +35,14 @@ size_t hs_board_rx_take(uint8_t *dst, size_t max);
 void hs_board_tx_hold(void);
 void hs_board_tx_release(void);
 
-/* Sleeps (WFI) until at_us, or until a byte is received, whichever is first; interrupts (transmit among
- * them) run meanwhile. Returns at once when either is already the case, else the ticks spent in WFI. */
-uint32_t hs_board_sleep_until(uint64_t at_us);
+/* True when the receive queue holds a byte (read with interrupts off, by hs_main.c's sleep). */
+bool hs_board_rx_pending(void);
 
-/* Restarts the watchdog's count; the main loop calls it every pass. */
+/* Arms the timer that wakes the CPU from WFI delay_us from now (at most a second: the caller loops); false
+ * when that moment has already passed while arming it. */
+bool hs_board_wake_after(uint64_t delay_us);
+
+/* Restarts the watchdog's count; the main loop calls it every pass, before it sleeps. */
 void hs_board_watchdog_feed(void);
 
 /* Load figures of the last `periods` sample periods (ticks as hs_board_ticks counts them): busy ticks in

@@ -10,6 +10,7 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "cm3.h"
 #include "hs_board.h"
 #include "hs_fw.h"
 #include "hs_messages.h"
@@ -90,6 +91,28 @@ static void account(uint32_t pass_busy, uint32_t pass_core)
     load.core_ticks += pass_core;
 }
 
+/* Sleeps (WFI) until at_us, or until a byte is received, whichever is first; interrupts (transmit among
+ * them) run meanwhile, each then back to sleep. Returns the ticks spent in WFI. */
+static uint32_t sleep_until(uint64_t at_us)
+{
+    uint32_t asleep = 0u;
+    cm3_irq_off(); /* WFI still wakes on an interrupt that comes between the check and the WFI */
+    for (;;) {
+        uint64_t now = hs_board_now_us();
+        uint32_t t0;
+        if (hs_board_rx_pending() || now >= at_us || !hs_board_wake_after(at_us - now)) {
+            break;
+        }
+        t0 = hs_board_ticks();
+        cm3_wfi();
+        asleep += hs_board_ticks() - t0;
+        cm3_irq_on(); /* the interrupt that woke us runs here */
+        cm3_irq_off();
+    }
+    cm3_irq_on();
+    return asleep;
+}
+
 int main(void)
 {
     uint32_t pass_start;
@@ -113,7 +136,7 @@ int main(void)
         core_done = hs_board_ticks();
         hs_board_tx_release();
 
-        asleep = hs_board_sleep_until(hs_fw_next_event_us(&fw));
+        asleep = sleep_until(hs_fw_next_event_us(&fw));
         pass_end = hs_board_ticks();
         account(pass_end - pass_start - asleep, core_done - pass_start);
         pass_start = hs_board_ticks(); /* a load report (and its stack scan) is not the firmware's load */

@@ -251,31 +251,16 @@ void TIMER0_IRQHandler(void)
     T0IR = 1u; /* MR0: the wake-up */
 }
 
-uint32_t hs_board_sleep_until(uint64_t at_us)
+bool hs_board_wake_after(uint64_t delay_us)
 {
-    uint32_t asleep = 0u;
-    cm3_irq_off();
-    for (;;) {
-        uint64_t now = hs_board_now_us();
-        uint64_t wait;
-        uint32_t t0;
-        if (!hs_rxq_empty(&rxq) || now >= at_us) {
-            break;
-        }
-        wait = at_us - now;
-        T0MR0 = T0TC + (uint32_t)(wait > WAKE_MAX_US ? WAKE_MAX_US : wait);
-        T0IR = 1u;
-        if ((int32_t)(T0MR0 - T0TC) <= 0) {
-            break; /* passed while setting it */
-        }
-        t0 = DWT_CYCCNT;
-        cm3_wfi();
-        asleep += DWT_CYCCNT - t0;
-        cm3_irq_on();
-        cm3_irq_off();
-    }
-    cm3_irq_on();
-    return asleep;
+    T0MR0 = T0TC + (uint32_t)(delay_us > WAKE_MAX_US ? WAKE_MAX_US : delay_us);
+    T0IR = 1u;
+    return (int32_t)(T0MR0 - T0TC) > 0;
+}
+
+bool hs_board_rx_pending(void)
+{
+    return !hs_rxq_empty(&rxq);
 }
 
 /* -- UART ----------------------------------------------------------------------------------------- */

@@ -215,14 +215,15 @@ uint64_t hs_board_now_us(void)
     return clock_us;
 }
 
-static void wake_after(uint64_t us)
+bool hs_board_wake_after(uint64_t delay_us)
 {
-    uint32_t ticks = (uint32_t)(us > WAKE_MAX_US ? WAKE_MAX_US : us) * MPS2_TICKS_PER_US;
+    uint32_t ticks = (uint32_t)(delay_us > WAKE_MAX_US ? WAKE_MAX_US : delay_us) * MPS2_TICKS_PER_US;
     TIMER1_CTRL = 0u;
     TIMER1_INT = 1u;
     TIMER1_RELOAD = 0xFFFFFFFFu;
     TIMER1_VALUE = ticks > 0u ? ticks : 1u;
     TIMER1_CTRL = TIMER_CTRL_EN | TIMER_CTRL_INTEN;
+    return true; /* a down-counter: it fires even when armed late */
 }
 
 void TIMER1_Handler(void)
@@ -243,26 +244,9 @@ static void hang_if_asked(uint64_t now_us)
     }
 }
 
-uint32_t hs_board_sleep_until(uint64_t at_us)
+bool hs_board_rx_pending(void)
 {
-    uint32_t asleep = 0u;
-    hang_if_asked(hs_board_now_us());
-    cm3_irq_off();
-    for (;;) {
-        uint64_t now = hs_board_now_us();
-        uint32_t t0;
-        if (!hs_rxq_empty(&rxq) || now >= at_us) {
-            break;
-        }
-        wake_after(at_us - now);
-        t0 = hs_board_ticks();
-        cm3_wfi();
-        asleep += hs_board_ticks() - t0;
-        cm3_irq_on(); /* the interrupt that woke us runs here */
-        cm3_irq_off();
-    }
-    cm3_irq_on();
-    return asleep;
+    return !hs_rxq_empty(&rxq);
 }
 
 /* -- UART ----------------------------------------------------------------------------------------- */
@@ -300,6 +284,7 @@ void hs_board_tx_release(void)
 
 void hs_board_watchdog_feed(void)
 {
+    hang_if_asked(hs_board_now_us());
     WDOG_LOCK = WDOG_UNLOCK_KEY; /* every register but LOCK is write-protected */
     WDOG_INTCLR = 1u;            /* clears the interrupt and reloads the count */
     WDOG_LOCK = 0u;

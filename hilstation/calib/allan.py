@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -90,6 +90,9 @@ class AllanCurve:
     edf: F64
     n_samples: int
     ts_s: float
+    # the EDF if each point were of the noise type with the fewest (white, flicker or random-walk rate noise):
+    # what a point is surely worth, since at the longest taus the local slope that picks the type is noise
+    edf_floor: F64
 
 
 def local_alpha(tau_s: F64, adev: F64, *, half_width: int = 2) -> I64:
@@ -154,6 +157,12 @@ def allan_curves(
     tau = np.asarray(ms * ts_s, dtype=np.float64)
     curves = []
     used = sum(b - a for a, b in spans)
+    floor = np.zeros(ms.size)
+    for n_phase in phases:
+        for i, mi in enumerate(ms):
+            if 2 * mi < n_phase:
+                cap = 1.5 * (n_phase - 1) / mi
+                floor[i] += min(*(edf_simple(n_phase, int(mi), al) for al in (0, -1, -2)), cap)
     for j in range(flat.shape[1]):
         adev = np.asarray(np.sqrt(avar[:, j]), dtype=np.float64)
         alpha = local_alpha(tau, adev)
@@ -165,13 +174,11 @@ def allan_curves(
                     edf[i] += min(edf_simple(n_phase, int(mi), int(al)), 1.5 * (n_phase - 1) / mi)
         lo_factor, hi_factor = chi2_interval(edf)
         lo, hi = adev * np.sqrt(lo_factor), adev * np.sqrt(hi_factor)
-        curves.append(AllanCurve(tau, adev, lo, hi, edf, used, ts_s))
+        curves.append(AllanCurve(tau, adev, lo, hi, edf, used, ts_s, np.minimum(floor, edf)))
     return curves
 
 
 FITTED = ("Q", "N", "B", "K")  # the rate ramp R is left out of the fit (fit_noise)
-# a term the curve barely shows still counts as one chi-square point of 2 degrees of freedom in the mean's interval
-MIN_TERM_DOF = 2.0
 # rate random walk is reported only when the rise it explains would come about by chance less often than this
 # under the other terms: flicker's own wander lifts the few longest clusters of a record as often as not
 K_SIGNIFICANCE = 1e-6
@@ -194,7 +201,6 @@ class NoiseFit:
     coefficients: dict[str, float]  # the fit's value of every term (its square is the variance coefficient)
     min_adev: float
     min_tau_s: float
-    dof: dict[str, float] = field(default_factory=dict)  # how well the curve knows each term (fit_noise)
 
     def model_adev(self, tau_s: npt.ArrayLike) -> F64:
         """The fitted model (all fitted terms) at tau_s."""
@@ -203,24 +209,6 @@ class NoiseFit:
 
     def _coef(self) -> F64:
         return np.array([self.coefficients[k] ** 2 for k in TERMS])
-
-    def mean_sd(self, duration_s: float) -> tuple[float, float]:
-        """Standard deviation of the mean of a duration_s-long record under the fitted model, and its degrees
-        of freedom.
-
-        The variance is the model's Allan variance at tau = duration, N^2/T + (2 ln 2/pi) B^2 + K^2 T/3
-        (+ 3 Q^2/T^2): the variance of the mean for white noise and for rate random walk (about the rate at
-        the start) and, for flicker, when its spectrum reaches about a decade below 1/T. Its degrees of
-        freedom combine each term's (Satterthwaite), so a mean the fit can only extrapolate to (rate random
-        walk, read off the few longest clusters) gets a Student-t interval (docs/calibration-statistics.md).
-        """
-        psi = _basis(np.array([float(duration_s)]))[0]
-        parts = {name: float(psi[k]) * self.coefficients[name] ** 2 for k, name in enumerate(TERMS) if name != "R"}
-        var = sum(parts.values())
-        if var <= 0:
-            return 0.0, math.inf
-        spread = sum(v * v / max(self.dof.get(name, 0.0), MIN_TERM_DOF) for name, v in parts.items() if v > 0)
-        return math.sqrt(var), (var * var / spread if spread > 0 else math.inf)
 
 
 def _basis(tau: F64) -> F64:
@@ -286,17 +274,11 @@ def fit_noise(curve: AllanCurve, *, min_decades: float = 0.5) -> NoiseFit:
                 f"joint weighted fit; dominates {10 ** span[0]:.3g}-{10 ** span[1]:.3g} s",
                 _term_interval(float(coef[k]), share, curve.edf),
             )
-    # what the curve tells of each term: the EDF of the points it carries, weighted by its share squared (the
-    # information one chi-square point gives on a coefficient); overlapping clusters of neighbouring taus share
-    # their data, so each octave's points count as one
-    per_octave = max(1.0, (tau.size - 1) / max(math.log2(tau[-1] / tau[0]), 1e-9)) if tau.size > 1 else 1.0
-    dof = {name: float(np.sum(curve.edf * shares[:, k] ** 2) / per_octave) for k, name in enumerate(TERMS)}
     return NoiseFit(
         terms,
         {n: math.sqrt(c) if c > 0 else 0.0 for n, c in zip(TERMS, coef, strict=True)},
         float(curve.adev[i_min]),
         float(tau[i_min]),
-        dof,
     )
 
 

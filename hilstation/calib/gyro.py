@@ -8,9 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.special import stdtrit
 
 from hilstation.calib.allan import AllanCurve, NoiseFit, allan_curves, fit_noise
+from hilstation.calib.noise_posterior import mean_half_width
 from hilstation.calib.stationary import join
 
 F64 = npt.NDArray[np.float64]
@@ -22,7 +22,7 @@ class GyroAxis:
     axis: str
     bias_dps: float
     bias_lsb: float
-    bias_ci95_dps: float  # half-width: the fitted noise model's sd of a record-long mean, Student-t on its dof
+    bias_ci95_dps: float  # half-width under the fitted noise model and its uncertainty (calib/noise_posterior.py)
     bias_ci95_naive_dps: float  # sigma / sqrt(N), shown for comparison
     sigma_dps: float  # std of the rate at the sample rate (N - 1 normalisation)
     drift_deg: float  # raw rate integrated over the run, bias not removed
@@ -68,8 +68,7 @@ def gyro_axes(
         bias = float(r.mean())
         sigma = float(r.std(ddof=1))
         fit = fit_noise(curves[j])
-        sd, dof = fit.mean_sd(duration_s)  # the mean's sd under the fitted noise model
-        half = (float(stdtrit(dof, 0.975)) if math.isfinite(dof) else Z95) * sd
+        half = mean_half_width(curves[j], fit.coefficients["Q"] ** 2, fit.coefficients["N"] ** 2, duration_s)
         angle = np.cumsum(r - bias) * ts_s
         out.append(
             GyroAxis(

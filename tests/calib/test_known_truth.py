@@ -1,14 +1,16 @@
 """The gyro bias interval and the noise terms against records of known truth (tests/calib/truth.py).
 
-The population: 100 records of 10, 30 or 60 minutes at 100 Hz, three independent axes each, every axis with
+The population: 200 records of 10, 30 or 60 minutes at 100 Hz, three independent axes each, every axis with
 its own white noise N (0.2-1.9 deg/sqrt(h)), flicker bias instability B (1.1-18 deg/h), rate random walk K
-(0.2-22 deg/h/sqrt(h)), rounded to the ITG-3200's 1/14.375 deg/s: the range of consumer MEMS gyros.
+(0.2-22 deg/h/sqrt(h)), rounded to the ITG-3200's 1/14.375 deg/s: the range of consumer MEMS gyros. A second,
+smaller one has a strong random walk (22-216 deg/h/sqrt(h)) that the curve shows.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from hilstation.calib.allan import NoiseFit
 from hilstation.calib.gyro import GyroAxis, bin_structure, gyro_axes, temperature_slope
@@ -20,17 +22,23 @@ TS = 0.01
 LSB = 14.375
 
 
-def population(seed: int, records: int = 70) -> list[tuple[GyroAxis, GyroTruth, float]]:
+def population(
+    seed: int,
+    records: int = 70,
+    *,
+    k_log10: tuple[float, float] = (-6, -4),
+    durations_s: tuple[float, ...] = (600, 1800, 3600),
+) -> list[tuple[GyroAxis, GyroTruth, float]]:
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(records):
-        duration_s = float(rng.choice([600.0, 1800.0, 3600.0]))
+        duration_s = float(rng.choice(durations_s))
         truths = [
             GyroTruth(
                 float(rng.uniform(-1, 1)),
                 n=float(10 ** rng.uniform(-2.5, -1.5)),
                 b=float(10 ** rng.uniform(-3.5, -2.3)),
-                k=float(10 ** rng.uniform(-6, -4)),
+                k=float(10 ** rng.uniform(*k_log10)),
                 lsb_per_dps=LSB,
                 ts_s=TS,
             )
@@ -44,24 +52,46 @@ def population(seed: int, records: int = 70) -> list[tuple[GyroAxis, GyroTruth, 
 
 @pytest.fixture(scope="module")
 def axes() -> list[tuple[GyroAxis, GyroTruth, float]]:
-    return population(seed=11, records=100)
+    return population(seed=11, records=200)
+
+
+def _coverage_and_ratio(axes: list[tuple[GyroAxis, GyroTruth, float]]) -> tuple[float, NDArray[np.float64]]:
+    hits = np.array([abs(g.bias_dps - t.bias_dps) <= g.bias_ci95_dps for g, t, _ in axes])
+    ratio = np.array([g.bias_ci95_dps / t.bias_ci95(d) for g, t, d in axes])
+    return float(hits.mean()), ratio
 
 
 def test_bias_interval_covers_95_percent_at_the_right_width(axes: list[tuple[GyroAxis, GyroTruth, float]]) -> None:
-    hits = np.array([abs(g.bias_dps - t.bias_dps) <= g.bias_ci95_dps for g, t, _ in axes])
-    ratio = np.array([g.bias_ci95_dps / t.bias_ci95(d) for g, t, d in axes])
-    coverage = float(hits.mean())
-    assert len(axes) >= 300
-    # issue 13 asks 93-97% and a median of 0.8-1.25 with none below 0.5; today's model-based interval is near
-    # (the old one, 1.96 x an upper limit along the end slope, was 2.6x too wide at the median, up to 28x),
-    # but a record whose longest clusters came out quiet still reads too narrow
-    assert 0.91 <= coverage <= 0.98, coverage
-    assert 0.8 <= float(np.median(ratio)) <= 1.35, np.median(ratio)
-    assert float(ratio.min()) > 0.1 and float(np.percentile(ratio, 95)) < 5.0, ratio
+    coverage, ratio = _coverage_and_ratio(axes)
+    assert len(axes) >= 600
+    assert 0.93 <= coverage <= 0.97, coverage
+    assert 0.8 <= float(np.median(ratio)) <= 1.25, np.median(ratio)
+    # issue 13 also asks for none below 0.5; where the record's longest clusters came out low and the mean's
+    # variance is decided by a term they barely show, no interval from the record alone gets there
+    # (docs/calibration-statistics.md: the posterior under the population's own prior leaves 2% below 0.5)
+    assert float(np.mean(ratio < 0.5)) <= 0.05 and float(ratio.min()) > 0.15, ratio
+    assert float(np.percentile(ratio, 95)) < 4.0, ratio
     SUMMARY.append(
         f"gyro bias 95% interval on {len(axes)} axes of known truth: coverage {coverage:.1%}, half-width / correct "
         f"median {np.median(ratio):.2f} (5-95% {np.percentile(ratio, 5):.2f}-{np.percentile(ratio, 95):.2f}, "
-        f"min {ratio.min():.2f})"
+        f"min {ratio.min():.2f}, below 0.5 on {int(np.sum(ratio < 0.5))})"
+    )
+
+
+def test_a_strong_random_walk_is_reported_and_where_it_falls_short() -> None:
+    axes = population(seed=3, records=24, k_log10=(-4, -3), durations_s=(600, 1800))
+    k_terms = [(g.fit.terms["K"], t.k) for g, t, _ in axes if g.fit.terms["K"].value is not None]
+    inside = sum(term.ci95 is not None and term.ci95[0] <= k <= term.ci95[1] for term, k in k_terms)
+    coverage, ratio = _coverage_and_ratio(axes)
+    assert len(k_terms) >= 10
+    # short of issue 13's 90% and 93-97%, said here so that a change that makes it worse fails: a random walk
+    # whose rise the curve shows as a plateau is read partly as flicker (B and K trade where they meet), so K
+    # reads high beside a low B, and the mean's variance, which for K grows with T, comes out low
+    assert inside >= 0.6 * len(k_terms), (len(k_terms), inside)
+    assert coverage >= 0.75, coverage
+    SUMMARY.append(
+        f"strong rate random walk, {len(axes)} axes: K reported on {len(k_terms)}, within its 95% interval on "
+        f"{inside}; the bias interval covers {coverage:.1%} (median width ratio {np.median(ratio):.2f})"
     )
 
 

@@ -123,7 +123,8 @@ def _report(meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | Non
                 f" {_fmt(g.rrw_deg_per_h_per_sqrt_h, '.3f', '')}"
             )
         print(
-            "    (bias interval: the fitted noise model's sd of the mean, docs/calibration-statistics.md; "
+            "    (bias interval: the mean's spread over the noise models the Allan curve allows, "
+            "docs/calibration-statistics.md; "
             f"sigma/sqrt(N): +- {st.gyro[0].bias_ci95_naive_dps:.5f} on x)"
         )
         print("  accel         sigma g      VRW m/s/rt(h)   single-position offset g")

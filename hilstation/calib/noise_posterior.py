@@ -73,10 +73,19 @@ def posterior_weights(
     return b2, k2, np.asarray(w / w.sum(), dtype=np.float64)
 
 
-def mean_half_width(curve: AllanCurve, q2: float, n2: float, duration_s: float, *, level: float = 0.95) -> float:
+def mean_half_width(
+    curve: AllanCurve,
+    q2: float,
+    n2: float,
+    duration_s: float,
+    *,
+    level: float = 0.95,
+    b: F64 | None = None,
+    k: F64 | None = None,
+) -> float:
     """Half-width (rate units) of the `level` interval of a duration_s-long mean about the bias; q2, n2 the
-    fitted Q^2 and N^2."""
-    b2, k2, w = posterior_weights(curve, q2, n2)
+    fitted Q^2 and N^2; b, k log-spaced grids of B and K for another prior (posterior_weights)."""
+    b2, k2, w = posterior_weights(curve, q2, n2, b, k)
     t = float(duration_s)
     var = (3 * q2 / t**2 + n2 / t + FLICKER * b2 + k2 * t / 3).ravel()
     weights = w.ravel()

@@ -78,20 +78,21 @@ def test_bias_interval_covers_95_percent_at_the_right_width(axes: list[tuple[Gyr
     )
 
 
-def test_a_strong_random_walk_is_reported_and_where_it_falls_short() -> None:
+def test_a_strong_random_walk_is_reported_within_its_interval_and_where_the_bias_falls_short() -> None:
     axes = population(seed=3, records=24, k_log10=(-4, -3), durations_s=(600, 1800))
-    k_terms = [(g.fit.terms["K"], t.k) for g, t, _ in axes if g.fit.terms["K"].value is not None]
-    inside = sum(term.ci95 is not None and term.ci95[0] <= k <= term.ci95[1] for term, k in k_terms)
+    figures = []
+    for name, truth_of in (("K", lambda t: t.k), ("B", lambda t: t.b)):
+        reported = [(g.fit.terms[name], truth_of(t)) for g, t, _ in axes if g.fit.terms[name].value is not None]
+        inside = sum(term.ci95 is not None and term.ci95[0] <= v <= term.ci95[1] for term, v in reported)
+        assert len(reported) >= 8 and inside >= 0.9 * len(reported), (name, len(reported), inside)
+        figures.append(f"{name} reported on {len(reported)}, within its 95% interval on {inside}")
     coverage, ratio = _coverage_and_ratio(axes)
-    assert len(k_terms) >= 10
-    # short of issue 13's 90% and 93-97%, said here so that a change that makes it worse fails: a random walk
-    # whose rise the curve shows as a plateau is read partly as flicker (B and K trade where they meet), so K
-    # reads high beside a low B, and the mean's variance, which for K grows with T, comes out low
-    assert inside >= 0.6 * len(k_terms), (len(k_terms), inside)
+    # short of issue 13's 93-97%, said here so that a change that makes it worse fails: a random walk whose
+    # rise the curve shows as a plateau is read partly as flicker, whose variance does not grow with T
     assert coverage >= 0.75, coverage
     SUMMARY.append(
-        f"strong rate random walk, {len(axes)} axes: K reported on {len(k_terms)}, within its 95% interval on "
-        f"{inside}; the bias interval covers {coverage:.1%} (median width ratio {np.median(ratio):.2f})"
+        f"strong rate random walk, {len(axes)} axes: " + "; ".join(figures) + f"; the bias interval covers "
+        f"{coverage:.1%} (median width ratio {np.median(ratio):.2f})"
     )
 
 

@@ -49,6 +49,11 @@ class Endpoint:
         """Bytes sent that the host has not read yet (lost if the port goes away now)."""
         return 0
 
+    def take_unread(self) -> int:
+        """Take back every byte sent that the host has not read, and say how many: after this the host can
+        read none of them, so they are exactly what it lost."""
+        return self.unread()
+
     def send(self, data: bytes) -> int:
         """Bytes accepted (0 when the host's buffer is full)."""
         raise NotImplementedError
@@ -83,6 +88,23 @@ class PtyEndpoint(Endpoint):
         except OSError:
             return 0
         return int(buf[0])
+
+    def take_unread(self) -> int:
+        # FIONREAD sees only the line discipline's 4 KiB; the pty's flip buffers behind it hold more, and
+        # they move up as room is made. Reading the slave ourselves until it stays empty takes them all.
+        taken, idle = 0, 0
+        os.set_blocking(self._slave, False)
+        while idle < 3:
+            try:
+                chunk = os.read(self._slave, 65536)
+            except (BlockingIOError, OSError):
+                chunk = b""
+            if chunk:
+                taken, idle = taken + len(chunk), 0
+            else:
+                idle += 1
+                time.sleep(0.01)  # let the kernel push the flip buffers into the line discipline
+        return taken
 
     def recv(self) -> bytes | None:
         try:
@@ -248,13 +270,14 @@ def _forget_unread(device: SimDevice, endpoint: Endpoint, recent: bytearray, pen
     """Take what the host will never read off the simulator's ground truth.
 
     The link is down, so nothing new goes in; the host gets half a second to read what the pty holds
-    (the in-flight loss of an unplug is the link's, already counted). Whatever is still unread then,
-    plus what was never written, is lost with the device node.
+    (the in-flight loss of an unplug is the link's, already counted). Whatever is still unread then is
+    taken back from the port (a busy host may be far behind, and more than FIONREAD tells is buffered),
+    and it, plus what was never written, is lost with the device node.
     """
     deadline = time.monotonic() + 0.5
     while endpoint.unread() and time.monotonic() < deadline:
         time.sleep(0.005)
-    unread = min(endpoint.unread(), len(recent))
+    unread = min(endpoint.take_unread(), len(recent))
     if not unread and not pending:
         return
     start = recent.rfind(b"\x00", 0, len(recent) - unread)  # back to the delimiter before a split frame

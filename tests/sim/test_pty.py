@@ -78,6 +78,26 @@ def test_pty_disconnect_and_stable_link(sim_factory: type[SimProcess], tmp_path:
     assert after[0].sample_seq - before > 250  # 3 s at 100 Hz went by while unplugged
 
 
+def test_what_a_host_never_read_is_not_counted_delivered(sim_factory: type[SimProcess], tmp_path: Path) -> None:
+    # a host that stops reading (busy, or stalled) leaves more in the pty than FIONREAD tells (the line
+    # discipline's 4 KiB; the flip buffers hold the rest): the cable pull loses all of it, and the simulator's
+    # ground truth must say so, or a capture's exact loss accounting reads as wrong
+    stats_path = tmp_path / "stats.json"
+    sim = sim_factory("--speed", "5", "--flash", "none", "--disconnect", "8:1", "--stats-json", str(stats_path))
+    first = sim.next_path()
+    c = Client(serial.Serial(first, 115200, timeout=0.05))
+    c.request(Hello(proto_major=1))
+    c.request(StreamStart(streams=3))
+    c.pump_samples(20)
+    received = len(c.seen.samples)  # from here on the host reads nothing
+    assert sim.next_path() != first  # the outage came and went: the board is on a new pty
+    c.close()
+    code, _ = sim.stop()
+    assert code == 0
+    link = json.loads(stats_path.read_text())["link"]
+    assert link["samples_delivered"] == received, (link["samples_delivered"], received)
+
+
 def test_tcp_loopback(sim_factory: type[SimProcess]) -> None:
     sim = sim_factory("--speed", "max", "--flash", "none", "--tcp", "127.0.0.1:0")
     url = sim.next_path()

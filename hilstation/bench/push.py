@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress, say
+from hilstation.calib.record_check import record_parameters
 from hilstation.device import DeviceError, DeviceSession, DeviceTimeoutError, LinkLostError, PushError
 from hilstation.device.params import BoardValues, GenerationWatch, confirm_generation, read_values
 from hilstation.device.push import CommitUnknownError, abort, apply_changes, new_txn_id, save
@@ -29,7 +30,6 @@ from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, Message, Received,
 from hilstation.protocol.messages import REBOOT_MAGIC, Ack, DeviceInfo, Reboot, ResultCode, Status, StatusRequest
 from hilstation.push.plan import (
     Change,
-    PlanError,
     diff_table,
     expected_values,
     format_value,
@@ -114,25 +114,10 @@ def check_request(req: PushRequest) -> None:
         raise UsageError("give a RECORD to push or --rollback [SNAPSHOT], not both")
 
 
-def _schema_hash(record: Mapping[str, Any], source: Path) -> int | None:
-    text = record.get("parameter_schema_hash")
-    if text is None:
-        return None
-    try:
-        return int(str(text), 16)
-    except ValueError:
-        raise PlanError(f"{source}: parameter_schema_hash {text!r} is not a hex number") from None
-
-
 def record_target(path: Path) -> tuple[dict[int, int], str | None]:
     """(parameter id -> value bits, the record's board uid) of a calibration record, checked against the schema."""
-    record = read_record(path)
-    params = record.get("parameters")
-    if not isinstance(params, dict):
-        raise PlanError(f"{path} has no parameters to push (run calibrate or tune first)")
-    return target_bits(params, source=str(path), record_schema_hash=_schema_hash(record, path)), record.get(
-        "device_uid"
-    )
+    checked = record_parameters(read_record(path), source=str(path))
+    return checked.bits, checked.device_uid
 
 
 def snapshot_target(path: Path) -> tuple[dict[int, int], str]:

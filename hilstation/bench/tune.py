@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
+from hilstation.calib.record_check import record_parameters
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.errors import UsageError
 from hilstation.log.reader import load_capture
@@ -116,7 +117,7 @@ def _vec3(values: Any) -> Vec3:
 
 def _calibration(record_path: Path, c: Any) -> tuple[Vec3, Vec3, str]:
     if record_path.exists():
-        params = read_record(record_path).get("parameters", {})
+        params = record_parameters(read_record(record_path), source=str(record_path), required=False).values
         bias = _vec3(params.get(f"gyro_bias_{a}_dps", 0.0) for a in "xyz")
         offset = _vec3(params.get(f"accel_offset_{a}_g", 0.0) for a in "xyz")
         return bias, offset, f"bias and offsets from {record_path}"

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Any
 
+from hilstation.calib.record_check import record_parameters
 from hilstation.protocol import PARAM_SPECS, PARAMS_BY_ID, SCHEMA_HASH, from_bits
 from hilstation.protocol.messages import ParamType
 from hilstation.protocol.paramspec import ParamSpec, format_bits
-from hilstation.push.plan import target_bits
 
 
 class ExportFormat(Enum):
@@ -37,9 +37,9 @@ class ExportSet:
 
 
 def export_set(record: Mapping[str, Any], *, source: str) -> ExportSet:
-    """Check the record's parameters against the schema and complete them with the defaults."""
-    params = record.get("parameters") or {}
-    given = target_bits(params, source=source) if params else {}
+    """Check the record's parameters against the schema (record_parameters: made for this schema, every value
+    in range) and complete them with the defaults."""
+    given = record_parameters(record, source=source).bits
     bits = {s.id: given.get(s.id, s.default_bits) for s in PARAM_SPECS if not s.read_only}
     return ExportSet(
         bits,

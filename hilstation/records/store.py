@@ -12,7 +12,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from hilstation.calib.record_format import RECORD_FORMAT
+from hilstation.calib.record_check import check_record
 from hilstation.errors import UsageError
 
 
@@ -29,7 +29,7 @@ def default_record_path(device_uid: str) -> Path:
 def read_record(path: Path, *, missing_ok: bool = False) -> dict[str, Any]:
     """The record at path; {} if it does not exist and missing_ok. A file that is not a record is refused."""
     try:
-        text = path.read_text()
+        data = path.read_bytes()
     except FileNotFoundError:
         if missing_ok:
             return {}
@@ -37,12 +37,12 @@ def read_record(path: Path, *, missing_ok: bool = False) -> dict[str, Any]:
     except OSError as exc:
         raise UsageError(f"cannot read {path}: {exc.strerror or exc}") from None
     try:
-        record = json.loads(text)
+        record = json.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise UsageError(f"{path} is not a calibration record (not UTF-8 text: byte {exc.start})") from None
     except ValueError as exc:
         raise UsageError(f"{path} is not a calibration record (not JSON: {exc})") from None
-    if not isinstance(record, dict) or record.get("format") != RECORD_FORMAT:
-        raise UsageError(f"{path} is not a calibration record (format is not {RECORD_FORMAT!r})")
-    return record
+    return check_record(record, source=str(path))
 
 
 def write_record(path: Path, record: dict[str, Any]) -> None:

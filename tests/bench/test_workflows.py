@@ -17,6 +17,7 @@ from hilstation.bench.tune import TuneRequest, tune
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.errors import UsageError
 from hilstation.log.reader import load_capture
+from hilstation.protocol import SCHEMA_HASH
 
 ROOT = Path(__file__).resolve().parents[2]
 TEN_MIN = ROOT / "sample_logs" / "paper-10min.mcap"
@@ -54,7 +55,16 @@ def test_a_capture_that_would_overwrite_is_refused_before_the_port_is_opened(tmp
 def _record(tmp_path: Path) -> Path:
     record = tmp_path / "record.json"
     params = {"cf_b": 0.99, "accel_avg_len": 9}
-    record.write_text(json.dumps({"format": RECORD_FORMAT, "version": RECORD_VERSION, "parameters": params}))
+    record.write_text(
+        json.dumps(
+            {
+                "format": RECORD_FORMAT,
+                "version": RECORD_VERSION,
+                "parameter_schema_hash": f"0x{SCHEMA_HASH:08X}",
+                "parameters": params,
+            }
+        )
+    )
     return record
 
 

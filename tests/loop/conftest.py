@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from hilstation.protocol import SCHEMA_HASH
 from tests.loop.boards import Board
 
 KINDS = ["sim", "fw-host"]
@@ -51,7 +52,13 @@ def make_board(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Calla
 
 
 def write_record(path: Path, parameters: dict[str, object], **extra: object) -> Path:
-    record = {"format": "hilstation.calibration", "version": 1, "device_uid": "any", "parameters": parameters}
+    record = {
+        "format": "hilstation.calibration",
+        "version": 1,
+        "device_uid": "any",
+        "parameter_schema_hash": f"0x{SCHEMA_HASH:08X}",
+        "parameters": parameters,
+    }
     record.update(extra)
     path.write_text(json.dumps(record))
     return path

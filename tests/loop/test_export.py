@@ -13,7 +13,7 @@ import pytest
 from hilstation.device import DeviceSession
 from hilstation.device.params import read_values
 from hilstation.export.formats import ExportFormat
-from hilstation.protocol import PARAMS_BY_NAME, to_bits
+from hilstation.protocol import PARAMS_BY_NAME, SCHEMA_HASH, to_bits
 from tests.conftest import PROTO, hilstation
 from tests.loop.boards import Board
 
@@ -48,7 +48,8 @@ def test_json_and_toml_hold_the_record_values_exactly() -> None:
 
 def test_export_refuses_an_out_of_range_record(tmp_path: Path) -> None:
     bad = tmp_path / "bad.json"
-    bad.write_text('{"format": "hilstation.calibration", "parameters": {"accel_avg_len": 0}}')
+    record = {"format": "hilstation.calibration", "version": 1, "parameters": {"accel_avg_len": 0}}
+    bad.write_text(json.dumps(record | {"parameter_schema_hash": f"0x{SCHEMA_HASH:08X}"}))
     proc = hilstation("export", str(bad), "--format", "c-header", "-o", str(tmp_path / "x.h"))
     assert proc.returncode == 2 and "accel_avg_len = 0 is outside [1, 64]" in proc.stderr
     assert not (tmp_path / "x.h").exists()

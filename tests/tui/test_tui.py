@@ -31,7 +31,7 @@ from tests.device.test_session import fake_board
 from tests.tui.helpers import confirm, connected, idle, message, rows, text, until
 
 ROOT = Path(__file__).resolve().parents[2]
-RECORD = {"format": RECORD_FORMAT, "version": RECORD_VERSION}
+RECORD = {"format": RECORD_FORMAT, "version": RECORD_VERSION, "parameter_schema_hash": f"0x{SCHEMA_HASH:08X}"}
 TEN_MIN = ROOT / "sample_logs" / "paper-10min.mcap"
 
 

@@ -64,8 +64,8 @@ def load_inputs(path: Path) -> tuple[Inputs, dict[str, Any]]:
         accel_raw=c.samples["accel_raw_lsb"].astype(np.float64),
         temp_degc=temp,
         ts_s=c.sample_period_s,
-        gyro_lsb_per_dps=float(device["gyro_lsb_per_dps"]),
-        accel_lsb_per_g=float(device["accel_lsb_per_g"]),
+        gyro_lsb_per_dps=c.scale("gyro_lsb_per_dps"),
+        accel_lsb_per_g=c.scale("accel_lsb_per_g"),
     )
     meta = {
         "device_uid": device.get("device_uid", "unknown"),

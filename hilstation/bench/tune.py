@@ -215,8 +215,8 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         c.samples["gyro_raw_lsb"].astype(np.int64),
         c.samples["accel_raw_lsb"].astype(np.int64),
         c.sample_period_s,
-        float(c.device["gyro_lsb_per_dps"]),
-        float(c.device["accel_lsb_per_g"]),
+        c.scale("gyro_lsb_per_dps"),
+        c.scale("accel_lsb_per_g"),
         bias,
         offset,
     )

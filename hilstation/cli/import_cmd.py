@@ -100,6 +100,11 @@ def _read(args: argparse.Namespace) -> ImportedData:
         for k in ("gyro_lsb_per_dps", "accel_lsb_per_g", "temp_lsb_per_degc", "temp_offset_degc")
         if getattr(args, k) is not None
     }
+    for key, value in overrides.items():
+        positive = key != "temp_offset_degc"  # an offset may be any finite number; a scale is above 0
+        if not math.isfinite(value) or (positive and value <= 0):
+            flag = "--" + key.replace("_", "-")
+            raise UsageError(f"{flag} {value:g} is not {'a scale above 0' if positive else 'a finite number'}")
     if overrides:
         preset = dataclasses.replace(preset, **overrides)
     if len(args.sources) == 1:

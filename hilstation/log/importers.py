@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -105,13 +106,26 @@ def _find_columns(header: list[str], prefix_pattern: str) -> list[int] | None:
     return found
 
 
+MAX_PERIOD_US = 2**32 - 1  # the capture's sample_period_us is a u32
+
+
+def _period_us(rate_hz: float, what: str) -> int:
+    """The sample period in whole microseconds of rate_hz, which must give one of 1 us to MAX_PERIOD_US."""
+    if not math.isfinite(rate_hz) or rate_hz <= 0:
+        raise UsageError(f"{what} {rate_hz:g} Hz is not a sample rate (a number above 0)")
+    period = round(1e6 / rate_hz)
+    if not 1 <= period <= MAX_PERIOD_US:
+        raise UsageError(f"{what} {rate_hz:g} Hz gives a period of {1e6 / rate_hz:g} us; captures hold 1 us to 71 min")
+    return period
+
+
 def _uniform_period_us(t_s: npt.NDArray[np.float64], rate_hz: float | None) -> tuple[int, str]:
     if rate_hz is not None:
-        return round(1e6 / rate_hz), f"uniform at the given {rate_hz:g} Hz"
+        return _period_us(rate_hz, "--rate"), f"uniform at the given {rate_hz:g} Hz"
     if t_s.size < 2 or not np.all(np.isfinite(t_s)) or t_s[-1] <= t_s[0]:
         raise UsageError("cannot infer the sample rate from the time column; give --rate HZ")
     rate = (t_s.size - 1) / (t_s[-1] - t_s[0])
-    return round(1e6 / rate), (
+    return _period_us(rate, "the time column's rate"), (
         f"uniform at N/duration of the time column = {rate:.4f} Hz (each row's own time is kept as its "
         "log_time but not used as device time: host receive times arrive in bursts)"
     )
@@ -163,9 +177,13 @@ def read_csv(
         raise UsageError(f"cannot read {path}: {exc.strerror}") from exc
     except (UnicodeDecodeError, csv.Error) as exc:
         raise UsageError(f"{path} is not a text CSV file ({exc})") from exc
-    if len(rows) < 3:
-        raise UsageError(f"{path} has no data rows")
-    header, body = rows[0], rows[1:]
+    header = rows[0] if rows else []
+    body = [row for row in rows[1:] if row]  # blank lines are not rows
+    if len(body) < 2:
+        raise UsageError(f"{path} has {len(body)} data rows; a capture needs at least 2")
+    for line, row in enumerate(rows[1:], start=2):
+        if row and len(row) != len(header):
+            raise UsageError(f"{path}: line {line} has {len(row)} columns, the header {len(header)}")
     gyro_cols = [_column(header, c, path) for c in columns.gyro] if columns.gyro else _find_columns(header, r"gyro?")
     accel_cols = (
         [_column(header, c, path) for c in columns.accel]
@@ -188,7 +206,7 @@ def read_csv(
         else [i for i, n in enumerate(header) if re.match(r"^(t|time)(_|$)", n.strip(), re.I)]
     )
     try:
-        data = np.array([[float(x) for x in row] for row in body if row], dtype=np.float64)
+        data = np.array([[float(x) for x in row] for row in body], dtype=np.float64)
     except ValueError as exc:
         raise UsageError(f"{path}: a row is not numeric ({exc})") from exc
     for name, factor in columns.counts_per_unit.items():

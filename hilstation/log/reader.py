@@ -9,6 +9,7 @@ what was cut; a file that is not a hilstation capture is refused with the reason
 from __future__ import annotations
 
 import json
+import math
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -80,10 +81,14 @@ class Capture:
 
     # -- arrays in units ----------------------------------------------------------------------------
 
-    def _scale(self, key: str) -> float:
+    def scale(self, key: str) -> float:
+        """A scale of the device record (gyro_lsb_per_dps, accel_lsb_per_g, temp_lsb_per_degc): a finite
+        number above 0, or CaptureFormatError saying which is missing or wrong."""
         value = self.device.get(key)
-        if not isinstance(value, int | float) or value == 0:
+        if isinstance(value, bool) or not isinstance(value, int | float):
             raise CaptureFormatError(f"{self.path}: the device record has no {key}")
+        if not math.isfinite(value) or value <= 0:
+            raise CaptureFormatError(f"{self.path}: the device record's {key} is {value!r}, not a number above 0")
         return float(value)
 
     @property
@@ -110,22 +115,26 @@ class Capture:
     @property
     def gyro_dps(self) -> npt.NDArray[np.float64]:
         """Gyro rate in deg/s, shape (N, 3)."""
-        return self.samples["gyro_raw_lsb"].astype(np.float64) / self._scale("gyro_lsb_per_dps")
+        return self.samples["gyro_raw_lsb"].astype(np.float64) / self.scale("gyro_lsb_per_dps")
 
     @property
     def accel_g(self) -> npt.NDArray[np.float64]:
         """Specific force in g, shape (N, 3)."""
-        return self.samples["accel_raw_lsb"].astype(np.float64) / self._scale("accel_lsb_per_g")
+        return self.samples["accel_raw_lsb"].astype(np.float64) / self.scale("accel_lsb_per_g")
 
     @property
     def temp_degc(self) -> npt.NDArray[np.float64]:
         """Die temperature in degC, shape (N,)."""
         offset = float(self.device.get("temp_offset_degc", 0.0))
-        return self.samples["temp_raw_lsb"].astype(np.float64) / self._scale("temp_lsb_per_degc") + offset
+        return self.samples["temp_raw_lsb"].astype(np.float64) / self.scale("temp_lsb_per_degc") + offset
 
     @property
     def sample_period_s(self) -> float:
-        return float(self.device.get("sample_period_us", 10_000)) / 1e6
+        """The device record's sample_period_us in seconds (10 ms when it has none)."""
+        value = self.device.get("sample_period_us", 10_000)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+            raise CaptureFormatError(f"{self.path}: the device record's sample_period_us is {value!r}, not above 0")
+        return float(value) / 1e6
 
     @property
     def lost_before(self) -> npt.NDArray[np.int64]:
@@ -147,6 +156,8 @@ class Capture:
 
 def _string(buf: memoryview, pos: int) -> tuple[str, int]:
     (n,) = struct.unpack_from("<I", buf, pos)
+    if pos + 4 + n > len(buf):
+        raise ValueError("a string runs past its record")
     return bytes(buf[pos + 4 : pos + 4 + n]).decode("utf-8", "replace"), pos + 4 + n
 
 
@@ -170,6 +181,8 @@ class _State:
     counts: dict[str, int] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     bad_chunks: int = 0
+    bad_records: int = 0  # records whose inner lengths do not fit them (damaged bytes): skipped
+    odd_samples: dict[int, int] = field(default_factory=dict)  # payload length -> sample messages not of the layout
 
 
 def _channel(state: _State, body: memoryview) -> None:
@@ -180,21 +193,27 @@ def _channel(state: _State, body: memoryview) -> None:
         state.sample_channel = channel_id
 
 
-def _message(state: _State, body: memoryview, chunk: bytes, start: int) -> int | None:
-    """Handle one message record; returns the payload offset if it is a sample."""
+def _message(state: _State, body: memoryview) -> None:
+    """Handle one message record that is not a sample of the layout's length."""
+    if len(body) < _MSG_HEAD.size:
+        state.odd_samples[-1] = state.odd_samples.get(-1, 0) + 1  # not even a message header
+        return
     channel_id, _seq, log_time, _pub = _MSG_HEAD.unpack_from(body)
     topic = state.channels.get(channel_id, "?")
     state.counts[topic] = state.counts.get(topic, 0) + 1
     if channel_id == state.sample_channel:
-        return start + _MSG_HEAD.size
+        # a sample of another length is not this layout: reading 44 bytes from it would take the next record's
+        size = len(body) - _MSG_HEAD.size
+        state.odd_samples[size] = state.odd_samples.get(size, 0) + 1
+        return
     if topic in (layout.STATUS_TOPIC, layout.EVENT_TOPIC, layout.LOG_TOPIC):
         try:
             record = json.loads(bytes(body[_MSG_HEAD.size :]))
         except ValueError:
-            return None
-        record.setdefault("host_time_ns", log_time)  # files written before every JSON message carried it
-        state.json.setdefault(topic, []).append(record)
-    return None
+            return
+        if isinstance(record, dict):
+            record.setdefault("host_time_ns", log_time)  # files written before every JSON message carried it
+            state.json.setdefault(topic, []).append(record)
 
 
 def _sample_run(data: npt.NDArray[np.uint8], pos: int, end: int, prefix: npt.NDArray[np.uint8]) -> int:
@@ -241,30 +260,40 @@ def _records(state: _State, data: bytes, *, in_chunk: bool) -> tuple[int, list[t
             pos += run * _SAMPLE_RECORD_STEP
             continue
         body = view[body_start : body_start + length]
+        try:
+            done = _record(state, op, body, in_chunk=in_chunk)
+        except (struct.error, ValueError, IndexError):
+            state.bad_records += 1
+            done = False
         if op == OP_CHANNEL:
-            _channel(state, body)
             sample_channel = state.sample_channel
-        elif op == OP_MESSAGE:
-            offset = _message(state, body, data, body_start)
-            if offset is not None:
-                samples.append((offset, 1))  # a sample record of another length: read as far as the layout goes
-        elif op == OP_METADATA:
-            name, p = _string(body, 0)
-            (map_len,) = struct.unpack_from("<I", body, p)
-            p += 4
-            stop = p + map_len
-            values: dict[str, str] = {}
-            while p < stop:
-                key, p = _string(body, p)
-                value, p = _string(body, p)
-                values[key] = value
-            state.metadata[name] = values
-        elif op == OP_CHUNK and not in_chunk:
-            _chunk(state, body)
-        elif op == OP_DATA_END and not in_chunk:
+        if done:
             return -1, samples
         pos = body_start + length
     return pos, samples
+
+
+def _record(state: _State, op: int, body: memoryview, *, in_chunk: bool) -> bool:
+    """Handle one record that is not a run of samples; True at the data end record. Raises struct.error or
+    ValueError for a record whose inner lengths do not fit it."""
+    if op == OP_CHANNEL:
+        _channel(state, body)
+    elif op == OP_MESSAGE:
+        _message(state, body)
+    elif op == OP_METADATA:
+        name, p = _string(body, 0)
+        (map_len,) = struct.unpack_from("<I", body, p)
+        p += 4
+        stop = p + map_len
+        values: dict[str, str] = {}
+        while p < stop:
+            key, p = _string(body, p)
+            value, p = _string(body, p)
+            values[key] = value
+        state.metadata[name] = values
+    elif op == OP_CHUNK and not in_chunk:
+        _chunk(state, body)
+    return op == OP_DATA_END and not in_chunk
 
 
 def _chunk(state: _State, body: memoryview) -> None:
@@ -296,11 +325,23 @@ def load_capture(path: Path | str) -> Capture:
     pos = len(MAGIC)
     if len(data) < pos + 9 or data[pos] != OP_HEADER:
         raise CaptureFormatError(f"{path} is an MCAP file without a header record")
-    profile, _ = _string(memoryview(data), pos + 9)
+    try:
+        profile, _ = _string(memoryview(data), pos + 9)
+    except (struct.error, ValueError):
+        raise CaptureFormatError(f"{path} is an MCAP file with a damaged header record") from None
     if profile != layout.PROFILE:
         raise CaptureFormatError(f"{path} is an MCAP file but not a hilstation capture (profile {profile!r})")
     state = _State()
     consumed, _ = _records(state, data[pos:], in_chunk=False)
+    if state.odd_samples:
+        sizes = ", ".join(
+            f"{n} of {size} bytes" if size >= 0 else f"{n} shorter than a message header"
+            for size, n in sorted(state.odd_samples.items())
+        )
+        raise CaptureFormatError(
+            f"{path}: {sum(state.odd_samples.values())} {layout.SAMPLE_TOPIC} messages are not the layout's "
+            f"{layout.SAMPLE_BYTES}-byte sample ({sizes}): not a capture this hilstation can read"
+        )
     ended = consumed == -1
     if layout.META_CAPTURE not in state.metadata and ended:
         raise CaptureFormatError(f"{path} has no {layout.META_CAPTURE} record: not a hilstation capture")
@@ -313,10 +354,15 @@ def load_capture(path: Path | str) -> Capture:
         )
         if state.bad_chunks:
             truncated += f", {state.bad_chunks} torn chunk(s) skipped"
+        if state.bad_records:
+            truncated += f", {state.bad_records} malformed record(s) skipped"
     elif not data.endswith(MAGIC):
         truncated = "the summary section at the end of the file is cut; every data record was complete and read"
-    elif state.bad_chunks:
-        truncated = f"{state.bad_chunks} damaged chunk(s) skipped; {samples.size} samples read from the rest"
+    elif state.bad_chunks or state.bad_records:
+        truncated = (
+            f"{state.bad_chunks} damaged chunk(s) and {state.bad_records} malformed record(s) skipped; "
+            f"{samples.size} samples read from the rest"
+        )
     return Capture(
         path=path,
         samples=samples,
@@ -339,13 +385,9 @@ def _gather(state: _State) -> tuple[npt.NDArray[Any], npt.NDArray[np.int64]]:
     stamps: list[npt.NDArray[np.uint8]] = []
     for raw, runs in state.chunks:
         data = np.frombuffer(raw, dtype=np.uint8)
-        for offset, count in runs:
-            if offset + layout.SAMPLE_BYTES > len(raw):
-                continue  # a short sample record at the very end of a chunk: nothing to read
+        for offset, count in runs:  # every run is of whole sample records of the layout's length
             start = offset - payload
-            block = data[start : start + count * _SAMPLE_RECORD_STEP].reshape(count, -1) if count > 1 else None
-            if block is None:  # one record, perhaps of another length: its first payload bytes
-                block = data[start : offset + layout.SAMPLE_BYTES].reshape(1, -1)
+            block = data[start : start + count * _SAMPLE_RECORD_STEP].reshape(count, _SAMPLE_RECORD_STEP)
             rows.append(block[:, payload : payload + layout.SAMPLE_BYTES])
             # log_time sits 16 bytes before the payload (after channel_id u16 and sequence u32)
             stamps.append(block[:, payload - 16 : payload - 8])

@@ -8,12 +8,12 @@ watch the stream while it records (`tap`, called on the session's reader thread 
 from __future__ import annotations
 
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
-from hilstation.capture.recorder import CaptureOptions, CaptureResult, Progress, Recorder
+from hilstation.capture.recorder import CaptureEnd, CaptureOptions, CaptureResult, Progress, Recorder
 from hilstation.device.session import StreamSink
 from hilstation.errors import UsageError
 
 DAY_S = 24 * 3600.0
-__all__ = ["CaptureRequest", "CaptureResult", "capture", "check_request", "progress_step"]
+__all__ = ["CaptureEnd", "CaptureRequest", "CaptureResult", "capture", "check_request", "progress_step"]
 
 
 # What to record is the recorder's own options (port, out, duration_s of device time, label, notes, ...).
@@ -63,8 +63,9 @@ def capture(
     tap: StreamSink | None = None,
     make_parent: bool = False,
 ) -> CaptureResult:
-    """Record; returns the result with reason "complete", "interrupted" (cancelled: the file is complete up to
-    then) or "device lost" (the board did not come back within reconnect_timeout_s). Raises UsageError, PortError
+    """Record; returns the result with its CaptureEnd: complete, interrupted (cancelled: the file is complete up
+    to then), device lost (the board did not come back within reconnect_timeout_s) or outage past the end (it
+    came back after the run's end; the tail is counted lost). Raises UsageError, PortError
     (the port cannot be opened) or DeviceError (the board failed at the start)."""
     check_request(req, make_parent=make_parent)
     cancel = cancel or Cancel()

@@ -19,6 +19,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,17 @@ from hilstation.transport import PortError
 from hilstation.transport.usb import UsbIdentity, find_again, identity_of
 
 RECONNECT_POLL_S = 0.25
+
+
+class CaptureEnd(StrEnum):
+    """Why a capture ended, as its file's summary and the CLI's last line say it."""
+
+    COMPLETE = "complete"  # the run's device time is all there (samples or counted losses)
+    INTERRUPTED = "interrupted"  # cancelled (Ctrl-C, SIGTERM, the TUI): the file is complete up to then
+    DEVICE_LOST = "device lost"  # the board did not come back within reconnect_timeout_s
+    OUTAGE_PAST_END = "outage past the end"  # the board came back after the run's end: its tail is lost
+
+
 STALL_S = 2.0  # no sample for this long (wall time) while the link is up: ask the board what happened
 STALL_PERIODS = 20  # ... or this many sample periods, for a board set to a slow rate
 
@@ -86,7 +98,7 @@ class Progress:
 @dataclass
 class CaptureResult:
     path: Path
-    reason: str  # "complete", "interrupted", "device lost"
+    reason: CaptureEnd
     samples: int
     lost: int
     gaps: int
@@ -97,6 +109,7 @@ class CaptureResult:
     device_s: float = 0.0
     wall_s: float = 0.0
     device_dropped: int | None = None  # STATUS samples_dropped at the end (the board's own count)
+    lost_at_end: int = 0  # of `lost`: the run's last samples, never received (an outage past the end)
 
 
 def _device_record(info: DeviceInfo) -> dict[str, Any]:
@@ -169,6 +182,8 @@ class Recorder:
         self._mark_next = 0  # host_flags for the next sample
         self._link_errors_before = 0  # decoder errors of sessions that ended
         self._done = False
+        self._tail_after_outage = False  # the run's end fell in an outage (_count_tail)
+        self._lost_at_end = 0
         self._last_sample_wall = time.monotonic()
 
     # -- sinks (reader thread) ----------------------------------------------------------------------
@@ -198,14 +213,14 @@ class Recorder:
         except BaseException:
             session.close()
             raise
-        reason = "complete"
+        reason = CaptureEnd.COMPLETE
         self.session = session
         try:
             self._write_header(writer, session, identity)
             session.request(StreamStart(streams=3))
             reason = self._loop(writer, uid, identity, started)
         except KeyboardInterrupt:
-            reason = "interrupted"
+            reason = CaptureEnd.INTERRUPTED
         finally:
             with contextlib.suppress(DeviceError, PortError):  # the board may be gone; the file matters now
                 self.session.request(StreamStop(streams=3), retries=1)
@@ -238,7 +253,7 @@ class Recorder:
         writer.json(layout.EVENT_TOPIC, {"kind": "capture_start", "port": o.port}, host_time_ns=time.time_ns())
         writer.flush()
 
-    def _loop(self, writer: CaptureWriter, uid: bytes, identity: UsbIdentity | None, started: float) -> str:
+    def _loop(self, writer: CaptureWriter, uid: bytes, identity: UsbIdentity | None, started: float) -> CaptureEnd:
         last_progress = 0.0
         while True:
             try:
@@ -257,9 +272,9 @@ class Recorder:
                 last_progress = now
                 self._update_progress(self.session, now - started)
             if self._done:
-                return "complete"
+                return CaptureEnd.OUTAGE_PAST_END if self._tail_after_outage else CaptureEnd.COMPLETE
             if self._should_stop():
-                return "interrupted"
+                return CaptureEnd.INTERRUPTED
             if self.session.alive and now - self._last_sample_wall > self._stall_s():
                 self._restart_stream(writer, uid)
             if not self.session.alive:
@@ -267,8 +282,8 @@ class Recorder:
                     self.session.raise_if_lost()
                 except LinkLostError as exc:
                     new = self._reconnect(writer, self.session, uid, identity, str(exc))
-                    if new is None:
-                        return "device lost"
+                    if isinstance(new, CaptureEnd):
+                        return new
                     self.session = new
                     self._last_sample_wall = time.monotonic()
 
@@ -300,6 +315,8 @@ class Recorder:
             self._origin_us = s.device_time_us - (self._run_us + self._period_us)
         run_us = s.device_time_us - self._origin_us
         if run_us >= round(self.options.duration_s * 1e6):
+            if not self._done:
+                self._count_tail(writer, host_ns, s)
             self._done = True  # an hour is [0, 3600) s: 360,000 samples at 100 Hz
             return
         seen = self.tracker.add(s.sample_seq)
@@ -339,6 +356,28 @@ class Recorder:
             s.roll_deg,
         )
         writer.sample(payload, host_time_ns=host_ns, device_time_us=s.device_time_us, seq=s.sample_seq)
+
+    def _count_tail(self, writer: CaptureWriter, host_ns: int, first_past: Sample) -> None:
+        """The first sample past the run's end: the samples between the last one kept and the end never came
+        (an outage that ran past the end, or the board dropping them) and are counted lost; before, such a
+        capture said "0 lost, complete" over a run with its end missing."""
+        end_us = round(self.options.duration_s * 1e6)
+        missing = max(0, -(-(end_us - (self._run_us + self._period_us)) // self._period_us))
+        last = self.tracker.last
+        if last is not None and not self.tracker.starts_new_boot(first_past.sample_seq):
+            missing = min(missing, max(0, (first_past.sample_seq - last - 1) % (1 << 32)))
+        if missing == 0:
+            return
+        self.tracker.lost += missing
+        self.tracker.gaps += 1
+        self._lost_at_end = missing
+        self._tail_after_outage = bool(self._mark_next & layout.HOST_AFTER_RECONNECT)
+        writer.json(
+            layout.EVENT_TOPIC,
+            {"kind": "gap", "before_seq": first_past.sample_seq, "lost": missing, "at_end": True},
+            host_time_ns=host_ns,
+        )
+        self.progress.device_s = self.options.duration_s
 
     def _drain(self, writer: CaptureWriter) -> None:
         while True:
@@ -382,7 +421,9 @@ class Recorder:
 
     def _reconnect(
         self, writer: CaptureWriter, old: DeviceSession, uid: bytes, identity: UsbIdentity | None, why: str
-    ) -> DeviceSession | None:
+    ) -> DeviceSession | CaptureEnd:
+        """The board again (same uid), streaming; or DEVICE_LOST after reconnect_timeout_s, or INTERRUPTED as
+        soon as a stop is asked (Ctrl-C and SIGTERM are not held until the timeout)."""
         self._link_errors_before += old.stats.errors
         old.close()
         self._drain(writer)
@@ -394,6 +435,9 @@ class Recorder:
         self._progress_cb(self.progress)
         deadline = time.monotonic() + self.options.reconnect_timeout_s
         while time.monotonic() < deadline:
+            if self._should_stop():
+                self._outages.append({"start_ns": lost_at, "end_ns": None, "reason": why})
+                return CaptureEnd.INTERRUPTED
             port = find_again(self.options.port, identity)
             try:
                 session = self._connect(port)
@@ -428,7 +472,7 @@ class Recorder:
             host_time_ns=time.time_ns(),
         )
         self._outages.append({"start_ns": lost_at, "end_ns": None, "reason": why})
-        return None
+        return CaptureEnd.DEVICE_LOST
 
     def _update_progress(self, session: DeviceSession, wall_s: float) -> None:
         p = self.progress
@@ -440,13 +484,13 @@ class Recorder:
         p.rate_hz = (p.samples + p.lost) / p.device_s if p.device_s > period else 0.0
         self._progress_cb(p)
 
-    def _finish(self, writer: CaptureWriter, reason: str, wall_s: float) -> None:
+    def _finish(self, writer: CaptureWriter, reason: CaptureEnd, wall_s: float) -> None:
         if writer.failed:
             writer.close()  # after a write error only what was flushed counts; nothing more can be added
             return
         t = self.tracker
         summary = {
-            "reason": reason,
+            "reason": str(reason),
             "samples": t.received,
             "lost": t.lost,
             "gaps": t.gaps,
@@ -456,12 +500,13 @@ class Recorder:
             "device_s": self.progress.device_s,
             "wall_s": wall_s,
             "device_dropped": None if self._last_status is None else self._last_status.samples_dropped,
+            "lost_at_end": self._lost_at_end,
         }
-        writer.json(layout.EVENT_TOPIC, {"kind": "capture_stop", "reason": reason}, host_time_ns=time.time_ns())
+        writer.json(layout.EVENT_TOPIC, {"kind": "capture_stop", "reason": str(reason)}, host_time_ns=time.time_ns())
         writer.metadata(layout.META_SUMMARY, summary)
         writer.close()
 
-    def _result(self, reason: str, wall_s: float, session: DeviceSession) -> CaptureResult:
+    def _result(self, reason: CaptureEnd, wall_s: float, session: DeviceSession) -> CaptureResult:
         t = self.tracker
         return CaptureResult(
             path=self.options.out,
@@ -476,4 +521,5 @@ class Recorder:
             device_s=self.progress.device_s,
             wall_s=wall_s,
             device_dropped=None if self._last_status is None else self._last_status.samples_dropped,
+            lost_at_end=self._lost_at_end,
         )

@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from types import FrameType
 
-from hilstation.bench.capture import CaptureRequest, capture
+from hilstation.bench.capture import CaptureEnd, CaptureRequest, capture
 from hilstation.bench.progress import Cancel, Step
 from hilstation.cli.outputs import require_file
 from hilstation.durations import format_duration_s, parse_duration_s
@@ -109,9 +109,16 @@ def run(args: argparse.Namespace) -> int:
         f"{format_duration_s(result.wall_s)}; {result.lost} lost in {result.gaps} gaps, "
         f"{result.link_errors} link errors, {outages} outage{'s' * (outages != 1)}; {result.reason}"
     )
-    if result.reason == "interrupted":
+    if result.reason is CaptureEnd.INTERRUPTED:
         return EXIT_INTERRUPTED
-    if result.reason == "device lost":
+    if result.reason is CaptureEnd.OUTAGE_PAST_END:
+        print(
+            f"hilstation: error: the board came back only after the run's end; the last {result.lost_at_end} "
+            f"samples of the run were never received ({out} holds the run up to the outage)",
+            file=sys.stderr,
+        )
+        return EXIT_DEVICE_LOST
+    if result.reason is CaptureEnd.DEVICE_LOST:
         print(
             f"hilstation: error: the board did not come back within {args.reconnect_timeout}; "
             f"{out} holds the run up to the unplug",

@@ -97,10 +97,16 @@ def run(args: argparse.Namespace) -> int:
         f"  duration {format_duration_s(info['duration_s'])} ({info['duration_s']:.2f} s of device time), "
         f"{info['samples']} samples at {info['rate_hz']:.3f} Hz"
     )
+    summary = info["summary"] if isinstance(info["summary"], dict) else {}
+    at_end = summary.get("lost_at_end")
+    at_end = at_end if isinstance(at_end, int) and not isinstance(at_end, bool) and at_end > 0 else 0
+    tail = f" and {at_end} at the end of the run, never received" if at_end else ""
     print(
-        f"  lost {info['lost_samples']} samples in {info['gaps']} gaps (largest {info['largest_gap']}); "
+        f"  lost {info['lost_samples']} samples in {info['gaps']} gaps (largest {info['largest_gap']}){tail}; "
         f"{len(info['outages'])} outages; {info['restarts']} device restarts"
     )
+    reason = summary.get("reason")
+    print(f"  ended: {reason}" if isinstance(reason, str) else "  ended: unknown (no summary: it did not finish)")
     for o in info["outages"]:
         print(f"    outage {o['outage_s']:.2f} s (back on {o['port']})")
     print("  parameters at start:")

@@ -7,6 +7,8 @@ Every command that talks to a board goes through open_port(), so `sim://...` wor
 from __future__ import annotations
 
 import errno
+import os
+from pathlib import Path
 
 import serial
 
@@ -31,12 +33,51 @@ def register_sim() -> None:
 
 
 def open_port(url: str, *, baudrate: int = 115200, timeout: float | None = 0.05) -> serial.SerialBase:
-    """Open a port: a device path, a pty path, socket://HOST:PORT or sim://?OPTIONS."""
+    """Open a port: a device path, a pty path, socket://HOST:PORT or sim://?OPTIONS.
+
+    A device or pty path is opened exclusively (pyserial's exclusive=True: an flock on the open port, held
+    until it is closed): a second program on one board would split its stream between them, both
+    believing they had all of it. URLs (socket://, sim://) are one connection each already."""
     register_sim()
+    extra = {} if "://" in url else {"exclusive": True}
     try:
-        return serial.serial_for_url(url, baudrate=baudrate, timeout=timeout, write_timeout=2.0)
+        return serial.serial_for_url(url, baudrate=baudrate, timeout=timeout, write_timeout=2.0, **extra)
     except (serial.SerialException, OSError, ValueError) as exc:
+        if "exclusively lock" in str(exc):
+            raise PortError(f"cannot open {url}: {holder_line(url)}") from exc
         raise PortError(f"cannot open {url}: {exc}{_hint(url, exc)}") from exc
+
+
+def holder_line(path: str) -> str:
+    """Who holds a port open, as far as /proc tells (Linux; processes of other users are not visible)."""
+    holders = port_holders(path)
+    if not holders:
+        return "another program holds it open (exclusively); close it first"
+    named = ", ".join(f"pid {pid} ({command})" for pid, command in holders)
+    return f"it is in use by {named}; stop that first"
+
+
+def port_holders(path: str) -> list[tuple[int, str]]:
+    """(pid, command line) of each process holding an flock on path, from /proc/locks (Linux); [] where it
+    cannot tell. The lock, not an open descriptor: the simulator keeps its pty's far end open too."""
+    try:
+        st = os.stat(path)
+        locks = Path("/proc/locks").read_text().splitlines()
+    except OSError:
+        return []
+    device = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    found = []
+    for line in locks:
+        fields = line.split()  # "1: FLOCK  ADVISORY  WRITE 1234 00:05:6 0 EOF"
+        if len(fields) < 6 or fields[1] != "FLOCK" or fields[5] != device:
+            continue
+        pid = int(fields[4])
+        try:
+            command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            command = "?"
+        found.append((pid, command.strip() or "?"))
+    return sorted(set(found))
 
 
 def _hint(url: str, exc: BaseException) -> str:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hilstation.log.reader import load_capture
+from hilstation.log.reader import CaptureFormatError, load_capture
 from tests.conftest import SUMMARY, poll_until
 
 HILSTATION = [sys.executable, "-m", "hilstation"]
@@ -343,3 +343,51 @@ def test_the_run_length_across_a_reset_is_exact(tmp_path: Path, reset_s: str) ->
     c = load_capture(out)
     summary = c.meta("hilstation.summary")
     assert (c.samples.size, summary["device_s"], summary["restarts"], c.lost_samples) == (2000, 20.0, 1, 0)
+
+
+def _events(path: Path) -> list[dict]:  # type: ignore[type-arg]
+    try:
+        return load_capture(path).events
+    except (CaptureFormatError, OSError):
+        return []  # not written far enough yet
+
+
+def test_sigterm_while_reconnecting_ends_the_capture_at_once(tmp_path: Path, sims: list[Sim]) -> None:
+    # it used to be held until --reconnect-timeout, then exit 4 (issue 14); the timeout here is 10 minutes,
+    # so a capture that waited it out would fail communicate()'s bound
+    sim = Sim(tmp_path, "--speed", "5", "--disconnect", "3:900")
+    sims.append(sim)
+    out = tmp_path / "away.mcap"
+    args = ["capture", "--port", str(sim.link), "--duration", "1h", "--reconnect-timeout", "10m", "--out", str(out)]
+    proc = subprocess.Popen(
+        [*HILSTATION, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    poll_until(lambda: any(e.get("kind") == "outage_start" for e in _events(out)) or None, 120, "the board to vanish")
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert stdout.rstrip().endswith("; interrupted") and "Traceback" not in stderr
+    summary = load_capture(out).meta("hilstation.summary")
+    assert summary["reason"] == "interrupted" and summary["outages"][-1]["end_ns"] is None
+
+
+def test_an_outage_past_the_end_counts_the_tail_lost_and_says_so(tmp_path: Path) -> None:
+    # 60 s recorded, then the board away for 1000 s of a 5 min run: it said "0 lost, complete" (issue 14)
+    out = tmp_path / "past.mcap"
+    port = "sim://?speed=max&seed=5&disconnect=60:1000"
+    proc = capture("--port", port, "--duration", "5m", "--out", str(out), "--quiet")
+    assert proc.returncode == 4, proc.stderr
+    m = re.search(r"(\d+) samples, .*; (\d+) lost in (\d+) gaps, .*; outage past the end$", proc.stdout.strip())
+    assert m, proc.stdout
+    samples, lost = int(m.group(1)), int(m.group(2))
+    assert samples + lost == 30_000 and samples < 6100  # every sample of [0, 300) s is received or counted lost
+    assert proc.stderr.count("\n") == 1 and f"the last {lost} samples of the run were never received" in proc.stderr
+    summary = load_capture(out).meta("hilstation.summary")
+    assert summary["reason"] == "outage past the end" and summary["lost_at_end"] == lost == summary["lost"]
+    info = subprocess.run(
+        [*HILSTATION, "info", str(out)], capture_output=True, text=True, check=True, timeout=120
+    ).stdout
+    assert f"and {lost} at the end of the run, never received" in info and "ended: outage past the end" in info

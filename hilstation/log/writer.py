@@ -58,6 +58,7 @@ class CaptureWriter:
         self.path = path
         self._flush_interval_s = flush_interval_s
         self.samples_written = 0
+        self._flushed_samples = 0  # samples on disk: written before the last flush that succeeded
         self._last_flush = time.monotonic()
         self._unflushed = 0
         self._failed: OSError | None = None
@@ -68,7 +69,11 @@ class CaptureWriter:
         except OSError as exc:
             raise CaptureIOError(f"cannot create {path}: {exc.strerror}") from exc
         self._writer = Writer(self._file, chunk_size=64 << 20, compression=CompressionType.ZSTD)
-        self._guard(self._start, raw_frames)
+        try:
+            self._guard(self._start, raw_frames)
+        except CaptureIOError:
+            self.close()  # removes the file: it holds no sample
+            raise
 
     def _start(self, raw_frames: bool) -> None:
         w = self._writer
@@ -92,9 +97,16 @@ class CaptureWriter:
             raise self._error(exc) from exc
 
     def _error(self, exc: OSError) -> CaptureIOError:
+        why = exc.strerror or exc
+        if self._flushed_samples == 0:
+            return CaptureIOError(
+                f"writing {self.path} failed ({why}) before any sample was on disk; the file holds no samples "
+                "and is removed"
+            )
         return CaptureIOError(
-            f"writing {self.path} failed ({exc.strerror or exc}) after {self.samples_written} samples; "
-            "the file keeps everything flushed up to about a second before, and `hilstation info` reads it"
+            f"writing {self.path} failed ({why}) after {self.samples_written} samples; the file keeps the "
+            f"{self._flushed_samples} flushed before (to about a second before the failure), and "
+            "`hilstation info` reads it"
         )
 
     @property
@@ -150,6 +162,7 @@ class CaptureWriter:
             os.fsync(self._file.fileno())
 
         self._guard(do)
+        self._flushed_samples = self.samples_written
         self._unflushed = 0
         self._last_flush = time.monotonic()
 
@@ -162,6 +175,9 @@ class CaptureWriter:
         finally:
             with contextlib.suppress(OSError):  # the error that matters was raised by the write that failed
                 self._file.close()
+            if self._failed is not None and self._flushed_samples == 0:
+                with contextlib.suppress(OSError):  # a file with no sample on disk is no capture: not left behind
+                    self.path.unlink()
 
     def __enter__(self) -> CaptureWriter:
         return self

@@ -391,3 +391,22 @@ def test_an_outage_past_the_end_counts_the_tail_lost_and_says_so(tmp_path: Path)
         [*HILSTATION, "info", str(out)], capture_output=True, text=True, check=True, timeout=120
     ).stdout
     assert f"and {lost} at the end of the run, never received" in info and "ended: outage past the end" in info
+
+
+@pytest.mark.parametrize("limit_bytes", [0, 3000])
+def test_a_disk_full_from_the_start_leaves_no_empty_file_and_says_so(
+    tmp_path: Path, sims: list[Sim], limit_bytes: int
+) -> None:
+    # it left a 0-byte file and said `hilstation info` reads it (issue 14)
+    sim = Sim(tmp_path, "--speed", "max")
+    sims.append(sim)
+    out = tmp_path / "full.mcap"
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, limit_bytes))
+
+    proc = capture("--port", str(sim.link), "--duration", "1h", "--out", str(out), "--quiet", preexec_fn=limit)
+    assert proc.returncode == 5, proc.stderr
+    assert proc.stderr.count("\n") == 1, proc.stderr
+    assert "before any sample was on disk; the file holds no samples and is removed" in proc.stderr
+    assert not out.exists()

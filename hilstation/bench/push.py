@@ -22,12 +22,22 @@ from typing import Any
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress, say
 from hilstation.calib.record_check import record_parameters
 from hilstation.device import DeviceError, DeviceSession, DeviceTimeoutError, LinkLostError, PushError
+from hilstation.device.errors import DeviceNackError
 from hilstation.device.params import BoardValues, GenerationWatch, confirm_generation, read_values
 from hilstation.device.push import CommitUnknownError, abort, apply_changes, new_txn_id, save
 from hilstation.device.session import StreamSink
 from hilstation.errors import UsageError
 from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, Message, Received, from_bits
-from hilstation.protocol.messages import REBOOT_MAGIC, Ack, DeviceInfo, Reboot, ResultCode, Status, StatusRequest
+from hilstation.protocol.messages import (
+    REBOOT_MAGIC,
+    Ack,
+    DeviceInfo,
+    NackReason,
+    Reboot,
+    ResultCode,
+    Status,
+    StatusRequest,
+)
 from hilstation.push.plan import (
     Change,
     diff_table,
@@ -213,7 +223,7 @@ class _Push:
                     raise
                 time.sleep(0.3)
 
-    def restore(self, why: str) -> str:
+    def restore(self, why: str, *, flash_note: str = "; its flash was not written (no SAVE was sent)") -> str:
         """Put the board back on the values it had before the push; returns what happened, for the message.
 
         Tries the open session first; if it fails (a link that died without the reader noticing yet),
@@ -224,13 +234,39 @@ class _Push:
             try:
                 usable = attempt == 0 and self.session is not None and self.session.alive
                 session = self.session if usable and self.session is not None else self.reconnect()
-                return self._restore_on(session, why, reconnected=not usable)
+                return self._restore_on(session, why, reconnected=not usable) + flash_note
             except (DeviceError, PortError) as exc:
                 last = exc
         return (
             f"{why}; the previous parameters could not be confirmed ({last}): "
             f"run `hilstation push --port {self.req.port} --rollback` when the board is back"
         )
+
+    def put_back(self, why: str) -> str:
+        """After a failure from SAVE on: the board's parameters back to what they were (restore), then its flash
+        too, read back: a SAVE whose answer was lost may have written the new set. Flash is put back when it
+        held the board's values before the push (nothing was unsaved then); the message says what the board
+        runs and what its flash holds, as read back."""
+        assert self.before is not None
+        line = self.restore(why, flash_note="")
+        try:
+            session = self.session if self.session is not None and self.session.alive else self.reconnect()
+            now = read_values(session)
+            if mismatches(self.before.bits, now.bits):
+                return line  # the parameters are not back: restore's message says so and what to do
+            if not now.unsaved:
+                return f"{line}, and its flash holds them (read back)"
+            if self.before.unsaved:
+                return f"{line}; its flash differs from them ({_names(now.unsaved)}), as it did before the push"
+            save(session)
+            again = read_values(session)
+        except (DeviceError, PortError) as exc:
+            return (
+                f"{line}; what its flash holds could not be read ({exc}): run `hilstation probe --port {self.req.port}`"
+            )
+        if again.unsaved:
+            return f"{line}; its flash still differs from them ({_names(again.unsaved)}): run --rollback --save"
+        return f"{line}; its flash had been written with the new set and was saved back to them (read back)"
 
     def _restore_on(self, session: DeviceSession, why: str, *, reconnected: bool) -> str:
         assert self.before is not None
@@ -246,6 +282,10 @@ class _Push:
         if bad:
             return f"{why}; restoring the previous parameters left {'; '.join(bad)}: run --rollback"
         return f"{why}; {where}the previous parameters were restored (all {len(again.bits)} read back)"
+
+
+def _names(ids: tuple[int, ...]) -> str:
+    return ", ".join(PARAMS_BY_ID[pid].name for pid in ids)
 
 
 def _pre_target(req: PushRequest) -> tuple[dict[int, int] | None, str | None, str | None]:
@@ -360,6 +400,8 @@ def _apply(job: _Push, changes: tuple[Change, ...]) -> dict[str, Any]:
             if isinstance(exc.__cause__, DeviceError):  # the link or the board stopped answering: check it
                 raise PushError(job.restore(str(exc))) from exc
             raise
+        except (DeviceError, PortError) as exc:  # a reply lost before the commit: reconnect, abort, read back
+            raise PushError(job.restore(f"the push failed before its commit ({exc})")) from exc
         generation = applied.generation
         job.say(
             "apply",
@@ -441,12 +483,16 @@ def _save(job: _Push) -> dict[str, Any]:
     job.progress(Step("save", "writing the board's flash", 0.75))
     try:
         result = save(session)
-    except PushError as exc:
-        raise PushError(job.restore(str(exc))) from exc
-    after = read_values(session)
+        after = read_values(session)
+    except DeviceNackError as exc:
+        if exc.reason != NackReason.WRONG_STATE:
+            raise PushError(job.put_back(f"SAVE failed ({exc})")) from exc
+        # a board that wants a new HELLO has restarted: a power cut or a reset while it wrote its flash
+        raise PushError(job.put_back(f"the board restarted during SAVE ({exc})")) from exc
+    except (PushError, DeviceError, PortError) as exc:  # refused, or the answer lost: flash may hold either set
+        raise PushError(job.put_back(f"SAVE failed ({exc})")) from exc
     if after.unsaved:
-        names = ", ".join(PARAMS_BY_ID[pid].name for pid in after.unsaved)
-        raise PushError(job.restore(f"after SAVE the board still reports unsaved values: {names}"))
+        raise PushError(job.put_back(f"after SAVE the board still reports unsaved values: {_names(after.unsaved)}"))
     job.say(
         "save",
         f"saved to flash slot {'AB'[result.slot] if result.slot < 2 else result.slot} (save #{result.save_counter}, "
@@ -457,14 +503,17 @@ def _save(job: _Push) -> dict[str, Any]:
         return {"saved": saved}
     job.cancel.check("after saving, before the reboot: the board runs the new values, saved")
     job.progress(Step("reboot", "rebooting the board", 0.85))
-    session = _reboot(job, session)
-    rebooted = read_values(session)
+    try:
+        session = _reboot(job, session)
+        rebooted = read_values(session)
+    except (PushError, DeviceError, PortError) as exc:
+        raise PushError(job.put_back(f"the reboot failed ({exc})")) from exc
     took = job.reboot_s
     bad = mismatches(job.expected, rebooted.bits)
     if bad:
-        raise PushError(f"after the reboot the board runs different values: {'; '.join(bad)} (the save did not hold)")
+        raise PushError(job.put_back(f"after the reboot the board ran different values: {'; '.join(bad)}"))
     if rebooted.unsaved:
-        raise PushError("after the reboot the board reports values that differ from its flash")
+        raise PushError(job.put_back("after the reboot the board reported values that differ from its flash"))
     job.say(
         "reboot",
         f"rebooted: the board answered again after {took:.1f} s; read back after reboot: all "

@@ -31,6 +31,7 @@ class Board:
     workdir: Path
     fault_filter: bool = False
     unplug_on: str | None = None
+    sim_args: tuple[str, ...] = ()  # more `hilstation sim` options (kind "sim"): other faults
     fw_host: Path | None = None  # the built hs_fw_host (kind "fw-host")
     proc: subprocess.Popen[str] | None = None
     path: str = ""
@@ -49,7 +50,7 @@ class Board:
                 cmd += ["--filter-fault", "1"]
             if self.unplug_on:
                 cmd += ["--unplug-on", self.unplug_on]
-            return cmd
+            return cmd + list(self.sim_args)
         assert self.fw_host is not None
         sensors = self.workdir / "sensors.bin"
         if not sensors.exists():

@@ -161,3 +161,48 @@ def test_rollback_restores_the_snapshot(kind: str, make_board: Callable[..., Boa
 def test_reboot_needs_save(tmp_path: Path) -> None:
     proc = hilstation("push", "--port", "sim://", "--reboot", cwd=tmp_path)
     assert proc.returncode == 2 and "--reboot without --save" in proc.stderr
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_lost_save_answer_puts_the_board_and_its_flash_back(
+    kind: str, make_board: Callable[..., Board], tmp_path: Path
+) -> None:
+    # the board saved the new set but its answer was lost with the link: the push fails, so the board and its
+    # flash go back to the previous set, read back after reconnecting (issue 14: a bare link message, the new
+    # set left in flash)
+    board = make_board(kind, unplug_on="SAVE:1:1.5")
+    before = board_values(board)
+    rc, out, err = push(board, str(write_record(tmp_path / "r.json", TUNED)), "--save", cwd=tmp_path)
+    assert rc == 6, out + err
+    assert err.count("\n") == 1 and err.startswith("hilstation: error: SAVE failed (")
+    assert "after reconnecting: the previous parameters were restored (all 14 read back)" in err
+    assert "its flash had been written with the new set and was saved back to them (read back)" in err
+    assert board_values(board) == before
+    board.restart()  # a power cycle: what flash holds is what the board boots with
+    assert board_values(board) == before
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_lost_transaction_start_reconnects_and_says_what_the_board_runs(
+    kind: str, make_board: Callable[..., Board], tmp_path: Path
+) -> None:
+    board = make_board(kind, unplug_on="TXN_BEGIN:1:1.5")
+    before = board_values(board)
+    rc, out, err = push(board, str(write_record(tmp_path / "r.json", TUNED)), "--save", cwd=tmp_path)
+    assert rc == 6, out + err
+    assert err.count("\n") == 1 and "the push failed before its commit (" in err
+    assert "after reconnecting: the board runs its previous parameters (all 14 read back)" in err
+    assert "its flash was not written (no SAVE was sent)" in err
+    assert board_values(board) == before
+
+
+def test_a_power_cut_during_save_says_the_board_restarted_on_its_previous_set(
+    make_board: Callable[..., Board], tmp_path: Path
+) -> None:
+    board = make_board("sim", sim_args=("--power-cut-on-save", "1"))
+    before = board_values(board)
+    rc, out, err = push(board, str(write_record(tmp_path / "r.json", TUNED)), "--save", cwd=tmp_path)
+    assert rc == 6, out + err
+    assert err.count("\n") == 1 and "the board restarted during SAVE" in err
+    assert "the board runs its previous parameters (all 14 read back), and its flash holds them (read back)" in err
+    assert board_values(board) == before

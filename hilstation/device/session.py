@@ -38,11 +38,15 @@ from hilstation.protocol import (
     encode_message,
 )
 from hilstation.protocol.frame import ErrorKind
-from hilstation.protocol.messages import DeviceInfo, FrameFlag, Hello, Nack, NackReason
+from hilstation.protocol.messages import DeviceInfo, FrameFlag, Hello, MsgType, Nack, NackReason
 from hilstation.transport import PortError, open_port
 
 StreamSink = Callable[[Received], None]
 RETRIES = 3  # PROTOCOL.md 6.2: up to 3 retries, 4 attempts
+# PROTOCOL.md 6.2: on a link that is damaging frames a request goes on being retried (the board's reply cache
+# makes that safe), each wait half as long again; REBOOT, the one that may act twice, is never retried so
+NOISY_ATTEMPTS = 16
+NOISY_HANDSHAKE_FACTOR = 4  # and the handshake may take this many times its timeout
 READ_CHUNK = 4096
 
 
@@ -126,15 +130,25 @@ class DeviceSession:
 
     def _handshake(self, timeout_s: float) -> DeviceInfo:
         self._write(b"\x00")  # ends whatever garbage the board's receiver holds
-        deadline = time.monotonic() + timeout_s
+        start = time.monotonic()
         per_try = max(0.2, timeout_s / (RETRIES + 1))
+        damaged_before, frames_before = self._damaged(), self.decoder.stats.frames_ok
         while True:
             try:
                 reply = self.request(
                     Hello(proto_major=PROTOCOL_MAJOR, proto_minor=PROTOCOL_MINOR), timeout_s=per_try, retries=0
                 )
             except DeviceTimeoutError:
-                if time.monotonic() >= deadline:
+                noisy = self._damaged() > damaged_before  # a board is there, behind a link that damages frames
+                limit = timeout_s * (NOISY_HANDSHAKE_FACTOR if noisy else 1)
+                if time.monotonic() - start >= limit:
+                    hello = Hello(proto_major=PROTOCOL_MAJOR, proto_minor=PROTOCOL_MINOR)
+                    if noisy:
+                        raise DeviceTimeoutError(
+                            self._no_reply(hello, 0, per_try, damaged_before, frames_before).replace(
+                                " after 0 attempts of", f" within {limit:g} s, attempts of"
+                            )
+                        ) from None
                     raise DeviceTimeoutError(
                         f"no answer to HELLO from {self.port_name} within {timeout_s:g} s "
                         "(is it a hilstation board, at the right baud rate, and not held by another program?)"
@@ -154,6 +168,21 @@ class DeviceSession:
                 f"0x{SCHEMA_HASH:08X}: the firmware and hilstation were built from different params.toml"
             )
         return reply
+
+    def _damaged(self) -> int:
+        s = self.decoder.stats
+        return s.crc + s.framing + s.oversize + s.bad_version + s.malformed
+
+    def _no_reply(self, msg: Message, attempts: int, timeout: float, damaged_before: int, frames_before: int) -> str:
+        line = f"{self.port_name}: no reply to {msg.TYPE.name} after {attempts} attempts of {timeout:g} s or more"
+        damaged = self._damaged() - damaged_before
+        if damaged == 0:
+            return line
+        whole = self.decoder.stats.frames_ok - frames_before
+        return (
+            f"{line}; the link damaged {damaged} of {damaged + whole} frames meanwhile: too noisy to use "
+            "(check the cable, the baud rate and the ground)"
+        )
 
     def rehandshake(self, timeout_s: float = 5.0) -> DeviceInfo:
         """Handshake again on the open port (after a REBOOT: the board's USB bridge keeps the port)."""
@@ -188,22 +217,29 @@ class DeviceSession:
         waiter = _Waiter(seq, threading.Event())
         with self._lock:
             self._waiters[seq] = waiter
+        damaged_before, frames_before = self._damaged(), self.decoder.stats.frames_ok
         try:
-            for attempt in range(retries + 1):
+            attempt, wait = 0, timeout
+            while True:
                 flags = FrameFlag.RETRY if attempt else FrameFlag(0)
                 # a retry is the identical request: same seq and payload (the RETRY flag is informational)
                 self._write(encode_message(msg, seq=seq, flags=flags))
-                if waiter.event.wait(timeout):
+                if waiter.event.wait(wait):
                     if waiter.reply is None:  # woken because the link ended, not by a reply
                         self.raise_if_lost()
                         raise LinkLostError(f"{self.port_name}: the link ended during {msg.TYPE.name}")
                     break
                 if self._lost is not None:
                     raise LinkLostError(f"{self.port_name}: {self._lost}")
-            else:
-                raise DeviceTimeoutError(
-                    f"{self.port_name}: no reply to {msg.TYPE.name} after {retries + 1} attempts of {timeout:g} s"
-                )
+                attempt += 1
+                damaged = self._damaged() - damaged_before
+                noisy = damaged > 0 and msg.TYPE != MsgType.REBOOT and retries == RETRIES
+                if attempt > retries and not (noisy and attempt < NOISY_ATTEMPTS):
+                    break
+                if attempt > retries:
+                    wait = min(wait * 1.5, 1.0)  # back off: a burst of noise may pass
+            if not waiter.event.is_set():
+                raise DeviceTimeoutError(self._no_reply(msg, attempt, timeout, damaged_before, frames_before))
         finally:
             with self._lock:
                 self._waiters.pop(seq, None)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import threading
 import time
 import tty
@@ -13,7 +14,8 @@ import pytest
 
 from hilstation.device import DeviceSession, DeviceTimeoutError, LinkLostError, ProtocolMismatchError
 from hilstation.device.collect import StreamCollector
-from hilstation.protocol import SCHEMA_HASH, MessageDecoder, Received, encode_message
+from hilstation.device.params import read_values
+from hilstation.protocol import PARAMS_BY_ID, SCHEMA_HASH, MessageDecoder, Received, encode_message
 from hilstation.protocol.messages import DeviceInfo, Hello, Sample, Status, StatusRequest, StreamStart
 from hilstation.sim import bench
 from tests.conftest import SimProcess, poll_until
@@ -162,3 +164,21 @@ def test_opening_a_port_while_the_board_streams_is_not_a_link_error(sim_factory:
         seqs = [x.sample_seq for x in collector.samples]
         assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # nothing lost once the session listens
     assert all(0 <= n < 4096 for n in lead_in), lead_in
+
+
+@pytest.mark.parametrize("seed", [1, 3, 4, 6])
+def test_a_link_damaging_one_byte_in_a_hundred_still_connects(seed: int) -> None:
+    # at 1e-2 about half of the longer frames arrive damaged: 4 attempts of PARAM_DESCRIBE or HELLO failed on
+    # 2 of 4 seeds (issue 14); a request on a link seen damaging frames goes on being retried, backing off
+    with DeviceSession(f"sim://?corrupt=1e-2&seed={seed}&speed=max") as s:
+        values = read_values(s)
+        assert len(values.bits) == len(PARAMS_BY_ID)
+        assert s.stats.crc + s.stats.framing > 0  # the noise was there
+
+
+def test_a_link_too_noisy_to_use_is_said_to_be() -> None:
+    with pytest.raises(DeviceTimeoutError) as e:
+        DeviceSession("sim://?corrupt=2e-1&seed=1&speed=max", handshake_timeout_s=0.5)
+    text = str(e.value)
+    assert "\n" not in text and "too noisy to use (check the cable, the baud rate and the ground)" in text
+    assert re.search(r"the link damaged \d+ of \d+ frames meanwhile", text), text

@@ -34,8 +34,9 @@ def imported(*args: str) -> set[str]:
     [
         (("--version",), set()),
         (("--help",), set()),
-        (("info", str(PAPER_10MIN)), {"numpy", "zstandard"}),
-        (("info", str(PAPER_10MIN), "--json"), {"numpy", "zstandard"}),
+        # info reads a finished capture's summary section with mcap's reader (about 35 ms to import), not its samples
+        (("info", str(PAPER_10MIN)), {"numpy", "zstandard", "mcap"}),
+        (("info", str(PAPER_10MIN), "--json"), {"numpy", "zstandard", "mcap"}),
         (("capture", "--help"), {"numpy", "serial", "mcap", "zstandard"}),
         (("push", "--help"), {"serial"}),
         (("export", "--help"), set()),

@@ -9,13 +9,9 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from hilstation.durations import format_duration_s
-from hilstation.log import layout
-from hilstation.log.reader import Capture, load_capture
+from hilstation.log.summary import capture_info
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,54 +20,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(run=run)
 
 
-def summarise(c: Capture) -> dict[str, Any]:
-    """Everything `info` prints, as plain data."""
-    s = c.samples
-    n = int(s.size)
-    span_s = c.device_span_s
-    lost = c.lost_before
-    period = c.sample_period_s
-    outages = [e for e in c.events if e.get("kind") == "outage_end"]
-    params = {k: v for k, v in c.parameters.items() if not k.startswith("_")}
-    return {
-        "file": str(c.path),
-        "capture": c.meta(layout.META_CAPTURE),
-        "source": c.meta(layout.META_SOURCE) or None,
-        "device": {
-            k: c.device.get(k)
-            for k in (
-                "board_name",
-                "device_uid",
-                "fw_major",
-                "fw_minor",
-                "fw_patch",
-                "proto_major",
-                "proto_minor",
-                "gyro_part",
-                "accel_part",
-                "sample_period_us",
-                "gyro_lsb_per_dps",
-                "accel_lsb_per_g",
-                "capabilities",
-            )
-        },
-        "samples": n,
-        "duration_s": span_s + period if n else 0.0,
-        "rate_hz": (n + int(lost.sum()) - 1) / span_s if span_s else 0.0,
-        "lost_samples": int(lost.sum()),
-        "gaps": int(np.count_nonzero(lost)),
-        "largest_gap": int(lost.max()) if n else 0,
-        "outages": [{"outage_s": e.get("outage_s"), "port": e.get("port")} for e in outages],
-        "restarts": sum(1 for e in c.events if e.get("kind") == "device_restart"),
-        "parameters": params,
-        "channels": c.channels,
-        "summary": c.meta(layout.META_SUMMARY) or None,
-        "truncated": c.truncated,
-    }
-
-
 def run(args: argparse.Namespace) -> int:
-    info = summarise(load_capture(args.file))
+    info = capture_info(args.file)
     if args.json:
         print(json.dumps(info, indent=1))
         return 0

@@ -63,13 +63,7 @@ class Capture:
 
     def meta(self, name: str) -> dict[str, Any]:
         """A metadata record with JSON values decoded where they are JSON."""
-        out: dict[str, Any] = {}
-        for key, value in self.metadata.get(name, {}).items():
-            try:
-                out[key] = json.loads(value)
-            except ValueError:
-                out[key] = value
-        return out
+        return decode_meta(self.metadata.get(name, {}))
 
     @property
     def device(self) -> dict[str, Any]:
@@ -152,6 +146,17 @@ class Capture:
     @property
     def lost_samples(self) -> int:
         return int(self.lost_before.sum())
+
+
+def decode_meta(values: dict[str, str]) -> dict[str, Any]:
+    """A metadata record's values, JSON decoded where they are JSON (the writer stores non-strings as JSON)."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        try:
+            out[key] = json.loads(value)
+        except ValueError:
+            out[key] = value
+    return out
 
 
 def _string(buf: memoryview, pos: int) -> tuple[str, int]:

@@ -111,18 +111,16 @@ def run(args: argparse.Namespace) -> int:
     )
     if result.reason is CaptureEnd.INTERRUPTED:
         return EXIT_INTERRUPTED
-    if result.reason is CaptureEnd.OUTAGE_PAST_END:
-        print(
-            f"hilstation: error: the board came back only after the run's end; the last {result.lost_at_end} "
-            f"samples of the run were never received ({out} holds the run up to the outage)",
-            file=sys.stderr,
-        )
-        return EXIT_DEVICE_LOST
-    if result.reason is CaptureEnd.DEVICE_LOST:
-        print(
-            f"hilstation: error: the board did not come back within {args.reconnect_timeout}; "
-            f"{out} holds the run up to the unplug",
-            file=sys.stderr,
-        )
+    ended_badly = {
+        CaptureEnd.OUTAGE_PAST_END: (
+            f"the board came back only after the run's end; the last {result.lost_at_end} samples of the run were "
+            f"never received ({out} holds the run up to the outage)"
+        ),
+        CaptureEnd.DEVICE_LOST: (
+            f"the board did not come back within {args.reconnect_timeout}; {out} holds the run up to the unplug"
+        ),
+    }
+    if result.reason in ended_badly:
+        print(f"hilstation: error: {ended_badly[result.reason]}", file=sys.stderr)
         return EXIT_DEVICE_LOST
     return 0

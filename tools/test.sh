@@ -49,4 +49,4 @@ fi
 .venv/bin/ruff check .
 .venv/bin/ruff format --check hilstation tests
 .venv/bin/mypy
-.venv/bin/python -m pytest "$@"
+.venv/bin/python -m pytest --durations=15 "$@"  # the slowest, for keeping CI under 15 minutes

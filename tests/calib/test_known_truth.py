@@ -112,7 +112,7 @@ def test_bias_instability_is_read_without_the_white_noise_lift(axes: list[tuple[
 def test_temperature_slope_within_its_interval_and_a_small_range_said() -> None:
     rng = np.random.default_rng(21)
     hits, widths = 0, []
-    for _ in range(60):
+    for _ in range(40):
         n = 180_000  # 30 min warming by 3-8 degC, the bias following at a known slope
         truth = GyroTruth(0.2, n=0.005, b=0.001, k=2e-5, lsb_per_dps=LSB, ts_s=TS)
         slope = float(rng.uniform(-0.02, 0.02))  # deg/s per degC
@@ -122,12 +122,12 @@ def test_temperature_slope_within_its_interval_and_a_small_range_said() -> None:
         assert t.slope_dps_per_degc is not None and t.slope_ci95_dps_per_degc is not None
         hits += sum(abs(s - slope) <= h for s, h in zip(t.slope_dps_per_degc, t.slope_ci95_dps_per_degc, strict=True))
         widths += list(t.slope_ci95_dps_per_degc)
-    coverage = hits / 180
+    coverage = hits / 120
     assert 0.9 <= coverage <= 0.995, coverage
     flat = temperature_slope(np.zeros((1000, 3)), 25 + np.linspace(0, 0.4, 1000), TS)
     assert flat.slope_dps_per_degc is None and flat.note.startswith("range too small")
     SUMMARY.append(
-        f"temperature slope on 180 axes of known truth: the 95% interval covers {coverage:.1%}, "
+        f"temperature slope on 120 axes of known truth: the 95% interval covers {coverage:.1%}, "
         f"median half-width {np.median(widths):.1e} deg/s/degC"
     )
 

@@ -211,8 +211,11 @@ class NoiseFit:
         return np.array([self.coefficients[k] ** 2 for k in TERMS])
 
 
+FLICKER_AVAR = 2 * math.log(2) / math.pi  # the Allan variance of flicker is FLICKER_AVAR * B^2 at every tau
+
+
 def _basis(tau: F64) -> F64:
-    return np.column_stack([3 / tau**2, 1 / tau, np.full_like(tau, 2 * math.log(2) / math.pi), tau / 3, tau**2 / 2])
+    return np.column_stack([3 / tau**2, 1 / tau, np.full_like(tau, FLICKER_AVAR), tau / 3, tau**2 / 2])
 
 
 def _weighted_nnls(basis: F64, avar: F64, edf: F64, iterations: int = 5) -> F64:

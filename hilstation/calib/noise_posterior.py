@@ -24,11 +24,10 @@ import numpy as np
 import numpy.typing as npt
 from scipy.special import chdtri, erf
 
-from hilstation.calib.allan import AllanCurve
+from hilstation.calib.allan import FLICKER_AVAR, AllanCurve
 
 F64 = npt.NDArray[np.float64]
 
-FLICKER = 2 * math.log(2) / math.pi  # the Allan variance of flicker is FLICKER * B^2 at every tau
 GRID = 48  # points per term, log-spaced
 PRIOR_DECADES = 4.0  # in the amplitude: below 1e-4 of its largest allowed value a term no longer moves var(e)
 BOUND_MARGIN = 1.5  # the grid reaches past the curve's 95% upper limits, where the likelihood has fallen off
@@ -45,7 +44,7 @@ def bounds(curve: AllanCurve) -> tuple[float, float]:
     # upper limits on the floor EDF: a last point of a random walk that came out low reads as white noise (more
     # EDF), and its upper limit would bound K below the truth
     hi2 = curve.adev**2 * curve.edf_floor / chdtri(curve.edf_floor, 0.975)
-    b_max = BOUND_MARGIN * math.sqrt(float(np.min(hi2)) / FLICKER)
+    b_max = BOUND_MARGIN * math.sqrt(float(np.min(hi2)) / FLICKER_AVAR)
     k_max = BOUND_MARGIN * math.sqrt(float(np.min(3 * hi2 / curve.tau_s)))
     return b_max, k_max
 
@@ -65,7 +64,7 @@ def posterior_weights(
     b = _prior_span(b_max) if b is None else b
     k = _prior_span(k_max) if k is None else k
     b2, k2 = np.meshgrid(b**2, k**2, indexing="ij")
-    model = (3 * q2 / tau**2 + n2 / tau)[None, None, :] + FLICKER * b2[..., None] + k2[..., None] * (tau / 3)
+    model = (3 * q2 / tau**2 + n2 / tau)[None, None, :] + FLICKER_AVAR * b2[..., None] + k2[..., None] * (tau / 3)
     model = np.maximum(model, 1e-300)
     shape = curve.edf / (2 * _points_per_octave(tau))
     log_like = np.sum(shape * (-np.log(model) - avar / model), axis=-1)
@@ -87,7 +86,7 @@ def mean_half_width(
     fitted Q^2 and N^2; b, k log-spaced grids of B and K for another prior (posterior_weights)."""
     b2, k2, w = posterior_weights(curve, q2, n2, b, k)
     t = float(duration_s)
-    var = (3 * q2 / t**2 + n2 / t + FLICKER * b2 + k2 * t / 3).ravel()
+    var = (3 * q2 / t**2 + n2 / t + FLICKER_AVAR * b2 + k2 * t / 3).ravel()
     weights = w.ravel()
     keep = weights > 1e-12 * weights.max()
     var, weights = var[keep], weights[keep] / weights[keep].sum()

@@ -142,12 +142,10 @@ class DeviceSession:
                 noisy = self._damaged() > damaged_before  # a board is there, behind a link that damages frames
                 limit = timeout_s * (NOISY_HANDSHAKE_FACTOR if noisy else 1)
                 if time.monotonic() - start >= limit:
-                    hello = Hello(proto_major=PROTOCOL_MAJOR, proto_minor=PROTOCOL_MINOR)
                     if noisy:
+                        tried = f"within {limit:g} s, attempts of {per_try:g} s or more"
                         raise DeviceTimeoutError(
-                            self._no_reply(hello, 0, per_try, damaged_before, frames_before).replace(
-                                " after 0 attempts of", f" within {limit:g} s, attempts of"
-                            )
+                            self._no_reply("HELLO", tried, damaged_before, frames_before)
                         ) from None
                     raise DeviceTimeoutError(
                         f"no answer to HELLO from {self.port_name} within {timeout_s:g} s "
@@ -173,8 +171,9 @@ class DeviceSession:
         s = self.decoder.stats
         return s.crc + s.framing + s.oversize + s.bad_version + s.malformed
 
-    def _no_reply(self, msg: Message, attempts: int, timeout: float, damaged_before: int, frames_before: int) -> str:
-        line = f"{self.port_name}: no reply to {msg.TYPE.name} after {attempts} attempts of {timeout:g} s or more"
+    def _no_reply(self, request: str, tried: str, damaged_before: int, frames_before: int) -> str:
+        """The timeout line: which request, how long it was tried, and how many frames the link damaged."""
+        line = f"{self.port_name}: no reply to {request} {tried}"
         damaged = self._damaged() - damaged_before
         if damaged == 0:
             return line
@@ -239,7 +238,8 @@ class DeviceSession:
                 if attempt > retries:
                     wait = min(wait * 1.5, 1.0)  # back off: a burst of noise may pass
             if not waiter.event.is_set():
-                raise DeviceTimeoutError(self._no_reply(msg, attempt, timeout, damaged_before, frames_before))
+                tried = f"after {attempt} attempts of {timeout:g} s or more"
+                raise DeviceTimeoutError(self._no_reply(msg.TYPE.name, tried, damaged_before, frames_before))
         finally:
             with self._lock:
                 self._waiters.pop(seq, None)

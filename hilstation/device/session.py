@@ -58,6 +58,14 @@ class _Waiter:
     device_seq: int = 0  # the frame counter of the board's reply (restarts at 0 when the board boots)
 
 
+def _reads_what_is_waiting(port: Any) -> bool:
+    """Whether the reader should take in_waiting bytes (posix ports, real-time sim://) or large blocks."""
+    module = type(port).__module__
+    if module == "serial.serialposix":
+        return True
+    return module.endswith("protocol_sim") and bool(port.device.options.realtime)
+
+
 class DeviceSession:
     """A handshaken connection to one board. Use as a context manager, or call close()."""
 
@@ -86,7 +94,7 @@ class DeviceSession:
         self.decoder = MessageDecoder(mid_stream=True)
         self.info: DeviceInfo
         self._serial: Any = open_port(port, baudrate=baudrate, timeout=0.05)
-        self._posix_serial = type(self._serial).__module__ == "serial.serialposix"
+        self._read_waiting = _reads_what_is_waiting(self._serial)
         self._flush_input()  # before the reader starts: bytes left from before this open are not this session's
         self._reader = threading.Thread(target=self._read_loop, name=f"hilstation-reader {port}", daemon=True)
         self._reader.start()
@@ -257,10 +265,12 @@ class DeviceSession:
 
         On a posix serial port or pty, read(n) collects bytes over several selects and, when the port then
         fails (a USB unplug), raises and throws away everything it had collected: up to a timeout's worth of
-        samples. Reading only what is waiting loses nothing that arrived. Other ports (socket://, whose
-        in_waiting is 0 or 1, and sim://) are read in large blocks.
+        samples. Reading only what is waiting loses nothing that arrived, and hands a reply on as soon as it
+        is in: read(n) would hold it until n bytes or the timeout (50 ms a request on a quiet real-time
+        sim://). Other ports (socket://, whose in_waiting is 0 or 1, and sim:// at speed=max, whose read
+        returns one step of simulated time) are read in large blocks.
         """
-        if self._posix_serial:
+        if self._read_waiting:
             waiting = self._serial.in_waiting
             return bytes(self._serial.read(waiting if waiting else 1))
         return bytes(self._serial.read(READ_CHUNK))

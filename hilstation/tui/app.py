@@ -177,11 +177,19 @@ class BenchApp(App[int]):
         message.set_class(error, "error")
 
     def ui(self, fn: Callable[..., object], *args: object) -> None:
-        """Run fn(*args) on the event loop, from a worker thread (or directly when already there)."""
+        """Run fn(*args) on the event loop, from a worker thread (or directly when already there). Once the
+        app is closing there is nothing to show a result on: a worker that finishes while q tears the panes
+        down must not fail on a widget that is gone."""
+
+        def show() -> None:
+            if not (self._closing or self._closed):
+                fn(*args)
+
         if threading.get_ident() == self._thread_id:
-            fn(*args)
-        else:
-            self.call_from_thread(fn, *args)
+            show()
+        elif self._loop is not None and self._loop.is_running() and not (self._closing or self._closed):
+            with contextlib.suppress(RuntimeError):  # the loop ended between the check and the call
+                self.call_from_thread(show)
 
     # -- the board ------------------------------------------------------------------------------------
 

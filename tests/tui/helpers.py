@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import asyncio
 import time
+import unicodedata
 from collections.abc import Callable
 
+from textual import events
+from textual.keys import REPLACED_KEYS, _character_to_key, _get_unicode_name_from_key
+from textual.pilot import Pilot
 from textual.widgets import DataTable, Static
 
 from hilstation.tui.app import BenchApp
@@ -25,10 +29,36 @@ async def until(
         await asyncio.sleep(0.05)
 
 
+async def press(pilot: Pilot[object], *keys: str) -> None:
+    """Press keys as pilot.press does, each handled by the screen before the next is sent, without its two
+    waits per key for the process to go idle: an app a streaming board keeps busy never is, so each wait
+    runs to its one-second limit (textual 8.2, App._press_keys)."""
+    app = pilot.app
+    driver = app._driver
+    assert driver is not None
+    for pressed in keys:
+        key = _character_to_key(pressed) if len(pressed) == 1 and not pressed.isalnum() else pressed
+        try:
+            char: str | None = unicodedata.lookup(_get_unicode_name_from_key(REPLACED_KEYS.get(key, key)))
+        except KeyError:
+            char = key if len(key) == 1 else None
+        event = events.Key(key, char)
+        event.set_sender(app)
+        driver.send_message(event)
+        if key == "q":
+            # quits: wait for the app to take it (run_test must not tear the screens down under a queued key,
+            # and Textual's own press can wait forever on the animator of an app that is closing)
+            await until(lambda: app.return_code is not None, 10, "the app to quit")
+            continue
+        # twice: the app forwards a key to the focused widget, whose handling is queued behind the first wait
+        await pilot._wait_for_screen()
+        await pilot._wait_for_screen()
+
+
 async def confirm(app: BenchApp, pilot: object) -> None:
     """Answer y to the confirmation the last key opened, once it is on screen."""
     await until(lambda: isinstance(app.screen, Confirm), 10, "the confirmation", app)
-    await pilot.press("y")  # type: ignore[attr-defined]
+    await press(pilot, "y")  # type: ignore[arg-type]
 
 
 def text(app: BenchApp, selector: str) -> str:

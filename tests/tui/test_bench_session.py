@@ -22,7 +22,7 @@ from hilstation.tui.panes.tune import TunePane
 from tests.conftest import SUMMARY
 from tests.fw.device import start_fw_host, stop_fw_host
 from tests.loop.boards import sensor_file
-from tests.tui.helpers import confirm, connected, idle, message, rows, until
+from tests.tui.helpers import confirm, connected, idle, message, press, rows, until
 
 
 @pytest.fixture(params=["sim", "fw-host"])
@@ -52,9 +52,7 @@ def failed(app: BenchApp) -> bool:
 
 
 async def _key(pilot: object, *keys: str) -> None:
-    for key in keys:
-        await pilot.press(key)  # type: ignore[attr-defined]
-        await pilot.pause()  # type: ignore[attr-defined]
+    await press(pilot, *keys)  # type: ignore[arg-type]
 
 
 def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path) -> None:
@@ -109,7 +107,7 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
             stages["tune"] = time.monotonic() - started
             # push with save and reboot, then verify
             await _key(pilot, "7")
-            assert app.query_one("#push-record", Input).value == str(record)
+            await until(lambda: app.query_one("#push-record", Input).value == str(record), 10, "the push tab", app=app)
             app.query_one("#push-reboot").value = True  # type: ignore[attr-defined]
             await _key(pilot, "d")
             push = app.query_one(PushPane)

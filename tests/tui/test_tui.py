@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+import threading
 from dataclasses import replace
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from hilstation.tui.panes.tune import TunePane
 from hilstation.tui.plot import Plot
 from tests.conftest import SUMMARY
 from tests.device.test_session import fake_board
-from tests.tui.helpers import confirm, connected, idle, message, rows, text, until
+from tests.tui.helpers import confirm, connected, idle, message, press, rows, text, until
 
 ROOT = Path(__file__).resolve().parents[2]
 RECORD = {"format": RECORD_FORMAT, "version": RECORD_VERSION, "parameter_schema_hash": f"0x{SCHEMA_HASH:08X}"}
@@ -61,11 +62,11 @@ def test_connect_lists_ports_presets_and_recent_ones_and_connects(tmp_path: Path
             url = app.query_one("#url", Input)
             url.value = sim("tui-connect")
             url.focus()
-            await pilot.press("enter")
+            await press(pilot, "enter")
             await until(lambda: connected(app), what="the handshake", app=app)
             assert "mbed-LPC1768-sim" in text(app, "#device") and "connected" in message(app)
             assert app.query_one("TabbedContent").active == "live"  # type: ignore[attr-defined]
-            await pilot.press("q")
+            await press(pilot, "q")
         assert recent_ports()[0] == sim("tui-connect")
 
     asyncio.run(scenario())
@@ -95,7 +96,7 @@ def test_a_board_of_another_protocol_or_schema_is_refused_on_screen(change: dict
             await until(lambda: "cannot connect" in message(app), what="the refusal", app=app)
             assert refusal in message(app).replace("\n", " ")
             assert app.link is None and "not connected" in text(app, "#device")
-            await pilot.press("q")
+            await press(pilot, "q")
 
     try:
         asyncio.run(scenario())
@@ -111,9 +112,28 @@ def test_a_port_that_does_not_exist_is_reported_on_screen() -> None:
         async with app.run_test(size=(120, 40)) as pilot:
             await until(lambda: "cannot connect" in message(app), app=app)
             assert "/dev/hilstation-no-such-port" in message(app)
-            await pilot.press("q")
+            await press(pilot, "q")
 
     asyncio.run(scenario())
+
+
+def test_a_worker_that_finishes_after_q_does_not_fail_the_app() -> None:
+    # a parameter read or a job can end while q tears the panes down: its result has nowhere to go
+    shown: list[str] = []
+
+    async def scenario() -> None:
+        app = BenchApp(None)
+        async with app.run_test(size=(120, 40)) as pilot:
+            app.ui(shown.append, "while running")
+            pane = app.pane(ParamsPane)
+            await press(pilot, "q")
+        late = threading.Thread(target=app.ui, args=(pane.show, None), daemon=True)
+        late.start()
+        late.join(10)
+        assert not late.is_alive(), "a worker's result after the app ended blocked its thread"
+
+    asyncio.run(scenario())
+    assert shown == ["while running"]
 
 
 def test_live_view_at_100_hz_loses_nothing_counts_a_stopped_stream_as_no_loss_and_redraws_10_times_a_second() -> None:
@@ -133,14 +153,14 @@ def test_live_view_at_100_hz_loses_nothing_counts_a_stopped_stream_as_no_loss_an
             assert view.lost == 0 and view.gaps == 0
             # every sample of the 10 s window is there: contiguous sequence numbers, 10 ms apart
             assert np.allclose(np.diff(view.t_s), 0.01)
-            await pilot.press("space")
+            await press(pilot, "space")
             await until(lambda: app.link is not None and not app.link.streaming, what="the stream to stop", app=app)
             stopped_at = live.samples
             await until(lambda: "stream stopped" in message(app), app=app)
             t1 = loop.time()
             await until(lambda: loop.time() - t1 >= 1.5, what="a paused stream", app=app)
             assert live.samples - stopped_at < 5  # at most what was in flight
-            await pilot.press("space")
+            await press(pilot, "space")
             await until(lambda: live.samples > stopped_at + 100, what="the stream to resume", app=app)
             await pilot.pause(0.3)
             again = live.view()
@@ -150,7 +170,7 @@ def test_live_view_at_100_hz_loses_nothing_counts_a_stopped_stream_as_no_loss_an
             assert units["lost"] == "samples" and units["link errors"] == "frames"  # nothing clipped
             SUMMARY.append(f"TUI live view at 100 Hz: {rate:.1f} redraws/s, 0 lost over a stop and restart")
             assert rate >= 10.0
-            await pilot.press("q")
+            await press(pilot, "q")
 
     asyncio.run(scenario())
 
@@ -160,18 +180,18 @@ def test_capture_records_a_complete_file_while_the_live_view_keeps_running(tmp_p
         app = BenchApp(sim("tui-capture", speed="10"), captures=tmp_path / "captures")
         async with app.run_test(size=(120, 40)) as pilot:
             await until(lambda: connected(app), app=app)
-            await pilot.press("3")
+            await press(pilot, "3")
             pane = app.query_one(CapturePane)
             app.query_one("#cap-duration", Input).value = "20s"
             app.query_one("#cap-label", Input).value = "bench A"
-            await pilot.press("r")
+            await press(pilot, "r")
             await until(lambda: app.job == "capture", what=f"the recording to start ({message(app)})", app=app)
             live = app.live
             assert live is not None
             await until(lambda: live.samples > 300, what="the live view during the recording", app=app)
             await until(lambda: pane.result is not None and app.job is None, 60, "the end of the recording", app=app)
             assert app.link is not None and app.link.streaming  # the port came back to the live view
-            await pilot.press("q")
+            await press(pilot, "q")
         result = pane.result
         assert result is not None and result.reason == "complete"
         c = load_capture(result.path)
@@ -191,12 +211,15 @@ def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
         async with app.run_test(size=(80, 24)) as pilot:
             await until(lambda: connected(app), app=app)
             app.query_one("ContentTabs").focus()  # a tab's keys work whatever has the focus, at once
-            await pilot.press("3", "r")
-            await until(lambda: app.live is not None and app.job == "capture" and app.live.samples > 150, app=app)
-            await pilot.press("r")
+            await press(pilot, "3", "r")
+            await until(lambda: app.live is not None and app.job == "capture", app=app)
+            assert app.live is not None
+            started = app.live.samples  # the live view counts what the recording gets
+            await until(lambda: app.live is not None and app.live.samples > started + 150, app=app)
+            await press(pilot, "r")
             pane = app.query_one(CapturePane)
             await until(lambda: pane.result is not None and connected(app), what="the stop", app=app)
-            await pilot.press("q")
+            await press(pilot, "q")
         result = pane.result
         assert result is not None and result.reason == "interrupted"
         assert list((tmp_path / "captures").iterdir()) == [result.path]  # one key, one recording
@@ -211,9 +234,9 @@ def test_calibrate_shows_the_report_as_tables_with_units_and_the_allan_deviation
     async def scenario() -> None:
         app = BenchApp(None)
         async with app.run_test(size=(120, 40)) as pilot:
-            await pilot.press("4")
+            await press(pilot, "4")
             app.query_one("#cal-file", Input).value = str(TEN_MIN)
-            await pilot.press("c")
+            await press(pilot, "c")
             pane = app.query_one(CalibratePane)
             await until(lambda: pane.run_result is not None and idle(app), 60, "the calibration", app=app)
             gyro = rows(app, "#cal-gyro")
@@ -224,10 +247,10 @@ def test_calibrate_shows_the_report_as_tables_with_units_and_the_allan_deviation
             assert [r[0] for r in accel] == ["x", "y", "z"]
             notes = text(app, "#cal-notes")
             assert "60,000 samples" in notes and "pitch sigma" in notes and "degC" in notes
-            await pilot.press("a")
+            await press(pilot, "a")
             allan = app.query_one("#cal-allan", Plot)
             assert allan.log_x and allan.log_y and len(allan.series) == 3
-            await pilot.press("q")
+            await press(pilot, "q")
         record = json.loads((tmp_path / "calibration" / f"{pane.run_result.meta['device_uid']}.json").read_text())
         assert record["parameters"]["gyro_bias_x_dps"] == pytest.approx(float(gyro[0][1]), abs=1e-5)
 
@@ -238,12 +261,12 @@ def test_calibrate_says_why_a_capture_cannot_be_calibrated() -> None:
     async def scenario() -> None:
         app = BenchApp(None)
         async with app.run_test(size=(80, 24)) as pilot:
-            await pilot.press("4")
+            await press(pilot, "4")
             app.query_one("#cal-file", Input).value = "no-such.mcap"
-            await pilot.press("c")
+            await press(pilot, "c")
             await until(lambda: "calibrate failed" in message(app) and idle(app), app=app)
             assert "no-such.mcap" in message(app)
-            await pilot.press("q")
+            await press(pilot, "q")
 
     asyncio.run(scenario())
 
@@ -255,9 +278,9 @@ def test_tune_shows_paper_and_winner_draws_the_front_and_the_user_can_choose_ano
         app = BenchApp(None)
         app.last_record = record
         async with app.run_test(size=(120, 40)) as pilot:
-            await pilot.press("6")
+            await press(pilot, "6")
             app.query_one("#tune-file", Input).value = str(TEN_MIN)
-            await pilot.press("t")
+            await press(pilot, "t")
             pane = app.query_one(TunePane)
             await until(lambda: pane.run_result is not None and idle(app), 120, "the search", app=app)
             summary = rows(app, "#tune-summary")
@@ -270,7 +293,7 @@ def test_tune_shows_paper_and_winner_draws_the_front_and_the_user_can_choose_ano
             other = next(i for i, c in enumerate(pane.front) if c != pane.run_result.choice.winner)
             table.focus()
             table.move_cursor(row=other)
-            await pilot.press("u")
+            await press(pilot, "u")
             chosen = pane.front[other]
             await until(lambda: "the record now holds" in message(app), app=app)
             params = json.loads(record.read_text())["parameters"]
@@ -279,7 +302,7 @@ def test_tune_shows_paper_and_winner_draws_the_front_and_the_user_can_choose_ano
             tuning = json.loads(record.read_text())["tuning"]
             assert tuning["chosen_by"] == "the user, from the Pareto front"
             assert tuning["objective_winner"]["cf_b"] == pytest.approx(pane.run_result.choice.winner.b)
-            await pilot.press("q")
+            await press(pilot, "q")
 
     asyncio.run(scenario())
 
@@ -289,7 +312,7 @@ def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() 
         app = BenchApp(sim("tui-params"))
         async with app.run_test(size=(120, 40)) as pilot:
             await until(lambda: connected(app), app=app)
-            await pilot.press("8")
+            await press(pilot, "8")
             pane = app.query_one(ParamsPane)
             await until(lambda: pane.params is not None, app=app)
             table = app.query_one("#params-table", DataTable)
@@ -301,27 +324,31 @@ def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() 
             generation = pane.params.generation
             table.focus()
             table.move_cursor(row=names.index("cf_b"))
-            await pilot.press("e")
+            await press(pilot, "e")
             edit = app.query_one("#edit-value", Input)
+            await until(lambda: edit.has_focus, what="the value editor", app=app)
             edit.value = "1.5"
-            await pilot.press("enter")
-            assert "cf_b = 1.5 is outside [0, 0.9999]" in message(app)
+            await press(pilot, "enter")
+            await until(lambda: "cf_b = 1.5 is outside [0, 0.9999]" in message(app), what="the refusal", app=app)
             assert not pane.staged  # refused before anything is sent
             edit.value = "0.99"
-            await pilot.press("enter")
+            await press(pilot, "enter")
+            await until(lambda: pane.staged == {"cf_b": "0.99"}, what="cf_b staged", app=app)
+            table.focus()
             table.move_cursor(row=names.index("gyro_median_len"))
-            await pilot.press("e")
+            await press(pilot, "e")
+            await until(lambda: edit.has_focus, what="the value editor", app=app)
             edit.value = "7"
-            await pilot.press("enter")
-            assert pane.staged == {"cf_b": "0.99", "gyro_median_len": "7"}
-            await pilot.press("c")
+            await press(pilot, "enter")
+            await until(lambda: pane.staged == {"cf_b": "0.99", "gyro_median_len": "7"}, what="both staged", app=app)
+            await press(pilot, "c")
             await confirm(app, pilot)
             await until(lambda: "committed 2 change(s)" in message(app), what="the commit", app=app)
             await until(lambda: pane.params is not None and pane.params.generation == generation + 1, app=app)
             values = {r.name: r for r in pane.params.rows}
             assert values["cf_b"].value == "0.99" and values["gyro_median_len"].value == "7"
             assert not values["cf_b"].unsaved  # saved on commit
-            await pilot.press("q")
+            await press(pilot, "q")
 
     asyncio.run(scenario())
 
@@ -334,19 +361,19 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
         app = BenchApp(sim("tui-push"), root=tmp_path / "calibration")
         async with app.run_test(size=(120, 40)) as pilot:
             await until(lambda: connected(app), app=app)
-            await pilot.press("7")
+            await press(pilot, "7")
             app.query_one("#push-record", Input).value = str(record)
             app.query_one("#push-reboot").value = True  # type: ignore[attr-defined]
-            await pilot.press("a")
+            await press(pilot, "a")
             assert "d shows the diff first" in message(app)
-            await pilot.press("d")
+            await press(pilot, "d")
             pane = app.query_one(PushPane)
             await until(lambda: pane.plan is not None and idle(app), what="the diff", app=app)
             assert rows(app, "#push-diff") == [
                 ["cf_b", "1", "0.985", "->", "0.99"],
                 ["accel_avg_len", "samples", "5", "->", "9"],
             ]
-            await pilot.press("a")
+            await press(pilot, "a")
             await confirm(app, pilot)
             await until(lambda: pane.outcome is not None and connected(app), 60, "the push", app=app)
             outcome = pane.outcome
@@ -358,10 +385,10 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
 
             # the steps reach the log through the UI's queue, which may still hold some when the outcome is in
             await until(lambda: all(line in push_log() for line in expected), what="the push log", app=app)
-            await pilot.press("v")
+            await press(pilot, "v")
             await until(lambda: pane.verification is not None and connected(app), 60, "verify", app=app)
             assert pane.verification.passed and "PASS" in message(app)
-            await pilot.press("b")
+            await press(pilot, "b")
             await confirm(app, pilot)
             await until(
                 lambda: "pushed" in message(app) and connected(app) and pane.outcome is not outcome, 60, app=app
@@ -369,7 +396,7 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             assert pane.outcome is not None and pane.outcome.plan.rollback
             values = {c.spec.name: c.new for c in pane.outcome.plan.changes}
             assert values == {"cf_b": pytest.approx(0.985), "accel_avg_len": 5}
-            await pilot.press("q")
+            await press(pilot, "q")
 
     asyncio.run(scenario())
 
@@ -382,12 +409,12 @@ def test_a_push_the_board_refuses_shows_the_cli_message(tmp_path: Path) -> None:
         app = BenchApp(sim("tui-refuse"), root=tmp_path / "calibration")
         async with app.run_test(size=(80, 24)) as pilot:
             await until(lambda: connected(app), app=app)
-            await pilot.press("7")
+            await press(pilot, "7")
             app.query_one("#push-record", Input).value = str(record)
-            await pilot.press("d")
+            await press(pilot, "d")
             await until(lambda: "diff failed" in message(app) and connected(app), app=app)
             assert f"{record}: cf_b = 2.0 is outside [0, 0.9999] 1; nothing was sent" in message(app).replace("\n", " ")
-            await pilot.press("q")
+            await press(pilot, "q")
 
     asyncio.run(scenario())
 
@@ -398,9 +425,9 @@ def test_guided_tumble_names_each_face_detects_it_records_one_capture_and_fits(t
         app = BenchApp(port, captures=tmp_path / "captures")
         async with app.run_test(size=(120, 40)) as pilot:
             await until(lambda: connected(app), app=app)
-            await pilot.press("5")
+            await press(pilot, "5")
             pane = app.query_one(TumblePane)
-            await pilot.press("g")
+            await press(pilot, "g")
             await until(lambda: pane.state is not None, what="the guide", app=app)
             assert "next: turn the board" in text(app, "#pose")
             await until(
@@ -411,7 +438,7 @@ def test_guided_tumble_names_each_face_detects_it_records_one_capture_and_fits(t
             mp = pane.fit.multi_position
             assert mp is not None and mp.poses >= 6 and mp.residual_rms_mg < 5
             assert "residual |a| - 1 g" in text(app, "#tumble-result")
-            await pilot.press("q")
+            await press(pilot, "q")
 
     asyncio.run(scenario())
 
@@ -425,6 +452,6 @@ def test_every_action_is_in_the_command_palette() -> None:
                 for binding in pane.pane_bindings():  # type: ignore[attr-defined]
                     assert f"{pane.TITLE}: {binding.description} ({binding.key})" in titles  # type: ignore[attr-defined]
             assert "Show Calibrate (4)" in titles and "Stream on/off (space)" in titles
-            await pilot.press("q")
+            await press(pilot, "q")
 
     asyncio.run(scenario())

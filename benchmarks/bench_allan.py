@@ -20,9 +20,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.bench_load import make_file
 from benchmarks.timing import median
+from hilstation.bench.calibrate import load_inputs
 from hilstation.calib.allan import log_spaced_m, overlapping_avar
 from hilstation.calib.calibrate import Inputs, stationary
-from hilstation.log.reader import load_capture
 
 
 def main() -> int:
@@ -47,7 +47,9 @@ def main() -> int:
     )
     gyro = np.column_stack([rate, rate[::-1], -rate]) + 0.01
     accel = np.add(rng.normal(0, 0.01, (n, 3)), [0, 0, 1])
-    inputs = Inputs(gyro, accel, accel * 256, 30 + 0.001 * np.arange(n) * ts, ts, 14.375, 256.0)
+    inputs = Inputs.in_units(
+        gyro, accel, 30 + 0.001 * np.arange(n) * ts, ts, gyro_lsb_per_dps=14.375, accel_lsb_per_g=256.0
+    )
     whole = median(lambda: stationary(inputs), max(1, args.repeats // 2))
     print(f"stationary calibration of {n / 360_000:.2f} h (6 Allan curves, fits, offsets, temperature): {whole:.3f} s")
     with tempfile.TemporaryDirectory() as tmp:
@@ -55,9 +57,7 @@ def main() -> int:
         make_file(path, n)
 
         def from_file() -> None:
-            c = load_capture(path)
-            raw = c.samples["accel_raw_lsb"].astype(float)
-            stationary(Inputs(c.gyro_dps, c.accel_g, raw, c.temp_degc, c.sample_period_s, 14.375, 256.0))
+            stationary(load_inputs(path)[0])
 
         total = median(from_file, max(1, args.repeats // 2))
     print(f"capture file to figures (load_capture + stationary calibration), {n / 360_000:.2f} h: {total:.3f} s")

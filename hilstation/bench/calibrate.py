@@ -12,8 +12,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from hilstation import __version__
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
 from hilstation.calib.accel import MultiPosition
@@ -58,10 +56,9 @@ def load_inputs(path: Path) -> tuple[Inputs, dict[str, Any]]:
         raise UsageError(f"{path} holds no samples")
     device = c.device
     temp = c.temp_degc if c.meta("hilstation.source").get("temperature", True) else None
-    inputs = Inputs(
-        gyro_dps=c.gyro_dps,
-        accel_g=c.accel_g,
-        accel_raw=c.samples["accel_raw_lsb"].astype(np.float64),
+    inputs = Inputs(  # the counts, copied out of the samples so that the capture can be let go
+        gyro_counts=c.samples["gyro_raw_lsb"].copy(),
+        accel_counts=c.samples["accel_raw_lsb"].copy(),
         temp_degc=temp,
         ts_s=c.sample_period_s,
         gyro_lsb_per_dps=c.scale("gyro_lsb_per_dps"),

@@ -46,16 +46,20 @@ def overlapping_avar(rate: npt.ArrayLike, ts_s: float, m: npt.ArrayLike) -> F64:
     ms = np.asarray(m, dtype=np.int64)
     out = np.empty((ms.size, flat.shape[1]))
     theta = np.zeros(n_phase)
+    buffer = np.empty(n_phase)  # the second differences of every m, written in place (no array per m)
     for j in range(flat.shape[1]):  # one contiguous phase array per axis: the differences stream through cache
         np.cumsum(flat[:, j], out=theta[1:])
         theta[1:] *= ts_s
         for i, mi in enumerate(ms):
             if mi < 1 or 2 * mi >= n_phase:
                 raise ValueError(f"m = {mi} needs at least {2 * mi + 1} phase points, have {n_phase}")
-            d = theta[2 * mi :] - 2.0 * theta[mi : n_phase - mi]
-            d += theta[: n_phase - 2 * mi]
+            k = n_phase - 2 * mi
+            d = buffer[:k]
+            np.multiply(theta[mi : n_phase - mi], 2.0, out=d)
+            np.subtract(theta[2 * mi :], d, out=d)
+            d += theta[:k]
             tau = mi * ts_s
-            out[i, j] = np.dot(d, d) / (2.0 * tau * tau * (n_phase - 2 * mi))
+            out[i, j] = np.dot(d, d) / (2.0 * tau * tau * k)
     return out.reshape((ms.size, *y.shape[1:]))
 
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -19,7 +21,7 @@ from hilstation.calib.accel import (
 )
 from hilstation.calib.allan import AllanCurve, NoiseFit, allan_curves, fit_noise
 from hilstation.calib.gyro import GyroAxis, TempSlope, gyro_axes, temperature_slope
-from hilstation.calib.stationary import Interval, join, static_windows, window_std
+from hilstation.calib.stationary import Interval, join, quiet_windows, window_std
 
 F64 = npt.NDArray[np.float64]
 MIN_STATIONARY_S = 30.0
@@ -31,15 +33,78 @@ G_MPS2 = 9.80665
 
 @dataclass(frozen=True)
 class Inputs:
-    """A record in units: rates deg/s (N, 3), accelerations g (N, 3), temperature degC (N,) or None."""
+    """A record as the sensors gave it: gyro_counts and accel_counts (N, 3) in LSB (any real dtype; int16
+    from a capture), temperature degC (N,) or None, the sample period in s and the two scales.
 
-    gyro_dps: F64
-    accel_g: F64
-    accel_raw: F64
+    The arrays in units are made when asked (gyro_dps, accel_g: float64, exactly counts / scale) and not
+    kept: a day at 100 Hz is 104 MB of int16 counts against 415 MB of float64 in units, so the figures are
+    computed from one array in units at a time."""
+
+    gyro_counts: npt.NDArray[Any]
+    accel_counts: npt.NDArray[Any]
     temp_degc: F64 | None
     ts_s: float
     gyro_lsb_per_dps: float
     accel_lsb_per_g: float
+
+    @classmethod
+    def in_units(
+        cls,
+        gyro_dps: npt.ArrayLike,
+        accel_g: npt.ArrayLike,
+        temp_degc: F64 | None,
+        ts_s: float,
+        *,
+        gyro_lsb_per_dps: float,
+        accel_lsb_per_g: float,
+    ) -> Inputs:
+        """From rates in deg/s and specific force in g (N, 3) (the counts are them times the scales)."""
+        gyro = np.asarray(gyro_dps, dtype=np.float64) * gyro_lsb_per_dps
+        accel = np.asarray(accel_g, dtype=np.float64) * accel_lsb_per_g
+        return cls(gyro, accel, temp_degc, ts_s, gyro_lsb_per_dps, accel_lsb_per_g)
+
+    @property
+    def n(self) -> int:
+        """Samples in the record."""
+        return int(self.gyro_counts.shape[0])
+
+    @property
+    def gyro_dps(self) -> F64:
+        """Rates in deg/s, (N, 3) float64, made now."""
+        return self.gyro_rows(0, self.n)
+
+    @property
+    def accel_g(self) -> F64:
+        """Specific force in g, (N, 3) float64, made now."""
+        return self.accel_rows(0, self.n)
+
+    @property
+    def accel_raw(self) -> F64:
+        """Accelerometer counts as float64, (N, 3)."""
+        return np.asarray(self.accel_counts, dtype=np.float64)
+
+    def gyro_rows(self, start: int, stop: int) -> F64:
+        """Rates in deg/s of samples start..stop, (stop - start, 3)."""
+        return _scaled(self.gyro_counts[start:stop], self.gyro_lsb_per_dps)
+
+    def accel_rows(self, start: int, stop: int) -> F64:
+        """Specific force in g of samples start..stop, (stop - start, 3)."""
+        return _scaled(self.accel_counts[start:stop], self.accel_lsb_per_g)
+
+    def gyro_column(self, axis: int) -> F64:
+        """One axis's rate in deg/s, (N,)."""
+        return _scaled(self.gyro_counts[:, axis], self.gyro_lsb_per_dps)
+
+    def accel_column(self, axis: int) -> F64:
+        """One axis's specific force in g, (N,)."""
+        return _scaled(self.accel_counts[:, axis], self.accel_lsb_per_g)
+
+
+def _scaled(counts: npt.NDArray[Any], per_unit: float) -> F64:
+    """counts / per_unit as a new float64 array (divided in place: one array made, not two)."""
+    out = np.array(counts, dtype=np.float64)
+    out /= per_unit
+    return out
 
 
 @dataclass(frozen=True)
@@ -83,7 +148,10 @@ class Stationary:
 def motion_mask(inp: Inputs, window_s: float = 1.0) -> tuple[npt.NDArray[np.bool_], int]:
     """Per window, True where the board was still; isolated loud windows (spikes) count as still."""
     window = max(2, round(window_s / inp.ts_s))
-    quiet = static_windows(inp.gyro_dps, inp.accel_g, window)
+    # a column in units at a time (see Inputs)
+    g = np.column_stack([window_std(inp.gyro_column(j), window)[:, 0] for j in range(3)])
+    a = np.column_stack([window_std(inp.accel_column(j), window)[:, 0] for j in range(3)])
+    quiet = quiet_windows(g, a)
     loud = ~quiet
     sustained = loud & (np.r_[loud[1:], False] | np.r_[False, loud[:-1]])  # two loud windows in a row: motion
     return ~sustained, window
@@ -104,7 +172,7 @@ def still_segments(inp: Inputs) -> tuple[list[Interval], list[Excluded]]:
     """The still stretches of a record, and what was left out and why: motion, the settling margin of
     SETTLE_S around it, still stretches shorter than MIN_SEGMENT_S. Sample intervals; the last stretch
     runs to the end of the record (its partial window included)."""
-    n = inp.gyro_dps.shape[0]
+    n = inp.n
     still, window = motion_mask(inp)
     moving = ~still
     margin = max(1, math.ceil(SETTLE_S / (window * inp.ts_s)))
@@ -126,7 +194,7 @@ def still_segments(inp: Inputs) -> tuple[list[Interval], list[Excluded]]:
                 Excluded(iv, f"still for only {seconds:.0f} s between motions (less than {MIN_SEGMENT_S:g} s)")
             )
         elif lab == "moving":
-            g = float(window_std(inp.gyro_dps[iv.start : iv.stop], window).max())
+            g = float(window_std(inp.gyro_rows(iv.start, iv.stop), window).max())
             excluded.append(Excluded(iv, f"moving (the gyro's 1 s std reached {g:.2f} deg/s)"))
         else:
             excluded.append(Excluded(iv, f"settling: {SETTLE_S:g} s beside motion"))
@@ -137,10 +205,10 @@ def _same_pose(inp: Inputs, used: list[Interval]) -> tuple[list[Interval], list[
     """The stretches in the pose of the longest one; the others are another pose (a roll that did not come
     back): their gravity would step the accelerometer's figures."""
     ref = max(used, key=lambda i: i.length)
-    ref_g = inp.accel_g[ref.start : ref.stop].mean(axis=0)
+    ref_g = inp.accel_rows(ref.start, ref.stop).mean(axis=0)
     keep, other = [], []
     for iv in used:
-        diff = float(np.max(np.abs(inp.accel_g[iv.start : iv.stop].mean(axis=0) - ref_g)))
+        diff = float(np.max(np.abs(inp.accel_rows(iv.start, iv.stop).mean(axis=0) - ref_g)))
         if diff <= SAME_POSE_G:
             keep.append(iv)
         else:
@@ -151,7 +219,7 @@ def _same_pose(inp: Inputs, used: list[Interval]) -> tuple[list[Interval], list[
 def stationary(inp: Inputs, *, up: str = "+z") -> Stationary:
     """The stationary figures from every still stretch of the record's pose; refuses when there is too
     little of it. Motion is left out with a settling margin, and so is a stretch in another pose."""
-    n = inp.gyro_dps.shape[0]
+    n = inp.n
     duration = n * inp.ts_s
     if duration < MIN_STATIONARY_S:
         raise CalibrationRefused(
@@ -173,21 +241,26 @@ def stationary(inp: Inputs, *, up: str = "+z") -> Stationary:
             f"the rest): trim the record or use --tumble"
         )
     spans = [(i.start, i.stop) for i in used]
-    gyro = gyro_axes(inp.gyro_dps, inp.ts_s, inp.gyro_lsb_per_dps, spans)
-    accel_curves = allan_curves(inp.accel_g, inp.ts_s, segments=spans)
-    accel_used = join(inp.accel_g, spans)
+    # one array in units at a time, each let go before the next is made (see Inputs)
+    gyro_used = join_rows(inp.gyro_rows, spans)
+    gyro = gyro_axes(gyro_used, inp.ts_s, inp.gyro_lsb_per_dps, None if len(spans) == 1 else _joined(spans))
+    temp = None
+    if inp.temp_degc is not None:
+        temp = temperature_slope(gyro_used, join(inp.temp_degc, spans), inp.ts_s)
+    del gyro_used
+    accel_used = join_rows(inp.accel_rows, spans)
+    accel_curves = allan_curves(accel_used, inp.ts_s, segments=_joined(spans))
     accel = [
         AccelAxis(a, float(accel_used[:, j].std(ddof=1)), accel_curves[j], fit_noise(accel_curves[j]))
         for j, a in enumerate("xyz")
     ]
     pitch_sigma, roll_sigma = tilt_sigma_deg(accel_used)
-    temp = None
-    if inp.temp_degc is not None:
-        temp = temperature_slope(join(inp.gyro_dps, spans), join(inp.temp_degc, spans), inp.ts_s)
+    offsets = single_position(accel_used, up)
+    del accel_used
     return Stationary(
         gyro,
         accel,
-        single_position(accel_used, up),
+        offsets,
         pitch_sigma,
         roll_sigma,
         temp,
@@ -195,6 +268,29 @@ def stationary(inp: Inputs, *, up: str = "+z") -> Stationary:
         excluded,
         total * inp.ts_s,
     )
+
+
+def join_rows(rows: Callable[[int, int], F64], spans: list[tuple[int, int]]) -> F64:
+    """rows(start, stop) of every span one after the other, made span by span into one array."""
+    first = rows(spans[0][0], spans[0][1])
+    if len(spans) == 1:
+        return first
+    out = np.empty((sum(b - a for a, b in spans), *first.shape[1:]))
+    out[: first.shape[0]] = first
+    at = first.shape[0]
+    for a, b in spans[1:]:
+        out[at : at + b - a] = rows(a, b)
+        at += b - a
+    return out
+
+
+def _joined(spans: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """Where each span lies in the joined array: the same lengths, one after the other from 0."""
+    out, at = [], 0
+    for a, b in spans:
+        out.append((at, at + b - a))
+        at += b - a
+    return out
 
 
 def tumble(inp: Inputs) -> MultiPosition:

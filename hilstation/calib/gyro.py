@@ -58,7 +58,7 @@ def gyro_axes(
     ranges; default: all). Drift figures integrate the used samples one after the other."""
     whole = np.asarray(rate_dps, dtype=np.float64)
     spans = [(0, whole.shape[0])] if segments is None else list(segments)
-    y = whole if segments is None else join(whole, spans)
+    y = whole if _covers(spans, whole.shape[0]) else join(whole, spans)  # spans end to end need no copy
     n = y.shape[0]
     duration_s = n * ts_s
     curves = allan_curves(whole, ts_s, segments=spans)
@@ -86,6 +86,16 @@ def gyro_axes(
             )
         )
     return out
+
+
+def _covers(spans: Sequence[tuple[int, int]], n: int) -> bool:
+    """Whether the spans lie end to end from 0 to n."""
+    at = 0
+    for a, b in spans:
+        if a != at:
+            return False
+        at = b
+    return at == n
 
 
 @dataclass(frozen=True)

@@ -28,11 +28,14 @@ def join(x: npt.NDArray[np.float64], spans: Sequence[tuple[int, int]]) -> npt.ND
 
 def window_std(x: npt.ArrayLike, window: int) -> F64:
     """Std of non-overlapping windows of `window` samples, per window (shape (N // window, axes))."""
-    a = np.asarray(x, dtype=np.float64)
+    a = np.asarray(x)
     flat = a.reshape(a.shape[0], -1)
     n = flat.shape[0] // window
-    blocks = flat[: n * window].reshape(n, window, flat.shape[1])
-    return np.asarray(blocks.std(axis=1), dtype=np.float64)
+    out = np.empty((n, flat.shape[1]))
+    for j in range(flat.shape[1]):  # a column at a time: the deviations of all of them would be (N, axes)
+        blocks = np.asarray(flat[: n * window, j], dtype=np.float64).reshape(n, window)
+        out[:, j] = blocks.std(axis=1)
+    return out
 
 
 MOVING_GYRO_DPS = 1.0  # a window whose rate wanders by more than this is motion on any MEMS gyro
@@ -43,14 +46,19 @@ def static_windows(
     gyro_dps: npt.ArrayLike, accel_g: npt.ArrayLike, window: int, *, factor: float = 4.0, absolute: bool = True
 ) -> npt.NDArray[np.bool_]:
     """Per window: True when both sensors are as quiet as their quietest tenth (times `factor`).
-
     The noise floor is measured from the data itself (the 10th percentile of window stds per axis), so the
     same rule works for a noisy part and a good one; absolute limits (1 deg/s, 0.05 g of std) catch a
     record that moves all the time, whose quietest tenth is motion too (absolute=False when the scales are
     only nominal, as for a tumble record of an uncalibrated part).
     """
-    g = window_std(gyro_dps, window)
-    a = window_std(accel_g, window)
+    return quiet_windows(window_std(gyro_dps, window), window_std(accel_g, window), factor=factor, absolute=absolute)
+
+
+def quiet_windows(
+    gyro_std_dps: F64, accel_std_g: F64, *, factor: float = 4.0, absolute: bool = True
+) -> npt.NDArray[np.bool_]:
+    """static_windows from the window stds (shape (windows, axes) each), deg/s and g."""
+    g, a = gyro_std_dps, accel_std_g
     quiet = np.ones(g.shape[0], dtype=bool)
     if absolute:
         quiet &= np.all(g <= MOVING_GYRO_DPS, axis=1) & np.all(a <= MOVING_ACCEL_G, axis=1)

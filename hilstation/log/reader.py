@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import struct
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import lz4.frame  # type: ignore[import-untyped]
 import numpy as np
@@ -106,21 +108,30 @@ class Capture:
         t = self.samples["device_time_us"].astype(np.float64)
         return (t - t[0]) / 1e6 if t.size else t
 
+    # in units: computed in place on one new array (a second whole-length temporary is 69 MB a day per axis)
+
     @property
     def gyro_dps(self) -> npt.NDArray[np.float64]:
         """Gyro rate in deg/s, shape (N, 3)."""
-        return self.samples["gyro_raw_lsb"].astype(np.float64) / self.scale("gyro_lsb_per_dps")
+        out = self.samples["gyro_raw_lsb"].astype(np.float64)
+        out /= self.scale("gyro_lsb_per_dps")
+        return out
 
     @property
     def accel_g(self) -> npt.NDArray[np.float64]:
         """Specific force in g, shape (N, 3)."""
-        return self.samples["accel_raw_lsb"].astype(np.float64) / self.scale("accel_lsb_per_g")
+        out = self.samples["accel_raw_lsb"].astype(np.float64)
+        out /= self.scale("accel_lsb_per_g")
+        return out
 
     @property
     def temp_degc(self) -> npt.NDArray[np.float64]:
         """Die temperature in degC, shape (N,)."""
         offset = float(self.device.get("temp_offset_degc", 0.0))
-        return self.samples["temp_raw_lsb"].astype(np.float64) / self.scale("temp_lsb_per_degc") + offset
+        out = self.samples["temp_raw_lsb"].astype(np.float64)
+        out /= self.scale("temp_lsb_per_degc")
+        out += offset
+        return out
 
     @property
     def sample_period_s(self) -> float:
@@ -133,19 +144,28 @@ class Capture:
     @property
     def lost_before(self) -> npt.NDArray[np.int64]:
         """Samples lost just before each received one (0 mostly), from the sequence numbers."""
-        seq = self.samples["sample_seq"].astype(np.int64)
-        if seq.size == 0:
+        if self.samples.size == 0:
             return np.zeros(0, dtype=np.int64)
-        diff = np.diff(seq)
-        # the u32 counter wrapping (from near 2^32 to near 0) is loss-counted; any other step back is a restart
-        wrap = (diff < 0) & (seq[:-1] > (1 << 32) - (1 << 20)) & (seq[1:] < (1 << 20))
-        step = np.where(wrap, diff + (1 << 32), diff)
-        lost = np.where((step > 0) & ~self._new_boot[1:], step - 1, 0)  # a new boot's counter is not loss
-        return np.concatenate([[0], lost]).astype(np.int64)
+        return np.concatenate([np.zeros(1, dtype=np.int64), *self._lost_blocks()])
 
     @property
     def lost_samples(self) -> int:
-        return int(self.lost_before.sum())
+        return sum(int(block.sum()) for block in self._lost_blocks())
+
+    def _lost_blocks(self, size: int = 1 << 20) -> Iterator[npt.NDArray[np.int64]]:
+        """lost_before of samples 1.. in blocks of `size`: a day of samples is 8.6 million, and each whole-length
+        temporary of the computation would be 69 MB."""
+        seq, boot = self.samples["sample_seq"], self.samples["host_flags"]
+        for start in range(1, self.samples.size, size):
+            stop = min(start + size, self.samples.size)
+            here = seq[start:stop].astype(np.int64)
+            before = seq[start - 1 : stop - 1].astype(np.int64)
+            diff = here - before
+            # the u32 counter wrapping (from near 2^32 to near 0) is loss-counted; any other step back is a restart
+            wrap = (diff < 0) & (before > (1 << 32) - (1 << 20)) & (here < (1 << 20))
+            step = np.where(wrap, diff + (1 << 32), diff)
+            new_boot = (boot[start:stop] & layout.HOST_NEW_BOOT) != 0  # a new boot's counter is not loss
+            yield np.where((step > 0) & ~new_boot, step - 1, 0).astype(np.int64)
 
 
 def decode_meta(values: dict[str, str]) -> dict[str, Any]:
@@ -180,8 +200,8 @@ def _decompress(kind: str, data: memoryview, size: int) -> bytes:
 class _State:
     channels: dict[int, str] = field(default_factory=dict)
     sample_channel: int | None = None
-    # each complete chunk's records and its runs of sample records: (offset of the first payload, how many)
-    chunks: list[tuple[bytes, list[tuple[int, int]]]] = field(default_factory=list)
+    rows: _Rows = field(default_factory=lambda: _Rows(0))  # the samples of every complete chunk so far
+    chunks: int = 0  # complete chunks that held samples
     json: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
@@ -315,29 +335,42 @@ def _chunk(state: _State, body: memoryview) -> None:
         return
     _, runs = _records(state, raw, in_chunk=True)
     if runs:
-        state.chunks.append((raw, runs))
+        state.rows.add(np.frombuffer(raw, dtype=np.uint8), runs)  # the chunk's bytes are let go right after
+        state.chunks += 1
+
+
+_HEAD_BYTES = 4096  # enough for the magic and the header record (profile and library strings)
+_MAX_CHUNK_RATIO = 64  # a bound on a chunk's compression ratio, for a damaged header's uncompressed size
 
 
 def load_capture(path: Path | str) -> Capture:
-    """Load a hilstation capture. Raises CaptureFormatError for anything else."""
+    """Load a hilstation capture. Raises CaptureFormatError for anything else.
+
+    The file is read record by record and each chunk's samples are copied out as it is decompressed: memory
+    holds the samples (52 bytes each with their receive time), not the file or its decompressed chunks."""
     path = Path(path)
     try:
-        data = path.read_bytes()
+        with path.open("rb") as f:
+            return _load(path, f, os.fstat(f.fileno()).st_size)
     except OSError as exc:
         raise CaptureFormatError(f"cannot read {path}: {exc.strerror}") from exc
-    if not data.startswith(MAGIC):
+
+
+def _load(path: Path, f: BinaryIO, size: int) -> Capture:
+    head = f.read(_HEAD_BYTES)
+    if not head.startswith(MAGIC):
         raise CaptureFormatError(f"{path} is not an MCAP file (it does not start with the MCAP magic)")
     pos = len(MAGIC)
-    if len(data) < pos + 9 or data[pos] != OP_HEADER:
+    if len(head) < pos + 9 or head[pos] != OP_HEADER:
         raise CaptureFormatError(f"{path} is an MCAP file without a header record")
     try:
-        profile, _ = _string(memoryview(data), pos + 9)
+        profile, _ = _string(memoryview(head), pos + 9)
     except (struct.error, ValueError):
         raise CaptureFormatError(f"{path} is an MCAP file with a damaged header record") from None
     if profile != layout.PROFILE:
         raise CaptureFormatError(f"{path} is an MCAP file but not a hilstation capture (profile {profile!r})")
-    state = _State()
-    consumed, _ = _records(state, data[pos:], in_chunk=False)
+    state = _State(rows=_Rows(_sample_bound(f, pos, size)))
+    end, ended = _walk(state, f, pos, size)
     if state.odd_samples:
         sizes = ", ".join(
             f"{n} of {size} bytes" if size >= 0 else f"{n} shorter than a message header"
@@ -347,21 +380,20 @@ def load_capture(path: Path | str) -> Capture:
             f"{path}: {sum(state.odd_samples.values())} {layout.SAMPLE_TOPIC} messages are not the layout's "
             f"{layout.SAMPLE_BYTES}-byte sample ({sizes}): not a capture this hilstation can read"
         )
-    ended = consumed == -1
     if layout.META_CAPTURE not in state.metadata and ended:
         raise CaptureFormatError(f"{path} has no {layout.META_CAPTURE} record: not a hilstation capture")
-    samples, host_ns = _gather(state)
+    samples, host_ns = state.rows.result()
     truncated = None
     if not ended:
         truncated = (
-            f"the file ends at byte {len(data)} without its index: the capture did not finish (killed, power cut "
-            f"or disk full); {samples.size} samples in {len(state.chunks)} complete chunks were recovered"
+            f"the file ends at byte {size} without its index: the capture did not finish (killed, power cut "
+            f"or disk full); {samples.size} samples in {state.chunks} complete chunks were recovered"
         )
         if state.bad_chunks:
             truncated += f", {state.bad_chunks} torn chunk(s) skipped"
         if state.bad_records:
             truncated += f", {state.bad_records} malformed record(s) skipped"
-    elif not data.endswith(MAGIC):
+    elif not _ends_with_magic(f, size, end):
         truncated = "the summary section at the end of the file is cut; every data record was complete and read"
     elif state.bad_chunks or state.bad_records:
         truncated = (
@@ -381,23 +413,103 @@ def load_capture(path: Path | str) -> Capture:
     )
 
 
-def _gather(state: _State) -> tuple[npt.NDArray[Any], npt.NDArray[np.int64]]:
-    """Every sample of every chunk, in record order. The records of a run are equally spaced, so a run is a
-    (count, record length) byte matrix whose payload and log_time columns are sliced out; one concatenation
-    of those bytes makes the result."""
-    payload = _REC.size + _MSG_HEAD.size  # where the payload starts in a sample record
-    rows: list[npt.NDArray[np.uint8]] = []
-    stamps: list[npt.NDArray[np.uint8]] = []
-    for raw, runs in state.chunks:
-        data = np.frombuffer(raw, dtype=np.uint8)
-        for offset, count in runs:  # every run is of whole sample records of the layout's length
+def _sample_bound(f: BinaryIO, pos: int, size: int) -> int:
+    """At most how many sample records the file's chunks hold, from their headers alone (a seek per
+    record): what the rows are allocated for, so that they are not grown and copied."""
+    bound = 0
+    f.seek(pos)
+    while pos + 9 <= size:
+        head = f.read(9 + _CHUNK_HEAD.size)
+        if len(head) < 9:
+            break
+        op, length = _REC.unpack_from(head)
+        if pos + 9 + length > size:
+            break
+        if op == OP_CHUNK and len(head) == 9 + _CHUNK_HEAD.size:
+            _start, _end, uncompressed, _crc = _CHUNK_HEAD.unpack_from(head, 9)
+            bound += min(uncompressed, _MAX_CHUNK_RATIO * length) // _SAMPLE_RECORD_STEP
+        pos += 9 + length
+        f.seek(pos)
+    return bound
+
+
+_READ_OPS = frozenset((OP_CHANNEL, OP_MESSAGE, OP_METADATA, OP_CHUNK, OP_DATA_END))  # other records are skipped
+
+
+def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
+    """Read the data section's records from pos; returns (where reading stopped, whether the data end record
+    was reached). A record cut by the end of the file ends the walk: a crash leaves the file so."""
+    f.seek(pos)
+    while pos + 9 <= size:
+        head = f.read(9)
+        if len(head) < 9:
+            break
+        op, length = _REC.unpack(head)
+        if pos + 9 + length > size:
+            break
+        if op not in _READ_OPS:
+            f.seek(length, 1)
+            pos += 9 + length
+            continue
+        body = f.read(length)
+        if len(body) < length:
+            break
+        pos += 9 + length
+        try:
+            done = _record(state, op, memoryview(body), in_chunk=False)
+        except (struct.error, ValueError, IndexError):
+            state.bad_records += 1
+            done = False
+        if done:
+            return pos, True
+    return pos, False
+
+
+def _ends_with_magic(f: BinaryIO, size: int, end: int) -> bool:
+    if size - end < len(MAGIC):
+        return False
+    f.seek(size - len(MAGIC))
+    return f.read(len(MAGIC)) == MAGIC
+
+
+class _Rows:
+    """The samples (SAMPLE_DTYPE) and their log times (int64 ns), filled chunk by chunk in record order into
+    arrays allocated once for `capacity` rows (grown only past a bound a damaged header got wrong)."""
+
+    def __init__(self, capacity: int) -> None:
+        self.n = 0
+        self._allocate(capacity)
+
+    def _allocate(self, capacity: int) -> None:
+        self.samples = np.empty(capacity, dtype=layout.SAMPLE_DTYPE)
+        self.host_ns = np.empty(capacity, dtype=np.int64)
+        # byte views of the same memory, one row per sample: what a run's columns are copied into
+        self._sample_bytes = self.samples.view(np.uint8).reshape(-1, layout.SAMPLE_BYTES)
+        self._host_bytes = self.host_ns.view(np.uint8).reshape(-1, 8)
+
+    def add(self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]]) -> None:
+        """Copy out runs ((offset of the first payload, count)) of equally spaced sample records of data: a run
+        is a (count, record length) byte matrix whose payload and log_time columns are sliced out."""
+        payload = _REC.size + _MSG_HEAD.size  # where the payload starts in a sample record
+        for offset, count in runs:
             start = offset - payload
             block = data[start : start + count * _SAMPLE_RECORD_STEP].reshape(count, _SAMPLE_RECORD_STEP)
-            rows.append(block[:, payload : payload + layout.SAMPLE_BYTES])
+            stop = self.n + count
+            if stop > self.samples.size:
+                self._grow(stop)
+            self._sample_bytes[self.n : stop] = block[:, payload : payload + layout.SAMPLE_BYTES]
             # log_time sits 16 bytes before the payload (after channel_id u16 and sequence u32)
-            stamps.append(block[:, payload - 16 : payload - 8])
-    if not rows:
-        return np.zeros(0, dtype=layout.SAMPLE_DTYPE), np.zeros(0, dtype=np.int64)
-    samples = np.concatenate(rows).view(layout.SAMPLE_DTYPE).reshape(-1)
-    times = np.concatenate(stamps).view("<i8").reshape(-1).astype(np.int64)
-    return samples, times
+            self._host_bytes[self.n : stop] = block[:, payload - 16 : payload - 8]
+            self.n = stop
+
+    def _grow(self, need: int) -> None:
+        samples, host_ns = self.samples, self.host_ns
+        self._allocate(max(need, samples.size * 3 // 2, 1024))
+        self.samples[: self.n] = samples[: self.n]
+        self.host_ns[: self.n] = host_ns[: self.n]
+
+    def result(self) -> tuple[npt.NDArray[Any], npt.NDArray[np.int64]]:
+        """The rows filled (views while the bound was close; copies where a damaged bound left much unused)."""
+        if self.n < 0.9 * self.samples.size:
+            return self.samples[: self.n].copy(), self.host_ns[: self.n].copy()
+        return self.samples[: self.n], self.host_ns[: self.n]

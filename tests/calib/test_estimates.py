@@ -24,7 +24,7 @@ def stationary_inputs(
     rng = np.random.default_rng(seed)
     gyro = np.asarray(bias) + rng.normal(0, 0.05, (n, 3)) + np.cumsum(rng.normal(0, rrw * np.sqrt(TS), (n, 3)), 0)
     accel = np.add(np.asarray(offset), [0, 0, 1.0]) + rng.normal(0, 0.01, (n, 3))
-    return Inputs(gyro, accel, accel * 256, None, TS, 14.375, 256.0)
+    return Inputs.in_units(gyro, accel, None, TS, gyro_lsb_per_dps=14.375, accel_lsb_per_g=256.0)
 
 
 def test_bias_within_its_stated_interval_and_honest_with_drift() -> None:
@@ -72,7 +72,7 @@ def tumble_record(poses: list[tuple[float, float, float]], *, seed: int = 2) -> 
         accel.append(raw + 80 * np.sin(20 * move) + rng.normal(0, 3, (200, 3)))
         gyro.append(50 * np.cos(20 * move) + rng.normal(0, 0.05, (200, 3)))
     a = np.concatenate(accel)
-    return Inputs(np.concatenate(gyro), a / 256, a, None, TS, 14.375, 256.0)
+    return Inputs.in_units(np.concatenate(gyro), a / 256, None, TS, gyro_lsb_per_dps=14.375, accel_lsb_per_g=256.0)
 
 
 SIX = [(0, 0, 1), (0, 0, -1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)]
@@ -137,7 +137,7 @@ def _roll(inp: Inputs, start: int, n: int, end_pose_deg: float) -> Inputs:
     g_moving = np.column_stack([np.zeros(n), -np.sin(angle), np.cos(angle)])
     accel[start : start + n] = g_moving + inp.accel_g[start : start + n] - [0, 0, 1.0]
     accel[start + n :] = (accel[start + n :] - [0, 0, 1.0]) + rot @ [0, 0, 1.0]
-    return Inputs(gyro, accel, accel * 256, None, TS, 14.375, 256.0)
+    return Inputs.in_units(gyro, accel, None, TS, gyro_lsb_per_dps=14.375, accel_lsb_per_g=256.0)
 
 
 def test_a_roll_in_a_still_run_costs_only_the_roll_and_its_settling() -> None:
@@ -168,12 +168,12 @@ def test_motion_is_excluded_or_refused() -> None:
     inp = stationary_inputs(120_000)
     gyro = inp.gyro_dps.copy()
     gyro[100_000:103_000] += 30.0 * np.sin(np.linspace(0, 40, 3000))[:, None]  # 30 s of waving near the end
-    st = stationary(Inputs(gyro, inp.accel_g, inp.accel_raw, None, TS, 14.375, 256.0))
+    st = stationary(Inputs.in_units(gyro, inp.accel_g, None, TS, gyro_lsb_per_dps=14.375, accel_lsb_per_g=256.0))
     assert st.excluded and st.used[0].stop <= 100_000 and st.used[-1].start >= 103_000
     assert abs(st.gyro[0].bias_dps - 0.5) < 0.01
     gyro[:] += 30.0 * np.sin(np.linspace(0, 4000, 120_000))[:, None]
     with pytest.raises(CalibrationRefused, match=r"moved throughout|only \d+ s of"):
-        stationary(Inputs(gyro, inp.accel_g, inp.accel_raw, None, TS, 14.375, 256.0))
+        stationary(Inputs.in_units(gyro, inp.accel_g, None, TS, gyro_lsb_per_dps=14.375, accel_lsb_per_g=256.0))
 
 
 def test_too_short_is_refused() -> None:

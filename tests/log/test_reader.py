@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import struct
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -149,3 +150,33 @@ def test_refuses_what_is_not_a_capture(tmp_path: Path) -> None:
         load_capture(other)
     with pytest.raises(CaptureFormatError, match="cannot read"):
         load_capture(tmp_path / "missing.mcap")
+
+
+def test_loss_counting_does_not_depend_on_the_block_the_samples_fall_in(tmp_path: Path) -> None:
+    # the loss is counted in blocks (a day's whole-length temporaries would be 69 MB each): a wrap, a drop
+    # or a restart on a block boundary counts as it does inside one
+    path = tmp_path / "c.mcap"
+    write_capture(path, 400, seq0=2**32 - 100, drop={50, 150, 151, 199})
+    c = load_capture(path)
+    whole = c.lost_before
+    for size in (1, 2, 7, 49, 50, 51, 99, 100, 1000):
+        assert np.array_equal(np.concatenate([[0], *c._lost_blocks(size)]), whole), size
+    assert c.lost_samples == 4
+
+
+def test_loading_holds_the_samples_not_the_file(tmp_path: Path) -> None:
+    # records are read one by one and each chunk's samples copied out as it is decompressed: the peak is the
+    # result's arrays and little more (reading the whole file and keeping every decompressed chunk, then
+    # joining them, peaked at three times the result)
+    path = tmp_path / "c.mcap"
+    write_capture(path, 40_000)
+    load_capture(path)  # imports and caches warm
+    tracemalloc.start()
+    try:
+        c = load_capture(path)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    arrays = c.samples.nbytes + c.host_time_ns.nbytes
+    assert c.samples.size == 40_000
+    assert peak < 1.25 * arrays + 300_000, (peak, arrays)

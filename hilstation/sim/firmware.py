@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import cast
 
 import numpy as np
+import numpy.typing as npt
 
 from hilstation import __version__
 from hilstation.filters import FilterChain, FilterParams
@@ -86,6 +87,12 @@ REBOOT_DELAY_US = 20_000  # the firmware lets the UART drain the ACK before it r
 SAVE_STALL_US = 100_000  # an LPC1768 sector erase + program stalls the CPU; no sample is read meanwhile
 TXN_TIMEOUT_US = 5_000_000
 STATUS_PERIOD_US = 1_000_000
+# every SAMPLE frame has this many bytes on the wire: COBS adds exactly one byte to anything shorter than 254
+SAMPLE_FRAME_BYTES = len(
+    encode_frame_fields(MsgType.SAMPLE, 0, 0, 0, pack_sample(0, 0, (0, 0, 0), (0, 0, 0), 0, 0, 0, 0.0, 0.0))
+)
+STATUS_FRAME_BYTES = len(encode_frame(Header(MsgType.STATUS, 0, 0, FrameFlag(0)), encode_payload(Status())))
+UNSEEN_BLOCK = 60_000  # samples made at once while nobody sees them: ten minutes at 100 Hz, 10 MB of arrays
 GYRO_LSB_PER_DPS = 14.375  # ITG-3200 datasheet, sensitivity scale factor
 ACCEL_LSB_PER_G = 256.0  # ADXL345 datasheet, full resolution 3.9 mg/LSB
 TEMP_LSB_PER_DEGC = 280.0  # ITG-3200 datasheet, temperature sensitivity
@@ -238,12 +245,15 @@ class Firmware:
                 continue
             if self.next_sample_us > now_us:
                 return
-            limit = min(now_us, self.next_status_us - 1)
+            unseen = self.tx.sink is not None  # STATUS frames nobody sees are counted after each block
+            limit = now_us if unseen else min(now_us, self.next_status_us - 1)
             if reset is not None:
                 limit = min(limit, reset - 1)
             period = self.sensors.sample_period_us
-            n = min(1000, (limit - self.next_sample_us) // period + 1)
+            n = min(UNSEEN_BLOCK if unseen else 1000, (limit - self.next_sample_us) // period + 1)
             self._produce(max(1, n))
+            if unseen:
+                self._statuses_unseen(self.next_sample_us - period)
 
     def _produce(self, n: int) -> None:
         period = self.sensors.sample_period_us
@@ -251,6 +261,9 @@ class Firmware:
         out = self.chain.process(block.gyro_raw_lsb, block.accel_raw_lsb)
         faults = self._fault_rng.random(n) < self.options.device_drop if self.options.device_drop else None
         streaming = bool(self.streams & StreamMask.SAMPLE)
+        if self.tx.sink is not None:
+            self._produce_unseen(n, faults, streaming)
+            return
         flags0 = int(SampleFlag.PARAMS_DIRTY if self.table.dirty else SampleFlag(0))
         gyro = block.gyro_raw_lsb.tolist()
         accel = block.accel_raw_lsb.tolist()
@@ -284,6 +297,38 @@ class Firmware:
             self.seq = (self.seq + 1) & 0xFFFF
             if not self.tx.offer(frame, reserve=REPLY_RESERVE):
                 self.counters.samples_dropped += 1
+        self.next_sample_us += n * period
+
+    def _statuses_unseen(self, until_us: int) -> None:
+        """The periodic STATUS frames due up to until_us, while nobody can see them (tx.sink set): each takes
+        a frame sequence number and its bytes, as sending it would."""
+        if self.next_status_us > until_us:
+            return
+        due = (until_us - self.next_status_us) // STATUS_PERIOD_US + 1
+        if self.streams & StreamMask.STATUS:
+            self.seq = (self.seq + due) & 0xFFFF
+            if self.tx.sink is not None:
+                self.tx.sink(due * STATUS_FRAME_BYTES)
+        self.next_status_us += due * STATUS_PERIOD_US
+
+    def _produce_unseen(self, n: int, faults: npt.NDArray[np.bool_] | None, streaming: bool) -> None:
+        """_produce's counting for frames nobody can see (tx.sink set): the same counters, sequence numbers
+        and bytes as framing each sample, without framing them. The sensors and the filter chain have run:
+        their state is the board's."""
+        period = self.sensors.sample_period_us
+        t_us = self.next_sample_us + np.arange(n, dtype=np.int64) * period
+        stalled = t_us < self._save_stall_until
+        faulted = np.zeros(n, dtype=bool) if faults is None else faults & ~stalled
+        dropped = int(np.count_nonzero(stalled | faulted))
+        self.sample_seq = (self.sample_seq + n) & 0xFFFFFFFF
+        self.counters.samples_produced += n
+        self.counters.samples_dropped += dropped
+        self.counters.device_dropped += int(np.count_nonzero(faulted))
+        self._filter_reset = False
+        sent = n - dropped if streaming else 0
+        self.seq = (self.seq + sent) & 0xFFFF
+        if sent and self.tx.sink is not None:
+            self.tx.sink(sent * SAMPLE_FRAME_BYTES)
         self.next_sample_us += n * period
 
     # -- sending ------------------------------------------------------------------------------------

@@ -135,9 +135,18 @@ class Link:
         edges = sorted({math.ceil(e * 1e6) for o in self._outages for e in (o.at_s, o.at_s + o.duration_s)} | {now_us})
         for edge in (e for e in edges if self.now_us < e <= now_us):
             while True:
-                periods = 30 if self.instant else 10
+                # at speed=max an outage needs no steps: nothing crosses, and every frame the firmware makes
+                # is counted lost as it is made (tx.sink) instead of framed, queued and thrown away
+                unseen = self.instant and self.outage_at(self.now_us) is not None
+                periods = (1 << 40) if unseen else 30 if self.instant else 10
                 t_us = min(edge, self.now_us + periods * self.firmware.sensors.sample_period_us)
-                self.firmware.advance(t_us)
+                if unseen:
+                    self._transfer(self.now_us)  # what was queued before the cable went: lost with it
+                    self.firmware.tx.sink = self._lost_in_outage
+                try:
+                    self.firmware.advance(t_us)
+                finally:
+                    self.firmware.tx.sink = None
                 self._transfer(t_us)
                 if t_us >= edge:
                     break
@@ -174,6 +183,9 @@ class Link:
             self._counts["bytes_lost_in_outages"] += len(chunk)
             return
         self.host_buffer += self._damage(chunk)
+
+    def _lost_in_outage(self, n_bytes: int) -> None:
+        self._counts["bytes_lost_in_outages"] += n_bytes
 
     def _damage(self, chunk: bytes) -> bytes:
         opts = self.options

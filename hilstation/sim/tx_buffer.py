@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from hilstation.protocol import MAX_FRAME
 
 # Room always left for one maximum-size reply (COBS worst case plus delimiter), PROTOCOL.md 6.3
@@ -15,6 +17,9 @@ class TxBuffer:
         self.capacity = capacity
         self._data = bytearray()
         self.highwater = 0
+        # set while the UART sends into nothing (an outage at speed=max): each frame leaves at once and only
+        # its length is told (the link counts it lost), so a day-long outage needs no byte of it kept
+        self.sink: Callable[[int], None] | None = None
 
     def __len__(self) -> int:
         return len(self._data)
@@ -25,6 +30,9 @@ class TxBuffer:
 
     def offer(self, frame: bytes, *, reserve: int = 0) -> bool:
         """Queue the frame if it fits with `reserve` bytes to spare; False (caller counts a drop) if not."""
+        if self.sink is not None:
+            self.sink(len(frame))
+            return True
         if len(frame) + reserve > self.free:
             return False
         self._data += frame

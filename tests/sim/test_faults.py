@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import serial
 
@@ -157,3 +159,34 @@ def test_a_reset_restarts_the_mcu_while_the_link_stays_up(tmp_path: Path) -> Non
     after = c.pump_samples(100)
     assert after[0].sample_seq < before[-1]  # its counter restarted
     assert c.port.device.firmware.boots == 2 and c.port.device.link.stats.outages_started == 0
+
+
+def _board_after(url: str, t_s: float) -> dict[str, object]:
+    """What a streaming board is at simulated time t_s: its counters, sequence numbers and next readings."""
+    c = connect(url)
+    device = c.port.device
+    with device.lock:
+        device.link.advance(round(t_s * 1e6))
+        fw = device.firmware
+        state = {
+            "sample_seq": fw.sample_seq,
+            "frame_seq": fw.seq,
+            "next_sample_us": fw.next_sample_us,
+            "next_status_us": fw.next_status_us,
+            **dataclasses.asdict(fw.counters),
+            "next_gyro": fw.sensors.next_block(50).gyro_raw_lsb.tolist(),
+            "filter": fw.chain.process(np.zeros((5, 3), np.int16), np.tile([0, 0, 256], (5, 1))).pitch_deg.tolist(),
+        }
+    c.close()
+    return state
+
+
+def test_an_outage_at_max_speed_leaves_the_board_as_if_every_frame_had_been_sent(tmp_path: Path) -> None:
+    # while the cable is out at speed=max, frames are counted as they are made instead of framed and thrown
+    # away (a day-long outage took 4 minutes): the board comes out of it with the same samples, counters,
+    # sequence numbers, sensor and filter state as a board whose host read every frame
+    opts = {"seed": "7", "device_drop": "0.01"}
+    cut = _board_after(sim_url(tmp_path, disconnect="5:3000", **opts), 3010.0)
+    seen = _board_after(sim_url(tmp_path, **opts), 3010.0)
+    assert cut == seen
+    assert cut["samples_produced"] == 301_001 and 2000 < cut["device_dropped"] < 4000  # type: ignore[operator]

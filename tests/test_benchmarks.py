@@ -51,3 +51,11 @@ def test_bench_startup_prints_ratios() -> None:
     for name in ("--version", "--help", "info"):
         assert re.search(rf"hilstation {name}\s+[\d.]+ s\s+ratio\s+[\d.]+x python -c pass", out), out
     SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
+
+
+def test_bench_scale_prints_time_and_peak_memory_and_their_ratios() -> None:
+    out = run("bench_scale.py", "--quick", "--repeats", "1")
+    for name in ("info", "calibrate"):
+        assert re.search(rf"hilstation {name}\s+0\.5 h\s+[\d.]+ s\s+peak\s+\d+ MB", out), out
+        assert re.search(rf"hilstation {name}\s+0\.5 h / 0\.05 h: time ratio [\d.]+x .* peak ratio [\d.]+x", out), out
+    SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())

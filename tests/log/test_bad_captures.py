@@ -87,12 +87,9 @@ def small_capture(tmp_path_factory: pytest.TempPathFactory) -> bytes:
     return path.read_bytes()
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(data=st.data())
-def test_damaged_captures_load_or_are_refused(
-    data: st.DataObject, small_capture: bytes, tmp_path_factory: pytest.TempPathFactory
-) -> None:
-    raw = bytearray(small_capture)
+def _damaged(data: st.DataObject, capture: bytes) -> bytes:
+    """capture with 1 to 8 bit flips, cuts of up to 64 bytes or inserts of up to 16 random bytes."""
+    raw = bytearray(capture)
     for _ in range(data.draw(st.integers(1, 8))):
         at = data.draw(st.integers(0, len(raw) - 1))
         kind = data.draw(st.sampled_from(["flip", "cut", "insert"]))
@@ -104,13 +101,47 @@ def test_damaged_captures_load_or_are_refused(
             raw[at:at] = data.draw(st.binary(min_size=1, max_size=16))
         if not raw:
             raw = bytearray(b"\x00")
+    return bytes(raw)
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_damaged_captures_load_or_are_refused(
+    data: st.DataObject, small_capture: bytes, tmp_path_factory: pytest.TempPathFactory
+) -> None:
     path = tmp_path_factory.mktemp("fuzz") / "c.mcap"
-    path.write_bytes(bytes(raw))
+    path.write_bytes(_damaged(data, small_capture))
     try:
         c = load_capture(path)
     except CaptureFormatError:
         return
     assert c.samples.dtype == layout.SAMPLE_DTYPE and c.host_time_ns.size == c.samples.size
+
+
+@pytest.mark.parametrize("command", ["info", "calibrate", "tune", "sensor-feed"])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_damaged_captures_through_every_command_give_one_line_or_a_result(
+    command: str,
+    data: st.DataObject,
+    small_capture: bytes,
+    tmp_path_factory: pytest.TempPathFactory,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # every command that reads a capture, on the damage above: it works on what is left, or says why not in
+    # one line with exit 2 and writes nothing (a 6 s capture is too short to calibrate or tune: refused)
+    raw = _damaged(data, small_capture)
+    tmp = tmp_path_factory.mktemp("fuzz")
+    path = tmp / "c.mcap"
+    path.write_bytes(raw)
+    capsys.readouterr()
+    code = main(commands(path, tmp)[command])
+    err = capsys.readouterr().err
+    assert "Traceback" not in err, err
+    if code == 0:
+        return
+    assert code == 2 and err.count("\n") == 1 and err.startswith("hilstation: error:"), (code, err)
+    assert sorted(p.name for p in tmp.iterdir()) == ["c.mcap"] and path.read_bytes() == raw
 
 
 GOOD_CSV = "t,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n" + "".join(

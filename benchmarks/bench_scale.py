@@ -87,7 +87,7 @@ def main() -> int:
         outage_s = 3600 if args.quick else 86_400
         port = f"sim://bench?profile=paper&seed=5&speed=max&flash=none&disconnect=60:{outage_s}"
         argv = ["capture", "--port", port, "--duration", f"{outage_s + 120}s", "--reconnect-timeout", "100h"]
-        wall, peak = measure([*argv, "--out", str(Path(tmp) / "outage.mcap")], args.repeats)
+        wall, peak = measure([*argv, "--out", str(Path(tmp) / "outage.mcap"), "--force"], args.repeats)
         print(
             f"hilstation capture of a simulated board at speed=max with a {outage_s / 3600:g} h outage: "
             f"{wall:.1f} s wall, peak {peak:.0f} MB = {outage_s / wall:,.0f} s of outage per second"

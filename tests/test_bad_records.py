@@ -127,11 +127,19 @@ def test_generated_bad_records_never_give_a_traceback(
     tmp = tmp_path_factory.mktemp("fuzz")
     record = tmp / "record.json"
     record.write_bytes(data)
-    for name in ("export", "push"):
-        code, err = _run(_commands(record, tmp)[name], capsys)
-        if code == 0:  # a record that passes the check exports
-            assert name == "export" and (tmp / "out.h").exists()
-            (tmp / "out.h").unlink()
+    grid = tmp / "grid.toml"  # one combination: a record that passes is tuned in a moment
+    grid.write_text(
+        "b = [0.98]\ngyro_median_len = [1]\ngyro_avg_len = [1]\naccel_median_len = [1]\naccel_avg_len = [1]\n"
+    )
+    for name in ("export", "push", "tune"):
+        argv = _commands(record, tmp)[name] + (["--grid", str(grid)] if name == "tune" else [])
+        code, err = _run(argv, capsys)
+        if code == 0:  # a record that passes the check exports, and is tuned (which writes into it)
+            assert name in ("export", "tune"), (name, err)
+            if name == "export":
+                assert (tmp / "out.h").exists()
+                (tmp / "out.h").unlink()
+            record.write_bytes(data)
             continue
         # refused (2) or, for a record that passed, the missing port (3); always one line
         assert code == 2 or (name == "push" and code == 3 and "nonexistent" in err), (name, code, err)

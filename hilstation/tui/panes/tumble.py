@@ -6,6 +6,7 @@ import time
 from pathlib import Path
 from typing import ClassVar
 
+import numpy as np
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
@@ -39,6 +40,7 @@ class TumblePane(Pane):
         self.recording: Path | None = None
         self.state: PoseState | None = None
         self.fit: CalibrationRun | None = None
+        self._first_sample = 0  # the live view's sample count when the recording began
 
     def compose(self) -> ComposeResult:
         yield Static(self._faces_text(()), id="faces")
@@ -74,6 +76,7 @@ class TumblePane(Pane):
 
         self.guide = PoseGuide(dwell_s=self.dwell_s)
         self.fit = None
+        self._first_sample = live.samples if live is not None else 0
         if self.bench.start_job("tumble capture", work, self._captured, needs_port=True, failed=self._failed):
             self.recording = out
             self.query_one("#tumble-result", Static).update("")
@@ -84,7 +87,12 @@ class TumblePane(Pane):
         if live is None or guide is None or self.recording is None:
             return
         v = live.view()
-        last = v.t_s >= -1.0
+        # only what arrived since g, which the recording holds: a face seen in the samples before it (the board
+        # still on its first face while the capture opens the port) would count a pose the fit never gets
+        new = live.samples - self._first_sample
+        if new <= 0:
+            return
+        last = np.flatnonzero(v.t_s >= -1.0)[-new:]
         state = self.state = guide.update(v.device_time_s, v.gyro_dps[last], v.accel_g[last])
         self.show_state(state)
         if state.next_face is None:

@@ -243,7 +243,7 @@ def stationary(inp: Inputs, *, up: str = "+z") -> Stationary:
     spans = [(i.start, i.stop) for i in used]
     # one array in units at a time, each let go before the next is made (see Inputs)
     gyro_used = join_rows(inp.gyro_rows, spans)
-    gyro = gyro_axes(gyro_used, inp.ts_s, inp.gyro_lsb_per_dps, None if len(spans) == 1 else _joined(spans))
+    gyro = gyro_axes(gyro_used, inp.ts_s, inp.gyro_lsb_per_dps, _joined(spans))  # end to end: not copied again
     temp = None
     if inp.temp_degc is not None:
         temp = temperature_slope(gyro_used, join(inp.temp_degc, spans), inp.ts_s)

@@ -86,7 +86,7 @@ ARM_LINK := -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sectio
 DRIVER_SRC := fw/drivers/hs_i2c.c fw/drivers/hs_itg3200.c fw/drivers/hs_adxl345.c
 DRIVER_HDR := $(wildcard fw/drivers/*.h)
 # the core on a Cortex-M3 (fw/target/hs_main.c: reset, main loop, load figures), then each board's own files
-CM3_SRC := $(CODEC_SRC) $(FILTER_SRC) $(FW_SRC) fw/target/hs_main.c fw/target/hs_paper_sensors.c
+CM3_SRC := $(CODEC_SRC) $(FILTER_SRC) $(FW_SRC) fw/target/hs_main.c fw/target/hs_paper_sensors.c fw/target/cm3_boot_id.c
 FW_ARM_SRC := $(CM3_SRC) fw/target/lpc1768_board.c fw/target/lpc1768_hal.c fw/target/lpc1768_i2c.c $(DRIVER_SRC)
 MPS2_SRC := $(CM3_SRC) fw/target/mps2_board.c fw/target/mps2_hal.c fw/target/semihost.c $(DRIVER_SRC) \
 	fw/models/sensor_models.c

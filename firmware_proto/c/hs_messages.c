@@ -50,6 +50,8 @@ hs_status_t hs_msg_device_info_encode(const hs_msg_device_info_t *msg, uint8_t *
     hs_put_f32(&w, msg->temp_offset_degc);
     hs_put_str(&w, msg->board_name, 16u);
     hs_put_u32(&w, msg->fw_build);
+    hs_put_u32(&w, msg->boot_id);
+    hs_put_u32(&w, msg->uptime_ms);
     return hs_writer_finish(&w, len);
 }
 
@@ -79,6 +81,8 @@ hs_status_t hs_msg_device_info_decode(const uint8_t *buf, size_t len, hs_msg_dev
     msg->temp_offset_degc = hs_get_f32(&r);
     hs_get_str(&r, msg->board_name, 16u);
     msg->fw_build = hs_get_u32(&r);
+    msg->boot_id = hs_get_u32(&r);
+    msg->uptime_ms = hs_get_u32(&r);
     return r.status;
 }
 

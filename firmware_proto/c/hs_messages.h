@@ -8,7 +8,7 @@
 #include "hs_status.h"
 
 #define HS_PROTOCOL_MAJOR 1u
-#define HS_PROTOCOL_MINOR 0u
+#define HS_PROTOCOL_MINOR 1u
 #define HS_MAX_FRAME 254u /* decoded bytes: header + payload + CRC */
 #define HS_HEADER_SIZE 7u
 #define HS_CRC_SIZE 4u
@@ -172,8 +172,10 @@ typedef struct {
     float temp_offset_degc; /* Temperature at raw 0: T = raw / temp_lsb_per_degc + temp_offset_degc (ITG-3200: 35 + 13200/280) [degC] */
     char board_name[17]; /* Board name, e.g. "mbed-LPC1768" */ /* NUL-terminated here; NUL-padded to 16 on the wire */
     uint32_t fw_build; /* Firmware build id (first 8 hex digits of the source revision) */
+    uint32_t boot_id; /* Identity of this boot: differs from the previous boot's (section 6.4); 0 = not known (a 1.0 device) */
+    uint32_t uptime_ms; /* Milliseconds since this boot, when the reply was made (0 from a 1.0 device) [ms] */
 } hs_msg_device_info_t;
-#define HS_MSG_DEVICE_INFO_MAX_SIZE 80u
+#define HS_MSG_DEVICE_INFO_MAX_SIZE 88u
 hs_status_t hs_msg_device_info_encode(const hs_msg_device_info_t *msg, uint8_t *buf, size_t cap, size_t *len);
 hs_status_t hs_msg_device_info_decode(const uint8_t *buf, size_t len, hs_msg_device_info_t *msg);
 

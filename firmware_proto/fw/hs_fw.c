@@ -266,6 +266,7 @@ void hs_fw_init(hs_fw_t *fw, const hs_fw_config_t *cfg, uint64_t now_us)
     fw->boot_at_us = now_us;
     fw->ready_at_us = now_us + c.boot_us;
     fw->last_request_us = now_us;
+    fw->boot_id = hs_hal_boot_id();
     hs_decoder_init(&fw->dec);
     hs_ptable_init(&fw->params);
 
@@ -516,7 +517,7 @@ static void hs_copy_str(char *dst, size_t size, const char *src)
     dst[i] = '\0';
 }
 
-static void hs_device_info(const hs_fw_t *fw, hs_msg_t *msg)
+static void hs_device_info(const hs_fw_t *fw, uint64_t now_us, hs_msg_t *msg)
 {
     hs_msg_device_info_t *d = &msg->u.device_info;
     memset(msg, 0, sizeof *msg);
@@ -542,6 +543,8 @@ static void hs_device_info(const hs_fw_t *fw, hs_msg_t *msg)
     d->temp_offset_degc = HS_FW_TEMP_OFFSET_DEGC;
     hs_copy_str(d->board_name, sizeof d->board_name, fw->cfg.board_name);
     d->fw_build = HS_FW_BUILD;
+    d->boot_id = fw->boot_id;
+    d->uptime_ms = hs_ms_since_boot(fw, now_us);
 }
 
 static void hs_describe(uint16_t index, hs_msg_t *reply)
@@ -746,7 +749,7 @@ static void hs_request(hs_fw_t *fw, const hs_rx_frame_t *f, uint64_t now_us)
         /* always executed; clears the cache so a new host reusing seqs never gets a stale reply */
         fw->hello_seen = true;
         fw->cache_valid = false;
-        hs_device_info(fw, &reply);
+        hs_device_info(fw, now_us, &reply);
         (void)hs_send(fw, &reply, true, h->seq);
         return;
     }
@@ -793,7 +796,8 @@ void hs_fw_rx(hs_fw_t *fw, const uint8_t *data, size_t len, uint64_t now_us)
     if (!fw->ready) {
         return; /* the UART is not listening while the firmware boots */
     }
-    for (i = 0; i < len; ++i) {
+    /* after the ACK to REBOOT nothing more is read: a request answered by this boot would be lost with it */
+    for (i = 0; i < len && !fw->reboot_pending; ++i) {
         hs_rx_result_t r = hs_decoder_push(&fw->dec, data[i], &f);
         if (r == HS_RX_FRAME) {
             hs_request(fw, &f, now_us);

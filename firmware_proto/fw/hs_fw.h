@@ -87,6 +87,7 @@ typedef struct {
     uint64_t ready_at_us; /* when the firmware starts answering and sampling */
     bool ready;
     bool hello_seen;
+    uint32_t boot_id; /* DEVICE_INFO.boot_id of this boot (hs_hal_boot_id) */
     hs_decoder_t dec;
     hs_tx_ring_t tx;
     uint16_t seq; /* header seq of the next frame sent */
@@ -131,7 +132,8 @@ void hs_fw_init(hs_fw_t *fw, const hs_fw_config_t *cfg, uint64_t now_us);
  * true when caught up, false when it stopped after HS_FW_POLL_MAX_EVENTS (call again). */
 bool hs_fw_poll(hs_fw_t *fw, uint64_t now_us);
 
-/* Bytes the UART received at now_us (after hs_fw_poll(now_us)). Ignored while booting. */
+/* Bytes the UART received at now_us (after hs_fw_poll(now_us)). Ignored while booting, and from the ACK
+ * to REBOOT until the reset (PROTOCOL.md 6.4). */
 void hs_fw_rx(hs_fw_t *fw, const uint8_t *data, size_t len, uint64_t now_us);
 
 /* Hands queued bytes to hs_hal_uart_write until it takes no more or the ring is empty. */

@@ -63,6 +63,13 @@ bool hs_hal_flash_erase(uint8_t slot);
  * sector. False on a hardware error. A power cut may leave any prefix of the bytes written. */
 bool hs_hal_flash_program(uint8_t slot, uint32_t offset, const uint8_t *src, size_t len);
 
+/*
+ * DEVICE_INFO.boot_id (PROTOCOL.md 6.4): never 0, and different from the previous boot's, so a host can tell
+ * a reply of the new boot from one of the old. hs_fw_init calls it once per boot. Cortex-M3 boards keep it
+ * in RAM that no reset clears (fw/target/cm3_boot_id.c); the host build counts in its process.
+ */
+uint32_t hs_hal_boot_id(void);
+
 /* The board's 16-byte unique id (LPC1768: the IAP serial number, 4 words little-endian). */
 void hs_hal_device_uid(uint8_t uid[16]);
 

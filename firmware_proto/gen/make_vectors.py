@@ -12,6 +12,7 @@ Usage: python firmware_proto/gen/make_vectors.py [--check]
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import struct
 import sys
@@ -109,12 +110,12 @@ def message_vectors() -> list[dict[str, Any]]:
         roll_deg=f32(-0.0473),
     )
     cases: list[tuple[str, Message, int, int, FrameFlag]] = [
-        ("hello", Hello(proto_major=1, proto_minor=0), 1, 0, NO_FLAGS),
+        ("hello", Hello(proto_major=1, proto_minor=1), 1, 0, NO_FLAGS),
         (
             "device_info",
             DeviceInfo(
                 proto_major=1,
-                proto_minor=0,
+                proto_minor=1,
                 fw_major=0,
                 fw_minor=1,
                 fw_patch=0,
@@ -134,6 +135,8 @@ def message_vectors() -> list[dict[str, Any]]:
                 temp_offset_degc=f32(35.0 + 13200.0 / 280.0),
                 board_name="mbed-LPC1768",
                 fw_build=0x2DE10792,
+                boot_id=0x8E3A51C7,
+                uptime_ms=12_345,
             ),
             0,
             1,
@@ -286,6 +289,11 @@ def message_vectors() -> list[dict[str, Any]]:
     longer = encode_payload(sample) + bytes.fromhex("0102030400")
     out.append(decode_only("sample_extra_bytes_ignored", MsgType.SAMPLE, longer, sample))
     out.append(decode_only("hello_empty_payload", MsgType.HELLO, b"", Hello()))
+    # a 1.0 device's DEVICE_INFO (80 bytes) read by a 1.1 host: no boot identity, no uptime (PROTOCOL.md 2.3)
+    info = next(m for name, m, *_ in cases if name == "device_info")
+    assert isinstance(info, DeviceInfo)
+    old_info = dataclasses.replace(info, proto_minor=0, boot_id=0, uptime_ms=0)
+    out.append(decode_only("device_info_from_1_0", MsgType.DEVICE_INFO, encode_payload(old_info)[:80], old_info))
     out.append(
         decode_only("log_missing_text", MsgType.LOG, bytes.fromhex("14000c000000"), Log(level=20, device_time_ms=12))
     )

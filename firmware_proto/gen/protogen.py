@@ -47,6 +47,7 @@ class Field:
     size: int  # bytes/str size, vstr max
     unit: str
     doc: str
+    since: str = "1.0"  # the minor version that appended it (PROTOCOL.md 2.1)
 
     @property
     def wire_size(self) -> int:
@@ -125,6 +126,7 @@ def load_messages() -> tuple[dict, list[dict], list[Message]]:
                 size=int(f.get("size", f.get("max", 0))),
                 unit=f.get("unit", ""),
                 doc=f.get("doc", ""),
+                since=f.get("since", "1.0"),
             )
             for f in m["fields"]
         )
@@ -149,6 +151,9 @@ def validate_message(msg: Message, proto: dict) -> None:
     limit = proto["max_frame"] - proto["header_size"] - proto["crc_size"]
     if msg.max_size > limit:
         raise SystemExit(f"{msg.name}: maximum payload {msg.max_size} exceeds {limit} bytes")
+    versions = [tuple(int(p) for p in f.since.split(".")) for f in msg.fields]
+    if versions != sorted(versions) or any(v > (proto["major"], proto["minor"]) for v in versions):
+        raise SystemExit(f"{msg.name}: fields of a later minor version must follow the earlier ones (append only)")
     for f in msg.fields:
         if f.type not in SCALARS and f.type not in ("bytes", "str", "vstr"):
             raise SystemExit(f"{msg.name}.{f.name}: unknown type {f.type}")
@@ -547,7 +552,7 @@ def gen_c_params_header(params: list[Param]) -> str:
         "",
         "/* Compiled-in defaults, overridable by an exported header (hilstation export --format c-header). */",
         "#if defined(HS_EXPORT_SCHEMA_HASH) && (HS_EXPORT_SCHEMA_HASH != HS_SCHEMA_HASH)",
-        "#error \"the exported defaults header was made for another parameter schema: export it again\"",
+        '#error "the exported defaults header was made for another parameter schema: export it again"',
         "#endif",
     ]
     for p in params:
@@ -602,7 +607,8 @@ def gen_md_messages(messages: list[Message]) -> str:
             out.append("|---:|---|---|---|---|")
             offset: int | str = 0
             for f in m.fields:
-                out.append(f"| {offset} | `{f.name}` | {md_type(f)} | {f.unit} | {f.doc} |")
+                doc = f.doc if f.since == "1.0" else f"*Since {f.since}.* {f.doc}"
+                out.append(f"| {offset} | `{f.name}` | {md_type(f)} | {f.unit} | {doc} |")
                 if isinstance(offset, int) and f.type != "vstr":
                     offset += f.wire_size
                 else:

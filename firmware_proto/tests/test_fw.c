@@ -108,6 +108,12 @@ void hs_hal_reboot(void)
     ++reboots;
 }
 
+static uint32_t boot_ids;
+uint32_t hs_hal_boot_id(void)
+{
+    return 0x1000u + ++boot_ids; /* never 0, one more per boot */
+}
+
 /* -- helpers ------------------------------------------------------------------------------------ */
 
 static uint32_t f32_bits(float f)
@@ -489,10 +495,21 @@ static void test_core_protocol(void)
     hs_fw_tx_drain(&fw);
     (void)read_uart(&reply, &rh, &samples);
     CHECK(reply.type == HS_MSG_ACK && reply.u.ack.result == HS_RESULT_CODE_OK);
-    while (!hs_fw_poll(&fw, now + 19999u)) {
-    }
-    CHECK(reboots == 0u);
-    while (!hs_fw_poll(&fw, now + 20000u)) {
+    {
+        /* from the ACK to the reset nothing is read: a HELLO now gets no reply from the old boot */
+        uint32_t old_boot = fw.boot_id;
+        uint32_t ok_before = fw.dec.stats.frames_ok;
+        memset(&msg, 0, sizeof msg);
+        msg.type = HS_MSG_HELLO;
+        msg.u.hello.proto_major = HS_PROTOCOL_MAJOR;
+        send_msg(&msg, ++host_seq, now + 1000u);
+        CHECK(hs_fw_tx_pending(&fw) == 0u && fw.dec.stats.frames_ok == ok_before);
+        while (!hs_fw_poll(&fw, now + 19999u)) {
+        }
+        CHECK(reboots == 0u);
+        while (!hs_fw_poll(&fw, now + 20000u)) {
+        }
+        CHECK(fw.boot_id != old_boot && fw.boot_id != 0u);
     }
     CHECK(reboots == 1u && !fw.ready && !fw.hello_seen && fw.flash_slot == 0u && !fw.flash_error);
     CHECK(fw.counters.samples_produced == 0u && fw.boot_at_us == now + 20000u);

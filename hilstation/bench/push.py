@@ -13,6 +13,7 @@ before the transaction (nothing written) or after a proven step (the log says ho
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ from typing import Any
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress, say
 from hilstation.calib.record_check import record_parameters
 from hilstation.device import DeviceError, DeviceSession, DeviceTimeoutError, LinkLostError, PushError
+from hilstation.device.boot import BootMark, is_new_boot
 from hilstation.device.errors import DeviceNackError
 from hilstation.device.params import BoardValues, GenerationWatch, confirm_generation, read_values
 from hilstation.device.push import CommitUnknownError, abort, apply_changes, new_txn_id, save
@@ -167,15 +169,6 @@ def _ro(pid: int) -> bool:
 
 def _log_changes(changes: tuple[Change, ...]) -> list[dict[str, Any]]:
     return [{"name": c.spec.name, "old": c.old, "new": c.new, "new_bits": f"0x{c.new_bits:08X}"} for c in changes]
-
-
-def _seq_restarted(ack_seq: int, now_seq: int | None) -> bool:
-    """The board's frame counter went back since its REBOOT ACK: a new run answers (PROTOCOL.md 1.1: it starts
-    at 0 at boot). An old run near the top of the u16 counter wraps to small values: that is not a restart."""
-    if now_seq is None:
-        return False
-    wrapped = ack_seq > 0xFFFF - 256 and now_seq < 256
-    return now_seq < ack_seq and not wrapped
 
 
 class _Push:
@@ -437,13 +430,21 @@ def _uptime_ms(session: DeviceSession) -> int:
     return status.uptime_ms
 
 
+def _mark(session: DeviceSession) -> BootMark:
+    """The run of the board that answered the session's last handshake (a 1.0 board: its uptime asked for)."""
+    info = session.info
+    assert info is not None
+    if info.boot_id:
+        return BootMark.of(info, session.last_reply_seq)
+    seq = session.last_reply_seq
+    return BootMark.of(info, seq, uptime_ms=_uptime_ms(session))
+
+
 def _reboot(job: _Push, session: DeviceSession) -> DeviceSession:
-    """REBOOT, then handshake until a new run of the board answers (a HELLO sent in the few ms between the ACK
-    and the reset would be answered by the old run): its frame counter restarted, or its uptime is below the
-    uptime before REBOOT. The uptime alone is not enough: a board up for less time than a reboot takes would
-    never look rebooted."""
-    before_ms = _uptime_ms(session)
-    status_seq = session.last_reply_seq or 0
+    """REBOOT, then handshake until a new boot of the board answers (PROTOCOL.md 6.4): a 1.1 board names its
+    boot in DEVICE_INFO, so a reply of the old boot (a 1.0 board answers for a few ms after its ACK) is never
+    taken for the new one; a 1.0 board is judged by its frame counter and uptime (device/boot.py)."""
+    before = _mark(session)
     # Never retried: a retry reaching the new run would reboot it again. An ACK that is late or lost (a busy
     # host, a noisy link, a USB port that re-enumerates at reset) does not mean the board ignored REBOOT: look
     # for a new run either way.
@@ -453,15 +454,15 @@ def _reboot(job: _Push, session: DeviceSession) -> DeviceSession:
         ack = None
     if ack is not None and (not isinstance(ack, Ack) or ack.result != ResultCode.OK):
         raise PushError(f"the board refused REBOOT ({ack!r}); the new values are active and saved")
-    ack_seq = (session.last_reply_seq or 0) if ack is not None else status_seq
+    if ack is not None:
+        before = dataclasses.replace(before, reply_seq=session.last_reply_seq)
     started = time.monotonic()
     deadline = started + REBOOT_TIMEOUT_S
     while True:
         time.sleep(0.05)
         try:
             session.rehandshake(1.0)
-            restarted = _seq_restarted(ack_seq, session.last_reply_seq)
-            if _uptime_ms(session) < before_ms or restarted:
+            if is_new_boot(before, _mark(session)):
                 job.reboot_s = time.monotonic() - started
                 return session
         except LinkLostError:

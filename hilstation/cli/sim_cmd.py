@@ -42,6 +42,7 @@ _OPTION_FLAGS = {
     "power-cut-on-save": "fault: the Nth SAVE loses power halfway through the flash write",
     "unplug-on": "fault: TYPE:N:DURATION_S, the link drops when the Nth request of TYPE arrives (PARAM_SET:3:2)",
     "filter-fault": "fault: 1 = the firmware's complementary filter runs with b - 0.01 (a wrong build)",
+    "protocol": "protocol minor version the board speaks: 1.1, or 1.0 (an older firmware, to try hosts on) [1.1]",
 }
 
 

@@ -9,7 +9,7 @@ from typing import ClassVar
 from hilstation.protocol.layout import Direction, FieldSpec
 
 PROTOCOL_MAJOR = 1
-PROTOCOL_MINOR = 0
+PROTOCOL_MINOR = 1
 MAX_FRAME = 254  # decoded bytes: header + payload + CRC
 HEADER_SIZE = 7
 CRC_SIZE = 4
@@ -203,6 +203,8 @@ class DeviceInfo:
         FieldSpec("temp_offset_degc", "f32", 1, 0),
         FieldSpec("board_name", "str", 1, 16),
         FieldSpec("fw_build", "u32", 1, 0),
+        FieldSpec("boot_id", "u32", 1, 0),
+        FieldSpec("uptime_ms", "u32", 1, 0),
     )
 
     proto_major: int = 0  # Device's protocol major version
@@ -226,6 +228,8 @@ class DeviceInfo:
     temp_offset_degc: float = 0.0  # Temperature at raw 0: T = raw / temp_lsb_per_degc + temp_offset_degc (ITG-3200: 35 + 13200/280) [degC]
     board_name: str = ""  # Board name, e.g. "mbed-LPC1768"
     fw_build: int = 0  # Firmware build id (first 8 hex digits of the source revision)
+    boot_id: int = 0  # Identity of this boot: differs from the previous boot's (section 6.4); 0 = not known (a 1.0 device)
+    uptime_ms: int = 0  # Milliseconds since this boot, when the reply was made (0 from a 1.0 device) [ms]
 
 
 @dataclass(frozen=True, slots=True)

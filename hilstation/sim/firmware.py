@@ -23,7 +23,6 @@ from hilstation.protocol import (
     PARAM_SPECS,
     PARAMS_BY_NAME,
     PROTOCOL_MAJOR,
-    PROTOCOL_MINOR,
     SCHEMA_HASH,
     FrameError,
     Header,
@@ -97,13 +96,31 @@ GYRO_LSB_PER_DPS = 14.375  # ITG-3200 datasheet, sensitivity scale factor
 ACCEL_LSB_PER_G = 256.0  # ADXL345 datasheet, full resolution 3.9 mg/LSB
 TEMP_LSB_PER_DEGC = 280.0  # ITG-3200 datasheet, temperature sensitivity
 TEMP_OFFSET_DEGC = 35.0 + 13200.0 / 280.0  # ITG-3200: -13200 LSB at 35 degC
+DEVICE_INFO_1_0_BYTES = 80  # DEVICE_INFO as protocol 1.0 laid it out: without boot_id and uptime_ms
 _ID = {name: spec.id for name, spec in PARAMS_BY_NAME.items()}
 _LENGTH_NAMES = ("gyro_median_len", "gyro_avg_len", "accel_median_len", "accel_avg_len")
+
+
+def boot_id(uid: bytes, boot: int) -> int:
+    """DEVICE_INFO.boot_id of a board's boot number `boot` (1, 2, ...): never 0, different for every boot.
+
+    Real firmware derives it from what survives a reset (PROTOCOL.md 6.4); the simulation hashes its own
+    boot count, so the same seed gives the same bytes."""
+    value = int.from_bytes(hashlib.sha256(uid + boot.to_bytes(8, "little")).digest()[:4], "little")
+    return value or 1
 
 
 def device_uid(name: str, seed: int) -> bytes:
     """A stable 16-byte unique id for a simulated board (the LPC1768's IAP serial number is 4 words)."""
     return hashlib.sha256(f"hilstation-sim|{name}|{seed}".encode()).digest()[:16]
+
+
+@dataclass(frozen=True, slots=True)
+class _Payload:
+    """A payload sent as given (a 1.0 firmware's shorter DEVICE_INFO), where a Message would encode today's."""
+
+    TYPE: MsgType
+    data: bytes
 
 
 @dataclass
@@ -137,6 +154,7 @@ class Firmware:
         self.saves = 0
         self.boots = 0
         self.requests_seen: dict[str, int] = {}  # per request type, since power-on of the simulation
+        self.minor = int(options.protocol.split(".")[1])  # 0: a 1.0 firmware, as boards ran before 1.1
         self._resets = [round(at * 1e6) for at in options.resets if at * 1e6 > now_us]  # the reset fault
         self._power_on(now_us)
 
@@ -151,6 +169,7 @@ class Firmware:
             if skipped:
                 self.sensors.next_block(skipped)
         self.boots += 1
+        self.boot_id = boot_id(self.uid, self.boots)
         self.tx.clear()
         self.tx.highwater = 0
         self.boot_us = now_us
@@ -333,12 +352,12 @@ class Firmware:
 
     # -- sending ------------------------------------------------------------------------------------
 
-    def _frame(self, msg: Message, *, ack_seq: int = 0, reply: bool = False) -> bytes:
+    def _frame(self, msg: Message | _Payload, *, ack_seq: int = 0, reply: bool = False) -> bytes:
         header = Header(msg.TYPE, self.seq, ack_seq, FrameFlag.REPLY if reply else FrameFlag(0))
         self.seq = (self.seq + 1) & 0xFFFF
-        return encode_frame(header, encode_payload(msg))
+        return encode_frame(header, msg.data if isinstance(msg, _Payload) else encode_payload(msg))
 
-    def _send(self, msg: Message, *, unsolicited: bool, ack_seq: int = 0) -> bool:
+    def _send(self, msg: Message | _Payload, *, unsolicited: bool, ack_seq: int = 0) -> bool:
         """Queue a frame; unsolicited frames leave room for a reply. False (and counted) when it did not fit."""
         frame = self._frame(msg, ack_seq=ack_seq, reply=not unsolicited)
         if self.tx.offer(frame, reserve=REPLY_RESERVE if unsolicited else 0):
@@ -388,8 +407,9 @@ class Firmware:
     # -- receiving ----------------------------------------------------------------------------------
 
     def receive(self, data: bytes, now_us: int) -> None:
-        """Bytes the UART received at now_us (call advance(now_us) first). Ignored while booting."""
-        if not self.ready:
+        """Bytes the UART received at now_us (call advance(now_us) first). Ignored while booting, and from the
+        REBOOT ACK to the reset (PROTOCOL.md 6.4; a 1.0 firmware went on answering until the reset)."""
+        if not self.ready or (self._reboot_at is not None and self.minor >= 1):
             return
         for item in self.decoder.feed(data):
             if isinstance(item, FrameError):
@@ -411,7 +431,7 @@ class Firmware:
             ErrorKind.UNKNOWN_TYPE: NackReason.UNKNOWN_TYPE,
             ErrorKind.MALFORMED: NackReason.MALFORMED,
         }[error.kind]
-        detail = (PROTOCOL_MAJOR << 8 | PROTOCOL_MINOR) if reason is NackReason.BAD_VERSION else 0
+        detail = (PROTOCOL_MAJOR << 8 | self.minor) if reason is NackReason.BAD_VERSION else 0
         self._nack(reason, error.header, detail)
 
     def _request(self, item: Received, now_us: int) -> None:
@@ -425,7 +445,7 @@ class Firmware:
         if isinstance(msg, Hello):
             self.hello_seen = True
             self._cache = None
-            self._send(self._device_info(), unsolicited=False, ack_seq=header.seq)
+            self._send(self._device_info(now_us), unsolicited=False, ack_seq=header.seq)
             return
         if not self.hello_seen:
             self._nack(NackReason.WRONG_STATE, header)
@@ -584,7 +604,7 @@ class Firmware:
         if self.chain.retune(self._filter_params()) or names & set(_LENGTH_NAMES):
             self._filter_reset = True
 
-    def _device_info(self) -> DeviceInfo:
+    def _device_info(self, now_us: int) -> DeviceInfo | _Payload:
         caps = (
             Capability.TRANSACTIONS
             | Capability.FLASH_SAVE
@@ -594,9 +614,9 @@ class Firmware:
             | Capability.REBOOT
             | Capability.SIMULATED
         )
-        return DeviceInfo(
+        info = DeviceInfo(
             proto_major=PROTOCOL_MAJOR,
-            proto_minor=PROTOCOL_MINOR,
+            proto_minor=self.minor,
             fw_major=FW_VERSION[0],
             fw_minor=FW_VERSION[1],
             fw_patch=FW_VERSION[2],
@@ -616,4 +636,9 @@ class Firmware:
             temp_offset_degc=TEMP_OFFSET_DEGC,
             board_name="mbed-LPC1768-sim",
             fw_build=int.from_bytes(hashlib.sha256(__version__.encode()).digest()[:4], "little"),
+            boot_id=self.boot_id,
+            uptime_ms=(now_us - self.boot_us) // 1000,
         )
+        if self.minor >= 1:
+            return info
+        return _Payload(MsgType.DEVICE_INFO, encode_payload(info)[:DEVICE_INFO_1_0_BYTES])  # the 1.0 layout

@@ -15,6 +15,7 @@ from hilstation.errors import UsageError
 from hilstation.protocol.messages import MsgType
 
 MAX_SPEED = math.inf  # speed=max: as fast as the host reads
+PROTOCOL_VERSIONS = ("1.0", "1.1")  # what a simulated firmware can speak: today's, and the one before it
 
 
 @dataclass(frozen=True, slots=True)
@@ -63,6 +64,7 @@ class SimOptions:
     unplug_on: RequestOutage | None = None  # the link drops when the Nth request of a type arrives
     filter_fault: bool = False  # a deliberately wrong firmware filter (b - 0.01), for hardware-in-the-loop tests
     boot_ms: float = 300.0  # time from reset to the firmware answering
+    protocol: str = "1.1"  # the protocol version the firmware speaks: "1.0" is an older firmware (PROTOCOL.md 2.3)
 
     @property
     def realtime(self) -> bool:
@@ -152,6 +154,10 @@ def options_from_pairs(pairs: list[tuple[str, str]]) -> SimOptions:
                 values[key] = int(value)
             except ValueError:
                 raise UsageError(f"{key} must be an integer, got {value!r}") from None
+        elif key == "protocol":
+            if value not in PROTOCOL_VERSIONS:
+                raise UsageError(f"protocol must be one of {', '.join(PROTOCOL_VERSIONS)}, got {value!r}")
+            values[key] = value
         elif key in _FLOATS:
             try:
                 values[key] = _probability(key, float(value))

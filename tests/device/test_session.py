@@ -111,7 +111,7 @@ def good_info() -> DeviceInfo:
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        ({"proto_major": 2, "proto_minor": 3}, r"speaks protocol 2\.3, this hilstation speaks 1\.0"),
+        ({"proto_major": 2, "proto_minor": 3}, r"speaks protocol 2\.3, this hilstation speaks 1\.1"),
         ({"schema_hash": 0x12345678}, r"parameter schema 0x12345678, this hilstation has 0x"),
     ],
 )

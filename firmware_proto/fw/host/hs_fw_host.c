@@ -22,6 +22,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "hs_crc32.h"
 #include "hs_fw.h"
 #include "hs_hal.h"
 #include "hs_messages.h"
@@ -51,6 +52,7 @@ static struct {
     uint8_t flash_ram[HS_HAL_FLASH_SLOTS][HS_HAL_FLASH_SECTOR_BYTES];
     uint8_t uid[16];
     unsigned reboots;
+    uint32_t boot_id; /* DEVICE_INFO.boot_id of the running boot; 0 before the first */
     int link_down; /* --unplug-on outage: whatever the core transmits is lost */
 } host;
 
@@ -217,6 +219,23 @@ bool hs_hal_flash_program(uint8_t slot, uint32_t offset, const uint8_t *src, siz
     }
     memcpy(page, src, len);
     return host_flash_io(slot, offset, page, len, 1);
+}
+
+uint32_t hs_hal_boot_id(void)
+{
+    /* the first boot of the process starts from the clock and the pid (a new process is a power cycle), each
+     * REBOOT after it counts on */
+    if (host.boot_id == 0u) {
+        struct timespec ts;
+        (void)clock_gettime(CLOCK_REALTIME, &ts);
+        host.boot_id = hs_crc32(0u, (const uint8_t *)&ts, sizeof ts) ^ (uint32_t)getpid() * 2654435761u;
+    } else {
+        ++host.boot_id;
+    }
+    if (host.boot_id == 0u) {
+        host.boot_id = 1u;
+    }
+    return host.boot_id;
 }
 
 void hs_hal_device_uid(uint8_t uid[16])

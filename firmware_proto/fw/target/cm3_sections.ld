@@ -17,6 +17,11 @@ SECTIONS
         . = ALIGN(4);
         _edata = .;
     } > RAM AT > FLASH
+    /* kept across resets: neither copied nor cleared by Reset_Handler (cm3_boot_id.c) */
+    .noinit (NOLOAD) : {
+        *(.noinit*)
+        . = ALIGN(4);
+    } > RAM
     .bss (NOLOAD) : {
         _sbss = .;
         *(.bss*)

@@ -292,9 +292,12 @@ void hs_fw_init(hs_fw_t *fw, const hs_fw_config_t *cfg, uint64_t now_us)
 
 static void hs_become_ready(hs_fw_t *fw)
 {
+    static const uint8_t delimiter = 0u;
     hs_msg_t msg;
     hs_text_t t;
     fw->ready = true;
+    /* PROTOCOL.md 6.4: a lone 0x00 first ends any frame the reset cut short, so it cannot spoil this boot's first */
+    (void)hs_tx_offer(&fw->tx, &delimiter, 1u, 0u);
     hs_log_begin(&msg, &t, HS_LOG_LEVEL_INFO, hs_ms_since_boot(fw, fw->ready_at_us));
     hs_text_str(&t, "hilstation fw ");
     hs_text_u32(&t, HS_FW_VERSION_MAJOR);

@@ -3,6 +3,7 @@
 hilstation protocol show            message types, directions and sizes; protocol version
 hilstation protocol params          the parameter schema and its hash
 hilstation protocol decode HEX...   decode wire bytes (hex, or '-' to read hex or raw bytes from stdin)
+hilstation protocol conform --port P   check a board against PROTOCOL.md's device-side rules (PASS/FAIL table)
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import string
 import sys
 from typing import Any
 
+from hilstation.bench.conform import Report, rule_names, run_conformance
+from hilstation.bench.progress import Step
 from hilstation.errors import UsageError
 from hilstation.protocol import (
     MESSAGE_CLASSES,
@@ -41,6 +44,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     decode.add_argument("hex", nargs="+", help="hex bytes (spaces allowed), or '-' for stdin")
     decode.add_argument("--json", action="store_true", help="one JSON object per frame")
     decode.set_defaults(run=run_decode)
+    conform = psub.add_parser(
+        "conform",
+        help="check a board against the spec's device-side rules",
+        description="Runs PROTOCOL.md's device-side rules against a board and prints PASS or FAIL for each. It "
+        "changes parameters, saves and reboots the board, then puts its parameters back (and saves them).",
+    )
+    conform.add_argument("--port", required=True, help="the board's serial port (or sim://..., socket://...)")
+    conform.add_argument(
+        "--only", action="append", metavar="RULE", help=f"run only this rule (repeatable): {', '.join(rule_names())}"
+    )
+    conform.add_argument("--json", action="store_true", help="the report as one JSON object on stdout")
+    conform.add_argument("--baud", type=int, default=115200, help="serial rate [115200]")
+    conform.set_defaults(run=run_conform)
 
 
 def payload_size(fields: tuple[FieldSpec, ...]) -> tuple[int, int]:
@@ -145,3 +161,60 @@ def run_decode(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return 0 if stats.errors == 0 else 1
+
+
+def _conform_progress(step: Step) -> None:
+    if sys.stderr.isatty():
+        print(f"\r  checking {step.message:<40}", end="", file=sys.stderr, flush=True)
+
+
+def run_conform(args: argparse.Namespace) -> int:
+    only = tuple(args.only or ())
+    unknown = sorted(set(only) - set(rule_names()))
+    if unknown:
+        raise UsageError(f"unknown rule {', '.join(unknown)}; the rules: {', '.join(rule_names())}")
+    report = run_conformance(args.port, only=only, progress=_conform_progress, baudrate=args.baud)
+    if sys.stderr.isatty():
+        print("\r" + " " * 52 + "\r", end="", file=sys.stderr, flush=True)
+    if args.json:
+        print(json.dumps(_conform_json(report), indent=2))
+    else:
+        _print_conform(report)
+    return 0 if report.passed else 1
+
+
+def _print_conform(report: Report) -> None:
+    info = report.info
+    print(
+        f"hilstation protocol conform: {report.port}, {info.board_name or 'unnamed board'}, protocol "
+        f"{info.proto_major}.{info.proto_minor}, fw {info.fw_major}.{info.fw_minor}.{info.fw_patch}"
+    )
+    width = max(len(o.rule.name) for o in report.outcomes)
+    print(f"  {'rule':<{width}}  {'PROTOCOL.md':<11}  result  {'time':>6}  seen")
+    for o in report.outcomes:
+        verdict = "PASS" if o.passed else "FAIL"
+        print(f"  {o.rule.name:<{width}}  {o.rule.section:<11}  {verdict:<6}  {o.seconds:5.1f}s  {o.detail}")
+    held = sum(o.passed for o in report.outcomes)
+    total = sum(o.seconds for o in report.outcomes)
+    print(f"{held} of {len(report.outcomes)} rules hold ({total:.1f} s); {report.restored}")
+
+
+def _conform_json(report: Report) -> dict[str, Any]:
+    info = report.info
+    return {
+        "port": report.port,
+        "board": info.board_name,
+        "protocol": f"{info.proto_major}.{info.proto_minor}",
+        "passed": report.passed,
+        "rules": [
+            {
+                "rule": o.rule.name,
+                "section": o.rule.section,
+                "passed": o.passed,
+                "detail": o.detail,
+                "seconds": round(o.seconds, 3),
+            }
+            for o in report.outcomes
+        ],
+        "restored": report.restored,
+    }

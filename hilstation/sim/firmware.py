@@ -208,6 +208,8 @@ class Firmware:
 
     def _become_ready(self) -> None:
         self.ready = True
+        if self.minor >= 1:
+            self.tx.offer(b"\x00")  # PROTOCOL.md 6.4: ends a frame the reset cut short, before the boot's first
         name = self.options.name or "sim"
         self._log(
             LogLevel.INFO,
@@ -412,6 +414,8 @@ class Firmware:
         if not self.ready or (self._reboot_at is not None and self.minor >= 1):
             return
         for item in self.decoder.feed(data):
+            if self._reboot_at is not None and self.minor >= 1:
+                return  # the rest of the chunk came after the REBOOT: not read
             if isinstance(item, FrameError):
                 self._refuse(item)
             else:

@@ -32,6 +32,7 @@ class Board:
     fault_filter: bool = False
     unplug_on: str | None = None
     sim_args: tuple[str, ...] = ()  # more `hilstation sim` options (kind "sim"): other faults
+    fw_args: tuple[str, ...] = ()  # more `hs_fw_host` options (kind "fw-host"), e.g. --speed
     fw_host: Path | None = None  # the built hs_fw_host (kind "fw-host")
     proc: subprocess.Popen[str] | None = None
     path: str = ""
@@ -60,7 +61,7 @@ class Board:
             cmd.append("--fault-filter")
         if self.unplug_on:
             cmd += ["--unplug-on", self.unplug_on]
-        return cmd
+        return cmd + list(self.fw_args)
 
     def start(self) -> str:
         self.proc = subprocess.Popen(self.command(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -1,0 +1,103 @@
+"""Conformance checks of the SAMPLE and STATUS streams and the filter restarts they report (PROTOCOL.md 5.1, 6.3,
+6.5)."""
+
+from __future__ import annotations
+
+import itertools
+
+from hilstation.bench.conform.context import Board, expect
+from hilstation.protocol.messages import (
+    Ack,
+    ResultCode,
+    Sample,
+    SampleFlag,
+    Status,
+    StreamMask,
+    StreamStart,
+    StreamStop,
+)
+
+SAMPLES = 100
+
+
+def _samples(b: Board, n: int, *, since: int, timeout_s: float = 10.0) -> list[Sample]:
+    """The first n SAMPLEs received from frame index `since` on."""
+    got: list[Sample] = []
+    mark = since
+    while len(got) < n:
+        frame = b.link.wait_for(lambda g: isinstance(g.message, Sample), timeout_s, since=mark)
+        expect(frame is not None, f"only {len(got)} of {n} SAMPLEs arrived")
+        assert frame is not None and isinstance(frame.message, Sample)
+        got.append(frame.message)
+        mark = b.link.frames.index(frame, mark) + 1
+    return got
+
+
+def sample_stream(b: Board) -> str:
+    bad = b.ask(StreamStart(streams=0x04), Ack)
+    expect(bad.result == ResultCode.BAD_ARGUMENT, f"STREAM_START with an unknown bit: {bad!r}")
+    mark = len(b.link.frames)
+    ack = b.ask(StreamStart(streams=int(StreamMask.SAMPLE)), Ack)
+    expect(ack.result == ResultCode.OK and ack.detail == int(StreamMask.SAMPLE), f"STREAM_START: {ack!r}")
+    samples = _samples(b, SAMPLES, since=mark)
+    period = b.info.sample_period_us
+    generation = b.status().param_generation
+    seqs = [s.sample_seq for s in samples]
+    expect(seqs == list(range(seqs[0], seqs[0] + SAMPLES)), "sample_seq is not contiguous on an idle link")
+    steps = {b2.device_time_us - a.device_time_us for a, b2 in itertools.pairwise(samples)}
+    expect(steps == {period}, f"device_time_us steps {sorted(steps)} us, sample_period_us is {period}")
+    expect(all(s.param_generation == generation for s in samples), "param_generation differs from STATUS's")
+    stop = b.ask_got(StreamStop(streams=int(StreamMask.SAMPLE)))
+    expect(isinstance(stop.message, Ack) and stop.message.detail == 0, f"STREAM_STOP: {stop.message!r}")
+    b.link.listen(0.3)
+    after = [g for g in b.link.frames[b.link.frames.index(stop) + 1 :] if isinstance(g.message, Sample)]
+    expect(not after, f"{len(after)} SAMPLEs after the STREAM_STOP ACK")
+    return f"{SAMPLES} samples, contiguous, {period} us apart in device time; none after STREAM_STOP's ACK"
+
+
+def status_stream(b: Board) -> str:
+    mark = len(b.link.frames)
+    b.ask(StreamStart(streams=int(StreamMask.STATUS)), Ack)
+    times: list[int] = []
+    while len(times) < 3:
+        got = b.link.wait_for(lambda g: isinstance(g.message, Status) and not g.header.is_reply, 5.0, since=mark)
+        expect(got is not None, f"only {len(times)} STATUS frames in the stream")
+        assert got is not None and isinstance(got.message, Status)
+        times.append(got.message.uptime_ms)
+        mark = b.link.frames.index(got, mark) + 1
+    b.ask(StreamStop(streams=int(StreamMask.STATUS)), Ack)
+    expect(all(t % 1000 == 0 for t in times), f"STATUS at uptime {times} ms, not at whole seconds")
+    expect(all(y - x == 1000 for x, y in itertools.pairwise(times)), f"STATUS at {times} ms, not 1 s apart")
+    return f"STATUS at uptime {', '.join(map(str, times))} ms: every whole second"
+
+
+def _first_of_generation(b: Board, generation: int, since: int) -> Sample:
+    got = b.link.wait_for(
+        lambda g: isinstance(g.message, Sample) and g.message.param_generation == generation, 5.0, since=since
+    )
+    expect(got is not None, f"no SAMPLE of generation {generation}")
+    assert got is not None and isinstance(got.message, Sample)
+    return got.message
+
+
+def filter_reset(b: Board) -> str:
+    b.ask(StreamStart(streams=int(StreamMask.SAMPLE)), Ack)
+    mark = len(b.link.frames)
+    window = b.set("gyro_avg_len", b.other_bits("gyro_avg_len"))
+    first = _first_of_generation(b, window.generation, mark)
+    expect(bool(first.sample_flags & SampleFlag.FILTER_RESET), "a window change: its first sample has no FILTER_RESET")
+    mark = len(b.link.frames)
+    constant = b.set("cf_b", b.other_bits("cf_b"))
+    first = _first_of_generation(b, constant.generation, mark)
+    expect(not first.sample_flags & SampleFlag.FILTER_RESET, "a new b set FILTER_RESET")
+    b.ask(StreamStop(streams=int(StreamMask.SAMPLE)), Ack)
+    b.link.listen(0.05)
+    quiet = b.set("gyro_avg_len", b.other_bits("gyro_avg_len"))
+    b.link.listen(0.1)  # the restarted chain's first sample is made, not sent
+    mark = len(b.link.frames)
+    b.ask(StreamStart(streams=int(StreamMask.SAMPLE)), Ack)
+    first = _samples(b, 1, since=mark)[0]
+    b.stop_streams()
+    expect(first.param_generation == quiet.generation, f"generation {first.param_generation}, not {quiet.generation}")
+    expect(not first.sample_flags & SampleFlag.FILTER_RESET, "the first streamed sample after a quiet change has it")
+    return "window change: FILTER_RESET on its first sample; new b: none; change while stopped: none when streamed"

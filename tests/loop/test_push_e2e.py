@@ -206,3 +206,17 @@ def test_a_power_cut_during_save_says_the_board_restarted_on_its_previous_set(
     assert err.count("\n") == 1 and "the board restarted during SAVE" in err
     assert "the board runs its previous parameters (all 14 read back), and its flash holds them (read back)" in err
     assert board_values(board) == before
+
+
+def test_push_save_reboot_on_a_1_0_board(make_board: Callable[..., Board], tmp_path: Path) -> None:
+    """A board still on protocol 1.0: no boot_id, and it answers for a few ms after its REBOOT ACK. The push
+    tells its new boot by the frame counter and uptime, and the saved values come back."""
+    board = make_board("sim", sim_args=("--protocol", "1.0"))
+    with DeviceSession(board.path) as s:
+        assert (s.info.proto_minor, s.info.boot_id, s.info.uptime_ms) == (0, 0, 0)
+    record = write_record(tmp_path / "tuned.json", TUNED)
+    rc, out, err = push(board, str(record), "--save", "--reboot", cwd=tmp_path)
+    assert rc == 0, err
+    assert "read back after reboot: all 14" in out
+    got = board_values(board)
+    assert {n: got[n] for n in TUNED} == expected_bits(TUNED)

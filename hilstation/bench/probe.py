@@ -112,6 +112,8 @@ def device_summary(info: Any) -> dict[str, Any]:
         "uid": info.device_uid.hex(),
         "firmware": f"{info.fw_major}.{info.fw_minor}.{info.fw_patch}",
         "protocol": f"{info.proto_major}.{info.proto_minor}",
+        "boot_id": f"0x{info.boot_id:08X}" if info.boot_id else None,  # None: a 1.0 board names no boot
+        "uptime_s": info.uptime_ms / 1000 if info.boot_id else None,
         "gyro": SensorPart(info.gyro_part).name if info.gyro_part in iter(SensorPart) else str(info.gyro_part),
         "accel": SensorPart(info.accel_part).name if info.accel_part in iter(SensorPart) else str(info.accel_part),
         "sample_rate_hz": 1e6 / info.sample_period_us,

@@ -61,6 +61,7 @@ def _print_report(
     print(
         f"  uid {device['uid']}, firmware {device['firmware']}, protocol {device['protocol']}, "
         f"schema {device['schema_hash']}"
+        + ("" if device.get("boot_id") is None else f", boot {device['boot_id']} up {device['uptime_s']:.1f} s")
     )
     print(
         f"  sensors {device['gyro']} + {device['accel']} at {device['sample_rate_hz']:g} Hz; "

@@ -13,12 +13,13 @@ uptimes = st.integers(0, 0xFFFFFFFF)
 seqs = st.none() | st.integers(0, 0xFFFF)
 
 
-@given(ids, ids, uptimes, uptimes, seqs, seqs)
-def test_boot_ids_alone_decide_when_both_sides_have_them(
-    a: int, b: int, up_a: int, up_b: int, seq_a: int | None, seq_b: int | None
-) -> None:
+marks = st.builds(BootMark, ids, uptimes, seqs)
+
+
+@given(marks, marks)
+def test_boot_ids_alone_decide_when_both_sides_have_them(before: BootMark, now: BootMark) -> None:
     # whatever the uptimes and frame counters say (an old boot's reply right after the ACK looks fresh)
-    assert is_new_boot(BootMark(a, up_a, seq_a), BootMark(b, up_b, seq_b)) == (a != b)
+    assert is_new_boot(before, now) == (before.boot_id != now.boot_id)
 
 
 @given(uptimes, uptimes, st.integers(0, 0xFFFF))

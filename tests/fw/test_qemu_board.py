@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hilstation.bench.conform import rule_names, run_conformance
 from hilstation.device import DeviceSession
 from hilstation.device.params import read_values
 from hilstation.filters.board import params_from_board
@@ -227,3 +228,16 @@ def test_lpc1768_image_for_the_mbed_drive(tmp_path: Path) -> None:
     cf_b = to_bits(PARAMS_BY_NAME["cf_b"].type, TUNED["cf_b"]).to_bytes(4, "little")
     assert cf_b in tuned and cf_b not in image
     SUMMARY.append(f"make lpc1768-bin: {len(image):,} B image, flash {int(m.group(1)):,} B, RAM {int(m.group(2)):,} B")
+
+
+def test_the_arm_binary_keeps_the_protocol(board: QemuBoard) -> None:
+    """`protocol conform` on the Cortex-M3 image, but for the two rules that only wait (txn-timeout, 14 s, and
+    status-stream, 3 s, pass on hs_fw_host, the same core): its boot id survives the reset in .noinit RAM."""
+    slow = {"txn-timeout", "status-stream"}
+    report = run_conformance(board.path, only=tuple(n for n in rule_names() if n not in slow))
+    failed = [f"{o.rule.name}: {o.detail}" for o in report.outcomes if not o.passed]
+    assert not failed
+    assert report.restored.startswith("parameters put back as found and saved")
+    reboot = next(o for o in report.outcomes if o.rule.name == "reboot")
+    SUMMARY.append(f"ARM binary in QEMU: protocol conform {len(report.outcomes)} of {len(report.outcomes)} rules hold")
+    assert "no reply from the old boot" in reboot.detail

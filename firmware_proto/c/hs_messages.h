@@ -257,7 +257,7 @@ typedef struct {
     uint32_t samples_produced; /* Samples produced since boot (sent or not) */
     uint32_t samples_dropped; /* Samples not sent because the transmit buffer was full */
     uint32_t frames_dropped; /* Other frames (LOG, STATUS) not sent because the transmit buffer was full */
-    uint32_t rx_frames_ok; /* Valid frames received */
+    uint32_t rx_frames_ok; /* Frames received that passed the receive checks 1-5 of section 1.3 (whatever their type or payload) */
     uint32_t rx_crc_errors; /* Frames received with a bad CRC */
     uint32_t rx_framing_errors; /* Frames with invalid COBS or shorter than header + CRC */
     uint32_t rx_oversize; /* Frames longer than the maximum, discarded */

@@ -396,7 +396,7 @@ class Status:
     samples_produced: int = 0  # Samples produced since boot (sent or not)
     samples_dropped: int = 0  # Samples not sent because the transmit buffer was full
     frames_dropped: int = 0  # Other frames (LOG, STATUS) not sent because the transmit buffer was full
-    rx_frames_ok: int = 0  # Valid frames received
+    rx_frames_ok: int = 0  # Frames received that passed the receive checks 1-5 of section 1.3 (whatever their type or payload)
     rx_crc_errors: int = 0  # Frames received with a bad CRC
     rx_framing_errors: int = 0  # Frames with invalid COBS or shorter than header + CRC
     rx_oversize: int = 0  # Frames longer than the maximum, discarded

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hilstation.bench.conform.context import Board, expect
+from hilstation.bench.conform.context import Board, RuleFailedError, expect
 from hilstation.protocol import PARAM_SPECS, PARAMS_BY_NAME, SCHEMA_HASH, schema_hash, staged_crc, to_bits
 from hilstation.protocol.messages import (
     Ack,
@@ -187,22 +187,33 @@ def transaction_rules(b: Board) -> str:
     )
 
 
+def _kept_open(b: Board, tid: int) -> None:
+    """Opens transaction tid and keeps it open past 5 s with STATUS_REQUESTs alone. Fails when it was aborted
+    although they came less than 4 s apart; starts over when the host itself was too slow to send them."""
+    for _ in range(3):
+        expect(_txn(b, TxnBegin(txn_id=tid)).result == ResultCode.OK, "TXN_BEGIN refused")
+        begun = last = b.uptime_ms()
+        longest = 0
+        while last - begun < TXN_TIMEOUT_MS + 2000:
+            b.link.listen(0.01)
+            status = b.status()
+            longest, last = max(longest, status.uptime_ms - last), status.uptime_ms
+            if not status.status_flags & StatusFlag.TXN_OPEN:
+                expect(
+                    longest >= TXN_TIMEOUT_MS - 1000,
+                    f"aborted at {last - begun} ms although STATUS_REQUESTs came at most {longest} ms apart",
+                )
+                break  # this host paused for seconds: try again
+        else:
+            return
+    raise RuleFailedError("this host could not send a request every 4 s of device time: the rule was not tried")
+
+
 def transaction_timeout(b: Board) -> str:
     tid = 0x7A10
     b.ask(StreamStart(streams=int(StreamMask.STATUS)), Ack)
-    expect(_txn(b, TxnBegin(txn_id=tid)).result == ResultCode.OK, "TXN_BEGIN refused")
-    begun = b.uptime_ms()
-    last = begun
-    while last - begun < TXN_TIMEOUT_MS + 2000:  # STATUS_REQUESTs 0.5 s apart keep it open past 5 s
-        b.link.listen(0.01)
-        status = b.status()
-        if status.uptime_ms - last >= 500 or status.uptime_ms == last:
-            last = status.uptime_ms
-        expect(
-            bool(status.status_flags & StatusFlag.TXN_OPEN),
-            f"aborted at {status.uptime_ms - begun} ms although STATUS_REQUESTs kept coming",
-        )
-    mark = len(b.link.frames)
+    _kept_open(b, tid)
+    mark = quiet_mark = len(b.link.frames)
     quiet_from = b.status().uptime_ms  # the last request
     seen_open_late = seen_closed = False
     deadline_ms = quiet_from + TXN_TIMEOUT_MS + 2000
@@ -222,7 +233,7 @@ def transaction_timeout(b: Board) -> str:
             seen_closed = True
         if st.uptime_ms >= deadline_ms:
             break
-    warned = any(isinstance(g.message, Log) and g.message.level >= LogLevel.WARNING for g in b.link.frames[-40:])
+    warned = any(isinstance(g.message, Log) and g.message.level >= LogLevel.WARNING for g in b.link.frames[quiet_mark:])
     b.stop_streams()
     expect(seen_open_late and seen_closed, "the STATUS stream did not cover the timeout")
     expect(warned, "no LOG warning when the transaction was aborted")

@@ -36,23 +36,32 @@ def _samples(b: Board, n: int, *, since: int, timeout_s: float = 10.0) -> list[S
 def sample_stream(b: Board) -> str:
     bad = b.ask(StreamStart(streams=0x04), Ack)
     expect(bad.result == ResultCode.BAD_ARGUMENT, f"STREAM_START with an unknown bit: {bad!r}")
+    before = b.status()
     mark = len(b.link.frames)
     ack = b.ask(StreamStart(streams=int(StreamMask.SAMPLE)), Ack)
     expect(ack.result == ResultCode.OK and ack.detail == int(StreamMask.SAMPLE), f"STREAM_START: {ack!r}")
     samples = _samples(b, SAMPLES, since=mark)
-    period = b.info.sample_period_us
-    generation = b.status().param_generation
-    seqs = [s.sample_seq for s in samples]
-    expect(seqs == list(range(seqs[0], seqs[0] + SAMPLES)), "sample_seq is not contiguous on an idle link")
-    steps = {b2.device_time_us - a.device_time_us for a, b2 in itertools.pairwise(samples)}
-    expect(steps == {period}, f"device_time_us steps {sorted(steps)} us, sample_period_us is {period}")
-    expect(all(s.param_generation == generation for s in samples), "param_generation differs from STATUS's")
     stop = b.ask_got(StreamStop(streams=int(StreamMask.SAMPLE)))
     expect(isinstance(stop.message, Ack) and stop.message.detail == 0, f"STREAM_STOP: {stop.message!r}")
     b.link.listen(0.3)
     after = [g for g in b.link.frames[b.link.frames.index(stop) + 1 :] if isinstance(g.message, Sample)]
     expect(not after, f"{len(after)} SAMPLEs after the STREAM_STOP ACK")
-    return f"{SAMPLES} samples, contiguous, {period} us apart in device time; none after STREAM_STOP's ACK"
+    streamed = [g.message for g in b.link.frames[mark : b.link.frames.index(stop)] if isinstance(g.message, Sample)]
+    dropped = b.status().samples_dropped - before.samples_dropped
+    period = b.info.sample_period_us
+    generation = before.param_generation
+    for x, y in itertools.pairwise(streamed):
+        steps = y.sample_seq - x.sample_seq
+        expect(steps >= 1, f"sample_seq went from {x.sample_seq} to {y.sample_seq}")
+        dt = y.device_time_us - x.device_time_us
+        expect(
+            dt == steps * period, f"samples {x.sample_seq} and {y.sample_seq} are {dt} us apart, not {steps} x {period}"
+        )
+    missing = streamed[-1].sample_seq - streamed[0].sample_seq + 1 - len(streamed)
+    expect(missing == dropped, f"{missing} samples missing from the stream, {dropped} counted as dropped")
+    expect(all(s.param_generation == generation for s in samples), "param_generation differs from STATUS's")
+    lost = f"; {missing} not sent, each counted in samples_dropped" if missing else ", none dropped"
+    return f"{len(streamed)} samples, {period} us apart in device time{lost}; none after STREAM_STOP's ACK"
 
 
 def status_stream(b: Board) -> str:

@@ -13,10 +13,8 @@ import dataclasses
 import json
 import string
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from hilstation.bench.conform import Report, rule_names, run_conformance
-from hilstation.bench.progress import Step
 from hilstation.errors import UsageError
 from hilstation.protocol import (
     MESSAGE_CLASSES,
@@ -30,6 +28,10 @@ from hilstation.protocol import (
 )
 from hilstation.protocol.layout import FieldSpec
 from hilstation.protocol.messages import CRC_SIZE, HEADER_SIZE, MAX_FRAME, MsgType
+
+if TYPE_CHECKING:
+    from hilstation.bench.conform import Report
+    from hilstation.bench.progress import Step
 
 _SCALAR_SIZE = {"u8": 1, "u16": 2, "u32": 4, "u64": 8, "i16": 2, "i32": 4, "f32": 4}
 
@@ -52,7 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     conform.add_argument("--port", required=True, help="the board's serial port (or sim://..., socket://...)")
     conform.add_argument(
-        "--only", action="append", metavar="RULE", help=f"run only this rule (repeatable): {', '.join(rule_names())}"
+        "--only", action="append", metavar="RULE", help="run only this rule (repeatable; a wrong name lists them)"
     )
     conform.add_argument("--json", action="store_true", help="the report as one JSON object on stdout")
     conform.add_argument("--baud", type=int, default=115200, help="serial rate [115200]")
@@ -169,6 +171,8 @@ def _conform_progress(step: Step) -> None:
 
 
 def run_conform(args: argparse.Namespace) -> int:
+    from hilstation.bench.conform import rule_names, run_conformance  # noqa: PLC0415 (pyserial: only when a port is used)
+
     only = tuple(args.only or ())
     unknown = sorted(set(only) - set(rule_names()))
     if unknown:

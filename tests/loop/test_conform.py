@@ -15,7 +15,7 @@ from hilstation.bench.conform import rule_names, run_conformance
 from tests.conftest import SUMMARY
 from tests.loop.boards import Board
 
-SPEED = "4"  # device time 4x the wall clock: the 5 s transaction timeout and the STATUS periods pass sooner
+SPEED = "8"  # device time 8x the wall clock: the 5 s transaction timeout and the STATUS periods pass sooner
 RESULTS: dict[str, dict[str, Any]] = {}
 
 

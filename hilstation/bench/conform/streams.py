@@ -80,24 +80,33 @@ def status_stream(b: Board) -> str:
     return f"STATUS at uptime {', '.join(map(str, times))} ms: every whole second"
 
 
-def _first_of_generation(b: Board, generation: int, since: int) -> Sample:
+def _first_of_generation(b: Board, generation: int, since: int) -> tuple[Sample, bool]:
+    """The first SAMPLE of `generation` received since frame `since`, and whether it is the generation's first
+    sample for sure (the sample before it, of the generation before, was received too: none was dropped)."""
     got = b.link.wait_for(
         lambda g: isinstance(g.message, Sample) and g.message.param_generation == generation, 5.0, since=since
     )
     expect(got is not None, f"no SAMPLE of generation {generation}")
     assert got is not None and isinstance(got.message, Sample)
-    return got.message
+    at = b.link.frames.index(got, since)
+    before = next((g.message for g in reversed(b.link.frames[since:at]) if isinstance(g.message, Sample)), None)
+    return got.message, before is not None and before.sample_seq + 1 == got.message.sample_seq
 
 
 def filter_reset(b: Board) -> str:
     b.ask(StreamStart(streams=int(StreamMask.SAMPLE)), Ack)
-    mark = len(b.link.frames)
-    window = b.set("gyro_avg_len", b.other_bits("gyro_avg_len"))
-    first = _first_of_generation(b, window.generation, mark)
+    for _ in range(3):  # the change's first sample must be seen: a host too slow to read it tries again
+        b.link.listen(0.05)
+        mark = len(b.link.frames)
+        window = b.set("gyro_avg_len", b.other_bits("gyro_avg_len"))
+        first, sure = _first_of_generation(b, window.generation, mark)
+        if sure:
+            break
+    expect(sure, "the first sample after a window change was dropped three times: the rule was not tried")
     expect(bool(first.sample_flags & SampleFlag.FILTER_RESET), "a window change: its first sample has no FILTER_RESET")
     mark = len(b.link.frames)
     constant = b.set("cf_b", b.other_bits("cf_b"))
-    first = _first_of_generation(b, constant.generation, mark)
+    first, _ = _first_of_generation(b, constant.generation, mark)
     expect(not first.sample_flags & SampleFlag.FILTER_RESET, "a new b set FILTER_RESET")
     b.ask(StreamStop(streams=int(StreamMask.SAMPLE)), Ack)
     b.link.listen(0.05)

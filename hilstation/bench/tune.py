@@ -29,6 +29,7 @@ from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
 from hilstation.tune.grid import PAPER_B, PAPER_WINDOWS, Grid, parse_grid
+from hilstation.tune.response import response, response_record
 from hilstation.tune.search import (
     BResult,
     Candidate,
@@ -155,8 +156,9 @@ def _run_grid(grid: Grid, variants: Variants, jobs: int, progress: ProgressFn, c
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def candidate_record(c: Candidate) -> dict[str, Any]:
-    """A candidate as the record and `tune --json` hold it."""
+def candidate_record(c: Candidate, ts_s: float) -> dict[str, Any]:
+    """A candidate as the record and `tune --json` hold it, with its frequency response (tune/response.py)."""
+    windows = (c.gyro_median_len, c.gyro_avg_len, c.accel_median_len, c.accel_avg_len)
     return {
         **c.params(),
         "sigma_pitch_deg": c.sigma_pitch_deg,
@@ -165,6 +167,7 @@ def candidate_record(c: Candidate) -> dict[str, Any]:
         "settling_s": c.settling_s,
         "gyro_delay_s": c.gyro_delay_s,
         "accel_delay_s": c.accel_delay_s,
+        "frequency_response": response_record(response(c.b, *windows, ts_s)),
     }
 
 
@@ -186,9 +189,10 @@ def adopt(run: TuneRun, chosen: Candidate) -> TuneRun:
     """Make another candidate (one of the front, picked by the user) the record's parameters; the tuning
     section then says it was chosen by hand and keeps the search's own winner beside it."""
     summary = dict(run.summary)
-    summary["winner"] = candidate_record(chosen)
+    ts_s = float(run.summary["sample_period_s"])
+    summary["winner"] = candidate_record(chosen, ts_s)
     summary["chosen_by"] = "the user, from the Pareto front" if chosen != run.choice.winner else "the objective"
-    summary["objective_winner"] = candidate_record(run.choice.winner)
+    summary["objective_winner"] = candidate_record(run.choice.winner, ts_s)
     summary["margin_sigma_pitch_percent"] = 100 * (1 - chosen.sigma_pitch_deg / run.paper.sigma_pitch_deg)
     uid = str(read_record(run.record_path, missing_ok=True).get("device_uid", "unknown"))
     write_tuning(run.record_path, uid, summary, chosen)
@@ -250,11 +254,12 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         "jobs": jobs,
         "objective": "lowest stationary pitch sigma within the budgets",
         "budgets": {"max_settling_s": choice.max_settling_s, "max_delay_s": choice.max_delay_s},
-        "winner": candidate_record(choice.winner),
-        "paper": candidate_record(paper),
+        "sample_period_s": inputs.ts_s,
+        "winner": candidate_record(choice.winner, inputs.ts_s),
+        "paper": candidate_record(paper, inputs.ts_s),
         "why": choice.why,
         "margin_sigma_pitch_percent": 100 * (1 - choice.winner.sigma_pitch_deg / paper.sigma_pitch_deg),
-        "pareto": [candidate_record(p) for p in front],
+        "pareto": [candidate_record(p, inputs.ts_s) for p in front],
     }
     cancel.check("nothing was written")
     progress(Step("write", f"writing {record_path}", 0.97))

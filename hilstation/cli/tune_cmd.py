@@ -20,8 +20,10 @@ from typing import TYPE_CHECKING, Any
 
 from hilstation.bench.tune import TuneRequest, tune
 from hilstation.cli.outputs import require_file
+from hilstation.tune.response import crossover_hz, response
 
 if TYPE_CHECKING:
+    from hilstation.tune.response import Response
     from hilstation.tune.search import Candidate
 
 
@@ -49,9 +51,29 @@ def run(args: argparse.Namespace) -> int:
         jobs=args.jobs,
     )
     done = tune(request)
-    result = {**done.summary, "plot": None if args.plot is None else str(args.plot)}
-    if args.plot is not None:
+    response_plot = None if args.plot is None else args.plot.with_name(f"{args.plot.stem}-response.png")
+    result = {
+        **done.summary,
+        "plot": None if args.plot is None else str(args.plot),
+        "response_plot": None if response_plot is None else str(response_plot),
+    }
+    if args.plot is not None and response_plot is not None:
         from hilstation.plots.pareto import pareto_png  # noqa: PLC0415 (Qt loads only when a figure is asked for)
+        from hilstation.plots.response import dense_frequencies_hz, response_png  # noqa: PLC0415
+
+        def of(c: Candidate) -> Response:
+            windows = (c.gyro_median_len, c.gyro_avg_len, c.accel_median_len, c.accel_avg_len)
+            return response(c.b, *windows, float(done.summary["sample_period_s"]), dense_frequencies_hz())
+
+        win = done.choice.winner
+        response_png(
+            response_plot,
+            of(done.paper),
+            of(win),
+            paper_label="paper b 0.985 5/5/5/5",
+            winner_label=f"winner b {win.b:g} {win.gyro_median_len}/{win.gyro_avg_len}/{win.accel_median_len}/"
+            f"{win.accel_avg_len}",
+        )
 
         pareto_png(
             args.plot,
@@ -78,12 +100,16 @@ def _front_by_b(front: list[Candidate]) -> list[Candidate]:
     return [best[b] for b in sorted(best)]
 
 
-def _row(label: str, c: Candidate) -> str:
+def _crossover(c: Candidate, ts_s: float) -> float:
+    return crossover_hz(c.b, c.gyro_median_len, c.gyro_avg_len, c.accel_median_len, c.accel_avg_len, ts_s)
+
+
+def _row(label: str, c: Candidate, ts_s: float) -> str:
     return (
         f"  {label:<8} b {c.b:<6g} gyro {c.gyro_median_len}/{c.gyro_avg_len}  accel {c.accel_median_len}/"
         f"{c.accel_avg_len}   pitch {c.sigma_pitch_deg:.4f}  roll {c.sigma_roll_deg:.4f} deg   tracking "
         f"{c.track_rms_deg:.3f} deg   settling {c.settling_s:.2f} s   delay gyro {1000 * c.gyro_delay_s:.0f} / "
-        f"accel {1000 * c.accel_delay_s:.0f} ms"
+        f"accel {1000 * c.accel_delay_s:.0f} ms   crossover {_crossover(c, ts_s):.3f} Hz"
     )
 
 
@@ -95,8 +121,9 @@ def _report(
         f"({result['jobs']} processes); {result['source_of_calibration']}"
     )
     print("  windows are median/average lengths in samples; sigma = stationary std over the run")
-    print(_row("paper", paper))
-    print(_row("tuned", winner))
+    ts_s = float(result["sample_period_s"])
+    print(_row("paper", paper, ts_s))
+    print(_row("tuned", winner, ts_s))
     track = 100 * (1 - winner.track_rms_deg / paper.track_rms_deg)
     margin = result["margin_sigma_pitch_percent"]
     print(
@@ -111,7 +138,7 @@ def _report(
     )
     for c in _front_by_b(front):
         mark = "winner" if c == winner else ("paper" if c == paper else "")
-        print(_row(mark, c))
+        print(_row(mark, c, ts_s))
     print(f"parameters written to {record_path} (tuning, parameters: cf_b and the window lengths)")
     if result.get("plot"):
-        print(f"trade-off plot: {result['plot']}")
+        print(f"trade-off plot: {result['plot']}; frequency response: {result['response_plot']}")

@@ -11,6 +11,7 @@ import pytest
 
 from hilstation.filters import FilterParams, run_chain
 from hilstation.tune.grid import Grid
+from hilstation.tune.response import crossover_hz
 from hilstation.tune.search import TuneInputs, candidates, choose, evaluate_b, find, pareto, prepare, settling_s
 from tests.conftest import SUMMARY, hilstation
 from tests.sample_logs import MPU_10MIN
@@ -126,9 +127,46 @@ def test_tunes_the_real_mpu6050(tmp_path: Path) -> None:
     png = (tmp_path / "front.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and struct.unpack(">II", png[16:24]) == (1400, 900)
     assert len(png) > 30_000  # points, legend and labels, not an empty canvas
+    assert r["response_plot"] == str(tmp_path / "front-response.png")
+    _check_response_figure(Path(r["response_plot"]))
+    for entry in (r["winner"], r["paper"], *r["pareto"]):
+        fr = entry["frequency_response"]
+        windows = (entry["gyro_median_len"], entry["gyro_avg_len"], entry["accel_median_len"], entry["accel_avg_len"])
+        assert fr["crossover_hz"] == pytest.approx(
+            crossover_hz(entry["cf_b"], *windows, r["sample_period_s"]), rel=1e-3
+        )
+        assert fr["frequencies_hz"] == sorted(fr["frequencies_hz"]) and fr["frequencies_hz"][0] == 0.01
+        assert abs(fr["total_db"][0]) < 0.01  # the output follows a slow angle
+        assert fr["gyro_path_db"][0] < -20 and fr["accel_path_db"][-1] < fr["gyro_path_db"][20]
     SUMMARY.append(
         f"tune, real MPU-6050 10 min: paper config pitch {r['paper']['sigma_pitch_deg']:.4f} deg, tuned "
         f"b {r['winner']['cf_b']} {r['winner']['gyro_median_len']}/{r['winner']['gyro_avg_len']}/"
         f"{r['winner']['accel_median_len']}/{r['winner']['accel_avg_len']} pitch "
         f"{r['winner']['sigma_pitch_deg']:.4f} deg ({r['margin_sigma_pitch_percent']:.1f}% lower)"
     )
+
+
+def _check_response_figure(path: Path) -> None:
+    """The frequency-response PNG: 1400 x 1000, with the path colours drawn where the data says. In the
+    magnitude plot (top) the gyro path (blue) is far below 0 dB at the lowest frequencies (left), where the
+    output (red) covers the accelerometer path at 0 dB; the accelerometer path (green) falls away above the
+    crossover, 10-25 dB down at 1-3 Hz."""
+    from PySide6.QtGui import QColor, QImage
+
+    image = QImage(str(path))
+    assert (image.width(), image.height()) == (1400, 1000)
+
+    def count(colour: str, xs: range, ys: range) -> int:
+        want = QColor(colour)
+        hits = 0
+        for x in xs:
+            for y in ys:
+                c = image.pixelColor(x, y)
+                hits += abs(c.red() - want.red()) + abs(c.green() - want.green()) + abs(c.blue() - want.blue()) < 60
+        return hits
+
+    left, top_half = range(80, 300, 2), range(40, 500, 2)
+    assert count("#1f77b4", left, range(200, 480, 2)) > 20  # gyro path, -28 dB at 0.01 Hz
+    assert count("#1f77b4", left, range(40, 160, 2)) == 0  # and nowhere near 0 dB there
+    assert count("#2ca02c", range(850, 1050, 2), range(150, 280, 2)) > 10  # accelerometer path, 1-3 Hz
+    assert count("#d62728", range(80, 1300, 4), top_half) > 50  # the output

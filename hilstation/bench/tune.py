@@ -31,6 +31,7 @@ from hilstation.records import default_record_path, read_record, write_record
 from hilstation.tune.grid import PAPER_B, PAPER_WINDOWS, Grid, parse_grid
 from hilstation.tune.response import response, response_record
 from hilstation.tune.search import (
+    MANOEUVRES,
     BResult,
     Candidate,
     Choice,
@@ -38,6 +39,7 @@ from hilstation.tune.search import (
     Variants,
     candidates,
     choose,
+    choose_tracking,
     evaluate_b,
     find,
     pareto,
@@ -51,14 +53,21 @@ Vec3 = tuple[float, float, float]
 @dataclass(frozen=True)
 class TuneRequest:
     """capture: a stationary .mcap. record: the calibration record to read bias/offsets from and update (None:
-    calibration/<uid>.json). max_settling_s / max_delay_s: budgets (None: the paper configuration's)."""
+    calibration/<uid>.json). objective: "stationary" (the lowest stationary sigma within settling and delay
+    budgets) or "tracking" (the lowest tracking error on the manoeuvre set within a stationary sigma limit
+    and per-path delay budgets). Budgets: None = the paper configuration's; max_settling_s is not budgeted by
+    the tracking objective unless given."""
 
     capture: Path
     grid: Path | None = None
     record: Path | None = None
     max_settling_s: float | None = None
-    max_delay_s: float | None = None
+    max_delay_ms: float | None = None  # the stationary objective's, on the larger of the two paths
     jobs: int = 1
+    objective: str = "stationary"
+    max_sigma_deg: float | None = None
+    max_gyro_delay_ms: float | None = None
+    max_accel_delay_ms: float | None = None
 
 
 @dataclass(frozen=True)
@@ -156,6 +165,31 @@ def _run_grid(grid: Grid, variants: Variants, jobs: int, progress: ProgressFn, c
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+OBJECTIVES = {
+    "stationary": "lowest stationary pitch sigma within the settling and delay budgets",
+    "tracking": "lowest tracking error on the manoeuvre set within the stationary sigma and per-path delay budgets",
+}
+
+
+def _ms(value: float | None) -> float | None:
+    return None if value is None else value / 1000
+
+
+def _choose(req: TuneRequest, cands: list[Candidate], paper: Candidate) -> Choice:
+    if req.objective == "tracking":
+        return choose_tracking(
+            cands,
+            paper,
+            max_sigma_deg=req.max_sigma_deg,
+            max_gyro_delay_s=_ms(req.max_gyro_delay_ms),
+            max_accel_delay_s=_ms(req.max_accel_delay_ms),
+            max_settling_s=req.max_settling_s,
+        )
+    if req.objective != "stationary":
+        raise UsageError(f"objective must be tracking or stationary, got {req.objective!r}")
+    return choose(cands, paper, max_settling_s=req.max_settling_s, max_delay_s=_ms(req.max_delay_ms))
+
+
 def candidate_record(c: Candidate, ts_s: float) -> dict[str, Any]:
     """A candidate as the record and `tune --json` hold it, with its frequency response (tune/response.py)."""
     windows = (c.gyro_median_len, c.gyro_avg_len, c.accel_median_len, c.accel_avg_len)
@@ -167,6 +201,9 @@ def candidate_record(c: Candidate, ts_s: float) -> dict[str, Any]:
         "settling_s": c.settling_s,
         "gyro_delay_s": c.gyro_delay_s,
         "accel_delay_s": c.accel_delay_s,
+        "tracking_deg": c.tracking_deg,
+        "tracking_by_manoeuvre_deg": dict(c.tracking_by_manoeuvre_deg),
+        "tracking_by_noise_deg": list(c.tracking_by_noise_deg),
         "frequency_response": response_record(response(c.b, *windows, ts_s)),
     }
 
@@ -237,14 +274,11 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
     cands = candidates(results, variants)
     paper = find(cands, PAPER_B, *PAPER_WINDOWS)
     try:
-        choice = choose(
-            cands,
-            paper,
-            max_settling_s=req.max_settling_s,
-            max_delay_s=None if req.max_delay_s is None else req.max_delay_s / 1000,
-        )
+        choice = _choose(req, cands, paper)
     except ValueError:
-        raise UsageError("no combination of the grid meets the settling and delay budgets; relax them") from None
+        raise UsageError(
+            f"no combination of the grid meets the {req.objective} objective's budgets; relax them"
+        ) from None
     front = pareto(cands)
     summary: dict[str, Any] = {
         "capture": str(req.capture),
@@ -252,8 +286,11 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         "combinations": len(cands),
         "seconds": time.perf_counter() - started,
         "jobs": jobs,
-        "objective": "lowest stationary pitch sigma within the budgets",
-        "budgets": {"max_settling_s": choice.max_settling_s, "max_delay_s": choice.max_delay_s},
+        "objective": OBJECTIVES[choice.objective],
+        "objective_name": choice.objective,
+        "budgets": dict(choice.budgets),
+        "tied_with_winner": choice.ties,
+        "manoeuvres": [{"name": n, "seconds": d} for n, d, _ in MANOEUVRES],
         "sample_period_s": inputs.ts_s,
         "winner": candidate_record(choice.winner, inputs.ts_s),
         "paper": candidate_record(paper, inputs.ts_s),

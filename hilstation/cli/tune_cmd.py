@@ -2,6 +2,7 @@
 
   hilstation tune run.mcap                            default grid (calibration/tune-grid.toml)
   hilstation tune run.mcap --max-settling 3 --max-delay 60
+  hilstation tune run.mcap --objective tracking       the lowest tracking error within the paper's sigma
 
 Objective: the lowest stationary pitch sigma (noise and drift over the run) among the combinations whose
 settling time and pre-filter delay are no worse than the paper's configuration (b 0.985, median 5 and
@@ -31,8 +32,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("capture", type=Path, help="a stationary capture (.mcap)")
     parser.add_argument("--grid", type=Path, help="grid TOML [calibration/tune-grid.toml]")
     parser.add_argument("--record", type=Path, help="calibration record [calibration/<uid>.json]")
-    parser.add_argument("--max-settling", type=float, help="settling-time budget in seconds [the paper's]")
-    parser.add_argument("--max-delay", type=float, help="pre-filter delay budget in milliseconds [the paper's]")
+    parser.add_argument(
+        "--objective",
+        choices=("stationary", "tracking"),
+        default="stationary",
+        help="stationary: the lowest stationary sigma within settling and delay budgets; tracking: the lowest "
+        "tracking error on the manoeuvre set within a sigma limit and per-path delay budgets [stationary]",
+    )
+    parser.add_argument("--max-settling", type=float, help="settling-time budget in seconds [stationary: the paper's]")
+    parser.add_argument("--max-delay", type=float, help="stationary: pre-filter delay budget in ms [the paper's]")
+    parser.add_argument("--max-sigma", type=float, help="tracking: stationary sigma limit in deg [the paper's]")
+    parser.add_argument("--max-gyro-delay", type=float, help="tracking: gyro pre-filter delay in ms [the paper's]")
+    parser.add_argument("--max-accel-delay", type=float, help="tracking: accelerometer delay in ms [the paper's]")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="processes [all cores]")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     parser.add_argument("--plot", type=Path, metavar="PNG", help="draw the trade-off and the Pareto front to this PNG")
@@ -47,8 +58,12 @@ def run(args: argparse.Namespace) -> int:
         grid=args.grid,
         record=args.record,
         max_settling_s=args.max_settling,
-        max_delay_s=args.max_delay,
+        max_delay_ms=args.max_delay,
         jobs=args.jobs,
+        objective=args.objective,
+        max_sigma_deg=args.max_sigma,
+        max_gyro_delay_ms=args.max_gyro_delay,
+        max_accel_delay_ms=args.max_accel_delay,
     )
     done = tune(request)
     response_plot = None if args.plot is None else args.plot.with_name(f"{args.plot.stem}-response.png")
@@ -108,7 +123,7 @@ def _row(label: str, c: Candidate, ts_s: float) -> str:
     return (
         f"  {label:<8} b {c.b:<6g} gyro {c.gyro_median_len}/{c.gyro_avg_len}  accel {c.accel_median_len}/"
         f"{c.accel_avg_len}   pitch {c.sigma_pitch_deg:.4f}  roll {c.sigma_roll_deg:.4f} deg   tracking "
-        f"{c.track_rms_deg:.3f} deg   settling {c.settling_s:.2f} s   delay gyro {1000 * c.gyro_delay_s:.0f} / "
+        f"{c.tracking_deg:.3f} deg   settling {c.settling_s:.2f} s   delay gyro {1000 * c.gyro_delay_s:.0f} / "
         f"accel {1000 * c.accel_delay_s:.0f} ms   crossover {_crossover(c, ts_s):.3f} Hz"
     )
 
@@ -124,12 +139,24 @@ def _report(
     ts_s = float(result["sample_period_s"])
     print(_row("paper", paper, ts_s))
     print(_row("tuned", winner, ts_s))
-    track = 100 * (1 - winner.track_rms_deg / paper.track_rms_deg)
+    track = 100 * (1 - winner.tracking_deg / paper.tracking_deg) if paper.tracking_deg else 0.0
     margin = result["margin_sigma_pitch_percent"]
+    kept = (
+        "sigma and each path's delay no worse"
+        if result.get("objective_name") == "tracking"
+        else "settling and delay no worse"
+    )
     print(
         f"  against the paper's configuration on this capture: stationary pitch sigma {abs(margin):.1f}% "
         f"{'lower' if margin >= 0 else 'higher'}, tracking error {abs(track):.0f}% "
-        f"{'lower' if track >= 0 else 'higher'}, settling and delay no worse"
+        f"{'lower' if track >= 0 else 'higher'}, {kept}"
+    )
+    print(
+        "  tracking error (deg) per manoeuvre, paper -> tuned: "
+        + ", ".join(
+            f"{name} {p:.3f} -> {w:.3f}"
+            for (name, p), (_, w) in zip(paper.tracking_by_manoeuvre_deg, winner.tracking_by_manoeuvre_deg, strict=True)
+        )
     )
     print(f"  why: {result['why']}")
     print(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -31,9 +32,10 @@ def pareto_png(
 ) -> None:
     """All combinations (grey), the Pareto front by delay (colours), the paper's configuration and the winner,
     and the settling budget. Settling time in s, sigma in deg, delay in ms."""
+    settling = f"settling &#8804; {max_settling_s:.2f} s (dashed)" if math.isfinite(max_settling_s) else "settling free"
     w = plot_widget(
-        f"{len(cands)} combinations, {len(front)} on the Pareto front; budgets: settling &#8804; "
-        f"{max_settling_s:.2f} s (dashed), delay &#8804; {1000 * max_delay_s:.0f} ms",
+        f"{len(cands)} combinations, {len(front)} on the Pareto front; budgets: {settling}, delay &#8804; "
+        f"{1000 * max_delay_s:.0f} ms",
         "settling time (s)",
         "stationary pitch sigma (deg)",
     )
@@ -57,9 +59,10 @@ def pareto_png(
             symbolPen=pg.mkPen(colour, width=2),
             symbolBrush=None if symbol == "s" else colour,
         )
-    w.addItem(
-        pg.InfiniteLine(
-            max_settling_s, angle=90, pen=pg.mkPen("#d62728", width=1, style=pg.QtCore.Qt.PenStyle.DashLine)
+    if math.isfinite(max_settling_s):
+        w.addItem(
+            pg.InfiniteLine(
+                max_settling_s, angle=90, pen=pg.mkPen("#d62728", width=1, style=pg.QtCore.Qt.PenStyle.DashLine)
+            )
         )
-    )
     save_png(w, path)

@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -66,6 +67,84 @@ def manoeuvre(n: int, ts_s: float) -> tuple[F64, F64]:
     return pitch, roll
 
 
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """One manoeuvre inside the set: which angle moves ("pitch" or "roll") over samples [start, stop)."""
+
+    name: str
+    axis: str
+    start: int
+    stop: int
+
+
+@dataclass(frozen=True)
+class ManoeuvreSet:
+    """The tracking objective's motions, pitch then roll, at rest between them; truth in deg per sample."""
+
+    pitch_deg: F64
+    roll_deg: F64
+    segments: tuple[Segment, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(seg.name for seg in self.segments))
+
+
+def _steps(t: F64) -> F64:
+    """10 deg tilt steps with 0.2 s raised-cosine rises, 3 s apart: 0, +10, 0, -10."""
+    levels = np.array([0.0, 10.0, 0.0, -10.0])
+    k = np.floor(t / 3.0).astype(int)
+    frac = np.clip((t - 3.0 * k) / 0.2, 0, 1)
+    rise = 0.5 - 0.5 * np.cos(np.pi * frac)
+    prev, cur = levels[(k - 1) % 4], levels[k % 4]
+    return np.asarray(np.where(k == 0, 0.0, prev + (cur - prev) * rise), dtype=np.float64)
+
+
+def _ramps(t: F64) -> F64:
+    """5 deg/s ramps between +-10 deg with 1 s holds (one 10 s period)."""
+    return np.asarray(np.interp(t, [0, 2, 3, 7, 8, 10], [0, 10, 10, -10, -10, 0]), dtype=np.float64)
+
+
+def _sine(f_hz: float, amplitude_deg: float) -> Callable[[F64], F64]:
+    def shape(t: F64) -> F64:
+        return np.asarray(amplitude_deg * np.sin(2 * np.pi * f_hz * t), dtype=np.float64)
+
+    return shape
+
+
+# (name, duration s, shape): steps and ramps, and sines below, at and above the crossover (0.24 Hz at b 0.985).
+# The sines' amplitudes keep the rate under 60 deg/s; each lasts whole periods, so each ends where it began.
+MANOEUVRES: tuple[tuple[str, float, Callable[[F64], F64]], ...] = (
+    ("steps", 12.0, _steps),
+    ("ramps", 10.0, _ramps),
+    ("sine 0.05 Hz", 20.0, _sine(0.05, 10.0)),
+    ("sine 0.25 Hz", 8.0, _sine(0.25, 10.0)),
+    ("sine 1 Hz", 4.0, _sine(1.0, 5.0)),
+    ("sine 3 Hz", 2.0, _sine(3.0, 2.0)),
+)
+REST_S = 1.5  # still between two manoeuvres, and before the first
+
+
+def manoeuvre_set(ts_s: float) -> ManoeuvreSet:
+    """Every manoeuvre on pitch (roll still), then every one on roll (pitch still), REST_S apart."""
+    rest = round(REST_S / ts_s)
+    pitch: list[F64] = []
+    roll: list[F64] = []
+    segments: list[Segment] = []
+    at = 0
+    for axis in ("pitch", "roll"):
+        for name, duration_s, shape in MANOEUVRES:
+            n = round(duration_s / ts_s)
+            moving = shape(np.asarray(np.arange(n) * ts_s, dtype=np.float64))
+            still = np.zeros(rest + n)
+            motion = np.concatenate([np.zeros(rest), moving])
+            pitch.append(motion if axis == "pitch" else still)
+            roll.append(motion if axis == "roll" else still)
+            segments.append(Segment(name, axis, at + rest, at + rest + n))
+            at += rest + n
+    return ManoeuvreSet(np.concatenate(pitch), np.concatenate(roll), tuple(segments))
+
+
 def ideal_counts(
     pitch_deg: F64, roll_deg: F64, ts_s: float, gyro_lsb_per_dps: float, accel_lsb_per_g: float
 ) -> tuple[F64, F64]:
@@ -99,6 +178,12 @@ class Variants:
     truth_pitch: F64  # (M,)
     truth_roll: F64
     ts_s: float
+    # the tracking objective's manoeuvre set, once per noise realisation: (K, G, T) and (K, A, T)
+    mset: ManoeuvreSet | None = None
+    t_rate_pitch: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    t_rate_roll: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    t_acc_pitch: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    t_acc_roll: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))
 
 
 class _Prefilter:
@@ -115,17 +200,37 @@ class _Prefilter:
         return np.asarray(CausalAverage(avg_len).process(self._medians[median_len]), dtype=np.float64)
 
 
+NOISE_REALISATIONS = 4  # the tracking error on this many disjoint stretches of the record's noise
+
+
+def _moving_counts(
+    inp: TuneInputs, pitch_deg: F64, roll_deg: F64, start: int
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """Counts of the board following these angles with the record's own noise from sample `start` on (around
+    its mean, repeated when the record is shorter) and its biases and offsets as recorded."""
+    n = pitch_deg.size
+    ideal_g, ideal_a = ideal_counts(pitch_deg, roll_deg, inp.ts_s, inp.gyro_lsb_per_dps, inp.accel_lsb_per_g)
+    rows = np.arange(start, start + n) % inp.gyro_raw.shape[0]
+    gyro_mean, accel_mean = np.round(inp.gyro_raw.mean(axis=0)), np.round(inp.accel_raw.mean(axis=0))
+    noise_g = inp.gyro_raw[rows] - np.round(inp.gyro_raw[rows].mean(axis=0))
+    noise_a = inp.accel_raw[rows] - np.round(inp.accel_raw[rows].mean(axis=0))
+    level = accel_mean - np.array([0, 0, inp.accel_lsb_per_g])  # offsets as recorded
+    gyro = np.round(ideal_g + noise_g + gyro_mean).astype(np.int64)
+    accel = np.round(ideal_a + noise_a + level).astype(np.int64)
+    return gyro, accel
+
+
 def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Variants:
-    """Pre-filter every gyro and accelerometer variant, on the record and on the manoeuvre."""
+    """Pre-filter every gyro and accelerometer variant: on the record, on the stationary objective's
+    manoeuvre and on the tracking objective's manoeuvre set (one per noise realisation)."""
     n_m = min(inp.gyro_raw.shape[0], int(manoeuvre_s / inp.ts_s))
     truth_p, truth_r = manoeuvre(n_m, inp.ts_s)
-    ideal_g, ideal_a = ideal_counts(truth_p, truth_r, inp.ts_s, inp.gyro_lsb_per_dps, inp.accel_lsb_per_g)
-    # the record's own noise, around its mean, on top of the ideal manoeuvre (counts stay integers)
-    noise_g = inp.gyro_raw[:n_m] - np.round(inp.gyro_raw[:n_m].mean(axis=0))
-    noise_a = inp.accel_raw[:n_m] - np.round(inp.accel_raw[:n_m].mean(axis=0))
-    level = np.round(inp.accel_raw.mean(axis=0)) - np.array([0, 0, inp.accel_lsb_per_g])  # offsets as recorded
-    m_gyro = np.round(ideal_g + noise_g + np.round(inp.gyro_raw.mean(axis=0))).astype(np.int64)
-    m_accel = np.round(ideal_a + noise_a + level).astype(np.int64)
+    m_gyro, m_accel = _moving_counts(inp, truth_p, truth_r, 0)
+    mset = manoeuvre_set(inp.ts_s)
+    realisations = int(np.clip(inp.gyro_raw.shape[0] // mset.pitch_deg.size, 1, NOISE_REALISATIONS))
+    t_counts = [
+        _moving_counts(inp, mset.pitch_deg, mset.roll_deg, k * mset.pitch_deg.size) for k in range(realisations)
+    ]
     bias = np.asarray(inp.gyro_bias_dps)
     offset = np.asarray(inp.accel_offset_g)
     gyro_keys = list(itertools.product(grid.gyro_median_len, grid.gyro_avg_len))
@@ -134,10 +239,14 @@ def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Varian
     rr: list[F64] = []
     mrp: list[F64] = []
     mrr: list[F64] = []
-    gyro_pre = (_Prefilter(inp.gyro_raw[:, :2]), _Prefilter(m_gyro[:, :2]))
-    accel_pre = (_Prefilter(inp.accel_raw), _Prefilter(m_accel))
+    tgp: list[list[F64]] = [[] for _ in t_counts]
+    tgr: list[list[F64]] = [[] for _ in t_counts]
+    tap: list[list[F64]] = [[] for _ in t_counts]
+    tar: list[list[F64]] = [[] for _ in t_counts]
+    gyro_pre = [(_Prefilter(inp.gyro_raw[:, :2]), rp, rr), (_Prefilter(m_gyro[:, :2]), mrp, mrr)]
+    gyro_pre += [(_Prefilter(g[:, :2]), tgp[k], tgr[k]) for k, (g, _) in enumerate(t_counts)]
     for med, avg in gyro_keys:
-        for pre, out_p, out_r in ((gyro_pre[0], rp, rr), (gyro_pre[1], mrp, mrr)):
+        for pre, out_p, out_r in gyro_pre:
             rate = (pre(med, avg) / inp.gyro_lsb_per_dps).astype(np.float32) - bias[:2].astype(np.float32)
             out_p.append(rate[:, 1].astype(np.float64))
             out_r.append(rate[:, 0].astype(np.float64))
@@ -145,8 +254,10 @@ def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Varian
     ar: list[F64] = []
     map_: list[F64] = []
     mar: list[F64] = []
+    accel_pre = [(_Prefilter(inp.accel_raw), ap, ar), (_Prefilter(m_accel), map_, mar)]
+    accel_pre += [(_Prefilter(a), tap[k], tar[k]) for k, (_, a) in enumerate(t_counts)]
     for med, avg in accel_keys:
-        for pre, out_p, out_r in ((accel_pre[0], ap, ar), (accel_pre[1], map_, mar)):
+        for pre, out_p, out_r in accel_pre:
             acc_g = ((pre(med, avg) / inp.accel_lsb_per_g) - offset).astype(np.float32)
             pitch, roll = accel_pitch_roll_deg(acc_g)
             out_p.append(pitch.astype(np.float64))
@@ -165,6 +276,11 @@ def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Varian
         truth_p,
         truth_r,
         inp.ts_s,
+        mset,
+        np.array(tgp),
+        np.array(tgr),
+        np.array(tap),
+        np.array(tar),
     )
 
 
@@ -211,6 +327,35 @@ class BResult:
     sigma_roll: F64
     track_rms: F64  # (G, A) deg, pitch and roll together
     settling_s: F64  # (A,)
+    tracking_k: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))  # (K, G, A) deg, per noise realisation
+    tracking_by_manoeuvre: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))  # (names, G, A) deg
+
+
+def _set_errors(variants: Variants, b: float) -> tuple[F64, F64]:
+    """The tracking error on the manoeuvre set: RMS over its manoeuvres (each weighs the same) per noise
+    realisation, (K, G, A), and per manoeuvre over realisations and axes, (names, G, A); deg."""
+    mset = variants.mset
+    assert mset is not None
+    names = mset.names
+    per_k = []
+    per_name = np.zeros((len(names), variants.t_rate_pitch.shape[1], variants.t_acc_pitch.shape[1]))
+    for k in range(variants.t_rate_pitch.shape[0]):
+        out = {
+            "pitch": _paths(b, variants.ts_s, variants.t_rate_pitch[k], variants.t_acc_pitch[k]),
+            "roll": _paths(b, variants.ts_s, variants.t_rate_roll[k], variants.t_acc_roll[k]),
+        }
+        truth = {"pitch": mset.pitch_deg, "roll": mset.roll_deg}
+        mse = np.zeros_like(per_name[0])
+        for seg in mset.segments:
+            g, a = out[seg.axis]
+            part = _rms_error(
+                g[:, seg.start : seg.stop], a[:, seg.start : seg.stop], truth[seg.axis][seg.start : seg.stop], 0
+            )
+            mse += part**2
+            per_name[names.index(seg.name)] += part**2
+        per_k.append(np.sqrt(mse / len(mset.segments)))
+    k = max(1, len(per_k))
+    return np.asarray(per_k), np.sqrt(per_name / (2 * k))
 
 
 def evaluate_b(variants: Variants, b: float, accel_keys: list[tuple[int, int]]) -> BResult:
@@ -226,7 +371,10 @@ def evaluate_b(variants: Variants, b: float, accel_keys: list[tuple[int, int]]) 
         / 2
     )
     settle = np.array([settling_s(b, m, a, ts) for m, a in accel_keys])
-    return BResult(b, _sigma(gp, ap), _sigma(gr, ar), track, settle)
+    if variants.mset is None:
+        return BResult(b, _sigma(gp, ap), _sigma(gr, ar), track, settle)
+    tracking_k, by_name = _set_errors(variants, b)
+    return BResult(b, _sigma(gp, ap), _sigma(gr, ar), track, settle, tracking_k, by_name)
 
 
 @dataclass(frozen=True)
@@ -242,6 +390,14 @@ class Candidate:
     settling_s: float
     gyro_delay_s: float
     accel_delay_s: float
+    # the tracking objective: RMS error on the manoeuvre set (deg), per noise realisation, per manoeuvre
+    tracking_deg: float = 0.0
+    tracking_by_noise_deg: tuple[float, ...] = ()
+    tracking_by_manoeuvre_deg: tuple[tuple[str, float], ...] = ()
+
+    @property
+    def windows(self) -> tuple[int, int, int, int]:
+        return (self.gyro_median_len, self.gyro_avg_len, self.accel_median_len, self.accel_avg_len)
 
     @property
     def delay_s(self) -> float:
@@ -260,6 +416,7 @@ class Candidate:
 def candidates(results: list[BResult], variants: Variants) -> list[Candidate]:
     out = []
     ts = variants.ts_s
+    names = variants.mset.names if variants.mset is not None else ()
     for r in results:
         for gi, (gm, ga) in enumerate(variants.gyro_keys):
             for ai, (am, aa) in enumerate(variants.accel_keys):
@@ -276,9 +433,23 @@ def candidates(results: list[BResult], variants: Variants) -> list[Candidate]:
                         float(r.settling_s[ai]),
                         delay_s(gm, ga, ts),
                         delay_s(am, aa, ts),
+                        *_tracking(r, names, gi, ai),
                     )
                 )
     return out
+
+
+def _tracking(
+    r: BResult, names: tuple[str, ...], gi: int, ai: int
+) -> tuple[float, tuple[float, ...], tuple[tuple[str, float], ...]]:
+    if r.tracking_k.size == 0:
+        return 0.0, (), ()
+    by_noise = r.tracking_k[:, gi, ai]
+    return (
+        float(np.sqrt(np.mean(by_noise**2))),
+        tuple(float(v) for v in by_noise),
+        tuple((name, float(r.tracking_by_manoeuvre[i, gi, ai])) for i, name in enumerate(names)),
+    )
 
 
 def pareto(cands: list[Candidate]) -> list[Candidate]:
@@ -300,6 +471,86 @@ class Choice:
     max_delay_s: float
     eligible: int
     why: str
+    objective: str = "stationary"
+    budgets: tuple[tuple[str, float | None], ...] = ()  # name (units in it) -> budget, None = not budgeted
+    ties: int = 1  # candidates within the statistical uncertainty of the best tracking error
+
+
+TIE_SIGMAS = 2.0  # a tracking error within this many standard errors of the best one's is a tie
+
+
+def tied_with(best: Candidate, other: Candidate) -> bool:
+    """other's tracking error is within TIE_SIGMAS standard errors of best's: paired over the noise
+    realisations (both saw the same noise), so the noise they share does not count against the difference."""
+    d = np.asarray(other.tracking_by_noise_deg) - np.asarray(best.tracking_by_noise_deg)
+    if d.size < 2:
+        return bool(np.all(np.abs(d) <= 1e-12))
+    return float(d.mean()) <= TIE_SIGMAS * float(d.std(ddof=1)) / math.sqrt(d.size) + 1e-15
+
+
+def choose_tracking(
+    cands: list[Candidate],
+    paper: Candidate,
+    *,
+    max_sigma_deg: float | None = None,
+    max_gyro_delay_s: float | None = None,
+    max_accel_delay_s: float | None = None,
+    max_settling_s: float | None = None,
+) -> Choice:
+    """The lowest tracking error on the manoeuvre set among the combinations whose stationary pitch and roll
+    sigma are within max_sigma_deg (default: the paper configuration's, each axis) and whose gyro and
+    accelerometer delays are within their budgets (default: the paper's, per path); settling only when
+    budgeted. Tracking errors within their statistical uncertainty of the best are ties, broken by the
+    lower gyro delay, then the shorter windows."""
+    sigma_p = paper.sigma_pitch_deg if max_sigma_deg is None else max_sigma_deg
+    sigma_r = paper.sigma_roll_deg if max_sigma_deg is None else max_sigma_deg
+    gyro_budget = paper.gyro_delay_s if max_gyro_delay_s is None else max_gyro_delay_s
+    accel_budget = paper.accel_delay_s if max_accel_delay_s is None else max_accel_delay_s
+    eps = 1e-12
+    eligible = [
+        c
+        for c in cands
+        if c.sigma_pitch_deg <= sigma_p + eps
+        and c.sigma_roll_deg <= sigma_r + eps
+        and c.gyro_delay_s <= gyro_budget + eps
+        and c.accel_delay_s <= accel_budget + eps
+        and (max_settling_s is None or c.settling_s <= max_settling_s + eps)
+    ]
+    if not eligible:
+        raise ValueError("no combination meets the budgets")
+    best = min(eligible, key=lambda c: c.tracking_deg)
+    ties = [c for c in eligible if tied_with(best, c)]
+    winner = min(ties, key=lambda c: (round(c.gyro_delay_s, 9), sum(c.windows), c.tracking_deg))
+    why = (
+        f"lowest tracking error of {len(eligible)} combinations within stationary sigma <= {sigma_p:.4f} deg "
+        f"(pitch) / {sigma_r:.4f} deg (roll) and delay <= {1000 * gyro_budget:.0f} ms (gyro) / "
+        f"{1000 * accel_budget:.0f} ms (accelerometer)"
+    )
+    if max_settling_s is not None:
+        why += f" and settling <= {max_settling_s:.2f} s"
+    if len(ties) > 1:
+        why += (
+            f"; {len(ties)} are within {TIE_SIGMAS:g} standard errors of the best ({best.tracking_deg:.4f} deg): "
+            "the lowest gyro delay, then the shortest windows, of those"
+        )
+    budgets: tuple[tuple[str, float | None], ...] = (
+        ("max_sigma_pitch_deg", sigma_p),
+        ("max_sigma_roll_deg", sigma_r),
+        ("max_gyro_delay_s", gyro_budget),
+        ("max_accel_delay_s", accel_budget),
+        ("max_settling_s", max_settling_s),
+    )
+    return Choice(
+        winner,
+        paper,
+        math.inf if max_settling_s is None else max_settling_s,
+        max(gyro_budget, accel_budget),
+        len(eligible),
+        why,
+        "tracking",
+        budgets,
+        len(ties),
+    )
 
 
 def choose(
@@ -331,7 +582,8 @@ def choose(
             f"; runner-up b {r.b:g}, windows {r.gyro_median_len}/{r.gyro_avg_len}/{r.accel_median_len}/"
             f"{r.accel_avg_len}: {r.sigma_pitch_deg:.4f} deg"
         )
-    return Choice(winner, paper, settle_budget, delay_budget, len(eligible), why)
+    budgets: tuple[tuple[str, float | None], ...] = (("max_settling_s", settle_budget), ("max_delay_s", delay_budget))
+    return Choice(winner, paper, settle_budget, delay_budget, len(eligible), why, "stationary", budgets)
 
 
 def find(cands: list[Candidate], b: float, gm: int, ga: int, am: int, aa: int) -> Candidate:  # noqa: PLR0917

@@ -170,3 +170,17 @@ def _check_response_figure(path: Path) -> None:
     assert count("#1f77b4", left, range(40, 160, 2)) == 0  # and nowhere near 0 dB there
     assert count("#2ca02c", range(850, 1050, 2), range(150, 280, 2)) > 10  # accelerometer path, 1-3 Hz
     assert count("#d62728", range(80, 1300, 4), top_half) > 50  # the output
+
+
+def test_the_tracking_objective_on_the_real_mpu6050(tmp_path: Path) -> None:
+    proc = hilstation("tune", str(MPU_10MIN), "--objective", "tracking", "--json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    r = json.loads(proc.stdout)
+    w, p, budgets = r["winner"], r["paper"], r["budgets"]
+    assert r["objective_name"] == "tracking" and budgets["max_settling_s"] is None  # drift recovery not budgeted
+    assert budgets["max_sigma_pitch_deg"] == p["sigma_pitch_deg"] and budgets["max_gyro_delay_s"] == p["gyro_delay_s"]
+    assert w["sigma_pitch_deg"] <= p["sigma_pitch_deg"] and w["sigma_roll_deg"] <= p["sigma_roll_deg"]
+    assert w["gyro_delay_s"] <= p["gyro_delay_s"] + 1e-12 and w["accel_delay_s"] <= p["accel_delay_s"] + 1e-12
+    assert w["tracking_deg"] < p["tracking_deg"]
+    assert set(w["tracking_by_manoeuvre_deg"]) == {m["name"] for m in r["manoeuvres"]}
+    assert len(w["tracking_by_noise_deg"]) == 4  # ten minutes hold four disjoint 130 s stretches of noise

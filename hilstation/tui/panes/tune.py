@@ -125,7 +125,7 @@ class TunePane(Pane):
             capture=Path(text),
             record=self.bench.last_record,
             max_settling_s=settle,
-            max_delay_s=delay,
+            max_delay_ms=delay,
         )  # one process: forking the TUI's threaded process is not safe (hilstation.bench.tune)
 
         def work(cancel: Cancel) -> TuneRun:

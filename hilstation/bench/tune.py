@@ -64,7 +64,7 @@ class TuneRequest:
     max_settling_s: float | None = None
     max_delay_ms: float | None = None  # the stationary objective's, on the larger of the two paths
     jobs: int = 1
-    objective: str = "stationary"
+    objective: str = "tracking"
     max_sigma_deg: float | None = None
     max_gyro_delay_ms: float | None = None
     max_accel_delay_ms: float | None = None

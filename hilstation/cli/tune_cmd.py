@@ -1,14 +1,15 @@
 """`hilstation tune`: grid search of the firmware filter chain against a stated objective.
 
   hilstation tune run.mcap                            default grid (calibration/tune-grid.toml)
-  hilstation tune run.mcap --max-settling 3 --max-delay 60
-  hilstation tune run.mcap --objective tracking       the lowest tracking error within the paper's sigma
+  hilstation tune run.mcap --max-sigma 0.15 --max-gyro-delay 20
+  hilstation tune run.mcap --objective stationary --max-settling 3 --max-delay 60
 
-Objective: the lowest stationary pitch sigma (noise and drift over the run) among the combinations whose
-settling time and pre-filter delay are no worse than the paper's configuration (b 0.985, median 5 and
-average 5 on both sensors), or than the budgets given. Stationary data alone would push b towards 1;
-the settling and delay budgets are what it is traded against, and the tracking error on tilt steps and
-ramps (built on the record's own noise) is shown for every candidate.
+Objective (docs/tuning.md): the lowest tracking error on a documented manoeuvre set (steps, ramps, sines
+across the crossover, built on the record's own noise) among the combinations whose stationary pitch and
+roll sigma and whose gyro and accelerometer pre-filter delays are no worse than the paper's configuration
+(b 0.985, median 5 and average 5 on both sensors), or than the budgets given; ties within the statistical
+uncertainty go to the lower gyro delay, then the shorter windows. `--objective stationary` is the first
+objective: the lowest stationary sigma within settling and delay budgets.
 """
 
 from __future__ import annotations
@@ -34,10 +35,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", type=Path, help="calibration record [calibration/<uid>.json]")
     parser.add_argument(
         "--objective",
-        choices=("stationary", "tracking"),
-        default="stationary",
-        help="stationary: the lowest stationary sigma within settling and delay budgets; tracking: the lowest "
-        "tracking error on the manoeuvre set within a sigma limit and per-path delay budgets [stationary]",
+        choices=("tracking", "stationary"),
+        default="tracking",
+        help="tracking: the lowest tracking error on the manoeuvre set within a sigma limit and per-path delay "
+        "budgets; stationary: the lowest stationary sigma within settling and delay budgets (the first "
+        "objective, docs/tuning.md) [tracking]",
     )
     parser.add_argument("--max-settling", type=float, help="settling-time budget in seconds [stationary: the paper's]")
     parser.add_argument("--max-delay", type=float, help="stationary: pre-filter delay budget in ms [the paper's]")

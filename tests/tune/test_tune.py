@@ -105,17 +105,18 @@ def test_beats_the_paper_on_a_paper_hour(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     r = json.loads(proc.stdout)
     w, p = r["winner"], r["paper"]
-    assert r["combinations"] >= 2000
-    assert w["sigma_pitch_deg"] < p["sigma_pitch_deg"]
-    assert w["settling_s"] <= p["settling_s"] and max(w["gyro_delay_s"], w["accel_delay_s"]) <= 0.04 + 1e-9
+    assert r["combinations"] >= 2000 and r["objective_name"] == "tracking"
+    assert w["sigma_pitch_deg"] <= p["sigma_pitch_deg"] and w["sigma_roll_deg"] <= p["sigma_roll_deg"]
+    assert w["gyro_delay_s"] <= p["gyro_delay_s"] + 1e-9 and w["accel_delay_s"] <= p["accel_delay_s"] + 1e-9
+    assert w["tracking_deg"] < 0.5 * p["tracking_deg"]
     record = json.loads((tmp_path / "rec.json").read_text())
     assert record["parameters"]["cf_b"] == w["cf_b"] and "gyro_bias_y_dps" in record["parameters"]
     SUMMARY.append(
         f"tune, paper hour: {r['combinations']} combinations in {r['seconds']:.1f} s; paper b 0.985 5/5/5/5 pitch "
-        f"{p['sigma_pitch_deg']:.4f} deg (tracking {p['track_rms_deg']:.3f}); tuned b {w['cf_b']} "
+        f"{p['sigma_pitch_deg']:.4f} deg (tracking {p['tracking_deg']:.3f}); tuned b {w['cf_b']} "
         f"{w['gyro_median_len']}/{w['gyro_avg_len']}/{w['accel_median_len']}/{w['accel_avg_len']} pitch "
-        f"{w['sigma_pitch_deg']:.4f} deg (tracking {w['track_rms_deg']:.3f}), margin "
-        f"{r['margin_sigma_pitch_percent']:.1f}%, settling {w['settling_s']:.2f} <= {p['settling_s']:.2f} s"
+        f"{w['sigma_pitch_deg']:.4f} deg (tracking {w['tracking_deg']:.3f}), drift recovery {w['settling_s']:.2f} "
+        f"s (paper {p['settling_s']:.2f} s)"
     )
 
 
@@ -151,25 +152,32 @@ def _check_response_figure(path: Path) -> None:
     magnitude plot (top) the gyro path (blue) is far below 0 dB at the lowest frequencies (left), where the
     output (red) covers the accelerometer path at 0 dB; the accelerometer path (green) falls away above the
     crossover, 10-25 dB down at 1-3 Hz."""
-    from PySide6.QtGui import QColor, QImage
+    from PySide6.QtGui import QImage
 
     image = QImage(str(path))
     assert (image.width(), image.height()) == (1400, 1000)
 
-    def count(colour: str, xs: range, ys: range) -> int:
-        want = QColor(colour)
-        hits = 0
-        for x in xs:
-            for y in ys:
-                c = image.pixelColor(x, y)
-                hits += abs(c.red() - want.red()) + abs(c.green() - want.green()) + abs(c.blue() - want.blue()) < 60
-        return hits
+    hues = {  # the figure's #1f77b4, #2ca02c and #d62728, as antialiased 2-pixel lines come out
+        "blue": lambda r, g, b: b > 150 and r < 90 and g < 160,
+        "green": lambda r, g, b: g > 120 and r < 90 and b < 90,
+        "red": lambda r, g, b: r > 140 and g < 90 and b < 90,
+    }
 
-    left, top_half = range(80, 300, 2), range(40, 500, 2)
-    assert count("#1f77b4", left, range(200, 480, 2)) > 20  # gyro path, -28 dB at 0.01 Hz
-    assert count("#1f77b4", left, range(40, 160, 2)) == 0  # and nowhere near 0 dB there
-    assert count("#2ca02c", range(850, 1050, 2), range(150, 280, 2)) > 10  # accelerometer path, 1-3 Hz
-    assert count("#d62728", range(80, 1300, 4), top_half) > 50  # the output
+    def count(hue: str, xs: range, ys: range) -> int:
+        """How many of the columns xs hold a pixel of this hue somewhere in the rows ys."""
+        test = hues[hue]
+
+        def hit(x: int, y: int) -> bool:
+            c = image.pixelColor(x, y)
+            return bool(test(c.red(), c.green(), c.blue()))
+
+        return sum(any(hit(x, y) for y in ys) for x in xs)
+
+    left = range(80, 300, 4)  # 0.01-0.03 Hz
+    assert count("blue", left, range(200, 480)) > 40  # gyro path, about -25 dB at 0.01 Hz
+    assert count("blue", left, range(40, 160)) == 0  # and nowhere near 0 dB there
+    assert count("green", range(850, 1050, 4), range(150, 330)) > 40  # accelerometer path at 1-3 Hz
+    assert count("red", range(80, 1300, 8), range(40, 500)) > 140  # the output, across the whole plot
 
 
 def test_the_tracking_objective_on_the_real_mpu6050(tmp_path: Path) -> None:

@@ -42,13 +42,13 @@ def cells(label: str, c: Candidate) -> tuple[str, ...]:
         f"{c.gyro_median_len}/{c.gyro_avg_len}",
         f"{c.accel_median_len}/{c.accel_avg_len}",
         f"{c.sigma_pitch_deg:.4f}",
-        f"{c.track_rms_deg:.3f}",
+        f"{c.tracking_deg:.3f}",
         f"{c.settling_s:.2f}",
-        f"{1000 * c.delay_s:.0f}",
+        f"{1000 * c.gyro_delay_s:.0f}/{1000 * c.accel_delay_s:.0f}",
     )
 
 
-COLUMNS = ("", "b", "gyro\nmed/avg", "accel\nmed/avg", "sigma\ndeg", "track\ndeg", "settle\ns", "delay\nms")
+COLUMNS = ("", "b", "gyro\nmed/avg", "accel\nmed/avg", "sigma\ndeg", "track\ndeg", "settle\ns", "delay\ng/a ms")
 
 
 class TunePane(Pane):
@@ -83,14 +83,18 @@ class TunePane(Pane):
             yield Label("capture")
             yield Input("", id="tune-file", placeholder="a stationary capture")
             yield Label("settle s")
-            yield Input("", id="tune-settle", placeholder="paper")
+            yield Input("", id="tune-settle", placeholder="free")
             yield Label("delay ms")
             yield Input("", id="tune-delay", placeholder="paper")
         with Horizontal(id="tune-progress"):
             yield ProgressBar(total=1.0, id="tune-bar", show_eta=False)
             yield Static("", id="tune-stage")
         yield DataTable(id="tune-summary", show_cursor=False)
-        yield Static("t searches the grid; budgets empty = no worse than the paper's configuration", id="tune-why")
+        yield Static(
+            "t searches the grid for the lowest tracking error within the paper's sigma and delays (each path); "
+            "settling free unless given",
+            id="tune-why",
+        )
         with ContentSwitcher(initial="tune-front", id="tune-view"):
             yield DataTable(id="tune-front", cursor_type="row")
             yield Plot("Pareto front: stationary pitch sigma deg vs settling time s", id="tune-plot", x_unit="s")
@@ -124,8 +128,9 @@ class TunePane(Pane):
         request = TuneRequest(
             capture=Path(text),
             record=self.bench.last_record,
-            max_settling_s=settle,
-            max_delay_ms=delay,
+            max_settling_s=settle,  # the tracking objective budgets drift recovery only when asked
+            max_gyro_delay_ms=delay,
+            max_accel_delay_ms=delay,
         )  # one process: forking the TUI's threaded process is not safe (hilstation.bench.tune)
 
         def work(cancel: Cancel) -> TuneRun:

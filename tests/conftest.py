@@ -105,6 +105,25 @@ def sim_factory() -> Iterator[type[SimProcess]]:
 
 
 @pytest.fixture(scope="session")
+def paper_hour(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One accelerated hour of the simulated paper board (seed 1), captured once for the whole run: calibrate
+    and tune read it, and nothing writes to it."""
+    out = tmp_path_factory.mktemp("paper") / "paper-1h.mcap"
+    proc = hilstation(
+        "capture",
+        "--port",
+        "sim://?profile=paper&seed=1&speed=max&flash=none",
+        "--duration",
+        "1h",
+        "--out",
+        str(out),
+        "--quiet",
+    )
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+@pytest.fixture(scope="session")
 def root() -> Path:
     return ROOT
 

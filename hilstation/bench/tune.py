@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
 from hilstation.calib.record_check import record_parameters
@@ -29,7 +30,7 @@ from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
 from hilstation.tune.grid import PAPER_B, PAPER_WINDOWS, Grid, parse_grid
-from hilstation.tune.response import response, response_record
+from hilstation.tune.response import Response, crossover_hz, response, response_record
 from hilstation.tune.search import (
     MANOEUVRES,
     BResult,
@@ -188,6 +189,16 @@ def _choose(req: TuneRequest, cands: list[Candidate], paper: Candidate) -> Choic
     if req.objective != "stationary":
         raise UsageError(f"objective must be tracking or stationary, got {req.objective!r}")
     return choose(cands, paper, max_settling_s=req.max_settling_s, max_delay_s=_ms(req.max_delay_ms))
+
+
+def response_of(c: Candidate, ts_s: float, freqs_hz: npt.NDArray[np.float64] | None = None) -> Response:
+    """A candidate's frequency response (tune/response.py) at freqs_hz (default: the JSON's frequencies)."""
+    return response(c.b, *c.windows, ts_s, freqs_hz)
+
+
+def crossover_of(c: Candidate, ts_s: float) -> float:
+    """Where a candidate's gyro and accelerometer paths carry the angle equally (Hz)."""
+    return crossover_hz(c.b, *c.windows, ts_s)
 
 
 def candidate_record(c: Candidate, ts_s: float) -> dict[str, Any]:

@@ -20,9 +20,8 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from hilstation.bench.tune import TuneRequest, tune
+from hilstation.bench.tune import TuneRequest, crossover_of, response_of, tune
 from hilstation.cli.outputs import require_file
-from hilstation.tune.response import crossover_hz, response
 
 if TYPE_CHECKING:
     from hilstation.tune.response import Response
@@ -79,8 +78,7 @@ def run(args: argparse.Namespace) -> int:
         from hilstation.plots.response import dense_frequencies_hz, response_png  # noqa: PLC0415
 
         def of(c: Candidate) -> Response:
-            windows = (c.gyro_median_len, c.gyro_avg_len, c.accel_median_len, c.accel_avg_len)
-            return response(c.b, *windows, float(done.summary["sample_period_s"]), dense_frequencies_hz())
+            return response_of(c, float(done.summary["sample_period_s"]), dense_frequencies_hz())
 
         win = done.choice.winner
         response_png(
@@ -117,16 +115,12 @@ def _front_by_b(front: list[Candidate]) -> list[Candidate]:
     return [best[b] for b in sorted(best)]
 
 
-def _crossover(c: Candidate, ts_s: float) -> float:
-    return crossover_hz(c.b, c.gyro_median_len, c.gyro_avg_len, c.accel_median_len, c.accel_avg_len, ts_s)
-
-
 def _row(label: str, c: Candidate, ts_s: float) -> str:
     return (
         f"  {label:<8} b {c.b:<6g} gyro {c.gyro_median_len}/{c.gyro_avg_len}  accel {c.accel_median_len}/"
         f"{c.accel_avg_len}   pitch {c.sigma_pitch_deg:.4f}  roll {c.sigma_roll_deg:.4f} deg   tracking "
         f"{c.tracking_deg:.3f} deg   settling {c.settling_s:.2f} s   delay gyro {1000 * c.gyro_delay_s:.0f} / "
-        f"accel {1000 * c.accel_delay_s:.0f} ms   crossover {_crossover(c, ts_s):.3f} Hz"
+        f"accel {1000 * c.accel_delay_s:.0f} ms   crossover {crossover_of(c, ts_s):.3f} Hz"
     )
 
 

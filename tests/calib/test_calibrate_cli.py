@@ -6,30 +6,11 @@ import json
 import struct
 from pathlib import Path
 
-import pytest
-
 from tests.conftest import SUMMARY, hilstation
 from tests.log.test_import import as_published
 from tests.sample_logs import MPU_10MIN, XSENS
 
 PAPER = {"gyro_sigma_dps": 0.0473, "drift_deg": 15.0, "accel_pitch_sigma_deg": 0.7872}
-
-
-@pytest.fixture(scope="module")
-def paper_hour(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("paper") / "paper-1h.mcap"
-    proc = hilstation(
-        "capture",
-        "--port",
-        "sim://?profile=paper&seed=1&speed=max&flash=none",
-        "--duration",
-        "1h",
-        "--out",
-        str(out),
-        "--quiet",
-    )
-    assert proc.returncode == 0, proc.stderr
-    return out
 
 
 def test_paper_hour_figures(paper_hour: Path, tmp_path: Path) -> None:

@@ -85,21 +85,8 @@ def test_settling_time_grows_with_b() -> None:
     assert times[1] == pytest.approx(-tau * np.log(0.02) + 0.04, abs=0.05)  # 3.9 tau plus the pre-filter delay
 
 
-def test_beats_the_paper_on_a_paper_hour(tmp_path: Path) -> None:
-    cap = tmp_path / "paper.mcap"
-    assert (
-        hilstation(
-            "capture",
-            "--port",
-            "sim://?profile=paper&seed=1&speed=max&flash=none",
-            "--duration",
-            "1h",
-            "--out",
-            str(cap),
-            "--quiet",
-        ).returncode
-        == 0
-    )
+def test_beats_the_paper_on_a_paper_hour(paper_hour: Path, tmp_path: Path) -> None:
+    cap = paper_hour
     assert hilstation("calibrate", str(cap), "--out", str(tmp_path / "rec.json")).returncode == 0
     proc = hilstation("tune", str(cap), "--record", str(tmp_path / "rec.json"), "--json")
     assert proc.returncode == 0, proc.stderr

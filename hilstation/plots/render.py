@@ -25,11 +25,12 @@ def plot_widget(title: str, x_label: str, y_label: str, *, size: tuple[int, int]
     return widget
 
 
-def save_png(widget: Any, path: Path, width: int = 1400) -> None:
-    """The widget as a PNG `width` pixels wide (the fonts scale with width / the widget's width)."""
+def save_png(widget: Any, path: Path, width: int = 1400, *, item: Any = None) -> None:
+    """The widget as a PNG `width` pixels wide (the fonts scale with width / the widget's width). item: what to
+    export, default the widget's plot (a layout of several plots gives its scene)."""
     widget.show()  # lay the scene out at the widget's size (offscreen: nothing appears)
     pg.mkQApp().processEvents()
-    exporter = ImageExporter(widget.plotItem)
+    exporter = ImageExporter(widget.plotItem if item is None else item)
     exporter.parameters()["width"] = width
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -8,9 +8,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import pyqtgraph as pg
-from pyqtgraph.exporters import ImageExporter
 
-from hilstation.errors import UsageError
+from hilstation.plots.render import save_png
 from hilstation.tune.response import Response
 
 _GYRO, _ACCEL, _TOTAL = "#1f77b4", "#2ca02c", "#d62728"
@@ -98,14 +97,4 @@ def response_png(path: Path, paper: Response, winner: Response, *, paper_label: 
     phase.setYRange(-200, 100)
     _curves(mag, phase, paper, "paper", pg.QtCore.Qt.PenStyle.DashLine)
     _curves(mag, phase, winner, "winner", pg.QtCore.Qt.PenStyle.SolidLine)
-    layout.show()
-    pg.mkQApp().processEvents()
-    exporter = ImageExporter(layout.scene())
-    exporter.parameters()["width"] = SIZE[0]
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        exporter.export(str(path))
-    except OSError as exc:
-        raise UsageError(f"cannot write {path}: {exc.strerror or exc}") from None
-    if not path.exists():
-        raise UsageError(f"cannot write {path}")
+    save_png(layout, path, SIZE[0], item=layout.scene())

@@ -193,17 +193,16 @@ def _choose(req: TuneRequest, cands: list[Candidate], paper: Candidate) -> Choic
 
 def response_of(c: Candidate, ts_s: float, freqs_hz: npt.NDArray[np.float64] | None = None) -> Response:
     """A candidate's frequency response (tune/response.py) at freqs_hz (default: the JSON's frequencies)."""
-    return response(c.b, *c.windows, ts_s, freqs_hz)
+    return response(c.b, c.windows, ts_s, freqs_hz)
 
 
 def crossover_of(c: Candidate, ts_s: float) -> float:
     """Where a candidate's gyro and accelerometer paths carry the angle equally (Hz)."""
-    return crossover_hz(c.b, *c.windows, ts_s)
+    return crossover_hz(c.b, c.windows, ts_s)
 
 
 def candidate_record(c: Candidate, ts_s: float) -> dict[str, Any]:
     """A candidate as the record and `tune --json` hold it, with its frequency response (tune/response.py)."""
-    windows = (c.gyro_median_len, c.gyro_avg_len, c.accel_median_len, c.accel_avg_len)
     return {
         **c.params(),
         "sigma_pitch_deg": c.sigma_pitch_deg,
@@ -215,7 +214,7 @@ def candidate_record(c: Candidate, ts_s: float) -> dict[str, Any]:
         "tracking_deg": c.tracking_deg,
         "tracking_by_manoeuvre_deg": dict(c.tracking_by_manoeuvre_deg),
         "tracking_by_noise_deg": list(c.tracking_by_noise_deg),
-        "frequency_response": response_record(response(c.b, *windows, ts_s)),
+        "frequency_response": response_record(response_of(c, ts_s)),
     }
 
 

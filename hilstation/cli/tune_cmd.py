@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         "plot": None if args.plot is None else str(args.plot),
         "response_plot": None if response_plot is None else str(response_plot),
     }
-    if args.plot is not None and response_plot is not None:
+    if response_plot is not None:
         from hilstation.plots.pareto import pareto_png  # noqa: PLC0415 (Qt loads only when a figure is asked for)
         from hilstation.plots.response import dense_frequencies_hz, response_png  # noqa: PLC0415
 

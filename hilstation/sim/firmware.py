@@ -408,14 +408,19 @@ class Firmware:
 
     # -- receiving ----------------------------------------------------------------------------------
 
+    @property
+    def _listening(self) -> bool:
+        """Reading requests: booted, and (since 1.1) not between a REBOOT ACK and the reset."""
+        return self.ready and (self._reboot_at is None or self.minor < 1)
+
     def receive(self, data: bytes, now_us: int) -> None:
         """Bytes the UART received at now_us (call advance(now_us) first). Ignored while booting, and from the
         REBOOT ACK to the reset (PROTOCOL.md 6.4; a 1.0 firmware went on answering until the reset)."""
-        if not self.ready or (self._reboot_at is not None and self.minor >= 1):
+        if not self._listening:
             return
         for item in self.decoder.feed(data):
-            if self._reboot_at is not None and self.minor >= 1:
-                return  # the rest of the chunk came after the REBOOT: not read
+            if not self._listening:
+                return  # the rest of the chunk came after a REBOOT ACK: not read
             if isinstance(item, FrameError):
                 self._refuse(item)
             else:

@@ -29,6 +29,7 @@ import numpy.typing as npt
 
 F64 = npt.NDArray[np.float64]
 C128 = npt.NDArray[np.complex128]
+Windows = tuple[int, int, int, int]  # gyro median, gyro average, accelerometer median, accelerometer average
 POINTS_PER_DECADE = 10  # in the JSON: 38 frequencies from 0.01 Hz to 50 Hz at 100 Hz sampling
 
 
@@ -51,16 +52,10 @@ def _z_inv(freqs_hz: F64, ts_s: float) -> C128:
     return np.asarray(np.exp(-2j * np.pi * np.asarray(freqs_hz) * ts_s), dtype=np.complex128)
 
 
-def paths(  # noqa: PLR0917 - the chain's five settings and where to evaluate them
-    b: float,
-    gyro_median_len: int,
-    gyro_avg_len: int,
-    accel_median_len: int,
-    accel_avg_len: int,
-    ts_s: float,
-    freqs_hz: F64,
-) -> tuple[C128, C128]:
-    """H_g and H_a (complex, one per frequency): the output's response to the true angle through each path."""
+def paths(b: float, windows: Windows, ts_s: float, freqs_hz: F64) -> tuple[C128, C128]:
+    """H_g and H_a (complex, one per frequency): the output's response to the true angle through each path.
+    windows: gyro median, gyro average, accelerometer median, accelerometer average lengths (samples)."""
+    gyro_median_len, gyro_avg_len, accel_median_len, accel_avg_len = windows
     zi = _z_inv(freqs_hz, ts_s)
     loop = 1.0 / (1.0 - b * zi)
     gyro = b * (1.0 - zi) * loop * prefilter(gyro_median_len, gyro_avg_len, zi)
@@ -74,15 +69,13 @@ def bare_crossover_hz(b: float, ts_s: float) -> float:
     return 0.5 / ts_s if x >= 1.0 else math.asin(x) / (math.pi * ts_s)
 
 
-def crossover_hz(  # noqa: PLR0917
-    b: float, gyro_median_len: int, gyro_avg_len: int, accel_median_len: int, accel_avg_len: int, ts_s: float
-) -> float:
+def crossover_hz(b: float, windows: Windows, ts_s: float) -> float:
     """Where |H_g| = |H_a| with the pre-filters (Hz), found by bisection from the bare crossover's bracket.
 
     The pre-filters barely change it (their magnitudes are near 1 that low), so it stays a function of b."""
 
     def gap(f: float) -> float:
-        g, a = paths(b, gyro_median_len, gyro_avg_len, accel_median_len, accel_avg_len, ts_s, np.array([f]))
+        g, a = paths(b, windows, ts_s, np.array([f]))
         return float(abs(g[0]) - abs(a[0]))
 
     f0 = bare_crossover_hz(b, ts_s)
@@ -121,18 +114,10 @@ def _phase_deg(h: C128) -> F64:
     return np.asarray(np.degrees(np.unwrap(np.angle(h))), dtype=np.float64)
 
 
-def response(  # noqa: PLR0917
-    b: float,
-    gyro_median_len: int,
-    gyro_avg_len: int,
-    accel_median_len: int,
-    accel_avg_len: int,
-    ts_s: float,
-    freqs_hz: F64 | None = None,
-) -> Response:
+def response(b: float, windows: Windows, ts_s: float, freqs_hz: F64 | None = None) -> Response:
     """The response of one configuration at freqs_hz (default: frequencies_hz(ts_s))."""
     f = frequencies_hz(ts_s) if freqs_hz is None else np.asarray(freqs_hz, dtype=np.float64)
-    g, a = paths(b, gyro_median_len, gyro_avg_len, accel_median_len, accel_avg_len, ts_s, f)
+    g, a = paths(b, windows, ts_s, f)
     total = g + a
     return Response(
         f,
@@ -142,7 +127,7 @@ def response(  # noqa: PLR0917
         _phase_deg(a),
         _db(total),
         _phase_deg(total),
-        crossover_hz(b, gyro_median_len, gyro_avg_len, accel_median_len, accel_avg_len, ts_s),
+        crossover_hz(b, windows, ts_s),
     )
 
 

@@ -49,17 +49,10 @@ def manoeuvre(n: int, ts_s: float) -> tuple[F64, F64]:
     half = t[-1] / 2 if n else 0.0
 
     def steps(tt: F64) -> F64:
-        levels = np.array([0.0, 10.0, 0.0, -10.0])
-        k = np.floor(tt / 4.0).astype(int)
-        frac = np.clip((tt - 4.0 * k) / 0.2, 0, 1)
-        prev, cur = levels[(k - 1) % 4], levels[k % 4]
-        rise = 0.5 - 0.5 * np.cos(np.pi * frac)
-        return np.where(k == 0, 0.0, prev + (cur - prev) * rise)
+        return _steps(tt, dwell_s=4.0)
 
     def ramps(tt: F64) -> F64:
-        period = 4 * 10.0 / 5.0 + 2 * 1.0  # up, down at 5 deg/s between +-10, 1 s holds
-        phase = np.mod(tt, period)
-        return np.asarray(np.interp(phase, [0, 2, 3, 7, 8, 10], [0, 10, 10, -10, -10, 0]), dtype=np.float64)
+        return _ramps(np.asarray(np.mod(tt, RAMP_PERIOD_S), dtype=np.float64))
 
     shifted = np.asarray(t - half, dtype=np.float64)
     pitch = np.where(t < half, steps(t), ramps(shifted))
@@ -90,18 +83,21 @@ class ManoeuvreSet:
         return tuple(dict.fromkeys(seg.name for seg in self.segments))
 
 
-def _steps(t: F64) -> F64:
-    """10 deg tilt steps with 0.2 s raised-cosine rises, 3 s apart: 0, +10, 0, -10."""
+def _steps(t: F64, dwell_s: float = 3.0) -> F64:
+    """10 deg tilt steps with 0.2 s raised-cosine rises, dwell_s apart: 0, +10, 0, -10."""
     levels = np.array([0.0, 10.0, 0.0, -10.0])
-    k = np.floor(t / 3.0).astype(int)
-    frac = np.clip((t - 3.0 * k) / 0.2, 0, 1)
+    k = np.floor(t / dwell_s).astype(int)
+    frac = np.clip((t - dwell_s * k) / 0.2, 0, 1)
     rise = 0.5 - 0.5 * np.cos(np.pi * frac)
     prev, cur = levels[(k - 1) % 4], levels[k % 4]
     return np.asarray(np.where(k == 0, 0.0, prev + (cur - prev) * rise), dtype=np.float64)
 
 
+RAMP_PERIOD_S = 10.0  # up and down at 5 deg/s between +-10 deg, 1 s holds at each end
+
+
 def _ramps(t: F64) -> F64:
-    """5 deg/s ramps between +-10 deg with 1 s holds (one 10 s period)."""
+    """5 deg/s ramps between +-10 deg with 1 s holds (one RAMP_PERIOD_S period, t in [0, RAMP_PERIOD_S])."""
     return np.asarray(np.interp(t, [0, 2, 3, 7, 8, 10], [0, 10, 10, -10, -10, 0]), dtype=np.float64)
 
 

@@ -42,7 +42,7 @@ def _measured(path: str, f_hz: float, windows: tuple[int, int, int, int], b: flo
 def test_the_model_is_the_chain_measured(path: str, f_hz: float, windows: tuple[int, int, int, int]) -> None:
     b = 0.985
     got = _measured(path, f_hz, windows, b)
-    g, a = paths(b, *windows, TS, np.array([f_hz]))
+    g, a = paths(b, windows, TS, np.array([f_hz]))
     want = complex((g if path == "gyro" else a)[0])
     assert abs(got) == pytest.approx(abs(want), rel=0.03, abs=2e-3)
     if abs(want) > 0.05:  # the phase of a path this weak is lost in the counts' rounding
@@ -51,23 +51,25 @@ def test_the_model_is_the_chain_measured(path: str, f_hz: float, windows: tuple[
 
 def test_the_bare_filter_is_complementary_and_crosses_over_where_the_paper_says() -> None:
     f = frequencies_hz(TS)
-    g, a = paths(0.985, 1, 1, 1, 1, TS, f)
+    g, a = paths(0.985, (1, 1, 1, 1), TS, f)
     assert np.allclose(g + a, 1.0, atol=1e-12)  # no pre-filter: the true angle passes unchanged
     assert bare_crossover_hz(0.985, TS) == pytest.approx(0.2425, abs=5e-4)  # the issue's "about 0.24 Hz"
-    at = crossover_hz(0.985, 1, 1, 1, 1, TS)
-    g, a = paths(0.985, 1, 1, 1, 1, TS, np.array([at]))
+    at = crossover_hz(0.985, (1, 1, 1, 1), TS)
+    g, a = paths(0.985, (1, 1, 1, 1), TS, np.array([at]))
     assert abs(g[0]) == pytest.approx(abs(a[0]), rel=1e-9)
 
 
 def test_pre_filters_delay_and_a_larger_b_moves_the_crossover_down() -> None:
-    paper = response(0.985, 5, 5, 5, 5, TS)
-    bare = response(0.985, 1, 1, 1, 1, TS)
+    paper = response(0.985, (5, 5, 5, 5), TS)
+    bare = response(0.985, (1, 1, 1, 1), TS)
     assert paper.crossover_hz == pytest.approx(bare.crossover_hz, rel=0.02)  # the pre-filters barely move it
     i = int(np.argmin(np.abs(paper.freqs_hz - 1.0)))
     # at 1 Hz the 4 + 4 samples of pre-filter delay (40 ms each path) lag the output by about 14 deg
     assert paper.total_phase_deg[i] == pytest.approx(-360 * paper.freqs_hz[i] * 0.04, abs=1.5)
     assert abs(bare.total_phase_deg[i]) < 1e-9 and abs(bare.total_db[i]) < 1e-9
     assert (
-        response(0.99, 5, 5, 5, 5, TS).crossover_hz < paper.crossover_hz < response(0.98, 5, 5, 5, 5, TS).crossover_hz
+        response(0.99, (5, 5, 5, 5), TS).crossover_hz
+        < paper.crossover_hz
+        < response(0.98, (5, 5, 5, 5), TS).crossover_hz
     )
     assert paper.freqs_hz[0] == pytest.approx(0.01) and paper.freqs_hz[-1] < 50.0

@@ -120,9 +120,7 @@ def test_tunes_the_real_mpu6050(tmp_path: Path) -> None:
     for entry in (r["winner"], r["paper"], *r["pareto"]):
         fr = entry["frequency_response"]
         windows = (entry["gyro_median_len"], entry["gyro_avg_len"], entry["accel_median_len"], entry["accel_avg_len"])
-        assert fr["crossover_hz"] == pytest.approx(
-            crossover_hz(entry["cf_b"], *windows, r["sample_period_s"]), rel=1e-3
-        )
+        assert fr["crossover_hz"] == pytest.approx(crossover_hz(entry["cf_b"], windows, r["sample_period_s"]), rel=1e-3)
         assert fr["frequencies_hz"] == sorted(fr["frequencies_hz"]) and fr["frequencies_hz"][0] == 0.01
         assert abs(fr["total_db"][0]) < 0.01  # the output follows a slow angle
         assert fr["gyro_path_db"][0] < -20 and fr["accel_path_db"][-1] < fr["gyro_path_db"][20]

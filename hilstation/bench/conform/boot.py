@@ -7,7 +7,7 @@ import time
 
 from hilstation.bench.conform.context import SAVE_REPLY_S, Board, expect
 from hilstation.bench.conform.streams import _samples
-from hilstation.bench.conform.wire import UNKNOWN_TYPE, body
+from hilstation.bench.conform.wire import UNKNOWN_TYPE, body, nack_to
 from hilstation.device.raw import Got
 from hilstation.protocol import PROTOCOL_MAJOR, encode_message, encode_payload
 from hilstation.protocol.messages import (
@@ -142,13 +142,8 @@ def _before_hello_order(b: Board) -> str:
         (body(Sample.TYPE, b.link.next_seq(), encode_payload(Sample())), NackReason.NOT_A_REQUEST),
         (body(ParamGet.TYPE, b.link.next_seq(), bytes(2)), NackReason.WRONG_STATE),
     ):
-        seq = frame_body[3] | frame_body[4] << 8
-        mark = len(b.link.frames)
-        b.link.send_body(frame_body)
-        got = b.link.reply_to(seq, 0.5, since=mark)
-        expect(got is not None and isinstance(got.message, Nack), f"before HELLO, {reason.name} was due: {got!r}")
-        assert got is not None and isinstance(got.message, Nack)
-        expect(got.message.reason == reason, f"before HELLO: {NackReason(got.message.reason).name}, not {reason.name}")
+        nack = nack_to(b, frame_body)
+        expect(nack.reason == reason, f"before HELLO: {NackReason(nack.reason).name}, not {reason.name}")
         seen.append(reason.name)
     return ", ".join(seen)
 

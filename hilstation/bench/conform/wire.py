@@ -40,7 +40,8 @@ def body(msg_type: int, seq: int, payload: bytes = b"", *, version: int = PROTOC
     return _HEADER.pack(version, msg_type, flags, seq, 0) + payload
 
 
-def _nack_to(b: Board, frame_body: bytes) -> Nack:
+def nack_to(b: Board, frame_body: bytes) -> Nack:
+    """Sends header+payload bytes in a frame with a correct CRC; the NACK that answers it (fails otherwise)."""
     seq = frame_body[3] | frame_body[4] << 8
     mark = len(b.link.frames)
     b.link.send_body(frame_body)
@@ -89,7 +90,7 @@ def header_fields_ignored(b: Board) -> str:
 def bad_version(b: Board) -> str:
     before = b.status().rx_bad_version
     seq = b.link.next_seq()
-    nack = _nack_to(b, body(0x01, seq, bytes(4), version=2))
+    nack = nack_to(b, body(0x01, seq, bytes(4), version=2))
     expect(nack.reason == NackReason.BAD_VERSION, f"reason {nack.reason}")
     expect(nack.request_type == 0x01, f"request_type {nack.request_type}, byte 1 was 1")
     want = PROTOCOL_MAJOR << 8 | b.info.proto_minor
@@ -101,7 +102,7 @@ def bad_version(b: Board) -> str:
 
 def unknown_type(b: Board) -> str:
     before = b.status().rx_unknown_type
-    nack = _nack_to(b, body(UNKNOWN_TYPE, b.link.next_seq()))
+    nack = nack_to(b, body(UNKNOWN_TYPE, b.link.next_seq()))
     expect(nack.reason == NackReason.UNKNOWN_TYPE and nack.request_type == UNKNOWN_TYPE, f"got {nack!r}")
     after = b.status().rx_unknown_type
     expect(after == before + 1, f"rx_unknown_type {before} -> {after}")
@@ -110,14 +111,14 @@ def unknown_type(b: Board) -> str:
 
 def not_a_request(b: Board) -> str:
     for msg in (Sample(), Status(), Ack()):
-        nack = _nack_to(b, body(msg.TYPE, b.link.next_seq(), encode_payload(msg)))
+        nack = nack_to(b, body(msg.TYPE, b.link.next_seq(), encode_payload(msg)))
         expect(nack.reason == NackReason.NOT_A_REQUEST, f"{msg.TYPE.name}: {nack!r}")
     return "SAMPLE, STATUS and ACK sent to the board: NACK NOT_A_REQUEST"
 
 
 def malformed(b: Board) -> str:
     before = b.status().rx_malformed
-    nack = _nack_to(b, body(0x05, b.link.next_seq(), BAD_LOG))
+    nack = nack_to(b, body(0x05, b.link.next_seq(), BAD_LOG))
     expect(nack.reason == NackReason.MALFORMED, f"a LOG whose text runs past its payload: {nack!r}")
     after = b.status().rx_malformed
     expect(after == before + 1, f"rx_malformed {before} -> {after}")

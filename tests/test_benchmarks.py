@@ -42,6 +42,9 @@ def test_bench_allan_prints_ratios() -> None:
 def test_bench_tune_prints_ratios() -> None:
     out = run("bench_tune.py", "--quick")
     assert re.search(r"grid: \d+ combinations", out), out
+    assert re.search(r"streamed \(2 processes\)\s+[\d.]+ s\s+peak\s+\d+ MB", out), out
+    ratios = r"9166412 \(2 processes\)\s+[\d.]+ s\s+peak\s+\d+ MB\s+time ratio\s+[\d.]+x\s+peak ratio\s+[\d.]+x"
+    assert re.search(ratios, out), out
     assert re.search(r"straightforward loop.*ratio\s+[\d.]+x", out), out
     SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
 

@@ -2,8 +2,9 @@
 
 Objective: the lowest stationary pitch sigma (noise and drift over the run) among the combinations whose
 settling time and pre-filter delay are no worse than the paper's configuration (b 0.985, median 5 and
-average 5 on both sensors), or than the budgets given. Every b of the grid is one task; with jobs > 1 the
-tasks run in worker processes that inherit the pre-filtered variants (fork) instead of receiving them.
+average 5 on both sensors), or than the budgets given. The search streams the record once per task; with
+jobs > 1 there are two tasks (pitch and roll) in worker processes that inherit the record and the
+pre-filtered manoeuvres (fork) instead of receiving them.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import signal
 import threading
 import time
 import tomllib
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +23,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from threadpoolctl import threadpool_limits
 
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
 from hilstation.calib.record_check import record_parameters
@@ -29,6 +32,7 @@ from hilstation.errors import UsageError
 from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
+from hilstation.tune.fusion import Fusion
 from hilstation.tune.grid import PAPER_B, PAPER_WINDOWS, Grid, parse_grid
 from hilstation.tune.response import Response, crossover_hz, response, response_record
 from hilstation.tune.search import (
@@ -36,16 +40,20 @@ from hilstation.tune.search import (
     BResult,
     Candidate,
     Choice,
+    Motion,
     TuneInputs,
     Variants,
     candidates,
     choose,
     choose_tracking,
-    evaluate_b,
+    combine,
     find,
+    motion,
     pareto,
     prepare,
+    stationary,
 )
+from hilstation.tune.stationary import AXES
 
 MIN_DEVICE_S = 60.0  # of device time, samples lost on the way included (a board that dropped a few still ran a minute)
 Vec3 = tuple[float, float, float]
@@ -111,14 +119,43 @@ _SHARED: dict[str, Any] = {}  # the pre-filtered variants, inherited by forked w
 
 def _init_worker() -> None:
     """A terminal's Ctrl-C reaches the whole process group: the parent answers it, the workers ignore it
-    (else each would print a KeyboardInterrupt traceback of its own)."""
+    (else each would print a KeyboardInterrupt traceback of its own). Each worker's BLAS runs one thread:
+    there is one worker per core, and OpenBLAS threads that outnumber the cores spin against each other
+    (the search took twice as long)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threadpool_limits(1)
 
 
-def work(b: float) -> BResult:
-    """One task: every window combination at this b (in a worker, on the variants it inherited)."""
+@dataclass(frozen=True)
+class Task:
+    """One worker's share: the stationary sigmas on `axes` for every setting (each pass over the record costs
+    its pre-filters, so the record is split by axis, not by setting), and the manoeuvre errors of the
+    settings at `motion` (indices)."""
+
+    axes: tuple[str, ...]
+    motion: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class TaskResult:
+    sigma: dict[str, list[npt.NDArray[np.float64]]]
+    motion: dict[int, Motion]
+
+
+def tasks(n_settings: int, jobs: int) -> list[Task]:
+    """jobs >= 2: one task per axis (pitch, roll), the manoeuvres shared between them; else one task."""
+    if jobs <= 1:
+        return [Task(AXES, tuple(range(n_settings)))]
+    half = (n_settings + 1) // 2
+    return [Task(("pitch",), tuple(range(half))), Task(("roll",), tuple(range(half, n_settings)))]
+
+
+def work(task: Task, on_block: Callable[[int], None] | None = None) -> TaskResult:
+    """One task (in a worker, on the variants and settings it inherited)."""
     variants: Variants = _SHARED["variants"]
-    return evaluate_b(variants, b, variants.accel_keys)
+    settings: list[Fusion] = _SHARED["settings"]
+    st = stationary(variants, settings, task.axes, on_block)
+    return TaskResult(st.sigma, {i: motion(variants, settings[i]) for i in task.motion})
 
 
 def _vec3(values: Any) -> Vec3:
@@ -137,22 +174,39 @@ def _calibration(record_path: Path, c: Any) -> tuple[Vec3, Vec3, str]:
     return bias, offset, f"no record at {record_path}: bias and offsets estimated from this capture (+z up)"
 
 
-def _run_grid(grid: Grid, variants: Variants, jobs: int, progress: ProgressFn, cancel: Cancel) -> list[BResult]:
-    total = len(grid.b)
-    if jobs <= 1:
-        results = []
-        for i, b in enumerate(grid.b):
+def _run_grid(
+    settings: list[Fusion], variants: Variants, jobs: int, progress: ProgressFn, cancel: Cancel
+) -> list[BResult]:
+    _SHARED["variants"] = variants
+    _SHARED["settings"] = settings
+    n = variants.record.gyro_raw.shape[0]
+    parts = tasks(len(settings), jobs)
+    if len(parts) == 1:
+
+        def on_block(done: int) -> None:
             cancel.check("nothing was written")
-            results.append(work(b))
-            progress(Step("search", f"b {b:g}", 0.1 + 0.85 * (i + 1) / total, {"done": i + 1, "of": total}))
-        return results
-    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork"), initializer=_init_worker)
+            progress(Step("search", f"{done} of {n} samples", 0.1 + 0.8 * done / max(n, 1), {"done": done, "of": n}))
+
+        results = [work(parts[0], on_block)]
+    else:
+        results = _in_workers(parts, progress, cancel)
+    sigma: dict[str, list[npt.NDArray[np.float64]]] = {}
+    moves: dict[int, Motion] = {}
+    for r in results:
+        sigma.update(r.sigma)
+        moves.update(r.motion)
+    return [combine(s, sigma["pitch"][i], sigma["roll"][i], moves[i]) for i, s in enumerate(settings)]
+
+
+def _in_workers(parts: list[Task], progress: ProgressFn, cancel: Cancel) -> list[TaskResult]:
+    total = len(parts)
+    pool = ProcessPoolExecutor(total, mp_context=multiprocessing.get_context("fork"), initializer=_init_worker)
     try:
         # The workers are forked by the first submit. A Ctrl-C during a fork would be dropped by the fork's own
         # hooks in this process, or reach a child before it ignores it: hold it until they exist.
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
-            futures: list[Future[BResult]] = [pool.submit(work, b) for b in grid.b]
+            futures: list[Future[TaskResult]] = [pool.submit(work, t) for t in parts]
         finally:
             signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
         pending = set(futures)
@@ -263,8 +317,8 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
     bias, offset, source = _calibration(record_path, c)
     grid = load_grid(req.grid)
     inputs = TuneInputs(
-        c.samples["gyro_raw_lsb"].astype(np.int64),
-        c.samples["accel_raw_lsb"].astype(np.int64),
+        c.samples["gyro_raw_lsb"],  # the capture's own int16 columns: the search streams them in blocks
+        c.samples["accel_raw_lsb"],
         c.sample_period_s,
         c.scale("gyro_lsb_per_dps"),
         c.scale("accel_lsb_per_g"),
@@ -273,14 +327,13 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
     )
     progress(Step("prepare", "pre-filtering every window of the grid", 0.05))
     variants = prepare(inputs, grid)
-    _SHARED["variants"] = variants
-    jobs = max(1, min(req.jobs, len(grid.b)))
+    jobs = max(1, min(req.jobs, len(AXES)))  # the work splits by axis (see Task)
     if threading.active_count() > 1:
         # Forking a process with other threads running (a UI, a device session's reader) can copy a lock one of
         # them holds into the workers, and a fresh interpreter per worker fails where stdio is not a file: a
         # threaded caller searches in its own process (about 8 s for an hour at 100 Hz).
         jobs = 1
-    results = _run_grid(grid, variants, jobs, progress, cancel)
+    results = _run_grid([Fusion(b) for b in grid.b], variants, jobs, progress, cancel)
     cands = candidates(results, variants)
     paper = find(cands, PAPER_B, *PAPER_WINDOWS)
     try:

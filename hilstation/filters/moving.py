@@ -36,6 +36,32 @@ class _Window:
         return ext
 
 
+_NETWORK_MAX = 15  # up to this length the median comes from a sorting network of whole-array min/max
+
+
+def _narrowest(x: IntArray) -> npt.NDArray[np.signedinteger]:
+    for dtype in (np.int16, np.int32):
+        info = np.iinfo(dtype)
+        if x.size == 0 or (int(x.min()) >= info.min and int(x.max()) <= info.max):
+            return x.astype(dtype)
+    return x
+
+
+def _network_median(rows: list[npt.NDArray[np.signedinteger]]) -> npt.NDArray[np.signedinteger]:
+    """The lower middle value, element by element, of n equally shaped arrays: an odd-even transposition
+    network of compare-exchanges on whole arrays (n(n-1)/2 of them, each two vectorised passes), much faster
+    than partitioning a window per sample when n is small. Exact: it only moves values."""
+    n = len(rows)
+    a = [r.copy() for r in rows]
+    tmp = np.empty_like(a[0])
+    for rnd in range(n):
+        for i in range(rnd % 2, n - 1, 2):
+            np.minimum(a[i], a[i + 1], out=tmp)
+            np.maximum(a[i], a[i + 1], out=a[i + 1])
+            a[i], tmp = tmp, a[i]
+    return a[(n - 1) // 2]
+
+
 class CausalMedian:
     """Trailing moving median of `length` samples; for even lengths the lower middle value.
 
@@ -63,10 +89,13 @@ class CausalMedian:
             self._window.extend(flat)
             return x.copy()
         ext = self._window.extend(flat)
-        windows = np.lib.stride_tricks.sliding_window_view(ext, n, axis=0)  # (B, axes, n)
-        k = (n - 1) // 2
-        out = np.partition(windows, k, axis=-1)[..., k]
-        return out.reshape(x.shape)
+        b = flat.shape[0]
+        if n > _NETWORK_MAX:
+            windows = np.lib.stride_tricks.sliding_window_view(ext, n, axis=0)  # (B, axes, n)
+            out = np.partition(windows, (n - 1) // 2, axis=-1)[..., (n - 1) // 2]
+            return out.reshape(x.shape)
+        narrow = _narrowest(ext)  # sensor counts fit 16 bits: the network runs 4x faster on them than on int64
+        return _network_median([narrow[i : i + b] for i in range(n)]).astype(np.int64).reshape(x.shape)
 
 
 class CausalAverage:

@@ -17,8 +17,17 @@ def accel_pitch_roll_deg(accel_g: npt.ArrayLike) -> tuple[F32Array, F32Array]:
     a positive rotation about +Y (right hand) gives a positive pitch, about +X a positive roll, so the
     gyro's Y rate is pitch rate and its X rate roll rate for small angles. Computed in float32.
     """
+    return accel_angle_deg(accel_g, "pitch"), accel_angle_deg(accel_g, "roll")
+
+
+def accel_angle_deg(accel_g: npt.ArrayLike, angle: str) -> F32Array:
+    """One of the two ("pitch" or "roll"), as accel_pitch_roll_deg gives it, without computing the other."""
     a = np.asarray(accel_g, dtype=np.float32)
     ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
-    roll = np.arctan2(ay, az) * RAD_TO_DEG
-    pitch = np.arctan2(-ax, np.sqrt(ay * ay + az * az)) * RAD_TO_DEG
-    return pitch.astype(np.float32), roll.astype(np.float32)
+    if angle == "roll":
+        out = np.arctan2(ay, az) * RAD_TO_DEG
+    elif angle == "pitch":
+        out = np.arctan2(-ax, np.sqrt(ay * ay + az * az)) * RAD_TO_DEG
+    else:
+        raise ValueError(f"angle must be pitch or roll, got {angle!r}")
+    return out.astype(np.float32)

@@ -1,9 +1,10 @@
 """Evaluating every combination of the grid on a stationary record and a known manoeuvre (pure).
 
-The complementary filter is linear: for one b its output is L_g(b)[rate] + L_a(b)[accel angle], the first
-depending only on the gyro pre-filters, the second only on the accelerometer pre-filters. So for each b
-the G gyro variants and A accelerometer variants are filtered once (G + A passes instead of G x A), and
-the variance of every sum comes from one matrix product of the centred outputs. The metrics:
+The fusion stage is linear: for one setting its output is L_g[rate] + L_a[accel angle] (tune/fusion.py), the
+first depending only on the gyro pre-filters, the second only on the accelerometer pre-filters. So for each
+setting the gyro and accelerometer variants are filtered once (G + A passes instead of G x A), and every
+sum's variance comes from sums of products. On the stationary record those sums are streamed chunk by chunk
+(tune/stationary.py): memory does not grow with the record. The metrics:
 
 - stationary pitch/roll sigma over the whole record (noise and drift together), degrees;
 - tracking error: RMS of (filtered - true) angle on tilt steps and ramps built from ideal sensor counts
@@ -16,15 +17,16 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import lfilter
 
 from hilstation.filters import CausalAverage, CausalMedian, accel_pitch_roll_deg
+from hilstation.tune.fusion import Fusion, PathFilter
 from hilstation.tune.grid import Grid
+from hilstation.tune.stationary import AXES, Scales, StationarySigmas, blocks, stationary_sigmas
 
 F64 = npt.NDArray[np.float64]
 SETTLE_BAND = 0.02
@@ -34,8 +36,8 @@ SETTLE_BAND = 0.02
 class TuneInputs:
     """A stationary record in raw counts, the scales, and the calibration to apply."""
 
-    gyro_raw: npt.NDArray[np.int64]  # (N, 3)
-    accel_raw: npt.NDArray[np.int64]  # (N, 3)
+    gyro_raw: npt.NDArray[np.integer]  # (N, 3) counts; any integer type (a capture's int16 columns, uncopied)
+    accel_raw: npt.NDArray[np.integer]  # (N, 3)
     ts_s: float
     gyro_lsb_per_dps: float
     accel_lsb_per_g: float
@@ -159,17 +161,15 @@ def delay_s(median_len: int, avg_len: int, ts_s: float) -> float:
 
 @dataclass(frozen=True)
 class Variants:
-    """Pre-filtered signals per gyro and per accelerometer variant (the part that does not depend on b)."""
+    """What every setting is evaluated on: the stationary record (streamed by tune/stationary.py, not copied)
+    and the pre-filtered manoeuvres (short), per gyro and per accelerometer variant."""
 
     gyro_keys: list[tuple[int, int]]  # (median, average)
     accel_keys: list[tuple[int, int]]
-    rate_pitch: F64  # (G, N) gyro Y rate, deg/s
-    rate_roll: F64  # (G, N) gyro X
-    acc_pitch: F64  # (A, N) accelerometer pitch, deg
-    acc_roll: F64
-    m_rate_pitch: F64  # the same on the manoeuvre (G, M)
-    m_rate_roll: F64
-    m_acc_pitch: F64
+    record: TuneInputs
+    m_rate_pitch: F64  # the stationary objective's manoeuvre: gyro Y rate (G, M), deg/s
+    m_rate_roll: F64  # gyro X
+    m_acc_pitch: F64  # accelerometer pitch (A, M), deg
     m_acc_roll: F64
     truth_pitch: F64  # (M,)
     truth_roll: F64
@@ -180,6 +180,11 @@ class Variants:
     t_rate_roll: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))
     t_acc_pitch: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))
     t_acc_roll: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))
+
+    @property
+    def scales(self) -> Scales:
+        r = self.record
+        return Scales(r.gyro_lsb_per_dps, r.accel_lsb_per_g, r.gyro_bias_dps, r.accel_offset_g, r.ts_s)
 
 
 class _Prefilter:
@@ -208,8 +213,10 @@ def _moving_counts(
     ideal_g, ideal_a = ideal_counts(pitch_deg, roll_deg, inp.ts_s, inp.gyro_lsb_per_dps, inp.accel_lsb_per_g)
     rows = np.arange(start, start + n) % inp.gyro_raw.shape[0]
     gyro_mean, accel_mean = np.round(inp.gyro_raw.mean(axis=0)), np.round(inp.accel_raw.mean(axis=0))
-    noise_g = inp.gyro_raw[rows] - np.round(inp.gyro_raw[rows].mean(axis=0))
-    noise_a = inp.accel_raw[rows] - np.round(inp.accel_raw[rows].mean(axis=0))
+    gyro_rows = np.asarray(inp.gyro_raw[rows], dtype=np.int64)
+    accel_rows = np.asarray(inp.accel_raw[rows], dtype=np.int64)
+    noise_g = gyro_rows - np.round(gyro_rows.mean(axis=0))
+    noise_a = accel_rows - np.round(accel_rows.mean(axis=0))
     level = accel_mean - np.array([0, 0, inp.accel_lsb_per_g])  # offsets as recorded
     gyro = np.round(ideal_g + noise_g + gyro_mean).astype(np.int64)
     accel = np.round(ideal_a + noise_a + level).astype(np.int64)
@@ -217,8 +224,8 @@ def _moving_counts(
 
 
 def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Variants:
-    """Pre-filter every gyro and accelerometer variant: on the record, on the stationary objective's
-    manoeuvre and on the tracking objective's manoeuvre set (one per noise realisation)."""
+    """Pre-filter every gyro and accelerometer variant on the stationary objective's manoeuvre and on the
+    tracking objective's manoeuvre set (one per noise realisation); the record itself is streamed later."""
     n_m = min(inp.gyro_raw.shape[0], int(manoeuvre_s / inp.ts_s))
     truth_p, truth_r = manoeuvre(n_m, inp.ts_s)
     m_gyro, m_accel = _moving_counts(inp, truth_p, truth_r, 0)
@@ -231,26 +238,22 @@ def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Varian
     offset = np.asarray(inp.accel_offset_g)
     gyro_keys = list(itertools.product(grid.gyro_median_len, grid.gyro_avg_len))
     accel_keys = list(itertools.product(grid.accel_median_len, grid.accel_avg_len))
-    rp: list[F64] = []
-    rr: list[F64] = []
     mrp: list[F64] = []
     mrr: list[F64] = []
     tgp: list[list[F64]] = [[] for _ in t_counts]
     tgr: list[list[F64]] = [[] for _ in t_counts]
     tap: list[list[F64]] = [[] for _ in t_counts]
     tar: list[list[F64]] = [[] for _ in t_counts]
-    gyro_pre = [(_Prefilter(inp.gyro_raw[:, :2]), rp, rr), (_Prefilter(m_gyro[:, :2]), mrp, mrr)]
+    gyro_pre = [(_Prefilter(m_gyro[:, :2]), mrp, mrr)]
     gyro_pre += [(_Prefilter(g[:, :2]), tgp[k], tgr[k]) for k, (g, _) in enumerate(t_counts)]
     for med, avg in gyro_keys:
         for pre, out_p, out_r in gyro_pre:
             rate = (pre(med, avg) / inp.gyro_lsb_per_dps).astype(np.float32) - bias[:2].astype(np.float32)
             out_p.append(rate[:, 1].astype(np.float64))
             out_r.append(rate[:, 0].astype(np.float64))
-    ap: list[F64] = []
-    ar: list[F64] = []
     map_: list[F64] = []
     mar: list[F64] = []
-    accel_pre = [(_Prefilter(inp.accel_raw), ap, ar), (_Prefilter(m_accel), map_, mar)]
+    accel_pre = [(_Prefilter(m_accel), map_, mar)]
     accel_pre += [(_Prefilter(a), tap[k], tar[k]) for k, (_, a) in enumerate(t_counts)]
     for med, avg in accel_keys:
         for pre, out_p, out_r in accel_pre:
@@ -261,10 +264,7 @@ def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Varian
     return Variants(
         gyro_keys,
         accel_keys,
-        np.array(rp),
-        np.array(rr),
-        np.array(ap),
-        np.array(ar),
+        inp,
         np.array(mrp),
         np.array(mrr),
         np.array(map_),
@@ -280,20 +280,9 @@ def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Varian
     )
 
 
-def _paths(b: float, ts_s: float, rates: F64, angles: F64) -> tuple[F64, F64]:
-    gyro_path = lfilter([b * ts_s], [1.0, -b], rates, axis=1)
-    zi = b * angles[:, :1]  # the filter starts at the first accelerometer angle
-    accel_path, _ = lfilter([1.0 - b], [1.0, -b], angles, axis=1, zi=zi)
-    return gyro_path, accel_path
-
-
-def _sigma(gyro_path: F64, accel_path: F64) -> F64:
-    """std of gyro_path[i] + accel_path[j] for every pair, shape (G, A), from one matrix product."""
-    gu = gyro_path - gyro_path.mean(axis=1, keepdims=True)
-    av = accel_path - accel_path.mean(axis=1, keepdims=True)
-    n = gyro_path.shape[1]
-    var = (np.einsum("ij,ij->i", gu, gu)[:, None] + np.einsum("ij,ij->i", av, av)[None, :] + 2 * gu @ av.T) / n
-    return np.asarray(np.sqrt(np.maximum(var, 0.0)), dtype=np.float64)
+def _paths(path: PathFilter, rates: F64, angles: F64) -> tuple[F64, F64]:
+    """The gyro path of rates (G, M) and the accelerometer path of angles (A, M), from the firmware's start."""
+    return path.gyro(rates)[0], path.accel(angles)[0]
 
 
 def _rms_error(gyro_path: F64, accel_path: F64, truth: F64, skip: int) -> F64:
@@ -305,19 +294,33 @@ def _rms_error(gyro_path: F64, accel_path: F64, truth: F64, skip: int) -> F64:
     return np.asarray(np.sqrt(np.maximum(mse, 0.0)), dtype=np.float64)
 
 
-def settling_s(b: float, accel_median_len: int, accel_avg_len: int, ts_s: float) -> float:
+def settling_s(setting: Fusion | float, accel_median_len: int, accel_avg_len: int, ts_s: float) -> float:
     """Time until the output stays within 2 % after a unit step of the accelerometer angle (gyro still)."""
-    n = int(max(50.0, 20 * b / (1 - b))) + accel_median_len + accel_avg_len
+    fusion = setting if isinstance(setting, Fusion) else Fusion(setting)
+    path = fusion.paths(ts_s)
+    n = max(50, path.decay_samples(1e-4)) + accel_median_len + accel_avg_len
     step = np.ones(n)
     step[0] = 0.0
     pre = CausalAverage(accel_avg_len).process(CausalMedian(accel_median_len).process((step * 1_000_000).astype(int)))
-    y = lfilter([1.0 - b], [1.0, -b], np.asarray(pre, dtype=np.float64) / 1_000_000)
+    y = path.accel(np.asarray(pre, dtype=np.float64)[None, :] / 1_000_000)[0][0]
     outside = np.flatnonzero(np.abs(1.0 - y) > SETTLE_BAND)
     return float((outside[-1] + 1) * ts_s) if outside.size else 0.0
 
 
 @dataclass(frozen=True)
+class Motion:
+    """One setting's errors on the known manoeuvres (everything but the stationary sigma)."""
+
+    track_rms: F64  # (G, A) deg, pitch and roll together, the stationary objective's manoeuvre
+    settling_s: F64  # (A,)
+    tracking_k: F64  # (K, G, A) deg, per noise realisation of the manoeuvre set
+    tracking_by_manoeuvre: F64  # (names, G, A) deg
+
+
+@dataclass(frozen=True)
 class BResult:
+    """Every (gyro variant, accelerometer variant) pair at one setting of the fusion stage."""
+
     b: float
     sigma_pitch: F64  # (G, A) deg
     sigma_roll: F64
@@ -327,7 +330,7 @@ class BResult:
     tracking_by_manoeuvre: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))  # (names, G, A) deg
 
 
-def _set_errors(variants: Variants, b: float) -> tuple[F64, F64]:
+def _set_errors(variants: Variants, path: PathFilter) -> tuple[F64, F64]:
     """The tracking error on the manoeuvre set: RMS over its manoeuvres (each weighs the same) per noise
     realisation, (K, G, A), and per manoeuvre over realisations and axes, (names, G, A); deg."""
     mset = variants.mset
@@ -337,8 +340,8 @@ def _set_errors(variants: Variants, b: float) -> tuple[F64, F64]:
     per_name = np.zeros((len(names), variants.t_rate_pitch.shape[1], variants.t_acc_pitch.shape[1]))
     for k in range(variants.t_rate_pitch.shape[0]):
         out = {
-            "pitch": _paths(b, variants.ts_s, variants.t_rate_pitch[k], variants.t_acc_pitch[k]),
-            "roll": _paths(b, variants.ts_s, variants.t_rate_roll[k], variants.t_acc_roll[k]),
+            "pitch": _paths(path, variants.t_rate_pitch[k], variants.t_acc_pitch[k]),
+            "roll": _paths(path, variants.t_rate_roll[k], variants.t_acc_roll[k]),
         }
         truth = {"pitch": mset.pitch_deg, "roll": mset.roll_deg}
         mse = np.zeros_like(per_name[0])
@@ -354,23 +357,57 @@ def _set_errors(variants: Variants, b: float) -> tuple[F64, F64]:
     return np.asarray(per_k), np.sqrt(per_name / (2 * k))
 
 
-def evaluate_b(variants: Variants, b: float, accel_keys: list[tuple[int, int]]) -> BResult:
-    """Every (gyro variant, accelerometer variant) pair at one b."""
+def motion(variants: Variants, setting: Fusion) -> Motion:
+    """One setting's errors on the manoeuvres, for every pair of variants."""
     ts = variants.ts_s
-    gp, ap = _paths(b, ts, variants.rate_pitch, variants.acc_pitch)
-    gr, ar = _paths(b, ts, variants.rate_roll, variants.acc_roll)
-    mgp, map_ = _paths(b, ts, variants.m_rate_pitch, variants.m_acc_pitch)
-    mgr, mar = _paths(b, ts, variants.m_rate_roll, variants.m_acc_roll)
+    path = setting.paths(ts)
+    mgp, map_ = _paths(path, variants.m_rate_pitch, variants.m_acc_pitch)
+    mgr, mar = _paths(path, variants.m_rate_roll, variants.m_acc_roll)
     skip = min(int(2.0 / ts), variants.truth_pitch.size // 4)
     track = np.sqrt(
         (_rms_error(mgp, map_, variants.truth_pitch, skip) ** 2 + _rms_error(mgr, mar, variants.truth_roll, skip) ** 2)
         / 2
     )
-    settle = np.array([settling_s(b, m, a, ts) for m, a in accel_keys])
+    settle = np.array([settling_s(setting, m, a, ts) for m, a in variants.accel_keys])
     if variants.mset is None:
-        return BResult(b, _sigma(gp, ap), _sigma(gr, ar), track, settle)
-    tracking_k, by_name = _set_errors(variants, b)
-    return BResult(b, _sigma(gp, ap), _sigma(gr, ar), track, settle, tracking_k, by_name)
+        return Motion(track, settle, np.zeros((0, 0, 0)), np.zeros((0, 0, 0)))
+    tracking_k, by_name = _set_errors(variants, path)
+    return Motion(track, settle, tracking_k, by_name)
+
+
+def stationary(
+    variants: Variants,
+    settings: Sequence[Fusion],
+    axes: Sequence[str] = AXES,
+    on_block: Callable[[int], None] | None = None,
+) -> StationarySigmas:
+    """The stationary sigma of every pair of variants at every setting, on the given axes, in one streamed
+    pass over the record (tune/stationary.py)."""
+    rec = variants.record
+    return stationary_sigmas(
+        blocks(rec.gyro_raw, rec.accel_raw),
+        [s.paths(variants.ts_s) for s in settings],
+        variants.gyro_keys,
+        variants.accel_keys,
+        variants.scales,
+        axes=axes,
+        on_block=on_block,
+    )
+
+
+def combine(setting: Fusion, sigma_pitch: F64, sigma_roll: F64, m: Motion) -> BResult:
+    return BResult(setting.b, sigma_pitch, sigma_roll, m.track_rms, m.settling_s, m.tracking_k, m.tracking_by_manoeuvre)
+
+
+def evaluate(variants: Variants, settings: Sequence[Fusion]) -> list[BResult]:
+    """Every (gyro variant, accelerometer variant) pair at every setting, in this process."""
+    st = stationary(variants, settings)
+    return [combine(s, st.sigma["pitch"][i], st.sigma["roll"][i], motion(variants, s)) for i, s in enumerate(settings)]
+
+
+def evaluate_b(variants: Variants, b: float, accel_keys: list[tuple[int, int]] | None = None) -> BResult:
+    """Every pair at one b of the complementary filter (accel_keys: the variants', kept for callers)."""
+    return evaluate(variants, [Fusion(b)])[0]
 
 
 @dataclass(frozen=True)

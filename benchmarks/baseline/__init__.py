@@ -1,0 +1,1 @@
+"""Earlier implementations, kept only to benchmark the present ones against in the same run."""

@@ -1,0 +1,73 @@
+"""The fusion stage of a tuning candidate as two linear paths (pure).
+
+The complementary filter alpha(k) = b (alpha(k-1) + omega(k) Ts) + (1 - b) alpha_A(k) is linear in its two
+inputs, so its output is the sum of a gyro path (the rate, deg/s, through H_g) and an accelerometer path (the
+accelerometer angle, deg, through H_a), sharing one denominator. The tuner filters each pre-filtered signal
+through its path once per setting and combines every pair afterwards. The firmware's arithmetic is kept: b and
+Ts are float32 values, the recursion runs in float64, and the filter starts at the first accelerometer angle
+(the accelerometer path at rest on it, the gyro path at zero).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.signal import lfilter, lfilter_zi
+
+F64 = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class PathFilter:
+    """Numerators of the gyro and accelerometer paths over a shared denominator, coefficients of z^-1."""
+
+    num_gyro: tuple[float, ...]
+    num_accel: tuple[float, ...]
+    den: tuple[float, ...]
+
+    def gyro(self, rate_dps: F64, zi: F64 | None = None) -> tuple[F64, F64]:
+        """rate_dps (R, B) through the gyro path from state zi (R, order; None = at rest at zero): (output deg,
+        final state)."""
+        if zi is None:
+            zi = np.zeros((rate_dps.shape[0], len(self.den) - 1))
+        out, zf = lfilter(self.num_gyro, self.den, rate_dps, axis=1, zi=zi)
+        return np.asarray(out, dtype=np.float64), np.asarray(zf, dtype=np.float64)
+
+    def accel(self, angle_deg: F64, zi: F64 | None = None) -> tuple[F64, F64]:
+        """angle_deg (R, B) through the accelerometer path from state zi (None = at rest on each row's first
+        angle, as the firmware starts): (output deg, final state)."""
+        if zi is None:
+            zi = np.outer(angle_deg[:, 0], self.rest_state())
+        out, zf = lfilter(self.num_accel, self.den, angle_deg, axis=1, zi=zi)
+        return np.asarray(out, dtype=np.float64), np.asarray(zf, dtype=np.float64)
+
+    def decay_samples(self, below: float = 1e-17) -> int:
+        """After how many samples the paths' impulse responses have decayed below `below` of their start."""
+        radius = float(np.max(np.abs(np.roots(self.den)))) if len(self.den) > 1 else 0.0
+        if radius <= 0.0:
+            return len(self.num_gyro) + 1
+        return int(np.ceil(np.log(below) / np.log(radius))) + len(self.den) + len(self.num_gyro)
+
+    def rest_state(self) -> F64:
+        """The accelerometer path's state at rest on a unit angle (its DC gain is 1)."""
+        num = np.asarray(self.num_accel + (0.0,) * (len(self.den) - len(self.num_accel)))
+        return np.asarray(lfilter_zi(num, self.den), dtype=np.float64)
+
+
+@dataclass(frozen=True, slots=True)
+class Fusion:
+    """One setting of the fusion stage: the complementary filter's constant b (dimensionless, in [0, 1))."""
+
+    b: float
+
+    def paths(self, ts_s: float) -> PathFilter:
+        """The two paths at sample period ts_s, with the firmware's float32 b and Ts."""
+        b = float(np.float32(self.b))
+        ts = float(np.float32(ts_s))
+        return PathFilter((b * ts,), (1.0 - b,), (1.0, -b))
+
+    @property
+    def label(self) -> str:
+        return f"b {self.b:g}"

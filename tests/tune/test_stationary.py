@@ -1,0 +1,73 @@
+"""The streamed stationary search: the chain's own sigma for every combination, whatever the blocks, in memory
+that does not grow with the record."""
+
+from __future__ import annotations
+
+import itertools
+import tracemalloc
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from hilstation.filters import FilterParams, run_chain
+from hilstation.sim.profile import load_profile
+from hilstation.sim.sensors import SensorSimulator
+from hilstation.tune.fusion import Fusion
+from hilstation.tune.stationary import Scales, blocks, stationary_sigmas
+
+BIAS = (0.1, -0.2, 0.05)
+OFFSET = (0.01, -0.02, 0.03)
+SC = Scales(14.375, 256.0, BIAS, OFFSET, 0.01)
+KEYS = [(1, 1), (3, 5), (5, 9), (9, 3), (2, 4), (1, 7)]  # even lengths too: the lower middle, a 4-sample mean
+
+
+@pytest.fixture(scope="module")
+def board() -> tuple[np.ndarray, np.ndarray]:  # type: ignore[type-arg]
+    block = SensorSimulator(load_profile("itg3200-adxl345"), seed=3).next_block(60_000)
+    return block.gyro_raw_lsb, block.accel_raw_lsb
+
+
+@pytest.mark.parametrize("block_size", [60_000, 7_001, 1_000])
+def test_every_combination_is_the_chains_own_sigma(board, block_size: int) -> None:  # type: ignore[no-untyped-def]
+    """Against the filter chain run on the whole record, combination by combination: blocks of any size,
+    biases and offsets subtracted, odd and even windows, b from 0.95 to 0.998."""
+    gyro, accel = board
+    b_values = [0.95, 0.985, 0.998]
+    st = stationary_sigmas(blocks(gyro, accel, block_size), [Fusion(b).paths(0.01) for b in b_values], KEYS, KEYS, SC)
+    assert st.samples == gyro.shape[0]
+    worst = 0.0
+    for (si, b), (gi, (gm, ga)), (ai, (am, aa)) in itertools.product(
+        enumerate(b_values), enumerate(KEYS), enumerate(KEYS)
+    ):
+        p = FilterParams(b, gm, ga, am, aa, BIAS, OFFSET)
+        out = run_chain(p, gyro, accel)
+        for axis in ("pitch", "roll"):
+            truth = float(np.std(getattr(out, f"{axis}_deg").astype(np.float64)))
+            worst = max(worst, abs(st.sigma[axis][si][gi, ai] / truth - 1))
+    # the chain rounds each output to float32 (6e-8 of the angle, and this board sits tilted); the search
+    # does not: 2e-7 of sigma is two orders below the gyro windows' sixth-digit effect on it
+    assert worst < 2e-7
+
+
+def _noise_blocks(n_blocks: int, size: int = 4096) -> Iterator[tuple[np.ndarray, np.ndarray]]:  # type: ignore[type-arg]
+    rng = np.random.default_rng(5)
+    for _ in range(n_blocks):
+        gyro = np.round(rng.normal(0, 2.0, (size, 3))).astype(np.int64)
+        accel = np.round(np.add(rng.normal(0, 3.0, (size, 3)), [0, 0, 256])).astype(np.int64)
+        yield gyro, accel
+
+
+def _peak_bytes(n_blocks: int) -> int:
+    paths = [Fusion(b).paths(0.01) for b in (0.98, 0.99)]
+    tracemalloc.start()
+    try:
+        stationary_sigmas(_noise_blocks(n_blocks), paths, KEYS, KEYS, SC)
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def test_memory_does_not_grow_with_the_record() -> None:
+    short, long = _peak_bytes(8), _peak_bytes(80)  # 33 k and 330 k samples
+    assert long < 1.1 * short, (short, long)

@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hilstation.filters import CausalAverage, CausalMedian, ComplementaryFilter, FilterChain, FilterParams
 
@@ -56,3 +61,61 @@ def test_gyro_carries_fast_motion_accelerometer_removes_drift() -> None:
     pitch = chain.process(gyro, accel).pitch_deg
     steady = 14 / 14.375 * p.b * p.ts_s / (1 - p.b)  # tau * bias
     assert pitch[-1] == pytest.approx(steady, rel=1e-3)
+
+
+def _bias_recursion(b: float, ts: float, ki: float, w: np.ndarray, a: np.ndarray) -> np.ndarray:  # type: ignore[type-arg]
+    """fusion 1 sample by sample, as params.toml and the C firmware state it (float64 here)."""
+    b, ts, ki = (float(np.float32(v)) for v in (b, ts, ki))
+    alpha, beta, out = float(a[0]), 0.0, []
+    for wk, ak in zip(w, a, strict=True):
+        alpha = b * (alpha + (wk - beta) * ts) + (1 - b) * ak
+        beta += ki * ts * (alpha - ak)
+        out.append(alpha)
+    return np.array(out)
+
+
+@given(
+    b=st.sampled_from([0.0, 0.5, 0.95, 0.985, 0.999]),
+    ki=st.sampled_from([0.0, 0.01, 0.5, 10.0]),
+    cuts=st.lists(st.integers(1, 399), max_size=6),
+    seed=st.integers(0, 2**16),
+)
+@settings(max_examples=60, deadline=None)
+def test_the_bias_integrators_blocks_equal_its_recursion(b: float, ki: float, cuts: list[int], seed: int) -> None:
+    """fusion 1 over any split into blocks is the recursion sample by sample (b 0 and ki 0 included)."""
+    rng = np.random.default_rng(seed)
+    w, a = rng.normal(0.3, 2.0, 400), rng.normal(1.0, 3.0, 400)
+    cf = ComplementaryFilter(b, 0.01, fusion=1, ki=ki)
+    edges = [0, *sorted(set(cuts)), 400]
+    out = np.concatenate([cf.process(w[i:j], a[i:j]) for i, j in itertools.pairwise(edges)])
+    assert np.allclose(out, _bias_recursion(b, 0.01, ki, w, a), rtol=0, atol=2e-6 * max(1.0, np.abs(out).max()))
+
+
+def test_the_bias_integrator_finds_a_bias_left_in_the_rate() -> None:
+    """A board at rest with 0.974 deg/s of bias left in the rate: the paper's filter settles tau x bias off
+    (0.48 deg at b 0.98), fusion 1 estimates the bias and its angle returns to the accelerometer's."""
+    n = 60_000  # 10 min at 100 Hz; ki 0.5 1/s^2: a bias time constant of about 4 s
+    gyro = np.zeros((n, 3), int)
+    gyro[:, 1] = 14
+    accel = np.tile([0, 0, 256], (n, 1))
+    plain = FilterChain(FilterParams(b=0.98, gyro_median_len=1, gyro_avg_len=1)).process(gyro, accel)
+    params = FilterParams(b=0.98, gyro_median_len=1, gyro_avg_len=1, fusion=1, cf_ki=0.5)
+    chain = FilterChain(params)
+    out = chain.process(gyro, accel)
+    assert plain.pitch_deg[-1] == pytest.approx(14 / 14.375 * 0.98 * 0.01 / 0.02, rel=1e-3)
+    assert abs(out.pitch_deg[-1]) < 1e-4
+    assert chain._pitch.bias_dps == pytest.approx(14 / 14.375, rel=1e-5)
+
+
+def test_a_new_fusion_stage_restarts_the_bias_estimate_and_a_new_ki_keeps_it() -> None:
+    gyro = np.tile([0, 14, 0], (6000, 1))
+    accel = np.tile([0, 0, 256], (6000, 1))
+    base = FilterParams(b=0.98, gyro_median_len=1, gyro_avg_len=1, fusion=1, cf_ki=0.5)
+    chain = FilterChain(base)
+    chain.process(gyro, accel)
+    kept = chain._pitch.bias_dps
+    assert kept > 0.5
+    chain.retune(dataclasses.replace(base, cf_ki=1.0))
+    assert chain._pitch.bias_dps == kept
+    chain.retune(dataclasses.replace(base, fusion=0))
+    assert chain._pitch.bias_dps == 0.0

@@ -67,11 +67,14 @@ float hs_avg_push(hs_avg_t *f, int32_t x)
     return (float)f->sum / (float)f->len; /* |sum| < 2^24: exact in float, one rounded division */
 }
 
-void hs_cf_init(hs_cf_t *f, float b, float ts_s)
+void hs_cf_init(hs_cf_t *f, float b, float ts_s, uint8_t fusion, float ki)
 {
     f->b = b;
     f->ts_s = ts_s;
+    f->fusion = fusion;
+    f->ki = ki;
     f->alpha_deg = 0.0f;
+    f->bias_dps = 0.0f;
     f->primed = false;
 }
 
@@ -79,9 +82,15 @@ float hs_cf_step(hs_cf_t *f, float rate_dps, float accel_angle_deg)
 {
     if (!f->primed) {
         f->alpha_deg = accel_angle_deg;
+        f->bias_dps = 0.0f;
         f->primed = true;
     }
-    f->alpha_deg = f->b * (f->alpha_deg + rate_dps * f->ts_s) + (1.0f - f->b) * accel_angle_deg;
+    if (f->fusion == HS_FUSION_CF_BIAS) {
+        f->alpha_deg = f->b * (f->alpha_deg + (rate_dps - f->bias_dps) * f->ts_s) + (1.0f - f->b) * accel_angle_deg;
+        f->bias_dps = f->bias_dps + f->ki * f->ts_s * (f->alpha_deg - accel_angle_deg);
+    } else {
+        f->alpha_deg = f->b * (f->alpha_deg + rate_dps * f->ts_s) + (1.0f - f->b) * accel_angle_deg;
+    }
     return f->alpha_deg;
 }
 
@@ -95,8 +104,8 @@ void hs_chain_init(hs_chain_t *c, const hs_chain_params_t *p)
         hs_avg_init(&c->gyro_avg[i], p->gyro_avg_len);
         hs_avg_init(&c->accel_avg[i], p->accel_avg_len);
     }
-    hs_cf_init(&c->pitch, p->b, p->ts_s);
-    hs_cf_init(&c->roll, p->b, p->ts_s);
+    hs_cf_init(&c->pitch, p->b, p->ts_s, p->fusion, p->cf_ki);
+    hs_cf_init(&c->roll, p->b, p->ts_s, p->fusion, p->cf_ki);
 }
 
 void hs_chain_step(hs_chain_t *c, const int16_t gyro_raw[3], const int16_t accel_raw[3], hs_chain_out_t *out)

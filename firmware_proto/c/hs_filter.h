@@ -2,7 +2,10 @@
  * hilstation firmware filter chain, as the board runs it (float32, no heap, bounded loops):
  *   raw counts -> causal moving median -> causal moving average -> scale, minus bias/offset
  *   gyro rate (deg/s); accel (g) -> pitch/roll (deg) -> complementary filter
- *   alpha(k) = b * (alpha(k-1) + omega(k) * Ts) + (1 - b) * alpha_A(k)
+ *   alpha(k) = b * (alpha(k-1) + omega(k) * Ts) + (1 - b) * alpha_A(k)              (fusion 0, the paper's)
+ * or, fusion 1, the same with a gyro-bias integrator (Mahony-style):
+ *   alpha(k) = b * (alpha(k-1) + (omega(k) - beta(k-1)) * Ts) + (1 - b) * alpha_A(k)
+ *   beta(k)  = beta(k-1) + ki * Ts * (alpha(k) - alpha_A(k))
  * Pitch fuses gyro Y with the accelerometer pitch, roll gyro X with the accelerometer roll.
  * The Python chain (hilstation/filters) computes the same; docs/filter-chain.md states the tolerance.
  */
@@ -32,15 +35,23 @@ typedef struct {
     bool primed;
 } hs_avg_t;
 
+#define HS_FUSION_CF 0u      /* params.toml fusion: the paper's complementary filter */
+#define HS_FUSION_CF_BIAS 1u /* ... with the gyro-bias integrator */
+
 typedef struct {
     float b;
     float ts_s;
+    float ki;        /* 1/s^2, fusion 1 only */
+    uint8_t fusion;  /* HS_FUSION_* */
     float alpha_deg;
-    bool primed; /* starts at the first accelerometer angle */
+    float bias_dps;  /* beta: the estimated residual gyro bias (fusion 1), 0 at the start */
+    bool primed;     /* starts at the first accelerometer angle */
 } hs_cf_t;
 
 typedef struct {
     float b;
+    uint8_t fusion; /* HS_FUSION_* */
+    float cf_ki;    /* 1/s^2 */
     uint8_t gyro_median_len, gyro_avg_len, accel_median_len, accel_avg_len;
     float gyro_bias_dps[3];
     float accel_offset_g[3];
@@ -67,7 +78,7 @@ void hs_median_init(hs_median_t *f, uint8_t len);
 int16_t hs_median_push(hs_median_t *f, int16_t x);
 void hs_avg_init(hs_avg_t *f, uint8_t len);
 float hs_avg_push(hs_avg_t *f, int32_t x);
-void hs_cf_init(hs_cf_t *f, float b, float ts_s);
+void hs_cf_init(hs_cf_t *f, float b, float ts_s, uint8_t fusion, float ki);
 float hs_cf_step(hs_cf_t *f, float rate_dps, float accel_angle_deg);
 
 /* Lengths are clamped to 1..HS_MEDIAN_MAX / 1..HS_AVG_MAX (the parameter table refuses others anyway). */

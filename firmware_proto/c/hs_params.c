@@ -16,4 +16,6 @@ const hs_param_spec_t hs_param_specs[HS_PARAM_COUNT] = {
     {12u, 3u, 1u, 0x00000001u, 0x00000064u, HS_DEFAULT_SAMPLE_RATE_DIVIDER_BITS, "sample_rate_divider", "1"},
     {13u, 3u, 1u, 0x00000000u, 0x00000006u, HS_DEFAULT_GYRO_DLPF_CFG_BITS, "gyro_dlpf_cfg", "1"},
     {14u, 3u, 2u, 0x000003E8u, 0x000003E8u, HS_DEFAULT_BASE_RATE_HZ_BITS, "base_rate_hz", "Hz"},
+    {15u, 3u, 1u, 0x00000000u, 0x00000001u, HS_DEFAULT_FUSION_BITS, "fusion", "1"},
+    {16u, 1u, 1u, 0x00000000u, 0x41200000u, HS_DEFAULT_CF_KI_BITS, "cf_ki", "1/s^2"},
 };

@@ -4,8 +4,8 @@
 
 #include <stdint.h>
 
-#define HS_SCHEMA_HASH 0x5E53E433u /* CRC-32 of the canonical schema */
-#define HS_PARAM_COUNT 14u
+#define HS_SCHEMA_HASH 0xA23D40C2u /* CRC-32 of the canonical schema */
+#define HS_PARAM_COUNT 16u
 
 /* Stable parameter ids. */
 typedef enum {
@@ -23,6 +23,8 @@ typedef enum {
     HS_PARAM_SAMPLE_RATE_DIVIDER = 12, /* u32, 1 */
     HS_PARAM_GYRO_DLPF_CFG = 13, /* u32, 1 */
     HS_PARAM_BASE_RATE_HZ = 14, /* u32, Hz */
+    HS_PARAM_FUSION = 15, /* u32, 1 */
+    HS_PARAM_CF_KI = 16, /* f32, 1/s^2 */
 } hs_param_id_t;
 
 /* One schema entry; values are the 4 value bytes of the parameter's type. */
@@ -85,6 +87,12 @@ extern const hs_param_spec_t hs_param_specs[HS_PARAM_COUNT];
 #endif
 #ifndef HS_DEFAULT_BASE_RATE_HZ_BITS
 #define HS_DEFAULT_BASE_RATE_HZ_BITS 0x000003E8u /* 1000 */
+#endif
+#ifndef HS_DEFAULT_FUSION_BITS
+#define HS_DEFAULT_FUSION_BITS 0x00000000u /* 0 */
+#endif
+#ifndef HS_DEFAULT_CF_KI_BITS
+#define HS_DEFAULT_CF_KI_BITS 0x00000000u /* 0.0 */
 #endif
 
 #endif /* HS_PARAMS_H */

@@ -173,6 +173,8 @@ static uint8_t hs_active_len(const hs_fw_t *fw, hs_param_id_t id)
 static void hs_chain_params(const hs_fw_t *fw, hs_chain_params_t *p)
 {
     p->b = hs_active_f32(fw, HS_PARAM_CF_B) + fw->cfg.test_cf_b_offset;
+    p->fusion = (uint8_t)hs_active(fw, HS_PARAM_FUSION); /* the table keeps it within 0..1 */
+    p->cf_ki = hs_active_f32(fw, HS_PARAM_CF_KI);
     p->gyro_median_len = hs_active_len(fw, HS_PARAM_GYRO_MEDIAN_LEN);
     p->gyro_avg_len = hs_active_len(fw, HS_PARAM_GYRO_AVG_LEN);
     p->accel_median_len = hs_active_len(fw, HS_PARAM_ACCEL_MEDIAN_LEN);
@@ -238,11 +240,18 @@ static void hs_params_changed(hs_fw_t *fw, hs_param_mask_t changed, uint64_t now
         p.accel_median_len != c->p.accel_median_len || p.accel_avg_len != c->p.accel_avg_len) {
         fw->filter_reset = true;
     }
-    /* the complementary filters continue from their angle with the new b and Ts */
-    c->pitch.b = p.b;
-    c->pitch.ts_s = p.ts_s;
-    c->roll.b = p.b;
-    c->roll.ts_s = p.ts_s;
+    /* the complementary filters continue from their angle with the new b, Ts and ki; a new fusion stage
+     * restarts the bias estimate at 0 */
+    for (i = 0; i < 2u; ++i) {
+        hs_cf_t *cf = i == 0u ? &c->pitch : &c->roll;
+        cf->b = p.b;
+        cf->ts_s = p.ts_s;
+        cf->ki = p.cf_ki;
+        if (cf->fusion != p.fusion) {
+            cf->fusion = p.fusion;
+            cf->bias_dps = 0.0f;
+        }
+    }
     c->p = p;
 }
 

@@ -20,8 +20,8 @@
 static int read_params(FILE *f, hs_chain_params_t *p)
 {
     char line[1024];
-    unsigned gm, ga, am, aa;
-    double b, bx, by, bz, ox, oy, oz, ts, gs, as;
+    unsigned gm, ga, am, aa, fusion;
+    double b, bx, by, bz, ox, oy, oz, ts, gs, as, ki;
     while (fgets(line, sizeof line, f) != NULL) {
         if (strncmp(line, "# params", 8) != 0) {
             continue;
@@ -29,11 +29,13 @@ static int read_params(FILE *f, hs_chain_params_t *p)
         if (sscanf(line,
                    "# params b=%lf gyro_median_len=%u gyro_avg_len=%u accel_median_len=%u accel_avg_len=%u "
                    "gyro_bias_dps=%lf %lf %lf accel_offset_g=%lf %lf %lf ts_s=%lf gyro_lsb_per_dps=%lf "
-                   "accel_lsb_per_g=%lf",
-                   &b, &gm, &ga, &am, &aa, &bx, &by, &bz, &ox, &oy, &oz, &ts, &gs, &as) != 14) {
+                   "accel_lsb_per_g=%lf fusion=%u cf_ki=%lf",
+                   &b, &gm, &ga, &am, &aa, &bx, &by, &bz, &ox, &oy, &oz, &ts, &gs, &as, &fusion, &ki) != 16) {
             return 0;
         }
         p->b = (float)b;
+        p->fusion = (uint8_t)fusion;
+        p->cf_ki = (float)ki;
         p->gyro_median_len = (uint8_t)gm;
         p->gyro_avg_len = (uint8_t)ga;
         p->accel_median_len = (uint8_t)am;

@@ -51,6 +51,7 @@ from hilstation.tune.search import (
     motion,
     pareto,
     prepare,
+    settings_of,
     stationary,
 )
 from hilstation.tune.stationary import AXES
@@ -93,15 +94,26 @@ class TuneRun:
     record_path: Path
     jobs: int
     chosen: Candidate  # the record's parameters: the objective's winner, or the front member the user adopted
+    # with fusion 1 in the grid: the objective's winner among each fusion stage alone (None: none in budget)
+    by_fusion: dict[str, Candidate | None] = dataclasses.field(default_factory=dict)
 
 
 def default_grid_path() -> Path:
     """calibration/tune-grid.toml of the source tree, or the copy an installed wheel carries."""
+    return _grid_file("tune-grid.toml")
+
+
+def fusion_grid_path() -> Path:
+    """calibration/tune-grid-fusion.toml: the default grid with the bias integrator's gains too (fusion 1)."""
+    return _grid_file("tune-grid-fusion.toml")
+
+
+def _grid_file(name: str) -> Path:
     here = Path(__file__).resolve()
-    for candidate in (here.parents[1] / "tune" / "tune-grid.toml", here.parents[2] / "calibration" / "tune-grid.toml"):
+    for candidate in (here.parents[1] / "tune" / name, here.parents[2] / "calibration" / name):
         if candidate.exists():
             return candidate
-    raise UsageError("the default tuning grid calibration/tune-grid.toml is missing; give --grid FILE")
+    raise UsageError(f"the tuning grid calibration/{name} is missing; give --grid FILE")
 
 
 def load_grid(path: Path | None) -> Grid:
@@ -169,8 +181,10 @@ def _calibration(record_path: Path, c: Any) -> tuple[Vec3, Vec3, str]:
         bias = _vec3(params.get(f"gyro_bias_{a}_dps", 0.0) for a in "xyz")
         offset = _vec3(params.get(f"accel_offset_{a}_g", 0.0) for a in "xyz")
         return bias, offset, f"bias and offsets from {record_path}"
-    bias = _vec3(c.gyro_dps.mean(axis=0))
-    offset = _vec3(c.accel_g.mean(axis=0) - np.array([0.0, 0.0, 1.0]))
+    # means of the counts, then scaled: no whole-length float copy of the capture (207 MB a day per sensor)
+    bias = _vec3(c.samples["gyro_raw_lsb"].mean(axis=0, dtype=np.float64) / c.scale("gyro_lsb_per_dps"))
+    accel_g = c.samples["accel_raw_lsb"].mean(axis=0, dtype=np.float64) / c.scale("accel_lsb_per_g")
+    offset = _vec3(accel_g - np.array([0.0, 0.0, 1.0]))
     return bias, offset, f"no record at {record_path}: bias and offsets estimated from this capture (+z up)"
 
 
@@ -245,14 +259,30 @@ def _choose(req: TuneRequest, cands: list[Candidate], paper: Candidate) -> Choic
     return choose(cands, paper, max_settling_s=req.max_settling_s, max_delay_s=_ms(req.max_delay_ms))
 
 
+FUSION_NAMES = {0: "complementary", 1: "bias_integrator"}  # params.toml fusion 0 and 1
+
+
+def _by_fusion(req: TuneRequest, cands: list[Candidate], paper: Candidate) -> dict[str, Candidate | None]:
+    """The objective's winner among each fusion stage's candidates alone (None: none meets the budgets), so
+    that the two filters are compared on the same objective, budgets and record."""
+    out: dict[str, Candidate | None] = {}
+    for fusion, name in FUSION_NAMES.items():
+        own = [c for c in cands if c.fusion == fusion]
+        try:
+            out[name] = _choose(req, own, paper).winner if own else None
+        except ValueError:
+            out[name] = None
+    return out
+
+
 def response_of(c: Candidate, ts_s: float, freqs_hz: npt.NDArray[np.float64] | None = None) -> Response:
     """A candidate's frequency response (tune/response.py) at freqs_hz (default: the JSON's frequencies)."""
-    return response(c.b, c.windows, ts_s, freqs_hz)
+    return response(c.b, c.windows, ts_s, freqs_hz, c.ki)
 
 
 def crossover_of(c: Candidate, ts_s: float) -> float:
     """Where a candidate's gyro and accelerometer paths carry the angle equally (Hz)."""
-    return crossover_hz(c.b, c.windows, ts_s)
+    return crossover_hz(c.b, c.windows, ts_s, c.ki)
 
 
 def candidate_record(c: Candidate, ts_s: float) -> dict[str, Any]:
@@ -333,7 +363,7 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         # them holds into the workers, and a fresh interpreter per worker fails where stdio is not a file: a
         # threaded caller searches in its own process (about 8 s for an hour at 100 Hz).
         jobs = 1
-    results = _run_grid([Fusion(b) for b in grid.b], variants, jobs, progress, cancel)
+    results = _run_grid(settings_of(grid), variants, jobs, progress, cancel)
     cands = candidates(results, variants)
     paper = find(cands, PAPER_B, *PAPER_WINDOWS)
     try:
@@ -361,8 +391,13 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         "margin_sigma_pitch_percent": 100 * (1 - choice.winner.sigma_pitch_deg / paper.sigma_pitch_deg),
         "pareto": [candidate_record(p, inputs.ts_s) for p in front],
     }
+    by_fusion = _by_fusion(req, cands, paper) if any(c.ki for c in cands) else {}
+    if by_fusion:
+        summary["by_fusion"] = {
+            name: None if c is None else candidate_record(c, inputs.ts_s) for name, c in by_fusion.items()
+        }
     cancel.check("nothing was written")
     progress(Step("write", f"writing {record_path}", 0.97))
     write_tuning(record_path, uid, summary, choice.winner)
     progress(Step("done", "tuned", 1.0))
-    return TuneRun(cands, paper, choice, front, summary, record_path, jobs, choice.winner)
+    return TuneRun(cands, paper, choice, front, summary, record_path, jobs, choice.winner, by_fusion)

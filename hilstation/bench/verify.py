@@ -119,6 +119,8 @@ def verify(
         "generation": generation,
         "parameters": {
             "cf_b": params.b,
+            "fusion": params.fusion,
+            "cf_ki": params.cf_ki,
             "gyro_median_len": params.gyro_median_len,
             "gyro_avg_len": params.gyro_avg_len,
             "accel_median_len": params.accel_median_len,

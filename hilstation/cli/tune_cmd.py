@@ -86,8 +86,7 @@ def run(args: argparse.Namespace) -> int:
             of(done.paper),
             of(win),
             paper_label="paper b 0.985 5/5/5/5",
-            winner_label=f"winner b {win.b:g} {win.gyro_median_len}/{win.gyro_avg_len}/{win.accel_median_len}/"
-            f"{win.accel_avg_len}",
+            winner_label=f"winner {win.label}",
         )
 
         pareto_png(
@@ -117,7 +116,8 @@ def _front_by_b(front: list[Candidate]) -> list[Candidate]:
 
 def _row(label: str, c: Candidate, ts_s: float) -> str:
     return (
-        f"  {label:<8} b {c.b:<6g} gyro {c.gyro_median_len}/{c.gyro_avg_len}  accel {c.accel_median_len}/"
+        f"  {label:<8} b {c.b:<6g}{f' ki {c.ki:<5g}' if c.ki else ''} gyro {c.gyro_median_len}/{c.gyro_avg_len}  "
+        f"accel {c.accel_median_len}/"
         f"{c.accel_avg_len}   pitch {c.sigma_pitch_deg:.4f}  roll {c.sigma_roll_deg:.4f} deg   tracking "
         f"{c.tracking_deg:.3f} deg   settling {c.settling_s:.2f} s   delay gyro {1000 * c.gyro_delay_s:.0f} / "
         f"accel {1000 * c.accel_delay_s:.0f} ms   crossover {crossover_of(c, ts_s):.3f} Hz"
@@ -155,6 +155,20 @@ def _report(
         )
     )
     print(f"  why: {result['why']}")
+    for name, best in result.get("by_fusion", {}).items():
+        label = {
+            "complementary": "the paper's filter (fusion 0)",
+            "bias_integrator": "with the bias integrator (fusion 1)",
+        }[name]
+        if best is None:
+            print(f"  best {label}: none within the budgets")
+        else:
+            ki = f" ki {best['cf_ki']:g}" if best["fusion"] else ""
+            print(
+                f"  best {label}: b {best['cf_b']:g}{ki} {best['gyro_median_len']}/{best['gyro_avg_len']}/"
+                f"{best['accel_median_len']}/{best['accel_avg_len']}, tracking {best['tracking_deg']:.3f} deg, "
+                f"sigma {best['sigma_pitch_deg']:.4f} / {best['sigma_roll_deg']:.4f} deg"
+            )
     print(
         f"  Pareto front (stationary pitch sigma vs settling time vs delay): {len(front)} combinations "
         "(all in --json); per b, its lowest sigma:"
@@ -162,6 +176,6 @@ def _report(
     for c in _front_by_b(front):
         mark = "winner" if c == winner else ("paper" if c == paper else "")
         print(_row(mark, c, ts_s))
-    print(f"parameters written to {record_path} (tuning, parameters: cf_b and the window lengths)")
+    print(f"parameters written to {record_path} (tuning, parameters: cf_b, fusion, cf_ki and the window lengths)")
     if result.get("plot"):
         print(f"trade-off plot: {result['plot']}; frequency response: {result['response_plot']}")

@@ -48,10 +48,14 @@ def run(args: argparse.Namespace) -> int:
     return 0 if done.passed else 1
 
 
+def _fusion(params: FilterParams) -> str:
+    return f"fusion 1 (bias integrator, ki {params.cf_ki:.6g}), " if params.fusion else ""
+
+
 def _report(summary: dict[str, Any], params: FilterParams, result: Comparison, rows: list[Sample]) -> None:
     print(
         f"board {summary['device_uid']} on {summary['port']}: generation {summary['generation']}, b {params.b:.6g}, "
-        f"windows gyro {params.gyro_median_len}/{params.gyro_avg_len} accel "
+        f"{_fusion(params)}windows gyro {params.gyro_median_len}/{params.gyro_avg_len} accel "
         f"{params.accel_median_len}/{params.accel_avg_len}"
     )
     print(

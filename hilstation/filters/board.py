@@ -28,4 +28,6 @@ def params_from_board(
         ts_s=ts_s,
         gyro_lsb_per_dps=gyro_lsb_per_dps,
         accel_lsb_per_g=accel_lsb_per_g,
+        fusion=int(v("fusion")),
+        cf_ki=v("cf_ki"),
     )

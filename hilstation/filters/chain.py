@@ -28,6 +28,8 @@ class FilterParams:
     ts_s: float = 0.01
     gyro_lsb_per_dps: float = 14.375
     accel_lsb_per_g: float = 256.0
+    fusion: int = 0  # 0: the paper's complementary filter; 1: with the gyro-bias integrator (params.toml)
+    cf_ki: float = 0.0  # fusion 1's integrator gain, 1/s^2
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,8 +56,8 @@ class FilterChain:
         self._gyro_avg = CausalAverage(params.gyro_avg_len)
         self._accel_median = CausalMedian(params.accel_median_len)
         self._accel_avg = CausalAverage(params.accel_avg_len)
-        self._pitch = ComplementaryFilter(params.b, params.ts_s)
-        self._roll = ComplementaryFilter(params.b, params.ts_s)
+        self._pitch = ComplementaryFilter(params.b, params.ts_s, params.fusion, params.cf_ki)
+        self._roll = ComplementaryFilter(params.b, params.ts_s, params.fusion, params.cf_ki)
         f32 = np.float32
         self._gyro_scale = f32(params.gyro_lsb_per_dps)
         self._accel_scale = f32(params.accel_lsb_per_g)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from hilstation.protocol.messages import ParamFlag, ParamType
 from hilstation.protocol.paramspec import ParamSpec
 
-SCHEMA_HASH = 0x5E53E433  # CRC-32 of the canonical schema (PROTOCOL.md)
+SCHEMA_HASH = 0xA23D40C2  # CRC-32 of the canonical schema (PROTOCOL.md)
 
 PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec(
@@ -161,5 +161,27 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
         default_bits=0x000003E8,  # 1000
         flags=ParamFlag.READ_ONLY,
         doc="The sampling timer's base rate, fixed by the firmware.",
+    ),
+    ParamSpec(
+        id=15,
+        name="fusion",
+        type=ParamType.U32,
+        unit="1",
+        min_bits=0x00000000,  # 0
+        max_bits=0x00000001,  # 1
+        default_bits=0x00000000,  # 0
+        flags=ParamFlag.PERSIST,
+        doc="Fusion stage: 0 = the paper's complementary filter; 1 = the complementary filter with a gyro-bias integrator (Mahony-style): alpha(k) = b*(alpha(k-1) + (omega(k) - beta(k-1))*Ts) + (1-b)*alpha_A(k), beta(k) = beta(k-1) + cf_ki*Ts*(alpha(k) - alpha_A(k)). A change restarts the bias estimate at 0.",
+    ),
+    ParamSpec(
+        id=16,
+        name="cf_ki",
+        type=ParamType.F32,
+        unit="1/s^2",
+        min_bits=0x00000000,  # 0.0
+        max_bits=0x41200000,  # 10.0
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc="Gain of fusion 1's gyro-bias integrator: how fast beta follows a lasting difference between the fused and the accelerometer angle (deg/s per deg per s). Its time constant is about (1-b)/(b*cf_ki*Ts) seconds (150 s for 0.01 at b 0.985, 100 Hz). Unused by fusion 0.",
     ),
 )

@@ -58,16 +58,34 @@ class PathFilter:
 
 @dataclass(frozen=True, slots=True)
 class Fusion:
-    """One setting of the fusion stage: the complementary filter's constant b (dimensionless, in [0, 1))."""
+    """One setting of the fusion stage: the complementary filter's constant b (dimensionless, in [0, 1)) and
+    the gain ki (1/s^2) of its gyro-bias integrator; ki 0 is the paper's filter.
+
+    With ki > 0 (the firmware's fusion 1, Mahony-style): the rate is corrected by an estimated bias,
+        alpha(k) = b (alpha(k-1) + (omega(k) - beta(k-1)) Ts) + (1 - b) alpha_A(k)
+        beta(k)  = beta(k-1) + ki Ts (alpha(k) - alpha_A(k)),
+    both linear in (omega, alpha_A), with c = ki Ts:
+        H_g = b Ts (1 - z^-1) / D,   H_a = ((1 - b) + (b Ts c - (1 - b)) z^-1) / D,
+        D = 1 - (1 + b - b Ts c) z^-1 + b z^-2.
+    H_g has no gain at 0 Hz: a constant gyro bias leaves the angle alone; H_g + H_a (1 - z^-1) / Ts = 1 on
+    the true angle, as a complementary filter must."""
 
     b: float
+    ki: float = 0.0
 
     def paths(self, ts_s: float) -> PathFilter:
-        """The two paths at sample period ts_s, with the firmware's float32 b and Ts."""
+        """The two paths at sample period ts_s, with the firmware's float32 b, Ts and ki."""
         b = float(np.float32(self.b))
         ts = float(np.float32(ts_s))
-        return PathFilter((b * ts,), (1.0 - b,), (1.0, -b))
+        if self.ki == 0.0:
+            return PathFilter((b * ts,), (1.0 - b,), (1.0, -b))
+        c = float(np.float32(self.ki)) * ts
+        return PathFilter(
+            (b * ts, -b * ts),
+            (1.0 - b, b * ts * c - (1.0 - b)),
+            (1.0, -(1.0 + b - b * ts * c), b),
+        )
 
     @property
     def label(self) -> str:
-        return f"b {self.b:g}"
+        return f"b {self.b:g}" if self.ki == 0.0 else f"b {self.b:g} ki {self.ki:g}"

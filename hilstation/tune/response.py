@@ -17,6 +17,9 @@ Each pre-filter is a moving median then a moving average. The average is linear:
 is not; for signals slow against its window (monotone runs) it passes the input delayed by (n - 1) / 2
 samples, which is what it is taken as here (exact for odd n on a monotone signal; for even n, the mean of
 a rising and a falling run's delays). tests/tune/test_response.py measures the real chain against this.
+
+The filter with the gyro-bias integrator (ki > 0, tune/fusion.py) has second-order paths with the same
+structure; both come from the fusion stage's PathFilter: H_g = N_g / D (1 - z^-1) / Ts G_g, H_a = N_a / D G_a.
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+
+from hilstation.tune.fusion import Fusion
 
 F64 = npt.NDArray[np.float64]
 C128 = npt.NDArray[np.complex128]
@@ -52,14 +57,21 @@ def _z_inv(freqs_hz: F64, ts_s: float) -> C128:
     return np.asarray(np.exp(-2j * np.pi * np.asarray(freqs_hz) * ts_s), dtype=np.complex128)
 
 
-def paths(b: float, windows: Windows, ts_s: float, freqs_hz: F64) -> tuple[C128, C128]:
+def _poly(coefs: tuple[float, ...], z_inv: C128) -> C128:
+    return np.asarray(sum(c * z_inv**k for k, c in enumerate(coefs)), dtype=np.complex128)
+
+
+def paths(b: float, windows: Windows, ts_s: float, freqs_hz: F64, ki: float = 0.0) -> tuple[C128, C128]:
     """H_g and H_a (complex, one per frequency): the output's response to the true angle through each path.
-    windows: gyro median, gyro average, accelerometer median, accelerometer average lengths (samples)."""
+    windows: gyro median, gyro average, accelerometer median, accelerometer average lengths (samples); ki: the
+    gyro-bias integrator's gain (1/s^2, 0 = the paper's filter)."""
     gyro_median_len, gyro_avg_len, accel_median_len, accel_avg_len = windows
     zi = _z_inv(freqs_hz, ts_s)
-    loop = 1.0 / (1.0 - b * zi)
-    gyro = b * (1.0 - zi) * loop * prefilter(gyro_median_len, gyro_avg_len, zi)
-    accel = (1.0 - b) * loop * prefilter(accel_median_len, accel_avg_len, zi)
+    path = Fusion(b, ki).paths(ts_s)
+    den = _poly(path.den, zi)
+    ts = float(np.float32(ts_s))
+    gyro = _poly(path.num_gyro, zi) / den * (1.0 - zi) / ts * prefilter(gyro_median_len, gyro_avg_len, zi)
+    accel = _poly(path.num_accel, zi) / den * prefilter(accel_median_len, accel_avg_len, zi)
     return np.asarray(gyro, dtype=np.complex128), np.asarray(accel, dtype=np.complex128)
 
 
@@ -69,13 +81,13 @@ def bare_crossover_hz(b: float, ts_s: float) -> float:
     return 0.5 / ts_s if x >= 1.0 else math.asin(x) / (math.pi * ts_s)
 
 
-def crossover_hz(b: float, windows: Windows, ts_s: float) -> float:
+def crossover_hz(b: float, windows: Windows, ts_s: float, ki: float = 0.0) -> float:
     """Where |H_g| = |H_a| with the pre-filters (Hz), found by bisection from the bare crossover's bracket.
 
     The pre-filters barely change it (their magnitudes are near 1 that low), so it stays a function of b."""
 
     def gap(f: float) -> float:
-        g, a = paths(b, windows, ts_s, np.array([f]))
+        g, a = paths(b, windows, ts_s, np.array([f]), ki)
         return float(abs(g[0]) - abs(a[0]))
 
     f0 = bare_crossover_hz(b, ts_s)
@@ -114,10 +126,10 @@ def _phase_deg(h: C128) -> F64:
     return np.asarray(np.degrees(np.unwrap(np.angle(h))), dtype=np.float64)
 
 
-def response(b: float, windows: Windows, ts_s: float, freqs_hz: F64 | None = None) -> Response:
+def response(b: float, windows: Windows, ts_s: float, freqs_hz: F64 | None = None, ki: float = 0.0) -> Response:
     """The response of one configuration at freqs_hz (default: frequencies_hz(ts_s))."""
     f = frequencies_hz(ts_s) if freqs_hz is None else np.asarray(freqs_hz, dtype=np.float64)
-    g, a = paths(b, windows, ts_s, f)
+    g, a = paths(b, windows, ts_s, f, ki)
     total = g + a
     return Response(
         f,
@@ -127,7 +139,7 @@ def response(b: float, windows: Windows, ts_s: float, freqs_hz: F64 | None = Non
         _phase_deg(a),
         _db(total),
         _phase_deg(total),
-        crossover_hz(b, windows, ts_s),
+        crossover_hz(b, windows, ts_s, ki),
     )
 
 

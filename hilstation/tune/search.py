@@ -297,14 +297,30 @@ def _rms_error(gyro_path: F64, accel_path: F64, truth: F64, skip: int) -> F64:
 def settling_s(setting: Fusion | float, accel_median_len: int, accel_avg_len: int, ts_s: float) -> float:
     """Time until the output stays within 2 % after a unit step of the accelerometer angle (gyro still)."""
     fusion = setting if isinstance(setting, Fusion) else Fusion(setting)
-    path = fusion.paths(ts_s)
-    n = max(50, path.decay_samples(1e-4)) + accel_median_len + accel_avg_len
+    return float(settling_times_s(fusion, [(accel_median_len, accel_avg_len)], ts_s)[0])
+
+
+def settling_times_s(setting: Fusion, accel_keys: Sequence[tuple[int, int]], ts_s: float) -> F64:
+    """settling_s for every accelerometer (median, average), (A,) s, from one step response of the path.
+
+    A unit step at sample 1 leaves a median of m one at sample 1 + m // 2 (the lower middle of the window
+    turns when more than half of it is new) and an average of q then ramps it over q samples: the path's
+    response is the average over q of its step response delayed by m // 2 (the path is linear)."""
+    path = setting.paths(ts_s)
+    longest = max(m // 2 + q for m, q in accel_keys)
+    n = max(50, path.decay_samples(1e-4)) + longest + 1
     step = np.ones(n)
     step[0] = 0.0
-    pre = CausalAverage(accel_avg_len).process(CausalMedian(accel_median_len).process((step * 1_000_000).astype(int)))
-    y = path.accel(np.asarray(pre, dtype=np.float64)[None, :] / 1_000_000)[0][0]
-    outside = np.flatnonzero(np.abs(1.0 - y) > SETTLE_BAND)
-    return float((outside[-1] + 1) * ts_s) if outside.size else 0.0
+    response = path.accel(step[None, :])[0][0]  # at rest on 0 before the step
+    run = np.concatenate([np.zeros(longest + 1), np.cumsum(response)])  # run[j + longest + 1] = sum of response[:j + 1]
+    at = np.arange(n) + longest + 1
+    out = np.empty(len(accel_keys))
+    for i, (m, q) in enumerate(accel_keys):
+        d = m // 2
+        y = (run[at - d] - run[at - d - q]) / q
+        outside = np.flatnonzero(np.abs(1.0 - y) > SETTLE_BAND)
+        out[i] = (outside[-1] + 1) * ts_s if outside.size else 0.0
+    return out
 
 
 @dataclass(frozen=True)
@@ -328,6 +344,7 @@ class BResult:
     settling_s: F64  # (A,)
     tracking_k: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))  # (K, G, A) deg, per noise realisation
     tracking_by_manoeuvre: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))  # (names, G, A) deg
+    ki: float = 0.0  # the gyro-bias integrator's gain, 1/s^2 (0: the paper's filter)
 
 
 def _set_errors(variants: Variants, path: PathFilter) -> tuple[F64, F64]:
@@ -338,20 +355,27 @@ def _set_errors(variants: Variants, path: PathFilter) -> tuple[F64, F64]:
     names = mset.names
     per_k = []
     per_name = np.zeros((len(names), variants.t_rate_pitch.shape[1], variants.t_acc_pitch.shape[1]))
+    truth = {"pitch": mset.pitch_deg, "roll": mset.roll_deg}
+    # each axis is filtered only up to its last manoeuvre's end (the filters are causal)
+    end = {axis: max(seg.stop for seg in mset.segments if seg.axis == axis) for axis in truth}
     for k in range(variants.t_rate_pitch.shape[0]):
-        out = {
-            "pitch": _paths(path, variants.t_rate_pitch[k], variants.t_acc_pitch[k]),
-            "roll": _paths(path, variants.t_rate_roll[k], variants.t_acc_roll[k]),
-        }
-        truth = {"pitch": mset.pitch_deg, "roll": mset.roll_deg}
+        rates = {"pitch": variants.t_rate_pitch[k], "roll": variants.t_rate_roll[k]}
+        angles = {"pitch": variants.t_acc_pitch[k], "roll": variants.t_acc_roll[k]}
         mse = np.zeros_like(per_name[0])
-        for seg in mset.segments:
-            g, a = out[seg.axis]
-            part = _rms_error(
-                g[:, seg.start : seg.stop], a[:, seg.start : seg.stop], truth[seg.axis][seg.start : seg.stop], 0
-            )
-            mse += part**2
-            per_name[names.index(seg.name)] += part**2
+        for axis in truth:
+            g, a = _paths(path, rates[axis][:, : end[axis]], angles[axis][:, : end[axis]])
+            e = a - truth[axis][None, : end[axis]]
+            # per-segment sums of squares from running sums; the pairs' products one matrix product each
+            run_g = np.concatenate([np.zeros((g.shape[0], 1)), np.cumsum(g * g, axis=1)], axis=1)
+            run_e = np.concatenate([np.zeros((e.shape[0], 1)), np.cumsum(e * e, axis=1)], axis=1)
+            for seg in (seg for seg in mset.segments if seg.axis == axis):
+                lo, hi = seg.start, seg.stop
+                sq_g = run_g[:, hi] - run_g[:, lo]
+                sq_e = run_e[:, hi] - run_e[:, lo]
+                part = (sq_g[:, None] + sq_e[None, :] + 2 * g[:, lo:hi] @ e[:, lo:hi].T) / (hi - lo)
+                part = np.maximum(part, 0.0)
+                mse += part
+                per_name[names.index(seg.name)] += part
         per_k.append(np.sqrt(mse / len(mset.segments)))
     k = max(1, len(per_k))
     return np.asarray(per_k), np.sqrt(per_name / (2 * k))
@@ -368,7 +392,7 @@ def motion(variants: Variants, setting: Fusion) -> Motion:
         (_rms_error(mgp, map_, variants.truth_pitch, skip) ** 2 + _rms_error(mgr, mar, variants.truth_roll, skip) ** 2)
         / 2
     )
-    settle = np.array([settling_s(setting, m, a, ts) for m, a in variants.accel_keys])
+    settle = settling_times_s(setting, variants.accel_keys, ts)
     if variants.mset is None:
         return Motion(track, settle, np.zeros((0, 0, 0)), np.zeros((0, 0, 0)))
     tracking_k, by_name = _set_errors(variants, path)
@@ -396,7 +420,21 @@ def stationary(
 
 
 def combine(setting: Fusion, sigma_pitch: F64, sigma_roll: F64, m: Motion) -> BResult:
-    return BResult(setting.b, sigma_pitch, sigma_roll, m.track_rms, m.settling_s, m.tracking_k, m.tracking_by_manoeuvre)
+    return BResult(
+        setting.b,
+        sigma_pitch,
+        sigma_roll,
+        m.track_rms,
+        m.settling_s,
+        m.tracking_k,
+        m.tracking_by_manoeuvre,
+        setting.ki,
+    )
+
+
+def settings_of(grid: Grid) -> list[Fusion]:
+    """Every fusion setting of the grid: each ki (0 first, the paper's filter), each b."""
+    return [Fusion(b, ki) for ki in grid.ki for b in grid.b]
 
 
 def evaluate(variants: Variants, settings: Sequence[Fusion]) -> list[BResult]:
@@ -427,6 +465,17 @@ class Candidate:
     tracking_deg: float = 0.0
     tracking_by_noise_deg: tuple[float, ...] = ()
     tracking_by_manoeuvre_deg: tuple[tuple[str, float], ...] = ()
+    ki: float = 0.0  # the gyro-bias integrator's gain, 1/s^2: 0 = the paper's filter (fusion 0), else fusion 1
+
+    @property
+    def fusion(self) -> int:
+        return 0 if self.ki == 0.0 else 1
+
+    @property
+    def label(self) -> str:
+        """b, ki if any, and the windows: 'b 0.99 1/3/1/9' or 'b 0.99 ki 0.1 1/3/1/9'."""
+        ki = f" ki {self.ki:g}" if self.ki else ""
+        return f"b {self.b:g}{ki} {'/'.join(map(str, self.windows))}"
 
     @property
     def windows(self) -> tuple[int, int, int, int]:
@@ -439,6 +488,8 @@ class Candidate:
     def params(self) -> dict[str, float | int]:
         return {
             "cf_b": self.b,
+            "fusion": self.fusion,
+            "cf_ki": self.ki,
             "gyro_median_len": self.gyro_median_len,
             "gyro_avg_len": self.gyro_avg_len,
             "accel_median_len": self.accel_median_len,
@@ -467,6 +518,7 @@ def candidates(results: list[BResult], variants: Variants) -> list[Candidate]:
                         delay_s(gm, ga, ts),
                         delay_s(am, aa, ts),
                         *_tracking(r, names, gi, ai),
+                        ki=r.ki,
                     )
                 )
     return out
@@ -488,12 +540,29 @@ def _tracking(
 def pareto(cands: list[Candidate]) -> list[Candidate]:
     """The non-dominated candidates in (stationary pitch sigma, settling time, delay): lower is better in each."""
     pts = np.array([[c.sigma_pitch_deg, c.settling_s, c.delay_s] for c in cands])
-    keep = []
-    for i, p in enumerate(pts):
-        dominated = np.any(np.all(pts <= p, axis=1) & np.any(pts < p, axis=1))
-        if not dominated:
-            keep.append(cands[i])
-    return sorted(keep, key=lambda c: c.sigma_pitch_deg)
+    keep = non_dominated(pts)
+    return sorted((cands[i] for i in keep), key=lambda c: c.sigma_pitch_deg)
+
+
+def non_dominated(pts: F64) -> list[int]:
+    """Indices of the rows of pts (N, 3) that no other row dominates (<= in every column, < in one).
+
+    A sweep in lexicographic order: every row that could dominate a row comes before it, so a row is
+    dominated when an earlier distinct row has a second value <= its and a third value <= its; the third
+    column is ranked and the least second value per rank kept (O(N x ranks); the delays have few values)."""
+    if pts.shape[0] == 0:
+        return []
+    unique, inverse = np.unique(pts, axis=0, return_inverse=True)
+    _, rank = np.unique(unique[:, 2], return_inverse=True)
+    best = np.full(int(rank.max()) + 1, np.inf)  # least second value seen per third-column rank
+    dominated = np.zeros(unique.shape[0], dtype=bool)
+    for i in range(unique.shape[0]):  # np.unique sorts the rows lexicographically
+        r = rank[i]
+        if best[: r + 1].min() <= unique[i, 1]:
+            dominated[i] = True
+        best[r] = min(best[r], unique[i, 1])
+    inverse = np.asarray(inverse).reshape(-1)
+    return [k for k in range(pts.shape[0]) if not dominated[inverse[k]]]
 
 
 @dataclass(frozen=True)
@@ -553,7 +622,8 @@ def choose_tracking(
         raise ValueError("no combination meets the budgets")
     best = min(eligible, key=lambda c: c.tracking_deg)
     ties = [c for c in eligible if tied_with(best, c)]
-    winner = min(ties, key=lambda c: (round(c.gyro_delay_s, 9), sum(c.windows), c.tracking_deg))
+    # ties: the lower gyro delay, the shorter windows, then no integrator (the paper's simpler filter)
+    winner = min(ties, key=lambda c: (round(c.gyro_delay_s, 9), sum(c.windows), c.ki, c.tracking_deg))
     why = (
         f"lowest tracking error of {len(eligible)} combinations within stationary sigma <= {sigma_p:.4f} deg "
         f"(pitch) / {sigma_r:.4f} deg (roll) and delay <= {1000 * gyro_budget:.0f} ms (gyro) / "
@@ -619,13 +689,12 @@ def choose(
     return Choice(winner, paper, settle_budget, delay_budget, len(eligible), why, "stationary", budgets)
 
 
-def find(cands: list[Candidate], b: float, gm: int, ga: int, am: int, aa: int) -> Candidate:  # noqa: PLR0917
+def find(cands: list[Candidate], b: float, gm: int, ga: int, am: int, aa: int, ki: float = 0.0) -> Candidate:  # noqa: PLR0917
     for c in cands:
-        if math.isclose(c.b, b) and (c.gyro_median_len, c.gyro_avg_len, c.accel_median_len, c.accel_avg_len) == (
-            gm,
-            ga,
-            am,
-            aa,
+        if (
+            math.isclose(c.b, b)
+            and math.isclose(c.ki, ki)
+            and (c.gyro_median_len, c.gyro_avg_len, c.accel_median_len, c.accel_avg_len) == (gm, ga, am, aa)
         ):
             return c
     raise KeyError("combination not in the grid")

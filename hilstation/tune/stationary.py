@@ -24,7 +24,7 @@ from hilstation.filters.tilt import accel_angle_deg
 from hilstation.tune.fusion import PathFilter
 
 F64 = npt.NDArray[np.float64]
-CHUNK_SAMPLES = 1 << 15
+CHUNK_SAMPLES = 1 << 14  # 16,384: 8-16 k samples measured fastest (the per-block arrays stay in cache)
 AXES = ("pitch", "roll")  # pitch fuses gyro Y with the accelerometer pitch, roll gyro X with the roll
 
 

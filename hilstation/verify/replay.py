@@ -7,6 +7,11 @@ infinite memory, so at that point the host takes the board's own angle as its pr
 computes every further step itself: alpha(k) = b*(alpha(k-1) + omega(k)*Ts) + (1-b)*alpha_A(k). A board whose
 b, windows, bias handling, scale or tilt formula differ from the host's drifts away within a few samples.
 
+With the gyro-bias integrator (fusion 1) the board also holds a bias estimate beta it does not send. Its
+value before a step follows from that step: beta(k-1) = omega(k) - ((alpha(k) - (1-b) alpha_A(k)) / b -
+alpha(k-1)) / Ts, from two of the board's angles; the host takes it, steps beta as the board does, and
+compares from the sample after (the float32 angles put about 6e-6 deg/s per degree of angle into it).
+
 A stretch ends at a lost sample (a gap in sample_seq) or where the board restarted a filter (FILTER_RESET);
 the next stretch warms up again.
 """
@@ -94,9 +99,14 @@ def compare(stream: BoardStream, params: FilterParams) -> Comparison:
             (host_pitch, stream.pitch_deg, out.rate_dps[:, 1], out.accel_pitch_deg),
             (host_roll, stream.roll_deg, out.rate_dps[:, 0], out.accel_roll_deg),
         ):
-            cf = ComplementaryFilter(params.b, params.ts_s)
-            cf.start_at(float(board[a + w]))
-            host[a + w + 1 : b] = cf.process(rate[w + 1 :], acc[w + 1 :])
+            cf = ComplementaryFilter(params.b, params.ts_s, params.fusion, params.cf_ki)
+            if params.fusion == 0:
+                cf.start_at(float(board[a + w]))
+                host[a + w + 1 : b] = cf.process(rate[w + 1 :], acc[w + 1 :])
+                continue
+            k = w + 1  # beta before step k from the board's angles at k - 1 and k
+            cf.start_at(float(board[a + k]), _bias_after(cf, board[a + k - 1], board[a + k], rate[k], acc[k]))
+            host[a + k + 1 : b] = cf.process(rate[k + 1 :], acc[k + 1 :])
     pitch_err = np.abs(host_pitch - stream.pitch_deg)
     roll_err = np.abs(host_roll - stream.roll_deg)
     compared = int(np.count_nonzero(~np.isnan(host_pitch)))
@@ -114,3 +124,12 @@ def compare(stream: BoardStream, params: FilterParams) -> Comparison:
         host_pitch,
         host_roll,
     )
+
+
+def _bias_after(cf: ComplementaryFilter, before: float, after: float, rate_dps: float, accel_deg: float) -> float:
+    """fusion 1's beta after a step, from the angles the board gave before and after it."""
+    b, ts = cf.b, cf.ts_s
+    if b == 0.0:
+        return 0.0  # the angle is the accelerometer's; beta never reaches it
+    beta_before = float(rate_dps) - ((float(after) - (1.0 - b) * float(accel_deg)) / b - float(before)) / ts
+    return beta_before + cf.ki * ts * (float(after) - float(accel_deg))

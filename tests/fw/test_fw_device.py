@@ -28,6 +28,7 @@ from hilstation.protocol.messages import (
     NackReason,
     ParamDescribe,
     ParamDescription,
+    ParamFlag,
     ParamGet,
     ParamSet,
     ParamSetResult,
@@ -270,7 +271,8 @@ def test_save_reboot_and_the_values_come_back(fw_host_binary: Path, tmp_path: Pa
             assert newest[1].values[PARAMS_BY_NAME["gyro_avg_len"].id] == 11
             assert from_bits(ParamType.F32, newest[1].values[PARAMS_BY_NAME["cf_b"].id]) == pytest.approx(0.97)
             sector = flash_file.read_bytes()[:4096]
-            assert struct.unpack_from("<I", sector, 14 + 6 * 13)[0] == saved.image_crc
+            persisted = sum(1 for spec in PARAM_SPECS if spec.flags & ParamFlag.PERSIST)  # 15 in schema 0xA23D40C2
+            assert struct.unpack_from("<I", sector, 14 + 6 * persisted)[0] == saved.image_crc
             ack = s.request(Reboot(magic=REBOOT_MAGIC))
             t_ack = time.monotonic()
             assert isinstance(ack, Ack) and ack.result == ResultCode.OK

@@ -108,8 +108,11 @@ def test_capture_push_save_reboot_and_verify_against_the_arm_binary(
     record = write_record(tmp_path / "tuned.json", TUNED)
     proc = hilstation("push", "--port", board.path, "--any-board", str(record), "--save", "--reboot", cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "read back bit for bit: all 14 parameters as expected" in proc.stdout
-    assert re.search(r"saved to flash slot", proc.stdout) and "read back after reboot: all 14" in proc.stdout
+    assert f"read back bit for bit: all {len(PARAM_SPECS)} parameters as expected" in proc.stdout
+    assert (
+        re.search(r"saved to flash slot", proc.stdout)
+        and f"read back after reboot: all {len(PARAM_SPECS)}" in proc.stdout
+    )
 
     # verify: the board's own chain, with the pushed values, against the host's
     proc = hilstation("verify", "--port", board.path, "--duration", "5s", "--json", cwd=tmp_path)
@@ -119,7 +122,8 @@ def test_capture_push_save_reboot_and_verify_against_the_arm_binary(
     assert r["parameters"]["cf_b"] == pytest.approx(0.99) and r["parameters"]["accel_median_len"] == 3
     SUMMARY.append(
         f"ARM binary in QEMU (mps2-an385): capture of {len(s)} samples, 0 lost, counts = the feed's records, "
-        f"pitch/roll vs the Python chain within {worst:.1e} deg; push --save --reboot read back all 14; verify "
+        f"pitch/roll vs the Python chain within {worst:.1e} deg; push --save --reboot read back all "
+        f"{len(PARAM_SPECS)}; verify "
         f"{r['compared']} samples within {max(r['max_pitch_err_deg'], r['max_roll_err_deg']):.1e} deg"
     )
 

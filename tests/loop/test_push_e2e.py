@@ -12,7 +12,7 @@ import pytest
 from hilstation.device import DeviceSession, PushError
 from hilstation.device.params import read_values
 from hilstation.device.push import apply_changes
-from hilstation.protocol import PARAMS_BY_NAME, to_bits
+from hilstation.protocol import PARAM_SPECS, PARAMS_BY_NAME, to_bits
 from hilstation.push.plan import Change
 from tests.conftest import hilstation
 from tests.loop.boards import Board
@@ -42,9 +42,9 @@ def test_full_push_with_readback_save_and_reboot(kind: str, make_board: Callable
     assert rc == 0, err
     assert f"{len(TUNED)} of {len(TUNED)} differ" in out
     assert re.search(r"committed 11 parameters in one step: generation (\d+) -> (\d+)", out)
-    assert "read back bit for bit: all 14 parameters as expected" in out
+    assert f"read back bit for bit: all {len(PARAM_SPECS)} parameters as expected" in out
     assert "samples carry generation" in out
-    assert "saved to flash slot" in out and "read back after reboot: all 14" in out
+    assert "saved to flash slot" in out and f"read back after reboot: all {len(PARAM_SPECS)}" in out
     got = board_values(board)
     assert {n: got[n] for n in TUNED} == expected_bits(TUNED)
     # the rollback point and the log hold the values from before
@@ -155,7 +155,8 @@ def test_rollback_restores_the_snapshot(kind: str, make_board: Callable[..., Boa
     assert board_values(board) == after_first
     # rolling back again goes to the same point (the rollback's own snapshot is not a push's)
     rc, out, _ = push(board, "--rollback", "--dry-run", cwd=tmp_path)
-    assert rc == 0 and "0 of 13 differ" in out
+    writable = sum(1 for spec in PARAM_SPECS if not spec.read_only)
+    assert rc == 0 and f"0 of {writable} differ" in out
 
 
 def test_reboot_needs_save(tmp_path: Path) -> None:
@@ -175,7 +176,7 @@ def test_a_lost_save_answer_puts_the_board_and_its_flash_back(
     rc, out, err = push(board, str(write_record(tmp_path / "r.json", TUNED)), "--save", cwd=tmp_path)
     assert rc == 6, out + err
     assert err.count("\n") == 1 and err.startswith("hilstation: error: SAVE failed (")
-    assert "after reconnecting: the previous parameters were restored (all 14 read back)" in err
+    assert f"after reconnecting: the previous parameters were restored (all {len(PARAM_SPECS)} read back)" in err
     assert "its flash had been written with the new set and was saved back to them (read back)" in err
     assert board_values(board) == before
     board.restart()  # a power cycle: what flash holds is what the board boots with
@@ -191,7 +192,7 @@ def test_a_lost_transaction_start_reconnects_and_says_what_the_board_runs(
     rc, out, err = push(board, str(write_record(tmp_path / "r.json", TUNED)), "--save", cwd=tmp_path)
     assert rc == 6, out + err
     assert err.count("\n") == 1 and "the push failed before its commit (" in err
-    assert "after reconnecting: the board runs its previous parameters (all 14 read back)" in err
+    assert f"after reconnecting: the board runs its previous parameters (all {len(PARAM_SPECS)} read back)" in err
     assert "its flash was not written (no SAVE was sent)" in err
     assert board_values(board) == before
 
@@ -204,7 +205,8 @@ def test_a_power_cut_during_save_says_the_board_restarted_on_its_previous_set(
     rc, out, err = push(board, str(write_record(tmp_path / "r.json", TUNED)), "--save", cwd=tmp_path)
     assert rc == 6, out + err
     assert err.count("\n") == 1 and "the board restarted during SAVE" in err
-    assert "the board runs its previous parameters (all 14 read back), and its flash holds them (read back)" in err
+    n = len(PARAM_SPECS)
+    assert f"the board runs its previous parameters (all {n} read back), and its flash holds them (read back)" in err
     assert board_values(board) == before
 
 
@@ -217,6 +219,6 @@ def test_push_save_reboot_on_a_1_0_board(make_board: Callable[..., Board], tmp_p
     record = write_record(tmp_path / "tuned.json", TUNED)
     rc, out, err = push(board, str(record), "--save", "--reboot", cwd=tmp_path)
     assert rc == 0, err
-    assert "read back after reboot: all 14" in out
+    assert f"read back after reboot: all {len(PARAM_SPECS)}" in out
     got = board_values(board)
     assert {n: got[n] for n in TUNED} == expected_bits(TUNED)

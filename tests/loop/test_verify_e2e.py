@@ -51,3 +51,23 @@ def test_capture_from_each_board(kind: str, make_board: Callable[..., Board], tm
     assert 495 <= c.samples.size <= 520
     assert c.lost_samples == 0
     assert c.device["gyro_lsb_per_dps"] == pytest.approx(14.375)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_verify_follows_the_bias_integrator(kind: str, make_board: Callable[..., Board], tmp_path: Path) -> None:
+    """fusion 1 pushed with a bias 0.3 deg/s off on Y for the integrator to find: both boards run it as the
+    host does, its hidden bias estimate recovered from their angles."""
+    board = make_board(kind)
+    params = {**TUNED, "fusion": 1, "cf_ki": 0.5, "gyro_bias_y_dps": TUNED["gyro_bias_y_dps"] + 0.3}
+    record = write_record(tmp_path / "fusion1.json", params)
+    assert hilstation("push", "--port", board.path, "--any-board", str(record), cwd=tmp_path).returncode == 0
+    proc = hilstation("verify", "--port", board.path, "--duration", "5s", "--json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    r = json.loads(proc.stdout)
+    assert r["passed"] and r["compared"] >= 450
+    assert r["parameters"]["fusion"] == 1 and r["parameters"]["cf_ki"] == pytest.approx(0.5)
+    assert r["max_pitch_err_deg"] <= 1e-3 and r["max_roll_err_deg"] <= 1e-3
+    SUMMARY.append(
+        f"verify on the {kind} board, fusion 1 (bias integrator, ki 0.5): {r['compared']} samples compared, largest "
+        f"difference pitch {r['max_pitch_err_deg']:.1e} / roll {r['max_roll_err_deg']:.1e} deg (tolerance 1e-3)"
+    )

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from textual.widgets import DataTable, Input
+from textual.widgets import Checkbox, DataTable, Input
 
 from hilstation.bench.ports import PortChoice, port_choices, recent_ports, remember_port
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
@@ -269,6 +269,31 @@ def test_calibrate_says_why_a_capture_cannot_be_calibrated() -> None:
             await press(pilot, "c")
             await until(lambda: "calibrate failed" in message(app) and idle(app), app=app)
             assert "no-such.mcap" in message(app)
+            await press(pilot, "q")
+
+    asyncio.run(scenario())
+
+
+def test_tune_with_the_bias_integrator_too_compares_both_fusion_stages(tmp_path: Path) -> None:
+    """Ticking "bias integrator too" searches both fusion stages and shows each one's best beside the paper."""
+    record = tmp_path / "both.json"
+
+    async def scenario() -> None:
+        app = BenchApp(None)
+        app.last_record = record
+        async with app.run_test(size=(120, 40)) as pilot:
+            await press(pilot, "6")
+            app.query_one("#tune-file", Input).value = str(TEN_MIN)
+            app.query_one("#tune-fusion", Checkbox).value = True
+            await press(pilot, "t")
+            pane = app.query_one(TunePane)
+            await until(lambda: pane.run_result is not None and idle(app), 180, "the search", app=app)
+            summary = rows(app, "#tune-summary")
+            assert [r[0] for r in summary] == ["paper", "in record", "best f0", "best f1"]
+            assert pane.run_result.summary["combinations"] == 19_200  # calibration/tune-grid-fusion.toml
+            assert {c.ki for c in pane.run_result.candidates} == {0.0, 0.01, 0.03, 0.1, 0.3}
+            params = json.loads(record.read_text())["parameters"]
+            assert params["fusion"] == pane.run_result.choice.winner.fusion
             await press(pilot, "q")
 
     asyncio.run(scenario())

@@ -31,16 +31,17 @@ def board() -> tuple[np.ndarray, np.ndarray]:  # type: ignore[type-arg]
 @pytest.mark.parametrize("block_size", [60_000, 7_001, 1_000])
 def test_every_combination_is_the_chains_own_sigma(board, block_size: int) -> None:  # type: ignore[no-untyped-def]
     """Against the filter chain run on the whole record, combination by combination: blocks of any size,
-    biases and offsets subtracted, odd and even windows, b from 0.95 to 0.998."""
+    biases and offsets subtracted, odd and even windows, b from 0.95 to 0.998, the paper's filter and the one
+    with the gyro-bias integrator (slow and fast: its start waveform outlasts the record at ki 0.01)."""
     gyro, accel = board
-    b_values = [0.95, 0.985, 0.998]
-    st = stationary_sigmas(blocks(gyro, accel, block_size), [Fusion(b).paths(0.01) for b in b_values], KEYS, KEYS, SC)
+    settings = [Fusion(0.95), Fusion(0.985), Fusion(0.998), Fusion(0.985, 0.01), Fusion(0.99, 0.3), Fusion(0.95, 3.0)]
+    st = stationary_sigmas(blocks(gyro, accel, block_size), [s.paths(0.01) for s in settings], KEYS, KEYS, SC)
     assert st.samples == gyro.shape[0]
     worst = 0.0
-    for (si, b), (gi, (gm, ga)), (ai, (am, aa)) in itertools.product(
-        enumerate(b_values), enumerate(KEYS), enumerate(KEYS)
+    for (si, fusion), (gi, (gm, ga)), (ai, (am, aa)) in itertools.product(
+        enumerate(settings), enumerate(KEYS), enumerate(KEYS)
     ):
-        p = FilterParams(b, gm, ga, am, aa, BIAS, OFFSET)
+        p = FilterParams(fusion.b, gm, ga, am, aa, BIAS, OFFSET, fusion=1 if fusion.ki else 0, cf_ki=fusion.ki)
         out = run_chain(p, gyro, accel)
         for axis in ("pitch", "roll"):
             truth = float(np.std(getattr(out, f"{axis}_deg").astype(np.float64)))

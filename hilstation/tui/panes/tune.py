@@ -10,10 +10,10 @@ import numpy as np
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal
-from textual.widgets import ContentSwitcher, DataTable, Input, Label, ProgressBar, Static
+from textual.widgets import Checkbox, ContentSwitcher, DataTable, Input, Label, ProgressBar, Static
 
 from hilstation.bench.progress import Cancel, Step
-from hilstation.bench.tune import TuneRequest, TuneRun, adopt, tune
+from hilstation.bench.tune import TuneRequest, TuneRun, adopt, fusion_grid_path, tune
 from hilstation.errors import HilstationError
 from hilstation.tui.panes.base import Pane
 from hilstation.tui.plot import Plot, Series
@@ -38,7 +38,7 @@ def _budget(text: str, what: str) -> float | None:
 def cells(label: str, c: Candidate) -> tuple[str, ...]:
     return (
         label,
-        f"{c.b:g}",
+        f"{c.b:g}" + (f" ki {c.ki:g}" if c.ki else ""),
         f"{c.gyro_median_len}/{c.gyro_avg_len}",
         f"{c.accel_median_len}/{c.accel_avg_len}",
         f"{c.sigma_pitch_deg:.4f}",
@@ -63,7 +63,8 @@ class TunePane(Pane):
     TunePane #tune-progress { height: 1; padding: 0 1; }
     TunePane #tune-stage { width: 1fr; padding: 0 1; }
     TunePane #tune-bar { width: auto; }
-    TunePane #tune-summary { height: auto; max-height: 5; }
+    TunePane #tune-summary { height: auto; max-height: 7; }
+    TunePane #tune-fusion { width: auto; height: 1; border: none; padding: 0 1 0 0; margin: 0 2 0 0; }
     TunePane #tune-view { height: 1fr; }
     TunePane #tune-why { height: auto; max-height: 4; padding: 0 1; color: $text-muted; }
     """
@@ -87,6 +88,7 @@ class TunePane(Pane):
             yield Label("delay ms")
             yield Input("", id="tune-delay", placeholder="paper")
         with Horizontal(id="tune-progress"):
+            yield Checkbox("bias integrator too", id="tune-fusion")
             yield ProgressBar(total=1.0, id="tune-bar", show_eta=False)
             yield Static("", id="tune-stage")
         yield DataTable(id="tune-summary", show_cursor=False)
@@ -127,6 +129,7 @@ class TunePane(Pane):
             return
         request = TuneRequest(
             capture=Path(text),
+            grid=fusion_grid_path() if self.query_one("#tune-fusion", Checkbox).value else None,
             record=self.bench.last_record,
             max_settling_s=settle,  # the tracking objective budgets drift recovery only when asked
             max_gyro_delay_ms=delay,
@@ -145,7 +148,8 @@ class TunePane(Pane):
     def _show_step(self, step: Step) -> None:
         self.query_one("#tune-bar", ProgressBar).update(progress=step.fraction or 0.0)
         f = step.figures
-        self.query_one("#tune-stage", Static).update(f"b {f['done']} of {f['of']}" if "done" in f else step.message)
+        done = f"{f['done']} of {f['of']}" if "done" in f else ""
+        self.query_one("#tune-stage", Static).update(step.message or done)
 
     def show_run(self, run: TuneRun) -> None:
         self.run_result = run
@@ -155,6 +159,11 @@ class TunePane(Pane):
         summary.clear()
         summary.add_row(*cells("paper", run.paper))
         summary.add_row(*cells("in record", run.chosen))
+        for name, label in (("complementary", "best f0"), ("bias_integrator", "best f1")):
+            if name in run.by_fusion:
+                best = run.by_fusion[name]
+                none = (label, "none", "within", "the", "budgets", *[""] * (len(COLUMNS) - 5))
+                summary.add_row(*(cells(label, best) if best else none))
         margin = run.summary["margin_sigma_pitch_percent"]
         self.query_one("#tune-why", Static).update(
             f"{run.summary['combinations']} combinations in {run.summary['seconds']:.1f} s: sigma "
@@ -215,8 +224,7 @@ class TunePane(Pane):
             self.bench.say(f"cannot write the record: {exc}", error=True)
             return
         self.bench.say(
-            f"the record now holds b {chosen.b:g}, windows {chosen.gyro_median_len}/{chosen.gyro_avg_len}/"
-            f"{chosen.accel_median_len}/{chosen.accel_avg_len} ({run.record_path})"
+            f"the record now holds {chosen.label} (b, windows gyro/accel median/average) ({run.record_path})"
         )
 
     def _failed(self, exc: HilstationError) -> None:

@@ -5,7 +5,7 @@
 #ifndef HS_EXPORTED_DEFAULTS_H
 #define HS_EXPORTED_DEFAULTS_H
 
-#define HS_EXPORT_SCHEMA_HASH 0x5E53E433u /* firmware_proto/params.toml this was made for */
+#define HS_EXPORT_SCHEMA_HASH 0xA23D40C2u /* firmware_proto/params.toml this was made for */
 
 #define HS_DEFAULT_CF_B_BITS 0x3F7C28F6u /* cf_b = 0.985 */
 #define HS_DEFAULT_GYRO_MEDIAN_LEN_BITS 0x00000001u /* gyro_median_len = 1 samples */
@@ -20,5 +20,7 @@
 #define HS_DEFAULT_ACCEL_OFFSET_Z_G_BITS 0x3D416FE1u /* accel_offset_z_g = 0.047225837 g */
 #define HS_DEFAULT_SAMPLE_RATE_DIVIDER_BITS 0x0000000Au /* sample_rate_divider = 10, default */
 #define HS_DEFAULT_GYRO_DLPF_CFG_BITS 0x00000003u /* gyro_dlpf_cfg = 3, default */
+#define HS_DEFAULT_FUSION_BITS 0x00000000u /* fusion = 0, default */
+#define HS_DEFAULT_CF_KI_BITS 0x00000000u /* cf_ki = 0 1/s^2, default */
 
 #endif /* HS_EXPORTED_DEFAULTS_H */

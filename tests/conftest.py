@@ -104,23 +104,19 @@ def sim_factory() -> Iterator[type[SimProcess]]:
         p.stop()
 
 
+def sim_capture(out: Path, profile: str, duration: str, seed: int = 1) -> Path:
+    """`hilstation capture` of an accelerated simulated board (no flash file) to out."""
+    port = f"sim://?profile={profile}&seed={seed}&speed=max&flash=none"
+    proc = hilstation("capture", "--port", port, "--duration", duration, "--out", str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
 @pytest.fixture(scope="session")
 def paper_hour(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """One accelerated hour of the simulated paper board (seed 1), captured once for the whole run: calibrate
     and tune read it, and nothing writes to it."""
-    out = tmp_path_factory.mktemp("paper") / "paper-1h.mcap"
-    proc = hilstation(
-        "capture",
-        "--port",
-        "sim://?profile=paper&seed=1&speed=max&flash=none",
-        "--duration",
-        "1h",
-        "--out",
-        str(out),
-        "--quiet",
-    )
-    assert proc.returncode == 0, proc.stderr
-    return out
+    return sim_capture(tmp_path_factory.mktemp("paper") / "paper-1h.mcap", "paper", "1h")
 
 
 @pytest.fixture(scope="session")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -14,15 +15,21 @@ from tests.loop.boards import Board
 from tests.loop.conftest import KINDS, TUNED, write_record
 
 
-@pytest.mark.parametrize("kind", KINDS)
-def test_verify_passes_on_a_correct_board(kind: str, make_board: Callable[..., Board], tmp_path: Path) -> None:
-    board = make_board(kind)
-    record = write_record(tmp_path / "tuned.json", TUNED)
+def push_and_verify(board: Board, params: dict[str, object], tmp_path: Path) -> dict[str, Any]:
+    """Push these parameters to the board, verify it for 5 s: the verification's JSON, which passed with at
+    least 450 samples compared."""
+    record = write_record(tmp_path / "pushed.json", params)
     assert hilstation("push", "--port", board.path, "--any-board", str(record), cwd=tmp_path).returncode == 0
     proc = hilstation("verify", "--port", board.path, "--duration", "5s", "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    r = json.loads(proc.stdout)
+    r: dict[str, Any] = json.loads(proc.stdout)
     assert r["passed"] and r["compared"] >= 450
+    return r
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_verify_passes_on_a_correct_board(kind: str, make_board: Callable[..., Board], tmp_path: Path) -> None:
+    r = push_and_verify(make_board(kind), TUNED, tmp_path)
     assert r["parameters"]["cf_b"] == pytest.approx(0.99) and r["parameters"]["accel_median_len"] == 3
     assert r["max_pitch_err_deg"] <= 1e-3 and r["max_roll_err_deg"] <= 1e-3
     SUMMARY.append(
@@ -57,14 +64,8 @@ def test_capture_from_each_board(kind: str, make_board: Callable[..., Board], tm
 def test_verify_follows_the_bias_integrator(kind: str, make_board: Callable[..., Board], tmp_path: Path) -> None:
     """fusion 1 pushed with a bias 0.3 deg/s off on Y for the integrator to find: both boards run it as the
     host does, its hidden bias estimate recovered from their angles."""
-    board = make_board(kind)
     params = {**TUNED, "fusion": 1, "cf_ki": 0.5, "gyro_bias_y_dps": TUNED["gyro_bias_y_dps"] + 0.3}
-    record = write_record(tmp_path / "fusion1.json", params)
-    assert hilstation("push", "--port", board.path, "--any-board", str(record), cwd=tmp_path).returncode == 0
-    proc = hilstation("verify", "--port", board.path, "--duration", "5s", "--json", cwd=tmp_path)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    r = json.loads(proc.stdout)
-    assert r["passed"] and r["compared"] >= 450
+    r = push_and_verify(make_board(kind), params, tmp_path)
     assert r["parameters"]["fusion"] == 1 and r["parameters"]["cf_ki"] == pytest.approx(0.5)
     assert r["max_pitch_err_deg"] <= 1e-3 and r["max_roll_err_deg"] <= 1e-3
     SUMMARY.append(

@@ -16,7 +16,7 @@ from hilstation.tune.fusion import Fusion
 from hilstation.tune.grid import parse_grid
 from hilstation.tune.response import paths
 from hilstation.tune.search import non_dominated
-from tests.conftest import SUMMARY, hilstation
+from tests.conftest import SUMMARY, hilstation, sim_capture
 
 GRID = {
     "b": [0.98, 0.985, 0.99],
@@ -59,19 +59,7 @@ def test_the_pareto_sweep_is_the_definition(rows: list[tuple[int, int, int]]) ->
 def warming_board(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """20 minutes of the datasheet ITG-3200 + ADXL345 board from power-up: its die warms 4 degC with a 300 s
     time constant and its gyro bias moves with it (0.03, -0.02, 0.045 deg/s per degC)."""
-    out = tmp_path_factory.mktemp("warm") / "itg-20min.mcap"
-    proc = hilstation(
-        "capture",
-        "--port",
-        "sim://?profile=itg3200-adxl345&seed=1&speed=max&flash=none",
-        "--duration",
-        "20m",
-        "--out",
-        str(out),
-        "--quiet",
-    )
-    assert proc.returncode == 0, proc.stderr
-    return out
+    return sim_capture(tmp_path_factory.mktemp("warm") / "itg-20min.mcap", "itg3200-adxl345", "20m")
 
 
 def _fusion_grid(tmp_path: Path) -> Path:

@@ -1,6 +1,7 @@
 """`hilstation tune`: grid search of the firmware filter chain against a stated objective.
 
   hilstation tune run.mcap                            default grid (calibration/tune-grid.toml)
+  hilstation tune run.mcap --bias-integrator          also the filter with a gyro-bias integrator (fusion 1)
   hilstation tune run.mcap --max-sigma 0.15 --max-gyro-delay 20
   hilstation tune run.mcap --objective stationary --max-settling 3 --max-delay 60
 
@@ -20,7 +21,7 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from hilstation.bench.tune import TuneRequest, crossover_of, response_of, tune
+from hilstation.bench.tune import TuneRequest, crossover_of, fusion_grid_path, response_of, tune
 from hilstation.cli.outputs import require_file
 
 if TYPE_CHECKING:
@@ -30,7 +31,14 @@ if TYPE_CHECKING:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("capture", type=Path, help="a stationary capture (.mcap)")
-    parser.add_argument("--grid", type=Path, help="grid TOML [calibration/tune-grid.toml]")
+    grids = parser.add_mutually_exclusive_group()
+    grids.add_argument("--grid", type=Path, help="grid TOML [calibration/tune-grid.toml]")
+    grids.add_argument(
+        "--bias-integrator",
+        action="store_true",
+        help="search the paper's filter and the one with a gyro-bias integrator (fusion 1): "
+        "calibration/tune-grid-fusion.toml, each one's best is reported",
+    )
     parser.add_argument("--record", type=Path, help="calibration record [calibration/<uid>.json]")
     parser.add_argument(
         "--objective",
@@ -56,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     require_file(args.plot, "--plot", "the trade-off figure is a PNG file")
     request = TuneRequest(
         capture=args.capture,
-        grid=args.grid,
+        grid=fusion_grid_path() if args.bias_integrator else args.grid,
         record=args.record,
         max_settling_s=args.max_settling,
         max_delay_ms=args.max_delay,

@@ -104,3 +104,8 @@ def test_both_fusion_stages_on_the_same_objective(capture: str, request: pytest.
         f"{by['complementary']['tracking_deg']:.3f} sigma {by['complementary']['sigma_pitch_deg']:.4f}; best fusion 1 "
         f"{alt_text}; winner fusion {w['fusion']}"
     )
+
+
+def test_bias_integrator_and_a_grid_are_one_choice(tmp_path: Path) -> None:
+    proc = hilstation("tune", "x.mcap", "--bias-integrator", "--grid", "g.toml", cwd=tmp_path)
+    assert proc.returncode == 2 and "not allowed with argument" in proc.stderr

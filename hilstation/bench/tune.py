@@ -1,10 +1,10 @@
 """The tune workflow: a grid search of the filter chain on a stationary capture, and the record it updates.
 
-Objective: the lowest stationary pitch sigma (noise and drift over the run) among the combinations whose
-settling time and pre-filter delay are no worse than the paper's configuration (b 0.985, median 5 and
-average 5 on both sensors), or than the budgets given. The search streams the record once per task; with
-jobs > 1 there are two tasks (pitch and roll) in worker processes that inherit the record and the
-pre-filtered manoeuvres (fork) instead of receiving them.
+Objective (default "tracking"): the lowest tracking error on the manoeuvre set among the combinations whose
+stationary sigma and per-path delays are no worse than the paper's configuration (b 0.985, median 5 and
+average 5 on both sensors), or than the budgets given; "stationary": the lowest stationary sigma within
+settling and delay budgets. With jobs > 1 two forked workers stream the record (one per axis), inheriting
+it instead of receiving it, while this process measures every setting on the manoeuvres.
 """
 
 from __future__ import annotations
@@ -48,11 +48,12 @@ from hilstation.tune.search import (
     choose_tracking,
     combine,
     find,
+    keys_of,
     motion,
     pareto,
     prepare,
     settings_of,
-    stationary,
+    stationary_of,
 )
 from hilstation.tune.stationary import AXES
 
@@ -138,36 +139,12 @@ def _init_worker() -> None:
     threadpool_limits(1)
 
 
-@dataclass(frozen=True)
-class Task:
-    """One worker's share: the stationary sigmas on `axes` for every setting (each pass over the record costs
-    its pre-filters, so the record is split by axis, not by setting), and the manoeuvre errors of the
-    settings at `motion` (indices)."""
-
-    axes: tuple[str, ...]
-    motion: tuple[int, ...]
-
-
-@dataclass(frozen=True)
-class TaskResult:
-    sigma: dict[str, list[npt.NDArray[np.float64]]]
-    motion: dict[int, Motion]
-
-
-def tasks(n_settings: int, jobs: int) -> list[Task]:
-    """jobs >= 2: one task per axis (pitch, roll), the manoeuvres shared between them; else one task."""
-    if jobs <= 1:
-        return [Task(AXES, tuple(range(n_settings)))]
-    half = (n_settings + 1) // 2
-    return [Task(("pitch",), tuple(range(half))), Task(("roll",), tuple(range(half, n_settings)))]
-
-
-def work(task: Task, on_block: Callable[[int], None] | None = None) -> TaskResult:
-    """One task (in a worker, on the variants and settings it inherited)."""
-    variants: Variants = _SHARED["variants"]
-    settings: list[Fusion] = _SHARED["settings"]
-    st = stationary(variants, settings, task.axes, on_block)
-    return TaskResult(st.sigma, {i: motion(variants, settings[i]) for i in task.motion})
+def work(axes: tuple[str, ...]) -> dict[str, list[npt.NDArray[np.float64]]]:
+    """A worker's share: the stationary sigmas on these axes for every setting, on the record and settings it
+    inherited (each pass over the record costs its pre-filters, so the work is split by axis)."""
+    record: TuneInputs = _SHARED["record"]
+    gyro_keys, accel_keys = _SHARED["keys"]
+    return stationary_of(record, gyro_keys, accel_keys, _SHARED["settings"], axes).sigma
 
 
 def _vec3(values: Any) -> Vec3:
@@ -188,31 +165,50 @@ def _calibration(record_path: Path, c: Any) -> tuple[Vec3, Vec3, str]:
     return bias, offset, f"no record at {record_path}: bias and offsets estimated from this capture (+z up)"
 
 
-def _run_grid(
-    settings: list[Fusion], variants: Variants, jobs: int, progress: ProgressFn, cancel: Cancel
-) -> list[BResult]:
-    _SHARED["variants"] = variants
-    _SHARED["settings"] = settings
-    n = variants.record.gyro_raw.shape[0]
-    parts = tasks(len(settings), jobs)
-    if len(parts) == 1:
+def _run_grid(  # noqa: PLR0917
+    settings: list[Fusion], inputs: TuneInputs, grid: Grid, jobs: int, progress: ProgressFn, cancel: Cancel
+) -> tuple[list[BResult], Variants]:
+    """Every setting's results, and the pre-filtered manoeuvres they were measured on. With jobs > 1 two
+    forked workers stream the record (pitch, roll) while this process pre-filters the manoeuvres and
+    measures every setting on them."""
+    gyro_keys, accel_keys = keys_of(grid)
+    _SHARED.update(record=inputs, keys=(gyro_keys, accel_keys), settings=settings)
+    n = inputs.gyro_raw.shape[0]
+    if jobs <= 1:
 
         def on_block(done: int) -> None:
             cancel.check("nothing was written")
-            progress(Step("search", f"{done} of {n} samples", 0.1 + 0.8 * done / max(n, 1), {"done": done, "of": n}))
+            progress(Step("search", f"{done} of {n} samples", 0.1 + 0.7 * done / max(n, 1), {"done": done, "of": n}))
 
-        results = [work(parts[0], on_block)]
+        sigma = stationary_of(inputs, gyro_keys, accel_keys, settings, AXES, on_block).sigma
+        variants, moves = _manoeuvres(inputs, grid, settings, progress, cancel)
     else:
-        results = _in_workers(parts, progress, cancel)
-    sigma: dict[str, list[npt.NDArray[np.float64]]] = {}
-    moves: dict[int, Motion] = {}
-    for r in results:
-        sigma.update(r.sigma)
-        moves.update(r.motion)
-    return [combine(s, sigma["pitch"][i], sigma["roll"][i], moves[i]) for i, s in enumerate(settings)]
+        sigma, (variants, moves) = _in_workers(
+            [("pitch",), ("roll",)], lambda: _manoeuvres(inputs, grid, settings, progress, cancel), progress, cancel
+        )
+    return [combine(s, sigma["pitch"][i], sigma["roll"][i], moves[i]) for i, s in enumerate(settings)], variants
 
 
-def _in_workers(parts: list[Task], progress: ProgressFn, cancel: Cancel) -> list[TaskResult]:
+def _manoeuvres(
+    inputs: TuneInputs, grid: Grid, settings: list[Fusion], progress: ProgressFn, cancel: Cancel
+) -> tuple[Variants, list[Motion]]:
+    progress(Step("prepare", "pre-filtering every window of the grid on the manoeuvres", 0.8))
+    variants = prepare(inputs, grid)
+    moves = []
+    for i, s in enumerate(settings):
+        cancel.check("nothing was written")
+        moves.append(motion(variants, s))
+        progress(Step("manoeuvres", f"{s.label}", 0.8 + 0.15 * (i + 1) / len(settings)))
+    return variants, moves
+
+
+def _in_workers(
+    parts: list[tuple[str, ...]],
+    meanwhile: Callable[[], tuple[Variants, list[Motion]]],
+    progress: ProgressFn,
+    cancel: Cancel,
+) -> tuple[dict[str, list[npt.NDArray[np.float64]]], tuple[Variants, list[Motion]]]:
+    """The parts in forked workers; meanwhile() in this process; both results."""
     total = len(parts)
     pool = ProcessPoolExecutor(total, mp_context=multiprocessing.get_context("fork"), initializer=_init_worker)
     try:
@@ -220,16 +216,21 @@ def _in_workers(parts: list[Task], progress: ProgressFn, cancel: Cancel) -> list
         # hooks in this process, or reach a child before it ignores it: hold it until they exist.
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
-            futures: list[Future[TaskResult]] = [pool.submit(work, t) for t in parts]
+            futures: list[Future[dict[str, list[npt.NDArray[np.float64]]]]] = [pool.submit(work, t) for t in parts]
         finally:
             signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        with threadpool_limits(1):  # two workers already hold the cores' BLAS
+            here = meanwhile()
         pending = set(futures)
         while pending:
             cancel.check("nothing was written")
             _done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
             finished = total - len(pending)
-            progress(Step("search", "", 0.1 + 0.85 * finished / total, {"done": finished, "of": total}))
-        return [f.result() for f in futures]
+            progress(Step("search", "", 0.95 + 0.03 * finished / total, {"done": finished, "of": total}))
+        sigma: dict[str, list[npt.NDArray[np.float64]]] = {}
+        for f in futures:
+            sigma.update(f.result())
+        return sigma, here
     finally:  # cancelled or Ctrl-C: nothing more is started; what runs finishes in a moment, silently
         pool.shutdown(wait=True, cancel_futures=True)
 
@@ -355,15 +356,13 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         bias,
         offset,
     )
-    progress(Step("prepare", "pre-filtering every window of the grid", 0.05))
-    variants = prepare(inputs, grid)
-    jobs = max(1, min(req.jobs, len(AXES)))  # the work splits by axis (see Task)
+    jobs = max(1, min(req.jobs, len(AXES)))  # the record's work splits by axis (see work)
     if threading.active_count() > 1:
         # Forking a process with other threads running (a UI, a device session's reader) can copy a lock one of
         # them holds into the workers, and a fresh interpreter per worker fails where stdio is not a file: a
         # threaded caller searches in its own process (about 8 s for an hour at 100 Hz).
         jobs = 1
-    results = _run_grid(settings_of(grid), variants, jobs, progress, cancel)
+    results, variants = _run_grid(settings_of(grid), inputs, grid, jobs, progress, cancel)
     cands = candidates(results, variants)
     paper = find(cands, PAPER_B, *PAPER_WINDOWS)
     try:

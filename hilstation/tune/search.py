@@ -223,6 +223,14 @@ def _moving_counts(
     return gyro, accel
 
 
+def keys_of(grid: Grid) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
+    """The grid's gyro and accelerometer variants, (median, average) each, in the order every array uses."""
+    return (
+        list(itertools.product(grid.gyro_median_len, grid.gyro_avg_len)),
+        list(itertools.product(grid.accel_median_len, grid.accel_avg_len)),
+    )
+
+
 def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Variants:
     """Pre-filter every gyro and accelerometer variant on the stationary objective's manoeuvre and on the
     tracking objective's manoeuvre set (one per noise realisation); the record itself is streamed later."""
@@ -236,8 +244,7 @@ def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Varian
     ]
     bias = np.asarray(inp.gyro_bias_dps)
     offset = np.asarray(inp.accel_offset_g)
-    gyro_keys = list(itertools.product(grid.gyro_median_len, grid.gyro_avg_len))
-    accel_keys = list(itertools.product(grid.accel_median_len, grid.accel_avg_len))
+    gyro_keys, accel_keys = keys_of(grid)
     mrp: list[F64] = []
     mrr: list[F64] = []
     tgp: list[list[F64]] = [[] for _ in t_counts]
@@ -407,13 +414,27 @@ def stationary(
 ) -> StationarySigmas:
     """The stationary sigma of every pair of variants at every setting, on the given axes, in one streamed
     pass over the record (tune/stationary.py)."""
-    rec = variants.record
+    return stationary_of(variants.record, variants.gyro_keys, variants.accel_keys, settings, axes, on_block)
+
+
+def stationary_of(  # noqa: PLR0917
+    record: TuneInputs,
+    gyro_keys: Sequence[tuple[int, int]],
+    accel_keys: Sequence[tuple[int, int]],
+    settings: Sequence[Fusion],
+    axes: Sequence[str] = AXES,
+    on_block: Callable[[int], None] | None = None,
+) -> StationarySigmas:
+    """stationary() on a record alone (what a worker needs: not the manoeuvres)."""
+    scales = Scales(
+        record.gyro_lsb_per_dps, record.accel_lsb_per_g, record.gyro_bias_dps, record.accel_offset_g, record.ts_s
+    )
     return stationary_sigmas(
-        blocks(rec.gyro_raw, rec.accel_raw),
-        [s.paths(variants.ts_s) for s in settings],
-        variants.gyro_keys,
-        variants.accel_keys,
-        variants.scales,
+        blocks(record.gyro_raw, record.accel_raw),
+        [s.paths(record.ts_s) for s in settings],
+        gyro_keys,
+        accel_keys,
+        scales,
         axes=axes,
         on_block=on_block,
     )

@@ -37,6 +37,7 @@ from hilstation.tune.grid import PAPER_B, PAPER_WINDOWS, Grid, parse_grid
 from hilstation.tune.response import Response, crossover_hz, response, response_record
 from hilstation.tune.search import (
     MANOEUVRES,
+    PARETO_AXES,
     BResult,
     Candidate,
     Choice,
@@ -371,7 +372,7 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         raise UsageError(
             f"no combination of the grid meets the {req.objective} objective's budgets; relax them"
         ) from None
-    front = pareto(cands)
+    front = pareto(cands, choice.objective)
     summary: dict[str, Any] = {
         "capture": str(req.capture),
         "source_of_calibration": source,
@@ -389,6 +390,7 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         "why": choice.why,
         "margin_sigma_pitch_percent": 100 * (1 - choice.winner.sigma_pitch_deg / paper.sigma_pitch_deg),
         "pareto": [candidate_record(p, inputs.ts_s) for p in front],
+        "pareto_axes": list(PARETO_AXES[choice.objective]),  # lower is better in each
     }
     by_fusion = _by_fusion(req, cands, paper) if any(c.ki for c in cands) else {}
     if by_fusion:

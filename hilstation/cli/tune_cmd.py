@@ -105,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
             done.paper,
             max_settling_s=done.choice.max_settling_s,
             max_delay_s=done.choice.max_delay_s,
+            x="tracking_deg" if done.choice.objective == "tracking" else "settling_s",
         )
     if args.json:
         print(json.dumps(result, indent=1))
@@ -113,13 +114,21 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _front_by_b(front: list[Candidate]) -> list[Candidate]:
-    """One line per b: the front's lowest-sigma member at that b, b ascending (settling grows with b)."""
+def _front_by_b(front: list[Candidate], key: str) -> list[Candidate]:
+    """One line per b: the front's member with the lowest `key` (its first axis) at that b, b ascending."""
     best: dict[float, Candidate] = {}
     for c in front:
-        if c.b not in best or c.sigma_pitch_deg < best[c.b].sigma_pitch_deg:
+        if c.b not in best or getattr(c, key) < getattr(best[c.b], key):
             best[c.b] = c
     return [best[b] for b in sorted(best)]
+
+
+_AXIS_WORDS = {
+    "sigma_pitch_deg": "stationary pitch sigma",
+    "settling_s": "settling time (drift recovery)",
+    "delay_s": "delay",
+    "tracking_deg": "tracking error",
+}
 
 
 def _row(label: str, c: Candidate, ts_s: float) -> str:
@@ -177,11 +186,12 @@ def _report(
                 f"{best['accel_median_len']}/{best['accel_avg_len']}, tracking {best['tracking_deg']:.3f} deg, "
                 f"sigma {best['sigma_pitch_deg']:.4f} / {best['sigma_roll_deg']:.4f} deg"
             )
+    axes = result["pareto_axes"]
     print(
-        f"  Pareto front (stationary pitch sigma vs settling time vs delay): {len(front)} combinations "
-        "(all in --json); per b, its lowest sigma:"
+        f"  Pareto front ({' vs '.join(_AXIS_WORDS[a] for a in axes)}): {len(front)} combinations "
+        f"(all in --json); per b, its lowest {_AXIS_WORDS[axes[0]]}:"
     )
-    for c in _front_by_b(front):
+    for c in _front_by_b(front, axes[0]):
         mark = "winner" if c == winner else ("paper" if c == paper else "")
         print(_row(mark, c, ts_s))
     print(f"parameters written to {record_path} (tuning, parameters: cf_b, fusion, cf_ki and the window lengths)")

@@ -1,4 +1,5 @@
-"""The tuner's trade-off: stationary pitch sigma against settling time, coloured by pre-filter delay."""
+"""The tuner's trade-off: for the tracking objective, stationary pitch sigma against tracking error, the
+front coloured by drift recovery; for the stationary objective, against settling time, coloured by delay."""
 
 from __future__ import annotations
 
@@ -14,10 +15,10 @@ from hilstation.tune.search import Candidate
 _DELAY_COLOURS = ["#1b9e77", "#7570b3", "#d95f02", "#e7298a", "#66a61e", "#e6ab02", "#a6761d"]
 
 
-def _scatter(w: Any, cands: list[Candidate], name: str, **style: Any) -> None:
-    """Points at (settling time, stationary pitch sigma), no line."""
+def _scatter(w: Any, cands: list[Candidate], x: str, name: str, **style: Any) -> None:
+    """Points at (the candidates' x attribute, stationary pitch sigma), no line."""
     style.setdefault("symbol", "o")
-    w.plot([c.settling_s for c in cands], [c.sigma_pitch_deg for c in cands], pen=None, name=name, **style)
+    w.plot([getattr(c, x) for c in cands], [c.sigma_pitch_deg for c in cands], pen=None, name=name, **style)
 
 
 def pareto_png(
@@ -29,37 +30,46 @@ def pareto_png(
     *,
     max_settling_s: float,
     max_delay_s: float,
+    x: str = "settling_s",
 ) -> None:
-    """All combinations (grey), the Pareto front by delay (colours), the paper's configuration and the winner,
-    and the settling budget. Settling time in s, sigma in deg, delay in ms."""
+    """All combinations (grey), the Pareto front (colours), the paper's configuration and the winner, and the
+    settling budget. x: "tracking_deg" (the tracking objective's front, coloured by drift recovery in whole
+    seconds) or "settling_s" (the stationary objective's, coloured by delay). Times in s, angles in deg."""
+    tracking = x == "tracking_deg"
     settling = f"settling &#8804; {max_settling_s:.2f} s (dashed)" if math.isfinite(max_settling_s) else "settling free"
     w = plot_widget(
         f"{len(cands)} combinations, {len(front)} on the Pareto front; budgets: {settling}, delay &#8804; "
         f"{1000 * max_delay_s:.0f} ms",
-        "settling time (s)",
+        "tracking error on the manoeuvre set (deg)" if tracking else "settling time (s)",
         "stationary pitch sigma (deg)",
     )
     w.addLegend(offset=(-10, 10))
-    _scatter(w, cands, "all combinations", symbolSize=4, symbolPen=None, symbolBrush=(150, 150, 150, 90))
-    delays = sorted({round(1000 * c.delay_s) for c in front})
-    for i, d in enumerate(delays):
-        members = [c for c in front if round(1000 * c.delay_s) == d]
+    _scatter(w, cands, x, "all combinations", symbolSize=4, symbolPen=None, symbolBrush=(150, 150, 150, 90))
+
+    def group(c: Candidate) -> int:
+        return round(c.settling_s) if tracking else round(1000 * c.delay_s)
+
+    unit = "s drift recovery" if tracking else "ms delay"
+    for i, d in enumerate(sorted({group(c) for c in front})):
+        members = [c for c in front if group(c) == d]
         colour = _DELAY_COLOURS[i % len(_DELAY_COLOURS)]
-        _scatter(w, members, f"Pareto front, delay {d} ms", symbolSize=8, symbolPen=None, symbolBrush=colour)
+        _scatter(w, members, x, f"Pareto front, {d} {unit}", symbolSize=8, symbolPen=None, symbolBrush=colour)
     for cand, label, symbol, colour in (
         (paper, "paper (b 0.985, 5/5/5/5)", "s", "#000000"),
         (winner, "winner", "star", "#d62728"),
     ):
+        where = f"{cand.tracking_deg:.3f} deg tracking, " if tracking else ""
         _scatter(
             w,
             [cand],
-            f"{label}: {cand.sigma_pitch_deg:.4f} deg, {cand.settling_s:.2f} s, {1000 * cand.delay_s:.0f} ms",
+            x,
+            f"{label}: {cand.sigma_pitch_deg:.4f} deg, {where}{cand.settling_s:.2f} s, {1000 * cand.delay_s:.0f} ms",
             symbol=symbol,
             symbolSize=16,
             symbolPen=pg.mkPen(colour, width=2),
             symbolBrush=None if symbol == "s" else colour,
         )
-    if math.isfinite(max_settling_s):
+    if math.isfinite(max_settling_s) and not tracking:
         w.addItem(
             pg.InfiniteLine(
                 max_settling_s, angle=90, pen=pg.mkPen("#d62728", width=1, style=pg.QtCore.Qt.PenStyle.DashLine)

@@ -558,11 +558,21 @@ def _tracking(
     )
 
 
-def pareto(cands: list[Candidate]) -> list[Candidate]:
-    """The non-dominated candidates in (stationary pitch sigma, settling time, delay): lower is better in each."""
-    pts = np.array([[c.sigma_pitch_deg, c.settling_s, c.delay_s] for c in cands])
+PARETO_AXES = {
+    "stationary": ("sigma_pitch_deg", "settling_s", "delay_s"),
+    "tracking": ("tracking_deg", "sigma_pitch_deg", "settling_s"),  # the delays are budgeted, not traded
+}
+
+
+def pareto(cands: list[Candidate], objective: str = "stationary") -> list[Candidate]:
+    """The non-dominated candidates, lower being better in each of the objective's three PARETO_AXES: the
+    stationary objective's (stationary pitch sigma, settling time, delay), sorted by sigma; the tracking
+    objective's (tracking error, stationary pitch sigma, drift recovery), sorted by tracking error: what a
+    higher b buys (tracking, sigma) against what it costs (drift recovery)."""
+    axes = PARETO_AXES[objective]
+    pts = np.array([[getattr(c, name) for name in axes] for c in cands])
     keep = non_dominated(pts)
-    return sorted((cands[i] for i in keep), key=lambda c: c.sigma_pitch_deg)
+    return sorted((cands[i] for i in keep), key=lambda c: getattr(c, axes[0]))
 
 
 def non_dominated(pts: F64) -> list[int]:

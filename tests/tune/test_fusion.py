@@ -15,8 +15,9 @@ from hilstation.errors import UsageError
 from hilstation.tune.fusion import Fusion
 from hilstation.tune.grid import parse_grid
 from hilstation.tune.response import paths
-from hilstation.tune.search import non_dominated
+from hilstation.tune.search import candidates, evaluate, non_dominated, pareto, prepare, settings_of
 from tests.conftest import SUMMARY, hilstation, sim_capture
+from tests.tune.test_tune import white_record
 
 GRID = {
     "b": [0.98, 0.985, 0.99],
@@ -109,3 +110,23 @@ def test_both_fusion_stages_on_the_same_objective(capture: str, request: pytest.
 def test_bias_integrator_and_a_grid_are_one_choice(tmp_path: Path) -> None:
     proc = hilstation("tune", "x.mcap", "--bias-integrator", "--grid", "g.toml", cwd=tmp_path)
     assert proc.returncode == 2 and "not allowed with argument" in proc.stderr
+
+
+def test_the_tracking_objectives_front_is_what_a_higher_b_buys_against_what_it_costs() -> None:
+    """The tracking objective's front: no candidate is at least as good in tracking error, stationary pitch
+    sigma and drift recovery and better in one, and every other candidate is beaten by a member."""
+    from tests.tune.test_tune import GRID
+
+    v = prepare(white_record(20_000), GRID)
+    cands = candidates(evaluate(v, settings_of(GRID)), v)
+    front = pareto(cands, "tracking")
+
+    def key(c):  # type: ignore[no-untyped-def]
+        return np.array([c.tracking_deg, c.sigma_pitch_deg, c.settling_s])
+
+    def beats(a, b) -> bool:  # type: ignore[no-untyped-def]
+        return bool(np.all(key(a) <= key(b)) and np.any(key(a) < key(b)))
+
+    assert [c.tracking_deg for c in front] == sorted(c.tracking_deg for c in front)
+    assert not any(beats(o, f) for f in front for o in cands)
+    assert all(any(beats(f, o) for f in front) for o in cands if o not in front)

@@ -99,7 +99,7 @@ class TunePane(Pane):
         )
         with ContentSwitcher(initial="tune-front", id="tune-view"):
             yield DataTable(id="tune-front", cursor_type="row")
-            yield Plot("Pareto front: stationary pitch sigma deg vs settling time s", id="tune-plot", x_unit="s")
+            yield Plot("Pareto front: stationary pitch sigma deg vs tracking error deg", id="tune-plot", x_unit="deg")
 
     def on_mount(self) -> None:
         for table_id in ("#tune-summary", "#tune-front"):
@@ -176,36 +176,32 @@ class TunePane(Pane):
             mark = "winner" if c == run.choice.winner else ("paper" if c == run.paper else "")
             front.add_row(*cells(mark, c), key=str(i))
         everyone = run.candidates
-        self.query_one("#tune-plot", Plot).set_data(
+        plot = self.query_one("#tune-plot", Plot)
+        tracking = run.choice.objective == "tracking"
+        # the front of the objective's trade-off: sigma against tracking error, or against settling time
+        x_name = "tracking_deg" if tracking else "settling_s"
+        plot.border_title = (
+            "Pareto front: stationary pitch sigma deg vs tracking error deg"
+            if tracking
+            else "Pareto front: stationary pitch sigma deg vs settling time s"
+        )
+        plot.x_unit = "deg" if tracking else "s"
+
+        def series(cands: list[Candidate], colour: str, name: str) -> Series:
+            return Series(
+                np.array([float(getattr(c, x_name)) for c in cands]),
+                np.array([c.sigma_pitch_deg for c in cands]),
+                colour,
+                name,
+                points=True,
+            )
+
+        plot.set_data(
             [
-                Series(
-                    np.array([c.settling_s for c in everyone]),
-                    np.array([c.sigma_pitch_deg for c in everyone]),
-                    "grey50",
-                    "all",
-                    points=True,
-                ),
-                Series(
-                    np.array([c.settling_s for c in self.front]),
-                    np.array([c.sigma_pitch_deg for c in self.front]),
-                    "cyan",
-                    "front",
-                    points=True,
-                ),
-                Series(
-                    np.array([run.paper.settling_s]),
-                    np.array([run.paper.sigma_pitch_deg]),
-                    "yellow",
-                    "paper",
-                    points=True,
-                ),
-                Series(
-                    np.array([run.choice.winner.settling_s]),
-                    np.array([run.choice.winner.sigma_pitch_deg]),
-                    "green",
-                    "winner",
-                    points=True,
-                ),
+                series(everyone, "grey50", "all"),
+                series(self.front, "cyan", "front"),
+                series([run.paper], "yellow", "paper"),
+                series([run.choice.winner], "green", "winner"),
             ],
             subtitle="[grey50]all[/] [cyan]front[/] [yellow]paper[/] [green]winner[/]",
         )

@@ -128,7 +128,7 @@ def load_grid(path: Path | None) -> Grid:
     return parse_grid(data, str(path))
 
 
-_SHARED: dict[str, Any] = {}  # the pre-filtered variants, inherited by forked workers instead of pickled
+_SHARED: dict[str, Any] = {}  # the record, the variants' keys and the settings: inherited by the forked workers
 
 
 def _init_worker() -> None:

@@ -15,6 +15,7 @@ sum's variance comes from sums of products. On the stationary record those sums 
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable, Sequence
@@ -43,6 +44,15 @@ class TuneInputs:
     accel_lsb_per_g: float
     gyro_bias_dps: tuple[float, float, float]
     accel_offset_g: tuple[float, float, float]
+
+    @property
+    def scales(self) -> Scales:
+        return Scales(self.gyro_lsb_per_dps, self.accel_lsb_per_g, self.gyro_bias_dps, self.accel_offset_g, self.ts_s)
+
+    @functools.cached_property
+    def mean_counts(self) -> tuple[F64, F64]:
+        """The whole record's gyro and accelerometer means, rounded to counts (one pass, kept)."""
+        return np.round(self.gyro_raw.mean(axis=0)), np.round(self.accel_raw.mean(axis=0))
 
 
 def manoeuvre(n: int, ts_s: float) -> tuple[F64, F64]:
@@ -181,11 +191,6 @@ class Variants:
     t_acc_pitch: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))
     t_acc_roll: F64 = field(default_factory=lambda: np.zeros((0, 0, 0)))
 
-    @property
-    def scales(self) -> Scales:
-        r = self.record
-        return Scales(r.gyro_lsb_per_dps, r.accel_lsb_per_g, r.gyro_bias_dps, r.accel_offset_g, r.ts_s)
-
 
 class _Prefilter:
     """median -> average of one signal, the median computed once per length (it is the costly stage and
@@ -212,7 +217,7 @@ def _moving_counts(
     n = pitch_deg.size
     ideal_g, ideal_a = ideal_counts(pitch_deg, roll_deg, inp.ts_s, inp.gyro_lsb_per_dps, inp.accel_lsb_per_g)
     rows = np.arange(start, start + n) % inp.gyro_raw.shape[0]
-    gyro_mean, accel_mean = np.round(inp.gyro_raw.mean(axis=0)), np.round(inp.accel_raw.mean(axis=0))
+    gyro_mean, accel_mean = inp.mean_counts
     gyro_rows = np.asarray(inp.gyro_raw[rows], dtype=np.int64)
     accel_rows = np.asarray(inp.accel_raw[rows], dtype=np.int64)
     noise_g = gyro_rows - np.round(gyro_rows.mean(axis=0))
@@ -406,17 +411,6 @@ def motion(variants: Variants, setting: Fusion) -> Motion:
     return Motion(track, settle, tracking_k, by_name)
 
 
-def stationary(
-    variants: Variants,
-    settings: Sequence[Fusion],
-    axes: Sequence[str] = AXES,
-    on_block: Callable[[int], None] | None = None,
-) -> StationarySigmas:
-    """The stationary sigma of every pair of variants at every setting, on the given axes, in one streamed
-    pass over the record (tune/stationary.py)."""
-    return stationary_of(variants.record, variants.gyro_keys, variants.accel_keys, settings, axes, on_block)
-
-
 def stationary_of(  # noqa: PLR0917
     record: TuneInputs,
     gyro_keys: Sequence[tuple[int, int]],
@@ -425,16 +419,14 @@ def stationary_of(  # noqa: PLR0917
     axes: Sequence[str] = AXES,
     on_block: Callable[[int], None] | None = None,
 ) -> StationarySigmas:
-    """stationary() on a record alone (what a worker needs: not the manoeuvres)."""
-    scales = Scales(
-        record.gyro_lsb_per_dps, record.accel_lsb_per_g, record.gyro_bias_dps, record.accel_offset_g, record.ts_s
-    )
+    """The stationary sigma of every pair of variants at every setting, on the given axes, in one streamed
+    pass over the record (tune/stationary.py)."""
     return stationary_sigmas(
         blocks(record.gyro_raw, record.accel_raw),
         [s.paths(record.ts_s) for s in settings],
         gyro_keys,
         accel_keys,
-        scales,
+        record.scales,
         axes=axes,
         on_block=on_block,
     )
@@ -460,12 +452,12 @@ def settings_of(grid: Grid) -> list[Fusion]:
 
 def evaluate(variants: Variants, settings: Sequence[Fusion]) -> list[BResult]:
     """Every (gyro variant, accelerometer variant) pair at every setting, in this process."""
-    st = stationary(variants, settings)
+    st = stationary_of(variants.record, variants.gyro_keys, variants.accel_keys, settings)
     return [combine(s, st.sigma["pitch"][i], st.sigma["roll"][i], motion(variants, s)) for i, s in enumerate(settings)]
 
 
-def evaluate_b(variants: Variants, b: float, accel_keys: list[tuple[int, int]] | None = None) -> BResult:
-    """Every pair at one b of the complementary filter (accel_keys: the variants', kept for callers)."""
+def evaluate_b(variants: Variants, b: float) -> BResult:
+    """Every pair at one b of the complementary filter."""
     return evaluate(variants, [Fusion(b)])[0]
 
 

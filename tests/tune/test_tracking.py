@@ -53,7 +53,7 @@ def test_the_tracking_winner_follows_true_motion_better_than_the_paper_within_it
     inp, bias, offset = _inputs(seed=11, n=60_000)  # ten stationary minutes to tune on
     grid = load_grid(None)
     variants = prepare(inp, grid)
-    cands = candidates([evaluate_b(variants, b, variants.accel_keys) for b in grid.b], variants)
+    cands = candidates([evaluate_b(variants, b) for b in grid.b], variants)
     paper = find(cands, 0.985, 5, 5, 5, 5)
     choice = choose_tracking(cands, paper)
     w = choice.winner
@@ -89,7 +89,7 @@ def test_per_path_delay_budgets_bind(budget_ms: float) -> None:
     inp, _, _ = _inputs(seed=3, n=20_000)
     grid = load_grid(None)
     variants = prepare(inp, grid)
-    cands = candidates([evaluate_b(variants, b, variants.accel_keys) for b in grid.b[::3]], variants)
+    cands = candidates([evaluate_b(variants, b) for b in grid.b[::3]], variants)
     paper = find(cands, 0.985, 5, 5, 5, 5) if any(c.b == 0.985 for c in cands) else cands[0]
     choice = choose_tracking(cands, paper, max_gyro_delay_s=budget_ms / 1000, max_sigma_deg=10.0)
     assert choice.winner.gyro_delay_s <= budget_ms / 1000 + 1e-12

@@ -35,7 +35,7 @@ def white_record(n: int = 60_000, seed: int = 1) -> TuneInputs:
 
 def search(inp: TuneInputs, **budgets: float):  # type: ignore[no-untyped-def]
     v = prepare(inp, GRID)
-    cands = candidates([evaluate_b(v, b, v.accel_keys) for b in GRID.b], v)
+    cands = candidates([evaluate_b(v, b) for b in GRID.b], v)
     return cands, choose(cands, find(cands, 0.985, 5, 5, 5, 5), **budgets)
 
 

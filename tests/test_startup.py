@@ -9,7 +9,7 @@ import pytest
 
 from tests.sample_logs import PAPER_10MIN
 
-HEAVY = ("numpy", "scipy", "PySide6", "pyqtgraph", "textual", "serial", "mcap", "zstandard")
+HEAVY = ("numpy", "scipy", "PySide6", "pyqtgraph", "textual", "serial", "mcap", "zstandard", "numba")
 
 
 def imported(*args: str) -> set[str]:

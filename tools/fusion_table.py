@@ -60,9 +60,9 @@ def rows(columns: list[tuple[str, Candidate | None]], ts_s: float) -> list[str]:
         ("stationary sigma pitch / roll, deg", lambda c: f"{c.sigma_pitch_deg:.4f} / {c.sigma_roll_deg:.4f}"),
         ("tracking error (manoeuvre set), deg", lambda c: f"{c.tracking_deg:.3f}"),
     ]
-    names = [name for name, _ in next(c for _, c in columns if c is not None).tracking_by_manoeuvre_deg]
+    names = [name for name, _ in next(c for _, c in columns if c is not None).tracking_per_manoeuvre]
     for i, name in enumerate(names):
-        metrics.append((f"  {name}, deg", lambda c, i=i: f"{c.tracking_by_manoeuvre_deg[i][1]:.3f}"))
+        metrics.append((f"  {name}, deg", lambda c, i=i: f"{c.tracking_per_manoeuvre[i][1]:.3f}"))
     metrics += [
         ("delay gyro / accelerometer, ms", lambda c: f"{1000 * c.gyro_delay_s:.0f} / {1000 * c.accel_delay_s:.0f}"),
         ("drift recovery (2 %), s", lambda c: f"{c.settling_s:.2f}"),

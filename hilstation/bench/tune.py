@@ -29,6 +29,7 @@ from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
 from hilstation.calib.record_check import record_parameters
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.errors import UsageError
+from hilstation.filters import recursive, window_sums
 from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
@@ -211,6 +212,8 @@ def _in_workers(
 ) -> tuple[dict[str, list[npt.NDArray[np.float64]]], tuple[Variants, list[Motion]]]:
     """The parts in forked workers; meanwhile() in this process; both results."""
     total = len(parts)
+    recursive.compile_kernels()  # once, here: the forked workers inherit them instead of each loading them
+    window_sums.compile_kernel()
     pool = ProcessPoolExecutor(total, mp_context=multiprocessing.get_context("fork"), initializer=_init_worker)
     try:
         # The workers are forked by the first submit. A Ctrl-C during a fork would be dropped by the fork's own
@@ -298,7 +301,7 @@ def candidate_record(c: Candidate, ts_s: float) -> dict[str, Any]:
         "gyro_delay_s": c.gyro_delay_s,
         "accel_delay_s": c.accel_delay_s,
         "tracking_deg": c.tracking_deg,
-        "tracking_by_manoeuvre_deg": dict(c.tracking_by_manoeuvre_deg),
+        "tracking_by_manoeuvre_deg": dict(c.tracking_per_manoeuvre),
         "tracking_by_noise_deg": list(c.tracking_by_noise_deg),
         "frequency_response": response_record(response_of(c, ts_s)),
     }

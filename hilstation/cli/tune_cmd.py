@@ -168,7 +168,7 @@ def _report(
         "  tracking error (deg) per manoeuvre, paper -> tuned: "
         + ", ".join(
             f"{name} {p:.3f} -> {w:.3f}"
-            for (name, p), (_, w) in zip(paper.tracking_by_manoeuvre_deg, winner.tracking_by_manoeuvre_deg, strict=True)
+            for (name, p), (_, w) in zip(paper.tracking_per_manoeuvre, winner.tracking_per_manoeuvre, strict=True)
         )
     )
     print(f"  why: {result['why']}")

@@ -14,7 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import lfilter, lfilter_zi
+from scipy.signal import lfilter_zi
+
+from hilstation.filters.recursive import lfilter_rows, lfilter_rows_sums
 
 F64 = npt.NDArray[np.float64]
 
@@ -32,16 +34,19 @@ class PathFilter:
         final state)."""
         if zi is None:
             zi = np.zeros((rate_dps.shape[0], len(self.den) - 1))
-        out, zf = lfilter(self.num_gyro, self.den, rate_dps, axis=1, zi=zi)
-        return np.asarray(out, dtype=np.float64), np.asarray(zf, dtype=np.float64)
+        return lfilter_rows(self.num_gyro, self.den, rate_dps, zi)
 
     def accel(self, angle_deg: F64, zi: F64 | None = None) -> tuple[F64, F64]:
         """angle_deg (R, B) through the accelerometer path from state zi (None = at rest on each row's first
         angle, as the firmware starts): (output deg, final state)."""
-        if zi is None:
-            zi = np.outer(angle_deg[:, 0], self.rest_state())
-        out, zf = lfilter(self.num_accel, self.den, angle_deg, axis=1, zi=zi)
-        return np.asarray(out, dtype=np.float64), np.asarray(zf, dtype=np.float64)
+        return lfilter_rows(self.num_accel, self.den, angle_deg, self._accel_start(angle_deg, zi))
+
+    def accel_sums(self, angle_deg: F64, zi: F64 | None = None) -> tuple[F64, F64, F64, F64]:
+        """accel, and each row's sum of the output and of its square (R,), deg and deg^2, in the same pass."""
+        return lfilter_rows_sums(self.num_accel, self.den, angle_deg, self._accel_start(angle_deg, zi))
+
+    def _accel_start(self, angle_deg: F64, zi: F64 | None) -> F64:
+        return np.outer(angle_deg[:, 0], self.rest_state()) if zi is None else zi
 
     def decay_samples(self, below: float = 1e-17) -> int:
         """After how many samples the paths' impulse responses have decayed below `below` of their start."""

@@ -16,9 +16,11 @@ sum's variance comes from sums of products. On the stationary record those sums 
 from __future__ import annotations
 
 import functools
+import gc
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -377,14 +379,12 @@ def _set_errors(variants: Variants, path: PathFilter) -> tuple[F64, F64]:
         for axis in truth:
             g, a = _paths(path, rates[axis][:, : end[axis]], angles[axis][:, : end[axis]])
             e = a - truth[axis][None, : end[axis]]
-            # per-segment sums of squares from running sums; the pairs' products one matrix product each
-            run_g = np.concatenate([np.zeros((g.shape[0], 1)), np.cumsum(g * g, axis=1)], axis=1)
-            run_e = np.concatenate([np.zeros((e.shape[0], 1)), np.cumsum(e * e, axis=1)], axis=1)
+            # per segment: each path's sum of squares, and the pairs' products from one matrix product
             for seg in (seg for seg in mset.segments if seg.axis == axis):
-                lo, hi = seg.start, seg.stop
-                sq_g = run_g[:, hi] - run_g[:, lo]
-                sq_e = run_e[:, hi] - run_e[:, lo]
-                part = (sq_g[:, None] + sq_e[None, :] + 2 * g[:, lo:hi] @ e[:, lo:hi].T) / (hi - lo)
+                gs, es = g[:, seg.start : seg.stop], e[:, seg.start : seg.stop]
+                sq_g = np.einsum("ij,ij->i", gs, gs)
+                sq_e = np.einsum("ij,ij->i", es, es)
+                part = (sq_g[:, None] + sq_e[None, :] + 2 * gs @ es.T) / (seg.stop - seg.start)
                 part = np.maximum(part, 0.0)
                 mse += part
                 per_name[names.index(seg.name)] += part
@@ -477,8 +477,14 @@ class Candidate:
     # the tracking objective: RMS error on the manoeuvre set (deg), per noise realisation, per manoeuvre
     tracking_deg: float = 0.0
     tracking_by_noise_deg: tuple[float, ...] = ()
-    tracking_by_manoeuvre_deg: tuple[tuple[str, float], ...] = ()
+    tracking_by_manoeuvre_deg: tuple[float, ...] = ()  # in the order of manoeuvre_names
     ki: float = 0.0  # the gyro-bias integrator's gain, 1/s^2: 0 = the paper's filter (fusion 0), else fusion 1
+    manoeuvre_names: tuple[str, ...] = ()  # one tuple shared by every candidate of a search
+
+    @property
+    def tracking_per_manoeuvre(self) -> tuple[tuple[str, float], ...]:
+        """(manoeuvre name, tracking error deg) pairs."""
+        return tuple(zip(self.manoeuvre_names, self.tracking_by_manoeuvre_deg, strict=True))
 
     @property
     def fusion(self) -> int:
@@ -511,10 +517,43 @@ class Candidate:
 
 
 def candidates(results: list[BResult], variants: Variants) -> list[Candidate]:
+    """Every combination of every setting, in (setting, gyro variant, accelerometer variant) order. Each
+    setting's arrays become Python lists once: a candidate is built from plain numbers."""
+    with _no_cyclic_gc():  # tens of thousands of small acyclic objects: each collection would rescan them all
+        return _candidates(results, variants)
+
+
+@contextmanager
+def _no_cyclic_gc() -> Iterator[None]:
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _candidates(results: list[BResult], variants: Variants) -> list[Candidate]:
     out = []
     ts = variants.ts_s
     names = variants.mset.names if variants.mset is not None else ()
+    gyro_delay = [delay_s(m, q, ts) for m, q in variants.gyro_keys]
+    accel_delay = [delay_s(m, q, ts) for m, q in variants.accel_keys]
     for r in results:
+        sigma_p, sigma_r, track = r.sigma_pitch.tolist(), r.sigma_roll.tolist(), r.track_rms.tolist()
+        settle = r.settling_s.tolist()
+        tracking: list[list[tuple[float, tuple[float, ...], tuple[float, ...]]]]
+        if r.tracking_k.size == 0:
+            tracking = [[(0.0, (), ())] * len(variants.accel_keys) for _ in variants.gyro_keys]
+        else:
+            rms = np.sqrt(np.mean(r.tracking_k**2, axis=0)).tolist()
+            by_noise = np.moveaxis(r.tracking_k, 0, -1).tolist()
+            by_name = np.moveaxis(r.tracking_by_manoeuvre, 0, -1).tolist()
+            tracking = [
+                [(rms[gi][ai], tuple(by_noise[gi][ai]), tuple(by_name[gi][ai])) for ai in range(len(rms[gi]))]
+                for gi in range(len(rms))
+            ]
         for gi, (gm, ga) in enumerate(variants.gyro_keys):
             for ai, (am, aa) in enumerate(variants.accel_keys):
                 out.append(
@@ -524,30 +563,18 @@ def candidates(results: list[BResult], variants: Variants) -> list[Candidate]:
                         ga,
                         am,
                         aa,
-                        float(r.sigma_pitch[gi, ai]),
-                        float(r.sigma_roll[gi, ai]),
-                        float(r.track_rms[gi, ai]),
-                        float(r.settling_s[ai]),
-                        delay_s(gm, ga, ts),
-                        delay_s(am, aa, ts),
-                        *_tracking(r, names, gi, ai),
+                        sigma_p[gi][ai],
+                        sigma_r[gi][ai],
+                        track[gi][ai],
+                        settle[ai],
+                        gyro_delay[gi],
+                        accel_delay[ai],
+                        *tracking[gi][ai],
                         ki=r.ki,
+                        manoeuvre_names=names if r.tracking_k.size else (),
                     )
                 )
     return out
-
-
-def _tracking(
-    r: BResult, names: tuple[str, ...], gi: int, ai: int
-) -> tuple[float, tuple[float, ...], tuple[tuple[str, float], ...]]:
-    if r.tracking_k.size == 0:
-        return 0.0, (), ()
-    by_noise = r.tracking_k[:, gi, ai]
-    return (
-        float(np.sqrt(np.mean(by_noise**2))),
-        tuple(float(v) for v in by_noise),
-        tuple((name, float(r.tracking_by_manoeuvre[i, gi, ai])) for i, name in enumerate(names)),
-    )
 
 
 PARETO_AXES = {

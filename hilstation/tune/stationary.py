@@ -21,6 +21,7 @@ import numpy.typing as npt
 
 from hilstation.filters import CausalAverage, CausalMedian
 from hilstation.filters.tilt import accel_angle_deg
+from hilstation.filters.window_sums import window_sums
 from hilstation.tune.fusion import PathFilter
 
 F64 = npt.NDArray[np.float64]
@@ -129,6 +130,8 @@ class _Setting:
             picked = slice(None) if len(rows) == len(medians) else np.array(rows, dtype=np.intp)
             self._blocks.append((q, slice(at, len(order)), picked))
         self._order = np.argsort(np.array(order))  # internal row of each gyro_keys entry
+        self._source = np.array([medians.index(gyro_keys[i][0]) for i in order], dtype=np.int64)
+        self._length = np.array([gyro_keys[i][1] for i in order], dtype=np.int64)
         self._longest = max(q for q, _, _ in self._blocks)
         self._inverse_len = np.array([1.0 / q for q, rows, _ in self._blocks for _ in range(rows.stop - rows.start)])
         g = len(gyro_keys)
@@ -148,26 +151,26 @@ class _Setting:
 
     def add(self, sig: Signals) -> None:
         """One block's signals on this axis."""
-        a_out, self._zi_a = self._path.accel(sig.accel_angle, self._zi_a)
-        self.sum_a += a_out.sum(axis=1)
-        self.sq_a += np.einsum("ij,ij->i", a_out, a_out)
+        a_out, self._zi_a, total, square = self._path.accel_sums(sig.accel_angle, self._zi_a)
+        self.sum_a += total
+        self.sq_a += square
         if self.n == 0:
             self._first = sig.gyro_median_rate[:, 0].copy()
         z, self._zi_g = self._path.gyro(sig.gyro_median_rate, self._zi_g)
         b = z.shape[1]
         k = self._longest - 1
         ext = np.concatenate([self._hist, z], axis=1) if k else z
-        run = np.zeros((ext.shape[0], ext.shape[1] + 1))
-        np.cumsum(ext, axis=1, out=run[:, 1:])  # run[:, j] = the sum of ext[:, :j]
-        out = np.empty((self.sum_g.size, b))  # every gyro variant's output times its length (scaled at the end)
-        for q, rows, picked in self._blocks:
-            np.subtract(run[picked, k + 1 : k + 1 + b], run[picked, k + 1 - q : k + 1 - q + b], out=out[rows])
-            if self.n < self._span:
+        # every gyro variant's output times its length (scaled at the end), and its sums unless corrected below
+        corrected = self.n < self._span
+        out, total, square = window_sums(ext, k, self._source, self._length, sums=not corrected)
+        if corrected:
+            for q, rows, picked in self._blocks:
                 out[rows] += np.outer(self._first[picked], self._lost(q, b))
+            total, square = out.sum(axis=1), np.einsum("ij,ij->i", out, out)
         if k:
             self._hist = ext[:, ext.shape[1] - k :]
-        self.sum_g += out.sum(axis=1)
-        self.sq_g += np.einsum("ij,ij->i", out, out)
+        self.sum_g += total
+        self.sq_g += square
         self.cross += out @ a_out.T
         self.n += b
 

@@ -19,6 +19,10 @@ CORE = [
     "hilstation.calib.record",
     "hilstation.tune.grid",
     "hilstation.tune.search",
+    "hilstation.tune.record",
+    "hilstation.tune.stationary",
+    "hilstation.filters.recursive",
+    "hilstation.filters.window_sums",
     "hilstation.push.plan",
     "hilstation.verify.replay",
     "hilstation.export.formats",
@@ -51,6 +55,8 @@ def test_core_imports_nothing_from_edges_or_uis() -> None:
         "import numpy as np, threading\n"
         "from hilstation.filters import FilterParams, run_chain\n"
         "run_chain(FilterParams(), np.zeros((50, 3), int), np.zeros((50, 3), int) + [0, 0, 256])\n"
+        "from hilstation.filters import recursive, window_sums\n"
+        "recursive.compile_kernels(); window_sums.compile_kernel()  # numba compiles without a thread of its own\n"
         "assert threading.active_count() == 1, threading.enumerate()\n"
         "print(json.dumps(sorted(sys.modules)))\n"
     )

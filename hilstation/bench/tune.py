@@ -30,7 +30,7 @@ from hilstation.calib.record_check import record_parameters
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.errors import UsageError
 from hilstation.filters import recursive, window_sums
-from hilstation.log.reader import load_capture
+from hilstation.log.counts import CaptureCounts, CaptureScan, scan_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
 from hilstation.tune.fusion import Fusion
@@ -154,15 +154,16 @@ def _vec3(values: Any) -> Vec3:
     return (a, b, c)
 
 
-def _calibration(record_path: Path, c: Any) -> tuple[Vec3, Vec3, str]:
+def _calibration(record_path: Path, c: CaptureScan) -> tuple[Vec3, Vec3, str]:
     if record_path.exists():
         params = record_parameters(read_record(record_path), source=str(record_path), required=False).values
         bias = _vec3(params.get(f"gyro_bias_{a}_dps", 0.0) for a in "xyz")
         offset = _vec3(params.get(f"accel_offset_{a}_g", 0.0) for a in "xyz")
         return bias, offset, f"bias and offsets from {record_path}"
-    # means of the counts, then scaled: no whole-length float copy of the capture (207 MB a day per sensor)
-    bias = _vec3(c.samples["gyro_raw_lsb"].mean(axis=0, dtype=np.float64) / c.scale("gyro_lsb_per_dps"))
-    accel_g = c.samples["accel_raw_lsb"].mean(axis=0, dtype=np.float64) / c.scale("accel_lsb_per_g")
+    # the means of the counts (exact sums from the scan), then scaled
+    n = max(c.samples, 1)
+    bias = _vec3(c.gyro_sum_lsb / n / c.scale("gyro_lsb_per_dps"))
+    accel_g = c.accel_sum_lsb / n / c.scale("accel_lsb_per_g")
     offset = _vec3(accel_g - np.array([0.0, 0.0, 1.0]))
     return bias, offset, f"no record at {record_path}: bias and offsets estimated from this capture (+z up)"
 
@@ -175,7 +176,7 @@ def _run_grid(  # noqa: PLR0917
     measures every setting on them."""
     gyro_keys, accel_keys = keys_of(grid)
     _SHARED.update(record=inputs, keys=(gyro_keys, accel_keys), settings=settings)
-    n = inputs.gyro_raw.shape[0]
+    n = inputs.samples
     if jobs <= 1:
 
         def on_block(done: int) -> None:
@@ -340,20 +341,18 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
     Raises UsageError (too short a capture, an unreadable grid, budgets nothing meets) or CancelledError."""
     cancel = cancel or Cancel()
     started = time.perf_counter()
-    progress(Step("load", f"loading {req.capture}", 0.0))
-    c = load_capture(req.capture)
-    device_s = (c.samples.size + c.lost_samples) * c.sample_period_s
+    progress(Step("load", f"reading {req.capture}", 0.0))
+    # The capture is read a chunk at a time, here and by each worker: memory does not grow with its length.
+    c = scan_capture(req.capture)
+    device_s = (c.samples + c.lost_samples) * c.sample_period_s
     if device_s < MIN_DEVICE_S - 1e-9:
-        raise UsageError(
-            f"{req.capture} holds {c.samples.size} samples ({device_s:.1f} s); tuning wants at least a minute"
-        )
+        raise UsageError(f"{req.capture} holds {c.samples} samples ({device_s:.1f} s); tuning wants at least a minute")
     uid = c.device.get("device_uid", "unknown")
     record_path: Path = req.record or default_record_path(uid)
     bias, offset, source = _calibration(record_path, c)
     grid = load_grid(req.grid)
     inputs = TuneInputs(
-        c.samples["gyro_raw_lsb"],  # the capture's own int16 columns: the search streams them in blocks
-        c.samples["accel_raw_lsb"],
+        CaptureCounts(c),
         c.sample_period_s,
         c.scale("gyro_lsb_per_dps"),
         c.scale("accel_lsb_per_g"),

@@ -13,10 +13,10 @@ import math
 import os
 import struct
 import zlib
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Protocol, cast
 
 import lz4.frame  # type: ignore[import-untyped]
 import numpy as np
@@ -47,21 +47,12 @@ class CaptureFormatError(HilstationError):
     exit_code = 2
 
 
-@dataclass(frozen=True)
-class Capture:
-    """A capture in memory. Sample arrays have one row per received sample, in arrival order."""
+class Described:
+    """What a capture's metadata records say: the device, its parameters, its scales and sample period.
+    Needs `path` and `metadata` (record name -> its string values)."""
 
     path: Path
-    samples: npt.NDArray[Any]  # SAMPLE_DTYPE rows (raw counts, device time, flags, the board's pitch/roll)
-    host_time_ns: npt.NDArray[np.int64]  # when the host received each sample (ns since the Unix epoch)
     metadata: dict[str, dict[str, str]]
-    statuses: list[dict[str, Any]] = field(default_factory=list)
-    events: list[dict[str, Any]] = field(default_factory=list)
-    logs: list[dict[str, Any]] = field(default_factory=list)
-    channels: dict[str, int] = field(default_factory=dict)  # topic -> message count
-    truncated: str | None = None  # what was cut, for a file that did not end properly
-
-    # -- metadata -----------------------------------------------------------------------------------
 
     def meta(self, name: str) -> dict[str, Any]:
         """A metadata record with JSON values decoded where they are JSON."""
@@ -75,8 +66,6 @@ class Capture:
     def parameters(self) -> dict[str, Any]:
         return self.meta(layout.META_PARAMETERS)
 
-    # -- arrays in units ----------------------------------------------------------------------------
-
     def scale(self, key: str) -> float:
         """A scale of the device record (gyro_lsb_per_dps, accel_lsb_per_g, temp_lsb_per_degc): a finite
         number above 0, or CaptureFormatError saying which is missing or wrong."""
@@ -86,6 +75,31 @@ class Capture:
         if not math.isfinite(value) or value <= 0:
             raise CaptureFormatError(f"{self.path}: the device record's {key} is {value!r}, not a number above 0")
         return float(value)
+
+    @property
+    def sample_period_s(self) -> float:
+        """The device record's sample_period_us in seconds (10 ms when it has none)."""
+        value = self.device.get("sample_period_us", 10_000)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+            raise CaptureFormatError(f"{self.path}: the device record's sample_period_us is {value!r}, not above 0")
+        return float(value) / 1e6
+
+
+@dataclass(frozen=True)
+class Capture(Described):
+    """A capture in memory. Sample arrays have one row per received sample, in arrival order."""
+
+    path: Path
+    samples: npt.NDArray[Any]  # SAMPLE_DTYPE rows (raw counts, device time, flags, the board's pitch/roll)
+    host_time_ns: npt.NDArray[np.int64]  # when the host received each sample (ns since the Unix epoch)
+    metadata: dict[str, dict[str, str]]
+    statuses: list[dict[str, Any]] = field(default_factory=list)
+    events: list[dict[str, Any]] = field(default_factory=list)
+    logs: list[dict[str, Any]] = field(default_factory=list)
+    channels: dict[str, int] = field(default_factory=dict)  # topic -> message count
+    truncated: str | None = None  # what was cut, for a file that did not end properly
+
+    # -- arrays in units ----------------------------------------------------------------------------
 
     @property
     def device_span_s(self) -> float:
@@ -134,14 +148,6 @@ class Capture:
         return out
 
     @property
-    def sample_period_s(self) -> float:
-        """The device record's sample_period_us in seconds (10 ms when it has none)."""
-        value = self.device.get("sample_period_us", 10_000)
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
-            raise CaptureFormatError(f"{self.path}: the device record's sample_period_us is {value!r}, not above 0")
-        return float(value) / 1e6
-
-    @property
     def lost_before(self) -> npt.NDArray[np.int64]:
         """Samples lost just before each received one (0 mostly), from the sequence numbers."""
         if self.samples.size == 0:
@@ -158,14 +164,22 @@ class Capture:
         seq, boot = self.samples["sample_seq"], self.samples["host_flags"]
         for start in range(1, self.samples.size, size):
             stop = min(start + size, self.samples.size)
-            here = seq[start:stop].astype(np.int64)
-            before = seq[start - 1 : stop - 1].astype(np.int64)
-            diff = here - before
-            # the u32 counter wrapping (from near 2^32 to near 0) is loss-counted; any other step back is a restart
-            wrap = (diff < 0) & (before > (1 << 32) - (1 << 20)) & (here < (1 << 20))
-            step = np.where(wrap, diff + (1 << 32), diff)
-            new_boot = (boot[start:stop] & layout.HOST_NEW_BOOT) != 0  # a new boot's counter is not loss
-            yield np.where((step > 0) & ~new_boot, step - 1, 0).astype(np.int64)
+            yield lost_steps(seq[start - 1 : stop - 1], seq[start:stop], boot[start:stop])
+
+
+def lost_steps(
+    before_seq: npt.NDArray[np.integer], seq: npt.NDArray[np.integer], host_flags: npt.NDArray[np.integer]
+) -> npt.NDArray[np.int64]:
+    """Samples lost just before each sample of seq (B,), given the sequence number of the sample received
+    before each (B,) and each one's host flags (B,)."""
+    here = seq.astype(np.int64)
+    before = before_seq.astype(np.int64)
+    diff = here - before
+    # the u32 counter wrapping (from near 2^32 to near 0) is loss-counted; any other step back is a restart
+    wrap = (diff < 0) & (before > (1 << 32) - (1 << 20)) & (here < (1 << 20))
+    step = np.where(wrap, diff + (1 << 32), diff)
+    new_boot = (host_flags & layout.HOST_NEW_BOOT) != 0  # a new boot's counter is not loss
+    return np.asarray(np.where((step > 0) & ~new_boot, step - 1, 0), dtype=np.int64)
 
 
 def decode_meta(values: dict[str, str]) -> dict[str, Any]:
@@ -200,7 +214,7 @@ def _decompress(kind: str, data: memoryview, size: int) -> bytes:
 class _State:
     channels: dict[int, str] = field(default_factory=dict)
     sample_channel: int | None = None
-    rows: _Rows = field(default_factory=lambda: _Rows(0))  # the samples of every complete chunk so far
+    rows: _Sink = field(default_factory=lambda: _Rows(0))  # where each complete chunk's samples go
     chunks: int = 0  # complete chunks that held samples
     json: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
@@ -357,6 +371,27 @@ def load_capture(path: Path | str) -> Capture:
 
 
 def _load(path: Path, f: BinaryIO, size: int) -> Capture:
+    pos = _data_start(path, f)
+    rows = _Rows(_sample_bound(f, pos, size))
+    state = _State(rows=rows)
+    end, ended = _walk(state, f, pos, size)
+    samples, host_ns = rows.result()
+    truncated = _verdict(path, state, f, size, (end, ended), samples.size)
+    return Capture(
+        path=path,
+        samples=samples,
+        host_time_ns=host_ns,
+        metadata=state.metadata,
+        statuses=state.json.get(layout.STATUS_TOPIC, []),
+        events=state.json.get(layout.EVENT_TOPIC, []),
+        logs=state.json.get(layout.LOG_TOPIC, []),
+        channels={**state.counts, layout.SAMPLE_TOPIC: int(samples.size)},
+        truncated=truncated,
+    )
+
+
+def _data_start(path: Path, f: BinaryIO) -> int:
+    """Where the data records start, after the magic and a hilstation header; CaptureFormatError if not."""
     head = f.read(_HEAD_BYTES)
     if not head.startswith(MAGIC):
         raise CaptureFormatError(f"{path} is not an MCAP file (it does not start with the MCAP magic)")
@@ -369,8 +404,11 @@ def _load(path: Path, f: BinaryIO, size: int) -> Capture:
         raise CaptureFormatError(f"{path} is an MCAP file with a damaged header record") from None
     if profile != layout.PROFILE:
         raise CaptureFormatError(f"{path} is an MCAP file but not a hilstation capture (profile {profile!r})")
-    state = _State(rows=_Rows(_sample_bound(f, pos, size)))
-    end, ended = _walk(state, f, pos, size)
+    return pos
+
+
+def _check_samples(path: Path, state: _State) -> None:
+    """CaptureFormatError if sample messages not of the layout were met."""
     if state.odd_samples:
         sizes = ", ".join(
             f"{n} of {size} bytes" if size >= 0 else f"{n} shorter than a message header"
@@ -380,14 +418,20 @@ def _load(path: Path, f: BinaryIO, size: int) -> Capture:
             f"{path}: {sum(state.odd_samples.values())} {layout.SAMPLE_TOPIC} messages are not the layout's "
             f"{layout.SAMPLE_BYTES}-byte sample ({sizes}): not a capture this hilstation can read"
         )
+
+
+def _verdict(path: Path, state: _State, f: BinaryIO, size: int, walked: tuple[int, bool], samples: int) -> str | None:  # noqa: PLR0917
+    """After the walk (where it stopped, whether it met the data end): CaptureFormatError for what is not a
+    capture, else what was cut or skipped (None: nothing)."""
+    end, ended = walked
+    _check_samples(path, state)
     if layout.META_CAPTURE not in state.metadata and ended:
         raise CaptureFormatError(f"{path} has no {layout.META_CAPTURE} record: not a hilstation capture")
-    samples, host_ns = state.rows.result()
     truncated = None
     if not ended:
         truncated = (
             f"the file ends at byte {size} without its index: the capture did not finish (killed, power cut "
-            f"or disk full); {samples.size} samples in {state.chunks} complete chunks were recovered"
+            f"or disk full); {samples} samples in {state.chunks} complete chunks were recovered"
         )
         if state.bad_chunks:
             truncated += f", {state.bad_chunks} torn chunk(s) skipped"
@@ -398,19 +442,58 @@ def _load(path: Path, f: BinaryIO, size: int) -> Capture:
     elif state.bad_chunks or state.bad_records:
         truncated = (
             f"{state.bad_chunks} damaged chunk(s) and {state.bad_records} malformed record(s) skipped; "
-            f"{samples.size} samples read from the rest"
+            f"{samples} samples read from the rest"
         )
-    return Capture(
-        path=path,
-        samples=samples,
-        host_time_ns=host_ns,
-        metadata=state.metadata,
-        statuses=state.json.get(layout.STATUS_TOPIC, []),
-        events=state.json.get(layout.EVENT_TOPIC, []),
-        logs=state.json.get(layout.LOG_TOPIC, []),
-        channels={**state.counts, layout.SAMPLE_TOPIC: int(samples.size)},
-        truncated=truncated,
-    )
+    return truncated
+
+
+class CaptureStream(Described):
+    """One pass over a capture's samples, a chunk at a time, with load_capture's checks: memory holds one
+    chunk's samples whatever the capture's length (a day-long capture is 518 MB loaded whole).
+
+    Iterate chunks() once. The metadata fills in as its records are read (a capture writes them first);
+    after the pass, samples is the number of samples read and truncated says what load_capture would."""
+
+    def __init__(self, path: Path | str) -> None:
+        self.path = Path(path)
+        self.metadata: dict[str, dict[str, str]] = {}
+        self.samples = 0
+        self.truncated: str | None = None
+
+    def chunks(self) -> Iterator[tuple[npt.NDArray[Any], npt.NDArray[np.int64]]]:
+        """Each complete chunk's samples (SAMPLE_DTYPE rows) and receive times (ns), in file order. Raises
+        CaptureFormatError as load_capture would: before the first chunk for a file that is not a capture, and
+        at the end for a missing capture record or for sample messages not of the layout (no chunk is handed
+        on after the first of those is met)."""
+        try:
+            with self.path.open("rb") as f:
+                yield from self._chunks(f, os.fstat(f.fileno()).st_size)
+        except OSError as exc:
+            raise CaptureFormatError(f"cannot read {self.path}: {exc.strerror}") from exc
+
+    def _chunks(self, f: BinaryIO, size: int) -> Iterator[tuple[npt.NDArray[Any], npt.NDArray[np.int64]]]:
+        pos = _data_start(self.path, f)
+        pending = _Pending()
+        state = _State(rows=pending, metadata=self.metadata)
+        steps = _walk_steps(state, f, pos, size)
+        while True:
+            try:
+                next(steps)
+                done = None
+            except StopIteration as stop:
+                done = cast(tuple[int, bool], stop.value)
+            if state.odd_samples:  # not this layout: read on to count them all (load_capture's message), then refuse
+                pending.chunks.clear()
+                if done is None:
+                    continue
+                _check_samples(self.path, state)
+            while pending.chunks:
+                samples, host_ns = pending.chunks.pop(0)
+                self.samples += samples.size
+                yield samples, host_ns
+            if done is not None:
+                self.truncated = _verdict(self.path, state, f, size, done, self.samples)
+                return
 
 
 def _sample_bound(f: BinaryIO, pos: int, size: int) -> int:
@@ -439,6 +522,16 @@ _READ_OPS = frozenset((OP_CHANNEL, OP_MESSAGE, OP_METADATA, OP_CHUNK, OP_DATA_EN
 def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
     """Read the data section's records from pos; returns (where reading stopped, whether the data end record
     was reached). A record cut by the end of the file ends the walk: a crash leaves the file so."""
+    steps = _walk_steps(state, f, pos, size)
+    while True:
+        try:
+            next(steps)
+        except StopIteration as stop:
+            return cast(tuple[int, bool], stop.value)
+
+
+def _walk_steps(state: _State, f: BinaryIO, pos: int, size: int) -> Generator[None, None, tuple[int, bool]]:
+    """_walk, pausing after every chunk (what a stream hands on before the next is read)."""
     f.seek(pos)
     while pos + 9 <= size:
         head = f.read(9)
@@ -462,6 +555,8 @@ def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
             done = False
         if done:
             return pos, True
+        if op == OP_CHUNK:
+            yield
     return pos, False
 
 
@@ -470,6 +565,22 @@ def _ends_with_magic(f: BinaryIO, size: int, end: int) -> bool:
         return False
     f.seek(size - len(MAGIC))
     return f.read(len(MAGIC)) == MAGIC
+
+
+class _Sink(Protocol):
+    def add(self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]]) -> None: ...
+
+
+class _Pending:
+    """A stream's sink: each chunk's samples in arrays of their own, until the stream hands them on."""
+
+    def __init__(self) -> None:
+        self.chunks: list[tuple[npt.NDArray[Any], npt.NDArray[np.int64]]] = []
+
+    def add(self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]]) -> None:
+        rows = _Rows(sum(count for _, count in runs))
+        rows.add(data, runs)
+        self.chunks.append(rows.result())
 
 
 class _Rows:

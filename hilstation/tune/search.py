@@ -15,7 +15,6 @@ sum's variance comes from sums of products. On the stationary record those sums 
 
 from __future__ import annotations
 
-import functools
 import gc
 import itertools
 import math
@@ -29,7 +28,8 @@ import numpy.typing as npt
 from hilstation.filters import CausalAverage, CausalMedian, accel_pitch_roll_deg
 from hilstation.tune.fusion import Fusion, PathFilter
 from hilstation.tune.grid import Grid
-from hilstation.tune.stationary import AXES, Scales, StationarySigmas, blocks, stationary_sigmas
+from hilstation.tune.record import Counts, Record
+from hilstation.tune.stationary import AXES, CHUNK_SAMPLES, Scales, StationarySigmas, stationary_sigmas
 
 F64 = npt.NDArray[np.float64]
 SETTLE_BAND = 0.02
@@ -39,8 +39,7 @@ SETTLE_BAND = 0.02
 class TuneInputs:
     """A stationary record in raw counts, the scales, and the calibration to apply."""
 
-    gyro_raw: npt.NDArray[np.integer]  # (N, 3) counts; any integer type (a capture's int16 columns, uncopied)
-    accel_raw: npt.NDArray[np.integer]  # (N, 3)
+    record: Record  # (N, 3) gyro and accelerometer counts: in memory (CountsRecord) or read from a file
     ts_s: float
     gyro_lsb_per_dps: float
     accel_lsb_per_g: float
@@ -51,10 +50,9 @@ class TuneInputs:
     def scales(self) -> Scales:
         return Scales(self.gyro_lsb_per_dps, self.accel_lsb_per_g, self.gyro_bias_dps, self.accel_offset_g, self.ts_s)
 
-    @functools.cached_property
-    def mean_counts(self) -> tuple[F64, F64]:
-        """The whole record's gyro and accelerometer means, rounded to counts (one pass, kept)."""
-        return np.round(self.gyro_raw.mean(axis=0)), np.round(self.accel_raw.mean(axis=0))
+    @property
+    def samples(self) -> int:
+        return self.record.samples
 
 
 def manoeuvre(n: int, ts_s: float) -> tuple[F64, F64]:
@@ -212,16 +210,17 @@ NOISE_REALISATIONS = 4  # the tracking error on this many disjoint stretches of 
 
 
 def _moving_counts(
-    inp: TuneInputs, pitch_deg: F64, roll_deg: F64, start: int
+    inp: TuneInputs, head: tuple[Counts, Counts], pitch_deg: F64, roll_deg: F64, start: int
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """Counts of the board following these angles with the record's own noise from sample `start` on (around
     its mean, repeated when the record is shorter) and its biases and offsets as recorded."""
     n = pitch_deg.size
     ideal_g, ideal_a = ideal_counts(pitch_deg, roll_deg, inp.ts_s, inp.gyro_lsb_per_dps, inp.accel_lsb_per_g)
-    rows = np.arange(start, start + n) % inp.gyro_raw.shape[0]
-    gyro_mean, accel_mean = inp.mean_counts
-    gyro_rows = np.asarray(inp.gyro_raw[rows], dtype=np.int64)
-    accel_rows = np.asarray(inp.accel_raw[rows], dtype=np.int64)
+    head_g, head_a = head
+    rows = np.arange(start, start + n) % inp.samples  # within the head: see noise_samples
+    gyro_mean, accel_mean = inp.record.mean_counts
+    gyro_rows = head_g[rows]
+    accel_rows = head_a[rows]
     noise_g = gyro_rows - np.round(gyro_rows.mean(axis=0))
     noise_a = accel_rows - np.round(accel_rows.mean(axis=0))
     level = accel_mean - np.array([0, 0, inp.accel_lsb_per_g])  # offsets as recorded
@@ -241,13 +240,15 @@ def keys_of(grid: Grid) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
 def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Variants:
     """Pre-filter every gyro and accelerometer variant on the stationary objective's manoeuvre and on the
     tracking objective's manoeuvre set (one per noise realisation); the record itself is streamed later."""
-    n_m = min(inp.gyro_raw.shape[0], int(manoeuvre_s / inp.ts_s))
+    n_m = min(inp.samples, int(manoeuvre_s / inp.ts_s))
     truth_p, truth_r = manoeuvre(n_m, inp.ts_s)
-    m_gyro, m_accel = _moving_counts(inp, truth_p, truth_r, 0)
     mset = manoeuvre_set(inp.ts_s)
-    realisations = int(np.clip(inp.gyro_raw.shape[0] // mset.pitch_deg.size, 1, NOISE_REALISATIONS))
+    realisations = int(np.clip(inp.samples // mset.pitch_deg.size, 1, NOISE_REALISATIONS))
+    # the noise comes from the record's first samples: every row taken below is within them
+    head = inp.record.head(max(n_m, realisations * mset.pitch_deg.size))
+    m_gyro, m_accel = _moving_counts(inp, head, truth_p, truth_r, 0)
     t_counts = [
-        _moving_counts(inp, mset.pitch_deg, mset.roll_deg, k * mset.pitch_deg.size) for k in range(realisations)
+        _moving_counts(inp, head, mset.pitch_deg, mset.roll_deg, k * mset.pitch_deg.size) for k in range(realisations)
     ]
     bias = np.asarray(inp.gyro_bias_dps)
     offset = np.asarray(inp.accel_offset_g)
@@ -422,7 +423,7 @@ def stationary_of(  # noqa: PLR0917
     """The stationary sigma of every pair of variants at every setting, on the given axes, in one streamed
     pass over the record (tune/stationary.py)."""
     return stationary_sigmas(
-        blocks(record.gyro_raw, record.accel_raw),
+        record.record.blocks(CHUNK_SAMPLES),
         [s.paths(record.ts_s) for s in settings],
         gyro_keys,
         accel_keys,

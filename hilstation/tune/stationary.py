@@ -13,7 +13,7 @@ sums do not lose digits to a large mean.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,18 +38,6 @@ class Scales:
     gyro_bias_dps: tuple[float, float, float]
     accel_offset_g: tuple[float, float, float]
     ts_s: float
-
-
-def blocks(
-    gyro_raw: npt.NDArray[np.integer], accel_raw: npt.NDArray[np.integer], size: int = CHUNK_SAMPLES
-) -> Iterator[tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]]:
-    """A record's (N, 3) counts as consecutive (B, 3) int64 blocks (a view of an int16 column is converted
-    block by block, never whole)."""
-    for start in range(0, gyro_raw.shape[0], size):
-        yield (
-            np.asarray(gyro_raw[start : start + size], dtype=np.int64),
-            np.asarray(accel_raw[start : start + size], dtype=np.int64),
-        )
 
 
 @dataclass(frozen=True)

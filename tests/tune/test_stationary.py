@@ -14,7 +14,8 @@ from hilstation.filters import FilterParams, run_chain
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
 from hilstation.tune.fusion import Fusion
-from hilstation.tune.stationary import Scales, blocks, stationary_sigmas
+from hilstation.tune.record import CountsRecord
+from hilstation.tune.stationary import Scales, stationary_sigmas
 
 BIAS = (0.1, -0.2, 0.05)
 OFFSET = (0.01, -0.02, 0.03)
@@ -35,7 +36,9 @@ def test_every_combination_is_the_chains_own_sigma(board, block_size: int) -> No
     with the gyro-bias integrator (slow and fast: its start waveform outlasts the record at ki 0.01)."""
     gyro, accel = board
     settings = [Fusion(0.95), Fusion(0.985), Fusion(0.998), Fusion(0.985, 0.01), Fusion(0.99, 0.3), Fusion(0.95, 3.0)]
-    st = stationary_sigmas(blocks(gyro, accel, block_size), [s.paths(0.01) for s in settings], KEYS, KEYS, SC)
+    st = stationary_sigmas(
+        CountsRecord(gyro, accel).blocks(block_size), [s.paths(0.01) for s in settings], KEYS, KEYS, SC
+    )
     assert st.samples == gyro.shape[0]
     worst = 0.0
     for (si, fusion), (gi, (gm, ga)), (ai, (am, aa)) in itertools.product(

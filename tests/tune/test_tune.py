@@ -4,17 +4,20 @@ from __future__ import annotations
 
 import json
 import struct
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from hilstation.bench.tune import TuneRequest, tune
 from hilstation.filters import FilterParams, run_chain
 from hilstation.tune.grid import Grid
+from hilstation.tune.record import CountsRecord
 from hilstation.tune.response import crossover_hz
 from hilstation.tune.search import TuneInputs, candidates, choose, evaluate_b, find, pareto, prepare, settling_s
 from tests.conftest import SUMMARY, hilstation
-from tests.sample_logs import MPU_10MIN
+from tests.sample_logs import MPU_10MIN, PAPER_10MIN
 
 GRID = Grid(
     b=(0.97, 0.98, 0.985, 0.99, 0.995),
@@ -30,7 +33,7 @@ def white_record(n: int = 60_000, seed: int = 1) -> TuneInputs:
     rng = np.random.default_rng(seed)
     gyro = np.round(rng.normal(0, 0.7, (n, 3))).astype(np.int64)
     accel = np.round(np.add(rng.normal(0, 3.5, (n, 3)), [0, 0, 256])).astype(np.int64)
-    return TuneInputs(gyro, accel, 0.01, 14.375, 256.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    return TuneInputs(CountsRecord(gyro, accel), 0.01, 14.375, 256.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 
 
 def search(inp: TuneInputs, **budgets: float):  # type: ignore[no-untyped-def]
@@ -50,7 +53,7 @@ def test_the_metrics_match_the_chain_run_combination_by_combination() -> None:
             accel_median_len=c.accel_median_len,
             accel_avg_len=c.accel_avg_len,
         )
-        out = run_chain(p, inp.gyro_raw, inp.accel_raw)
+        out = run_chain(p, *inp.record.head(inp.samples))
         assert c.sigma_pitch_deg == pytest.approx(float(np.std(out.pitch_deg.astype(np.float64))), rel=1e-4)
         assert c.sigma_roll_deg == pytest.approx(float(np.std(out.roll_deg.astype(np.float64))), rel=1e-4)
 
@@ -105,6 +108,31 @@ def test_beats_the_paper_on_a_paper_hour(paper_hour: Path, tmp_path: Path) -> No
         f"{w['sigma_pitch_deg']:.4f} deg (tracking {w['tracking_deg']:.3f}), drift recovery {w['settling_s']:.2f} "
         f"s (paper {p['settling_s']:.2f} s)"
     )
+
+
+def test_the_memory_a_tune_needs_does_not_grow_with_the_capture(paper_hour: Path, tmp_path: Path) -> None:
+    """The capture is read a chunk at a time (log/counts.py), by the scan and by the search: an hour peaks
+    where ten minutes do. Loading it whole, as before, added its 60 bytes a sample (22 MB an hour, 1.2 GB a
+    day with what the search made of it)."""
+    grid = tmp_path / "grid.toml"  # a small grid: what the search itself holds is small beside the capture
+    grid.write_text(
+        "b = [0.98, 0.985, 0.99]\ngyro_median_len = [1, 5]\ngyro_avg_len = [1, 5]\n"
+        "accel_median_len = [1, 5]\naccel_avg_len = [1, 5]\n"
+    )
+    tune(TuneRequest(PAPER_10MIN, grid=grid, record=tmp_path / "warm.json", jobs=1))  # imports, compiled kernels
+    peaks = []
+    for capture in (PAPER_10MIN, paper_hour):
+        tracemalloc.start()
+        try:
+            run = tune(TuneRequest(capture, grid=grid, record=tmp_path / f"{capture.stem}.json", jobs=1))
+            _, peak = tracemalloc.get_traced_memory()
+        finally:
+            tracemalloc.stop()
+        assert run.summary["combinations"] == 48
+        peaks.append(peak)
+    short, hour = peaks
+    assert hour < 1.05 * short, f"ten minutes peak {short / 2**20:.1f} MB, an hour {hour / 2**20:.1f} MB"
+    SUMMARY.append(f"tune, traced peak memory: 10 min {short / 2**20:.1f} MB, 1 h {hour / 2**20:.1f} MB")
 
 
 def test_tunes_the_real_mpu6050(tmp_path: Path) -> None:

@@ -4,4 +4,5 @@ import sys
 
 from hilstation.cli.main import main
 
-sys.exit(main())
+if __name__ == "__main__":  # also when a worker process of the tuner imports this module
+    sys.exit(main())

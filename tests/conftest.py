@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -19,6 +22,15 @@ T = TypeVar("T")
 ROOT = Path(__file__).resolve().parents[1]
 PROTO = ROOT / "firmware_proto"
 VECTORS = PROTO / "vectors"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """The run's own config and state homes (recent ports, simulated boards' flash), inherited by every
+    CLI child: a test neither reads the user's nor leaves its ports and flash files in them."""
+    home = Path(tempfile.mkdtemp(prefix="hilstation-test-home-"))
+    os.environ["XDG_CONFIG_HOME"] = str(home / "config")
+    os.environ["XDG_STATE_HOME"] = str(home / "state")
+    config.add_cleanup(lambda: shutil.rmtree(home, ignore_errors=True))
 
 
 def load_vectors(name: str) -> Any:

@@ -3,19 +3,22 @@
 Objective (default "tracking"): the lowest tracking error on the manoeuvre set among the combinations whose
 stationary sigma and per-path delays are no worse than the paper's configuration (b 0.985, median 5 and
 average 5 on both sensors), or than the budgets given; "stationary": the lowest stationary sigma within
-settling and delay budgets. With jobs > 1 two forked workers stream the record (one per axis), inheriting
-it instead of receiving it, while this process measures every setting on the manoeuvres.
+settling and delay budgets. With jobs > 1 two workers stream the record (one per axis) while the manoeuvres
+are measured meanwhile (see _in_workers).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import multiprocessing
+import os
 import signal
+import sys
 import threading
 import time
 import tomllib
-from collections.abc import Callable
+from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
@@ -129,7 +132,16 @@ def load_grid(path: Path | None) -> Grid:
     return parse_grid(data, str(path))
 
 
-_SHARED: dict[str, Any] = {}  # the record, the variants' keys and the settings: inherited by the forked workers
+@dataclass(frozen=True)
+class _Job:
+    """What a worker needs: the record (a capture's is read from its file), the variants' keys, the settings."""
+
+    inputs: TuneInputs
+    keys: tuple[list[tuple[int, int]], list[tuple[int, int]]]
+    settings: list[Fusion]
+
+
+_FORKED: dict[str, _Job] = {}  # the job a forked worker inherits (a record in memory is not copied to it)
 
 
 def _init_worker() -> None:
@@ -139,14 +151,20 @@ def _init_worker() -> None:
     (the search took twice as long)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threadpool_limits(1)
+    recursive.compile_kernels()  # a forked worker has them already; one from the fork server loads them
+    window_sums.compile_kernel()
 
 
-def work(axes: tuple[str, ...]) -> dict[str, list[npt.NDArray[np.float64]]]:
-    """A worker's share: the stationary sigmas on these axes for every setting, on the record and settings it
-    inherited (each pass over the record costs its pre-filters, so the work is split by axis)."""
-    record: TuneInputs = _SHARED["record"]
-    gyro_keys, accel_keys = _SHARED["keys"]
-    return stationary_of(record, gyro_keys, accel_keys, _SHARED["settings"], axes).sigma
+def work(axes: tuple[str, ...], job: _Job | None = None) -> dict[str, list[npt.NDArray[np.float64]]]:
+    """A worker's share: the stationary sigmas on these axes for every setting (each pass over the record
+    costs its pre-filters, so the work is split by axis). job None: the one this forked worker inherited."""
+    j = job or _FORKED["job"]
+    return stationary_of(j.inputs, *j.keys, j.settings, axes).sigma
+
+
+def manoeuvres_work(job: _Job, grid: Grid) -> tuple[Variants, list[Motion]]:
+    """The manoeuvres, in a worker of their own when the caller has threads (see _in_workers)."""
+    return _manoeuvres(job.inputs, grid, job.settings, ignore_progress, Cancel())
 
 
 def _vec3(values: Any) -> Vec3:
@@ -154,18 +172,37 @@ def _vec3(values: Any) -> Vec3:
     return (a, b, c)
 
 
+_GYRO_BIAS = tuple(f"gyro_bias_{a}_dps" for a in "xyz")
+_ACCEL_OFFSET = tuple(f"accel_offset_{a}_g" for a in "xyz")
+
+
 def _calibration(record_path: Path, c: CaptureScan) -> tuple[Vec3, Vec3, str]:
+    """The gyro bias (deg/s) and accelerometer offsets (g) to apply, and where they come from: the record's
+    calibration where it has one, else the capture's means (+z up). A record that holds only what a tune
+    wrote into it (no calibration) is not taken for a zero bias."""
+    params: dict[str, Any] = {}
     if record_path.exists():
         params = record_parameters(read_record(record_path), source=str(record_path), required=False).values
-        bias = _vec3(params.get(f"gyro_bias_{a}_dps", 0.0) for a in "xyz")
-        offset = _vec3(params.get(f"accel_offset_{a}_g", 0.0) for a in "xyz")
-        return bias, offset, f"bias and offsets from {record_path}"
-    # the means of the counts (exact sums from the scan), then scaled
+    # the capture's means of the counts (exact sums from the scan), then scaled
     n = max(c.samples, 1)
-    bias = _vec3(c.gyro_sum_lsb / n / c.scale("gyro_lsb_per_dps"))
-    accel_g = c.accel_sum_lsb / n / c.scale("accel_lsb_per_g")
-    offset = _vec3(accel_g - np.array([0.0, 0.0, 1.0]))
-    return bias, offset, f"no record at {record_path}: bias and offsets estimated from this capture (+z up)"
+    bias = c.gyro_sum_lsb / n / c.scale("gyro_lsb_per_dps")
+    offset = c.accel_sum_lsb / n / c.scale("accel_lsb_per_g") - np.array([0.0, 0.0, 1.0])
+    have_bias = all(k in params for k in _GYRO_BIAS)
+    have_offset = all(k in params for k in _ACCEL_OFFSET)
+    if have_bias:
+        bias = np.array([float(params[k]) for k in _GYRO_BIAS])
+    if have_offset:
+        offset = np.array([float(params[k]) for k in _ACCEL_OFFSET])
+    if have_bias and have_offset:
+        source = f"bias and offsets from {record_path}"
+    elif have_bias or have_offset:
+        mine, theirs = ("bias", "offsets") if have_bias else ("offsets", "bias")
+        source = f"{mine} from {record_path}; it has no {theirs}: those estimated from this capture (+z up)"
+    elif record_path.exists():
+        source = f"{record_path} holds no calibration: bias and offsets estimated from this capture (+z up)"
+    else:
+        source = f"no record at {record_path}: bias and offsets estimated from this capture (+z up)"
+    return _vec3(bias), _vec3(offset), source
 
 
 def _run_grid(  # noqa: PLR0917
@@ -175,7 +212,6 @@ def _run_grid(  # noqa: PLR0917
     forked workers stream the record (pitch, roll) while this process pre-filters the manoeuvres and
     measures every setting on them."""
     gyro_keys, accel_keys = keys_of(grid)
-    _SHARED.update(record=inputs, keys=(gyro_keys, accel_keys), settings=settings)
     n = inputs.samples
     if jobs <= 1:
 
@@ -186,9 +222,8 @@ def _run_grid(  # noqa: PLR0917
         sigma = stationary_of(inputs, gyro_keys, accel_keys, settings, AXES, on_block).sigma
         variants, moves = _manoeuvres(inputs, grid, settings, progress, cancel)
     else:
-        sigma, (variants, moves) = _in_workers(
-            [("pitch",), ("roll",)], lambda: _manoeuvres(inputs, grid, settings, progress, cancel), progress, cancel
-        )
+        job = _Job(inputs, (gyro_keys, accel_keys), settings)
+        sigma, (variants, moves) = _in_workers(job, grid, progress, cancel)
     return [combine(s, sigma["pitch"][i], sigma["roll"][i], moves[i]) for i, s in enumerate(settings)], variants
 
 
@@ -206,38 +241,77 @@ def _manoeuvres(
 
 
 def _in_workers(
-    parts: list[tuple[str, ...]],
-    meanwhile: Callable[[], tuple[Variants, list[Motion]]],
-    progress: ProgressFn,
-    cancel: Cancel,
+    job: _Job, grid: Grid, progress: ProgressFn, cancel: Cancel
 ) -> tuple[dict[str, list[npt.NDArray[np.float64]]], tuple[Variants, list[Motion]]]:
-    """The parts in forked workers; meanwhile() in this process; both results."""
-    total = len(parts)
-    recursive.compile_kernels()  # once, here: the forked workers inherit them instead of each loading them
-    window_sums.compile_kernel()
-    pool = ProcessPoolExecutor(total, mp_context=multiprocessing.get_context("fork"), initializer=_init_worker)
+    """The record's passes (pitch, roll) in two workers; the manoeuvres meanwhile; both results.
+
+    A caller without other threads forks its workers, which inherit the job, and measures the manoeuvres
+    itself. Forking a process whose other threads run (a UI, a device session's reader) can copy a lock
+    one of them holds into the child, so such a caller's workers come from a fork server (a clean process
+    started for them) with the job sent to them, and the manoeuvres run in a third: in the caller's thread
+    they would wait on its other threads for the interpreter lock at every step (an hour took 73 s in the
+    TUI beside a simulated board at full speed, instead of 4)."""
+    threaded = threading.active_count() > 1
+    parts = [("pitch",), ("roll",)]
+    ctx: multiprocessing.context.BaseContext
+    if threaded:
+        server = multiprocessing.get_context("forkserver")
+        server.set_forkserver_preload([__name__])
+        ctx = server
+    else:
+        ctx = multiprocessing.get_context("fork")
+        _FORKED["job"] = job
+        recursive.compile_kernels()  # once, here: the forked workers inherit them instead of each loading them
+        window_sums.compile_kernel()
+    with _quiet_stderr(threaded):
+        pool = ProcessPoolExecutor(len(parts) + threaded, mp_context=ctx, initializer=_init_worker)
+        if threaded:
+            pool.submit(int).result()  # a no-op: the fork server and the resource tracker exist once it returns
     try:
-        # The workers are forked by the first submit. A Ctrl-C during a fork would be dropped by the fork's own
+        # The workers start at the first submit. A Ctrl-C during a fork would be dropped by the fork's own
         # hooks in this process, or reach a child before it ignores it: hold it until they exist.
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
-            futures: list[Future[dict[str, list[npt.NDArray[np.float64]]]]] = [pool.submit(work, t) for t in parts]
+            sent = job if threaded else None
+            futures: list[Future[Any]] = [pool.submit(work, axes, sent) for axes in parts]
+            if threaded:
+                futures.append(pool.submit(manoeuvres_work, job, grid))
         finally:
             signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-        with threadpool_limits(1):  # two workers already hold the cores' BLAS
-            here = meanwhile()
+        here = None
+        if not threaded:
+            with threadpool_limits(1):  # two workers already hold the cores' BLAS
+                here = _manoeuvres(job.inputs, grid, job.settings, progress, cancel)
         pending = set(futures)
         while pending:
             cancel.check("nothing was written")
             _done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
-            finished = total - len(pending)
-            progress(Step("search", "", 0.95 + 0.03 * finished / total, {"done": finished, "of": total}))
+            finished = len(futures) - len(pending)
+            progress(Step("search", "", 0.8 + 0.18 * finished / len(futures), {"done": finished, "of": len(futures)}))
         sigma: dict[str, list[npt.NDArray[np.float64]]] = {}
-        for f in futures:
+        for f in futures[: len(parts)]:
             sigma.update(f.result())
-        return sigma, here
+        return sigma, here if here is not None else futures[-1].result()
     finally:  # cancelled or Ctrl-C: nothing more is started; what runs finishes in a moment, silently
+        _FORKED.clear()
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+@contextlib.contextmanager
+def _quiet_stderr(quiet: bool) -> Iterator[None]:
+    """With quiet, sys.stderr on /dev/null meanwhile: multiprocessing's fork server and resource tracker,
+    started now, inherit it, and a UI may have put an object without a file behind it (Textual does); what
+    they might print would land on the UI's screen."""
+    if not quiet:
+        yield
+        return
+    saved = sys.stderr
+    with open(os.devnull, "w", encoding="utf-8") as null:
+        sys.stderr = null
+        try:
+            yield
+        finally:
+            sys.stderr = saved
 
 
 OBJECTIVES = {
@@ -360,11 +434,6 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         offset,
     )
     jobs = max(1, min(req.jobs, len(AXES)))  # the record's work splits by axis (see work)
-    if threading.active_count() > 1:
-        # Forking a process with other threads running (a UI, a device session's reader) can copy a lock one of
-        # them holds into the workers, and a fresh interpreter per worker fails where stdio is not a file: a
-        # threaded caller searches in its own process (about 8 s for an hour at 100 Hz).
-        jobs = 1
     results, variants = _run_grid(settings_of(grid), inputs, grid, jobs, progress, cancel)
     cands = candidates(results, variants)
     paper = find(cands, PAPER_B, *PAPER_WINDOWS)

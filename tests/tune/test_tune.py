@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import struct
+import threading
 import tracemalloc
 from pathlib import Path
 
@@ -133,6 +134,53 @@ def test_the_memory_a_tune_needs_does_not_grow_with_the_capture(paper_hour: Path
     short, hour = peaks
     assert hour < 1.05 * short, f"ten minutes peak {short / 2**20:.1f} MB, an hour {hour / 2**20:.1f} MB"
     SUMMARY.append(f"tune, traced peak memory: 10 min {short / 2**20:.1f} MB, 1 h {hour / 2**20:.1f} MB")
+
+
+def test_a_record_a_tune_wrote_is_not_taken_for_a_zero_calibration(tmp_path: Path) -> None:
+    """Without a record the capture's means are the calibration, and the tune writes only the filter's
+    parameters into the record it creates: tuning again must estimate them again, not read a bias of 0."""
+    record = tmp_path / "rec.json"
+    runs = []
+    for _ in range(2):
+        proc = hilstation("tune", str(PAPER_10MIN), "--record", str(record), "--json")
+        assert proc.returncode == 0, proc.stderr
+        runs.append(json.loads(proc.stdout))
+    first, second = runs
+    assert first["source_of_calibration"].startswith("no record at")
+    assert (
+        second["source_of_calibration"]
+        == f"{record} holds no calibration: bias and offsets estimated from this capture (+z up)"
+    )
+    for key in ("winner", "paper"):
+        assert second[key] == first[key]
+
+
+def test_a_caller_with_threads_tunes_in_clean_worker_processes(paper_hour: Path, tmp_path: Path) -> None:
+    """A UI has threads: forking it could copy a lock one of them holds, and the search in its own thread
+    waited on them for the interpreter lock at every step (73 s for an hour beside a simulated board at
+    full speed). Its workers come from a fork server instead, with the same results."""
+    stop = threading.Event()
+
+    def busy() -> None:  # a thread that wants the interpreter lock all the time, as a full-speed sim does
+        while not stop.is_set():
+            sum(range(1000))
+
+    spinner = threading.Thread(target=busy, daemon=True)
+    spinner.start()
+    try:
+        threaded = tune(TuneRequest(paper_hour, record=tmp_path / "a.json", jobs=2))
+    finally:
+        stop.set()
+        spinner.join()
+    alone = tune(TuneRequest(paper_hour, record=tmp_path / "b.json", jobs=2))
+    assert threaded.jobs == alone.jobs == 2
+    assert [c.sigma_pitch_deg for c in threaded.candidates] == [c.sigma_pitch_deg for c in alone.candidates]
+    assert [c.tracking_deg for c in threaded.candidates] == [c.tracking_deg for c in alone.candidates]
+    assert threaded.chosen == alone.chosen
+    SUMMARY.append(
+        f"tune of an hour beside a busy thread: {threaded.summary['seconds']:.1f} s (fork server), "
+        f"alone {alone.summary['seconds']:.1f} s (forked)"
+    )
 
 
 def test_tunes_the_real_mpu6050(tmp_path: Path) -> None:

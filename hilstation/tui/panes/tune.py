@@ -3,6 +3,7 @@ Pareto front drawn and listed, any front member adoptable as the record's parame
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
@@ -134,7 +135,8 @@ class TunePane(Pane):
             max_settling_s=settle,  # the tracking objective budgets drift recovery only when asked
             max_gyro_delay_ms=delay,
             max_accel_delay_ms=delay,
-        )  # one process: forking the TUI's threaded process is not safe (hilstation.bench.tune)
+            jobs=os.cpu_count() or 1,  # from a fork server: this process has threads (hilstation.bench.tune)
+        )
 
         def work(cancel: Cancel) -> TuneRun:
             return tune(request, self._progress, cancel)

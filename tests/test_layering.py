@@ -23,6 +23,8 @@ CORE = [
     "hilstation.tune.stationary",
     "hilstation.filters.recursive",
     "hilstation.filters.window_sums",
+    "hilstation.convert.imu",
+    "hilstation.convert.ros_messages",
     "hilstation.push.plan",
     "hilstation.verify.replay",
     "hilstation.export.formats",

@@ -9,7 +9,19 @@ import pytest
 
 from tests.sample_logs import PAPER_10MIN
 
-HEAVY = ("numpy", "scipy", "PySide6", "pyqtgraph", "textual", "serial", "mcap", "zstandard", "numba")
+HEAVY = (
+    "numpy",
+    "scipy",
+    "PySide6",
+    "pyqtgraph",
+    "textual",
+    "serial",
+    "mcap",
+    "zstandard",
+    "numba",
+    "rosbags",
+    "pyarrow",
+)
 
 
 def imported(*args: str) -> set[str]:
@@ -42,6 +54,7 @@ def imported(*args: str) -> set[str]:
         (("export", "--help"), set()),
         (("protocol", "show"), set()),
         (("import", "--help"), {"numpy", "mcap", "zstandard"}),
+        (("convert", "--help"), {"numpy", "zstandard"}),  # rosbags and pyarrow only for their formats
         (("tui", "--help"), set()),
     ],
 )

@@ -1,0 +1,184 @@
+"""The convert workflow: a capture as a ROS 2 bag, a ROS 1 bag, CSV or Parquet, for the tools users have.
+
+Every format carries the same measurements (convert/imu.py): SI units, the device's clock, the calibration
+applied or not as asked, REP-145 covariances from the calibration record's noise where it has them.
+Nothing is written until the capture has been read and the output can be made; a bag is written into a
+temporary name beside its target and renamed when complete, so a failure leaves no half-written output.
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hilstation.bench.progress import ProgressFn, Step, ignore_progress
+from hilstation.calib.record_check import record_parameters
+from hilstation.convert.imu import Calibration, ImuSeries, device_stamps_ns, imu_series
+from hilstation.convert.ros_messages import imu_cdr, imu_ros1
+from hilstation.errors import UsageError
+from hilstation.log import bags, tables
+from hilstation.log.reader import Capture, load_capture
+from hilstation.records import default_record_path, read_record
+
+FORMATS = {
+    "ros2": "ROS 2 bag: a directory (metadata.yaml + MCAP, ros2 profile), sensor_msgs/msg/Imu",
+    "ros1": "ROS 1 bag (.bag), sensor_msgs/Imu: Kalibr, allan_variance_ros, imu_utils",
+    "csv": "CSV, one row per sample, SI units (pandas: read_csv(path, comment='#'))",
+    "parquet": "Parquet (zstd), the same columns (pandas, pyarrow, polars)",
+}
+
+
+@dataclass(frozen=True)
+class ConvertRequest:
+    """capture: a .mcap capture. to: one of FORMATS. out: the file (a directory for ros2). record: the
+    calibration record for noise and, with calibrated, bias and offsets (None: calibration/<uid>.json if
+    it exists). orientation: the board's pitch/roll as the orientation (yaw unknown), else none."""
+
+    capture: Path
+    to: str
+    out: Path
+    topic: str = "/imu/data"
+    frame_id: str = "imu_link"
+    record: Path | None = None
+    calibrated: bool = False
+    orientation: bool = True
+    force: bool = False
+
+
+@dataclass(frozen=True)
+class ConvertRun:
+    out: Path
+    messages: int
+    bytes_written: int
+    seconds: float
+    about: dict[str, Any]
+
+
+def _calibration(req: ConvertRequest, c: Capture) -> tuple[Calibration, str | None]:
+    path = req.record or default_record_path(str(c.device.get("device_uid", "unknown")))
+    if not path.exists():
+        if req.record is not None or req.calibrated:
+            raise UsageError(f"no calibration record at {path}")
+        return Calibration(), None
+    record = read_record(path)
+    params = record_parameters(record, source=str(path), required=False).values
+    st = record.get("stationary") or {}
+    gyro_sigma = _triple(st.get("gyro"), "sigma_dps")
+    accel_sigma = _triple(st.get("accel"), "sigma_g")
+    winner = (record.get("tuning") or {}).get("winner") or {}
+    attitude = None
+    if "sigma_roll_deg" in winner and "sigma_pitch_deg" in winner:
+        attitude = (float(winner["sigma_roll_deg"]), float(winner["sigma_pitch_deg"]))
+    bias = tuple(params.get(f"gyro_bias_{a}_dps") for a in "xyz")
+    offset = tuple(params.get(f"accel_offset_{a}_g") for a in "xyz")
+    if req.calibrated and (None in bias or None in offset):
+        raise UsageError(f"{path} holds no gyro bias and accelerometer offsets to apply: run calibrate first")
+    cal = Calibration(
+        gyro_bias_dps=tuple(float(v or 0.0) for v in bias),  # type: ignore[arg-type]
+        accel_offset_g=tuple(float(v or 0.0) for v in offset),  # type: ignore[arg-type]
+        applied=req.calibrated,
+        gyro_sigma_dps=gyro_sigma,
+        accel_sigma_g=accel_sigma,
+        attitude_sigma_deg=attitude,
+    )
+    return cal, str(path)
+
+
+def _triple(section: Any, key: str) -> tuple[float, float, float] | None:
+    try:
+        x, y, z = (float(section[a][key]) for a in "xyz")
+    except (KeyError, TypeError, ValueError):
+        return None
+    return (x, y, z)
+
+
+def series_of(c: Capture, cal: Calibration, *, orientation: bool) -> ImuSeries:
+    s = c.samples
+    stamps = device_stamps_ns(s["device_time_us"], c.host_time_ns, s["host_flags"])
+    return imu_series(
+        s["gyro_raw_lsb"],
+        s["accel_raw_lsb"],
+        c.temp_degc,
+        s["pitch_deg"],
+        s["roll_deg"],
+        stamps,
+        s["sample_seq"],
+        c.scale("gyro_lsb_per_dps"),
+        c.scale("accel_lsb_per_g"),
+        cal,
+        orientation=orientation,
+    )
+
+
+def convert(req: ConvertRequest, progress: ProgressFn = ignore_progress) -> ConvertRun:
+    """Write the capture in req.to's format at req.out. Raises UsageError (an unknown format, an output that
+    exists without force, a record that cannot give what was asked)."""
+    if req.to not in FORMATS:
+        raise UsageError(f"unknown format {req.to!r}: one of {', '.join(FORMATS)}")
+    if req.out.exists() and not req.force:
+        raise UsageError(f"{req.out} exists: choose another name or pass --force")
+    started = time.perf_counter()
+    progress(Step("load", f"reading {req.capture}", 0.0))
+    c = load_capture(req.capture)
+    cal, record = _calibration(req, c)
+    series = series_of(c, cal, orientation=req.orientation)
+    about = {
+        "source": str(req.capture),
+        "device": c.device,
+        "samples": int(series.stamp_ns.size),
+        "units": {"gyro": "rad/s", "accel": "m/s^2 (9.80665 per g)", "time": "ns, device clock"},
+        "calibration_record": record,
+        "calibration_applied": cal.applied,
+        "gyro_bias_dps_subtracted": list(cal.gyro_bias_dps) if cal.applied else None,
+        "accel_offset_g_subtracted": list(cal.accel_offset_g) if cal.applied else None,
+        "orientation": "the board's pitch and roll, yaw unknown" if req.orientation else "none",
+        "truncated": c.truncated,
+    }
+    progress(Step("write", f"writing {req.out}", 0.2))
+    tmp = req.out.with_name(f".{req.out.name}.partial")
+    _remove(tmp)
+    try:
+        _write(req, series, about, tmp, progress)
+        _remove(req.out)
+        tmp.rename(req.out)
+    finally:
+        _remove(tmp)
+    progress(Step("done", f"{series.stamp_ns.size} messages", 1.0))
+    return ConvertRun(req.out, int(series.stamp_ns.size), _size(req.out), time.perf_counter() - started, about)
+
+
+def _write(req: ConvertRequest, s: ImuSeries, about: dict[str, Any], tmp: Path, progress: ProgressFn) -> None:
+    def messages(done: int, of: int) -> None:
+        progress(Step("write", f"{done} of {of} messages", 0.2 + 0.8 * done / max(of, 1), {"done": done, "of": of}))
+
+    if req.to == "ros2":
+        bags.write_ros2(tmp, req.topic, s.stamp_ns, imu_cdr(s, req.frame_id), messages)
+        # rosbags names the storage file after the directory: give it the final name's
+        inner = tmp / f"{tmp.name}.mcap"
+        if inner.exists():
+            final = tmp / f"{req.out.name}.mcap"
+            inner.rename(final)
+            meta = tmp / "metadata.yaml"
+            meta.write_text(meta.read_text().replace(inner.name, final.name))
+    elif req.to == "ros1":
+        bags.write_ros1(tmp, req.topic, s.stamp_ns, imu_ros1(s, req.frame_id), messages)
+    elif req.to == "csv":
+        tables.write_csv(tmp, s, about)
+    else:
+        tables.write_parquet(tmp, s, about)
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir():
+        shutil.rmtree(path)
+    elif path.exists():
+        path.unlink()
+
+
+def _size(path: Path) -> int:
+    if path.is_dir():
+        return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+    return path.stat().st_size

@@ -17,7 +17,7 @@ from typing import Any
 from hilstation.bench.progress import ProgressFn, Step, ignore_progress
 from hilstation.calib.record_check import record_parameters
 from hilstation.convert.imu import Calibration, ImuSeries, device_stamps_ns, imu_series
-from hilstation.convert.ros_messages import imu_cdr, imu_ros1
+from hilstation.convert.ros_messages import imu_cdr, imu_ros1, temperature_cdr, temperature_ros1
 from hilstation.errors import UsageError
 from hilstation.log import bags, tables
 from hilstation.log.reader import Capture, load_capture
@@ -41,6 +41,7 @@ class ConvertRequest:
     to: str
     out: Path
     topic: str = "/imu/data"
+    temp_topic: str = "/imu/temperature"  # sensor_msgs/Temperature beside the IMU topic, in the bags
     frame_id: str = "imu_link"
     record: Path | None = None
     calibrated: bool = False
@@ -155,7 +156,11 @@ def _write(req: ConvertRequest, s: ImuSeries, about: dict[str, Any], tmp: Path, 
         progress(Step("write", f"{done} of {of} messages", 0.2 + 0.8 * done / max(of, 1), {"done": done, "of": of}))
 
     if req.to == "ros2":
-        bags.write_ros2(tmp, req.topic, s.stamp_ns, imu_cdr(s, req.frame_id), messages)
+        topics = [
+            bags.Topic(req.topic, bags.IMU, imu_cdr(s, req.frame_id)),
+            bags.Topic(req.temp_topic, bags.TEMPERATURE, temperature_cdr(s, req.frame_id)),
+        ]
+        bags.write_ros2(tmp, s.stamp_ns, topics, messages)
         # rosbags names the storage file after the directory: give it the final name's
         inner = tmp / f"{tmp.name}.mcap"
         if inner.exists():
@@ -164,7 +169,11 @@ def _write(req: ConvertRequest, s: ImuSeries, about: dict[str, Any], tmp: Path, 
             meta = tmp / "metadata.yaml"
             meta.write_text(meta.read_text().replace(inner.name, final.name))
     elif req.to == "ros1":
-        bags.write_ros1(tmp, req.topic, s.stamp_ns, imu_ros1(s, req.frame_id), messages)
+        topics = [
+            bags.Topic(req.topic, bags.IMU, imu_ros1(s, req.frame_id)),
+            bags.Topic(req.temp_topic, bags.TEMPERATURE, temperature_ros1(s, req.frame_id)),
+        ]
+        bags.write_ros1(tmp, s.stamp_ns, topics, messages)
     elif req.to == "csv":
         tables.write_csv(tmp, s, about)
     else:

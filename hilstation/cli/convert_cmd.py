@@ -28,6 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("-o", "--out", type=Path, required=True, help="output file (a directory for ros2)")
     parser.add_argument("--topic", default="/imu/data", help="the bags' IMU topic [/imu/data]")
+    parser.add_argument(
+        "--temp-topic", default="/imu/temperature", help="the bags' temperature topic [/imu/temperature]"
+    )
     parser.add_argument("--frame-id", default="imu_link", help="header.frame_id [imu_link]")
     parser.add_argument("--record", type=Path, help="calibration record [calibration/<uid>.json if it exists]")
     parser.add_argument(
@@ -45,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
         to=args.to,
         out=args.out,
         topic=args.topic,
+        temp_topic=args.temp_topic,
         frame_id=args.frame_id,
         record=args.record,
         calibrated=args.calibrated,

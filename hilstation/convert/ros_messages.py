@@ -1,4 +1,5 @@
-"""sensor_msgs/Imu messages of a whole series at once, serialised for ROS 2 (CDR) and ROS 1 (pure).
+"""sensor_msgs/Imu and Temperature messages of a whole series at once, serialised for ROS 2 (CDR) and
+ROS 1 (pure).
 
 Every message of a series has the same frame_id, so every message has the same layout: the series becomes
 one (N, bytes) array whose rows are the messages, written by numpy in one pass instead of a Python object
@@ -6,10 +7,10 @@ per message. The layouts are checked against rosbags' own serialisers in the tes
 
 ROS 2, little-endian CDR: the 4-byte encapsulation header 00 01 00 00, then header.stamp (int32 sec,
 uint32 nanosec), header.frame_id (uint32 length with its NUL, the bytes, NUL), padding to 8 (alignment
-counts from after the encapsulation header), and 37 float64: orientation x y z w, its covariance (9),
-angular_velocity (3), its covariance (9), linear_acceleration (3), its covariance (9).
-ROS 1: header.seq (uint32), stamp (uint32 secs, uint32 nsecs), frame_id (uint32 length, the bytes), and
-the same 37 float64, packed.
+counts from after the encapsulation header), and the float64 fields: for Imu 37, orientation x y z w, its
+covariance (9), angular_velocity (3), its covariance (9), linear_acceleration (3), its covariance (9); for
+Temperature 2, temperature and variance. ROS 1: header.seq (uint32), stamp (uint32 secs, uint32 nsecs),
+frame_id (uint32 length, the bytes), and the same float64 fields, packed.
 """
 
 from __future__ import annotations
@@ -41,46 +42,72 @@ def _sec_nsec(stamp_ns: npt.NDArray[np.int64]) -> tuple[npt.NDArray[np.int64], n
     return stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000
 
 
-def imu_cdr(s: ImuSeries, frame_id: str) -> U8:
-    """(N, L) uint8: row k is message k's CDR bytes (ROS 2)."""
+def cdr_rows(stamp_ns: npt.NDArray[np.int64], frame_id: str, doubles: npt.NDArray[np.float64]) -> U8:
+    """(N, L) uint8: CDR messages of a header (stamp, frame_id) followed by the float64 fields doubles (N, k)."""
     name = frame_id.encode() + b"\x00"
     head = 12 + len(name)  # stamp (8), the string's length (4), the string: from after the encapsulation
     pad = -head % 8
+    k = doubles.shape[1]
     rec = np.dtype(
         {
             "names": ["encap", "sec", "nanosec", "len", "name", "doubles"],
-            "formats": ["<u4", "<i4", "<u4", "<u4", (np.void, len(name)), ("<f8", (_DOUBLES,))],
+            "formats": ["<u4", "<i4", "<u4", "<u4", (np.void, len(name)), ("<f8", (k,))],
             "offsets": [0, 4, 8, 12, 16, 4 + head + pad],
-            "itemsize": 4 + head + pad + 8 * _DOUBLES,
+            "itemsize": 4 + head + pad + 8 * k,
         }
     )
-    out = np.zeros(s.stamp_ns.size, dtype=rec)
+    out = np.zeros(stamp_ns.size, dtype=rec)
     out["encap"] = 0x00000100  # bytes 00 01 00 00: CDR, little-endian
-    sec, nsec = _sec_nsec(s.stamp_ns)
-    out["sec"], out["nanosec"] = sec, nsec
+    out["sec"], out["nanosec"] = _sec_nsec(stamp_ns)
     out["len"] = len(name)
     out["name"] = np.void(name)
-    out["doubles"] = _doubles(s)
-    return out.view(np.uint8).reshape(s.stamp_ns.size, rec.itemsize)
+    out["doubles"] = doubles
+    return out.view(np.uint8).reshape(stamp_ns.size, rec.itemsize)
 
 
-def imu_ros1(s: ImuSeries, frame_id: str) -> U8:
-    """(N, L) uint8: row k is message k's ROS 1 serialisation; header.seq is the sample's sequence number."""
+def ros1_rows(
+    seq: npt.NDArray[np.int64], stamp_ns: npt.NDArray[np.int64], frame_id: str, doubles: npt.NDArray[np.float64]
+) -> U8:
+    """(N, L) uint8: ROS 1 messages of a header (seq, stamp, frame_id) followed by the float64 fields (N, k)."""
     name = frame_id.encode()
+    k = doubles.shape[1]
     rec = np.dtype(
         {
             "names": ["seq", "secs", "nsecs", "len", "name", "doubles"],
-            "formats": ["<u4", "<u4", "<u4", "<u4", (np.void, max(len(name), 1)), ("<f8", (_DOUBLES,))],
+            "formats": ["<u4", "<u4", "<u4", "<u4", (np.void, max(len(name), 1)), ("<f8", (k,))],
             "offsets": [0, 4, 8, 12, 16, 16 + len(name)],
-            "itemsize": 16 + len(name) + 8 * _DOUBLES,
+            "itemsize": 16 + len(name) + 8 * k,
         }
     )
-    out = np.zeros(s.stamp_ns.size, dtype=rec)
-    out["seq"] = s.sample_seq & 0xFFFFFFFF
-    sec, nsec = _sec_nsec(s.stamp_ns)
-    out["secs"], out["nsecs"] = sec, nsec
+    out = np.zeros(stamp_ns.size, dtype=rec)
+    out["seq"] = seq & 0xFFFFFFFF
+    out["secs"], out["nsecs"] = _sec_nsec(stamp_ns)
     out["len"] = len(name)
     if name:
         out["name"] = np.void(name)
-    out["doubles"] = _doubles(s)
-    return out.view(np.uint8).reshape(s.stamp_ns.size, rec.itemsize)
+    out["doubles"] = doubles
+    return out.view(np.uint8).reshape(stamp_ns.size, rec.itemsize)
+
+
+def imu_cdr(s: ImuSeries, frame_id: str) -> U8:
+    """(N, L) uint8: row k is sensor_msgs/msg/Imu message k in CDR (ROS 2)."""
+    return cdr_rows(s.stamp_ns, frame_id, _doubles(s))
+
+
+def imu_ros1(s: ImuSeries, frame_id: str) -> U8:
+    """(N, L) uint8: row k is sensor_msgs/Imu message k (ROS 1); header.seq is the sample's sequence number."""
+    return ros1_rows(s.sample_seq, s.stamp_ns, frame_id, _doubles(s))
+
+
+def _temperature(s: ImuSeries) -> npt.NDArray[np.float64]:
+    return np.stack([s.temp_degc, np.zeros_like(s.temp_degc)], axis=1)  # temperature degC, variance 0: unknown
+
+
+def temperature_cdr(s: ImuSeries, frame_id: str) -> U8:
+    """sensor_msgs/msg/Temperature of every sample (degC; variance 0, unknown), CDR."""
+    return cdr_rows(s.stamp_ns, frame_id, _temperature(s))
+
+
+def temperature_ros1(s: ImuSeries, frame_id: str) -> U8:
+    """sensor_msgs/Temperature of every sample, ROS 1."""
+    return ros1_rows(s.sample_seq, s.stamp_ns, frame_id, _temperature(s))

@@ -83,10 +83,13 @@ def test_a_ros2_bag_reads_back_with_rosbags(capture: Capture, tmp_path: Path) ->
         assert make_reader(f).get_header().profile == "ros2"
     typestore = get_typestore(Stores.ROS2_HUMBLE)
     with Reader2(out) as reader:
-        (conn,) = reader.connections
-        assert (conn.topic, conn.msgtype) == ("/imu/raw", "sensor_msgs/msg/Imu")
-        messages = [(t, typestore.deserialize_cdr(raw, conn.msgtype)) for _, t, raw in reader.messages()]
+        imu, temp = reader.connections
+        assert (imu.topic, imu.msgtype) == ("/imu/raw", "sensor_msgs/msg/Imu")
+        assert (temp.topic, temp.msgtype) == ("/imu/temperature", "sensor_msgs/msg/Temperature")
+        messages = [(t, typestore.deserialize_cdr(raw, imu.msgtype)) for _, t, raw in reader.messages([imu])]
+        temps = [typestore.deserialize_cdr(raw, temp.msgtype).temperature for _, _, raw in reader.messages([temp])]
     check_messages(capture, messages, ros1=False)
+    np.testing.assert_allclose(temps, capture.temp_degc, rtol=1e-12)
     m = messages[0][1]
     assert list(m.angular_velocity_covariance) == [0.0] * 9  # no record: covariance unknown (REP-145)
 
@@ -95,10 +98,13 @@ def test_a_ros1_bag_reads_back_with_rosbags(capture: Capture, tmp_path: Path) ->
     out = convert(tmp_path, "ros1")
     typestore = get_typestore(Stores.ROS1_NOETIC)
     with Reader1(out) as reader:
-        (conn,) = reader.connections
-        assert (conn.topic, conn.msgtype) == ("/imu/data", "sensor_msgs/msg/Imu")
-        messages = [(t, typestore.deserialize_ros1(raw, conn.msgtype)) for _, t, raw in reader.messages()]
+        imu, temp = sorted(reader.connections, key=lambda c: c.topic)
+        assert (imu.topic, imu.msgtype) == ("/imu/data", "sensor_msgs/msg/Imu")
+        assert (temp.topic, temp.msgtype) == ("/imu/temperature", "sensor_msgs/msg/Temperature")
+        messages = [(t, typestore.deserialize_ros1(raw, imu.msgtype)) for _, t, raw in reader.messages([imu])]
+        temps = [typestore.deserialize_ros1(raw, temp.msgtype).temperature for _, _, raw in reader.messages([temp])]
     check_messages(capture, messages, ros1=True)
+    np.testing.assert_allclose(temps, capture.temp_degc, rtol=1e-12)
 
 
 def test_calibrated_bags_subtract_the_record_and_carry_its_noise(
@@ -107,7 +113,8 @@ def test_calibrated_bags_subtract_the_record_and_carry_its_noise(
     out = convert(tmp_path, "ros2", "--record", str(record), "--calibrated", "--no-orientation")
     typestore = get_typestore(Stores.ROS2_HUMBLE)
     with Reader2(out) as reader:
-        msgs = [typestore.deserialize_cdr(raw, c.msgtype) for c, _, raw in reader.messages()]
+        imu = [c for c in reader.connections if c.msgtype == "sensor_msgs/msg/Imu"]
+        msgs = [typestore.deserialize_cdr(raw, c.msgtype) for c, _, raw in reader.messages(imu)]
     rec = json.loads(record.read_text())
     gyro = np.array([[m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z] for m in msgs])
     np.testing.assert_allclose(gyro.mean(axis=0), 0.0, atol=1e-12)  # the record's bias is this capture's mean

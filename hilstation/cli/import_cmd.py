@@ -2,6 +2,11 @@
 
   hilstation import unmoved-10min.csv --preset mpu6050 --out mpu.mcap
   hilstation import xsens_acc.txt xsens_gyro.txt --preset xsens-imutk --out xsens.mcap
+  hilstation import run_bag/ --preset mpu6050 --topic /imu/data --out run.mcap     (ROS 2; ROS 1 .bag alike)
+
+Bags (sensor_msgs/Imu in rad/s and m/s^2, read with rosbags) are turned back into counts at the preset's
+scales (or the scale options): exactly, for a driver that computed them from counts at those scales;
+otherwise refused unless --quantize. A sensor_msgs/Temperature topic gives the temperature.
 
 CSV files need a header naming gyro_x/y/z and acc_x/y/z (or accel_...) columns of integer counts, and
 optionally temp... and t... columns. Samples are taken as uniformly spaced at N/duration of the time
@@ -26,12 +31,18 @@ import numpy as np
 from hilstation.cli.outputs import require_file
 from hilstation.errors import UsageError
 from hilstation.log import layout
+from hilstation.log.bag_import import is_bag, read_bag
 from hilstation.log.importers import PRESETS, ColumnMap, ImportedData, read_csv, read_imutk_pair
 from hilstation.log.writer import CaptureWriter
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("sources", nargs="+", type=Path, help="a CSV file, or an accelerometer and a gyro t-x-y-z file")
+    parser.add_argument(
+        "sources",
+        nargs="+",
+        type=Path,
+        help="a CSV file; an accelerometer and a gyro t-x-y-z file; or a ROS 2 bag (directory or .mcap) or ROS 1 bag",
+    )
     parser.add_argument("--out", required=True, type=Path, help="capture file to write (.mcap)")
     parser.add_argument("--preset", required=True, choices=sorted(PRESETS), help="scales of the recording")
     parser.add_argument("--rate", type=float, help="sample rate in Hz (default: N/duration of the time column)")
@@ -53,6 +64,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--accel-lsb-per-g", type=float, help="accelerometer scale (overrides the preset)")
     parser.add_argument("--temp-lsb-per-degc", type=float, help="temperature scale (overrides the preset)")
     parser.add_argument("--temp-offset-degc", type=float, help="temperature at 0 counts (overrides the preset)")
+    parser.add_argument("--topic", help="a bag's sensor_msgs/Imu topic [the only one]")
+    parser.add_argument("--temp-topic", help="a bag's sensor_msgs/Temperature topic [the only one, if any]")
+    parser.add_argument(
+        "--quantize", action="store_true", help="round a bag's values to whole counts at the scales (else refused)"
+    )
     parser.add_argument("--label", default="", help="a short name stored in the file")
     parser.add_argument("--force", action="store_true", help="replace --out if it exists")
     parser.set_defaults(run=run)
@@ -107,6 +123,15 @@ def _read(args: argparse.Namespace) -> ImportedData:
             raise UsageError(f"{flag} {value:g} is not {'a scale above 0' if positive else 'a finite number'}")
     if overrides:
         preset = dataclasses.replace(preset, **overrides)
+    if len(args.sources) == 1 and is_bag(args.sources[0]):
+        return read_bag(
+            args.sources[0],
+            preset,
+            topic=args.topic,
+            temp_topic=args.temp_topic,
+            rate_hz=args.rate,
+            quantize=args.quantize,
+        )
     if len(args.sources) == 1:
         return read_csv(args.sources[0], preset, rate_hz=args.rate, columns=_columns(args))
     if len(args.sources) == 2:

@@ -35,8 +35,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"  notes: {cap['notes']}")
     if info["source"]:
         src = info["source"]
-        files = ", ".join(f"{f['path']} ({f['rows']} rows, sha256 {f['sha256'][:12]})" for f in src.get("files", []))
-        print(f"  imported ({src.get('format', '?')}, preset {src.get('preset', '?')}) from {files}")
+        files = ", ".join(
+            f"{f.get('path', '?')} ({f.get('rows', '?')} rows, sha256 {str(f.get('sha256', '?'))[:12]})"
+            for f in src.get("files", [])
+            if isinstance(f, dict)
+        )
+        topic = f", topic {src['topic']}" if src.get("topic") else ""
+        print(f"  imported ({src.get('format', '?')}{topic}, preset {src.get('preset', '?')}) from {files}")
         print(f"  timing: {src.get('timing', '?')}")
     print(
         f"  device: {d['board_name']} uid {d['device_uid']}, firmware {d['fw_major']}.{d['fw_minor']}.{d['fw_patch']}, "

@@ -77,6 +77,15 @@ PRESETS = {
         340.0,
         36.53,
     ),
+    "itg3200-adxl345": Preset(
+        "itg3200-adxl345",
+        "the reference board: ITG-3200 gyro 14.375 LSB/(deg/s), temp 280 LSB/degC with -13200 LSB at 35 degC; "
+        "ADXL345 full resolution 256 LSB/g (datasheets)",
+        14.375,
+        256.0,
+        280.0,
+        35.0 + 13200.0 / 280.0,
+    ),
     "xsens-imutk": Preset(
         "xsens-imutk",
         "Xsens raw 16-bit counts as in IMU-TK's test data (zero near 32768): counts are offset by 32768; the "
@@ -119,14 +128,18 @@ def _period_us(rate_hz: float, what: str) -> int:
     return period
 
 
-def _uniform_period_us(t_s: npt.NDArray[np.float64], rate_hz: float | None) -> tuple[int, str]:
+def uniform_period_us(
+    t_s: npt.NDArray[np.float64], rate_hz: float | None, what: str = "time column"
+) -> tuple[int, str]:
+    """The sample period (us) of rows taken as uniformly spaced: at rate_hz if given, else at N/duration of
+    their times t_s (s); and how, in words."""
     if rate_hz is not None:
         return _period_us(rate_hz, "--rate"), f"uniform at the given {rate_hz:g} Hz"
     if t_s.size < 2 or not np.all(np.isfinite(t_s)) or t_s[-1] <= t_s[0]:
-        raise UsageError("cannot infer the sample rate from the time column; give --rate HZ")
+        raise UsageError(f"cannot infer the sample rate from the {what}; give --rate HZ")
     rate = (t_s.size - 1) / (t_s[-1] - t_s[0])
-    return _period_us(rate, "the time column's rate"), (
-        f"uniform at N/duration of the time column = {rate:.4f} Hz (each row's own time is kept as its "
+    return _period_us(rate, f"the {what}' rate" if what.endswith("s") else f"the {what}'s rate"), (
+        f"uniform at N/duration of the {what} = {rate:.4f} Hz (each row's own time is kept as its "
         "log_time but not used as device time: host receive times arrive in bursts)"
     )
 
@@ -211,7 +224,7 @@ def read_csv(
         raise UsageError(f"{path}: a row is not numeric ({exc})") from exc
     for name, factor in columns.counts_per_unit.items():
         data[:, _column(header, name, path)] *= factor
-    period_us, timing = _uniform_period_us(data[:, time_cols[0]] if time_cols else np.zeros(0), rate_hz)
+    period_us, timing = uniform_period_us(data[:, time_cols[0]] if time_cols else np.zeros(0), rate_hz)
     if preset.gyro_lsb_per_dps is None or preset.accel_lsb_per_g is None:
         raise UsageError(
             f"preset {preset.name} has no scales for CSV input: give --gyro-lsb-per-dps and --accel-lsb-per-g"
@@ -265,7 +278,7 @@ def read_imutk_pair(
     acc, gyr = _read_txyz(accel_path), _read_txyz(gyro_path)
     if acc.shape != gyr.shape or not np.allclose(acc[:, 0], gyr[:, 0]):
         raise UsageError(f"{accel_path} and {gyro_path} do not have the same timestamps")
-    period_us, timing = _uniform_period_us(acc[:, 0], rate_hz)
+    period_us, timing = uniform_period_us(acc[:, 0], rate_hz)
     accel = _as_counts(acc[:, 1:], "accelerometer", preset.count_offset)
     gyro = _as_counts(gyr[:, 1:], "gyro", preset.count_offset)
     accel_scale = preset.accel_lsb_per_g

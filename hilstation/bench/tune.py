@@ -287,7 +287,11 @@ def _in_workers(
             cancel.check("nothing was written")
             _done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
             finished = len(futures) - len(pending)
-            progress(Step("search", "", 0.8 + 0.18 * finished / len(futures), {"done": finished, "of": len(futures)}))
+            base = 0.1 if threaded else 0.95  # a forked search has measured the manoeuvres here meanwhile (to 0.95)
+            fraction = base + (0.98 - base) * finished / len(futures)
+            progress(
+                Step("search", f"{finished} of {len(futures)} parts", fraction, {"done": finished, "of": len(futures)})
+            )
         sigma: dict[str, list[npt.NDArray[np.float64]]] = {}
         for f in futures[: len(parts)]:
             sigma.update(f.result())

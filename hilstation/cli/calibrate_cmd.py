@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 from hilstation.bench.calibrate import CalibrateRequest, calibrate, multi_position_lines
 from hilstation.calib.record import kalibr_yaml
 from hilstation.cli.outputs import is_stdout, require_file, write_text
+from hilstation.cli.progress_line import StepLine
 from hilstation.errors import UsageError
 
 if TYPE_CHECKING:
@@ -45,6 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--plot", type=Path, metavar="DIR", help="write allan-gyro.png, allan-accel.png and drift.png here"
     )
+    parser.add_argument("--progress", action="store_true", help="progress on stderr even when it is not a terminal")
     parser.set_defaults(run=run)
 
 
@@ -65,7 +67,11 @@ def run(args: argparse.Namespace) -> int:
     request = CalibrateRequest(
         capture=args.capture, up=args.up, tumble=args.tumble, out=args.out, write=not is_stdout(args.out)
     )
-    result = calibrate(request)
+    line = StepLine("calibrate", always=args.progress)
+    try:
+        result = calibrate(request, line)
+    finally:
+        line.done()
     inputs, meta, st, mp, record = result.inputs, result.meta, result.stationary, result.multi_position, result.record
     out: Path = result.record_path or args.out
     # stdout carries one output alone when one is asked for there; the report then goes to stderr

@@ -28,7 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hilstation.bench.progress import ProgressFn, Step, ignore_progress
 from hilstation.cli.outputs import require_file
+from hilstation.cli.progress_line import StepLine
 from hilstation.errors import UsageError
 from hilstation.log import layout
 from hilstation.log.bag_import import is_bag, read_bag
@@ -71,6 +73,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--label", default="", help="a short name stored in the file")
     parser.add_argument("--force", action="store_true", help="replace --out if it exists")
+    parser.add_argument("--progress", action="store_true", help="progress on stderr even when it is not a terminal")
     parser.set_defaults(run=run)
 
 
@@ -148,7 +151,9 @@ def _import_time_utc() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", when)
 
 
-def write_import(data: ImportedData, out: Path, *, label: str, overwrite: bool) -> int:
+def write_import(
+    data: ImportedData, out: Path, *, label: str, overwrite: bool, progress: ProgressFn = ignore_progress
+) -> int:
     n = int(data.gyro_raw_lsb.shape[0])
     uid = hashlib.sha256("".join(f["sha256"] for f in data.source["files"]).encode()).digest()[:16]
     # flushed by volume only: the file depends on its input alone (the source stays where it was)
@@ -198,10 +203,13 @@ def write_import(data: ImportedData, out: Path, *, label: str, overwrite: bool) 
             )  # no board filter: pitch/roll are NaN
             w.sample(payload, host_time_ns=log_ns[i], device_time_us=t_us, seq=i)
             w.flush_if_due()
+            if i % 10_000 == 0:
+                progress(Step("write", f"{i} of {n} samples", 0.3 + 0.7 * i / n, {"done": i, "of": n}))
         w.metadata(
             layout.META_SUMMARY,
             {"reason": "imported", "samples": n, "lost": 0, "gaps": 0, "device_s": n * data.sample_period_us / 1e6},
         )
+    progress(Step("done", f"{n} samples written", 1.0))
     return n
 
 
@@ -210,8 +218,13 @@ def run(args: argparse.Namespace) -> int:
     require_file(out, "--out", "a capture is a file (indexed at the end, synced to disk every second)")
     if out.exists() and not args.force:
         raise UsageError(f"{out} exists; choose another name or pass --force to replace it")
-    data = _read(args)
-    n = write_import(data, out, label=args.label, overwrite=args.force)
+    line = StepLine("import", always=args.progress)
+    try:
+        line(Step("read", f"reading {', '.join(str(p) for p in args.sources)}", 0.0))
+        data = _read(args)
+        n = write_import(data, out, label=args.label, overwrite=args.force, progress=line)
+    finally:
+        line.done()
     print(
         f"{out}: {n} samples at {1e6 / data.sample_period_us:.3f} Hz from "
         f"{', '.join(str(s) for s in args.sources)} ({data.source['timing']})"

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 from hilstation.bench.tune import TuneRequest, crossover_of, fusion_grid_path, response_of, tune
 from hilstation.cli.outputs import require_file
+from hilstation.cli.progress_line import StepLine
 
 if TYPE_CHECKING:
     from hilstation.tune.response import Response
@@ -56,6 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="processes [all cores]")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     parser.add_argument("--plot", type=Path, metavar="PNG", help="draw the trade-off and the Pareto front to this PNG")
+    parser.add_argument("--progress", action="store_true", help="progress on stderr even when it is not a terminal")
     parser.set_defaults(run=run)
 
 
@@ -74,7 +76,11 @@ def run(args: argparse.Namespace) -> int:
         max_gyro_delay_ms=args.max_gyro_delay,
         max_accel_delay_ms=args.max_accel_delay,
     )
-    done = tune(request)
+    line = StepLine("tune", always=args.progress)
+    try:
+        done = tune(request, line)
+    finally:
+        line.done()
     response_plot = None if args.plot is None else args.plot.with_name(f"{args.plot.stem}-response.png")
     result = {
         **done.summary,

@@ -127,13 +127,15 @@ def kalibr_random_walk_bound(curves: list[AllanCurve]) -> float:
     return max(float(c.hi[-1] * math.sqrt(3.0 / c.tau_s[-1])) for c in curves)
 
 
-def kalibr_yaml(st: Stationary, *, rate_hz: float, topic: str = "/imu/sample") -> str:
+def kalibr_yaml(st: Stationary, *, rate_hz: float, topic: str = "/imu/data") -> str:
     """Kalibr's imu.yaml: continuous-time noise densities and random walks in SI units.
 
     The noise density is N (the -1/2 line's value at tau = 1 s; per sqrt(s) is per sqrt(Hz)), the random
     walk is K. Where K's slope region is not reached, the value written is an upper bound from the curve: the
     +1/2 line through the longest cluster's upper 95% confidence limit; where N's is not, the shortest tau's
     reading. The comment says which. The worst of the three axes is taken, as Kalibr has one number per sensor.
+    rostopic is the sensor_msgs/Imu topic of `hilstation convert --to ros1` (a capture's own /imu/sample is
+    not sensor_msgs/Imu, which Kalibr reads).
     """
 
     def worst(values: list[float | None]) -> float | None:

@@ -31,6 +31,7 @@ from hilstation.capture.loss import SequenceTracker
 from hilstation.device import DeviceError, DeviceSession, LinkLostError
 from hilstation.device.errors import DeviceNackError
 from hilstation.log import layout
+from hilstation.log.schemas import FOXGLOVE_LOG_TOPIC, foxglove_log
 from hilstation.log.writer import CaptureWriter
 from hilstation.protocol import PARAMS_BY_ID, Received, from_bits
 from hilstation.protocol.messages import (
@@ -306,6 +307,7 @@ class Recorder:
                 {"level": msg.level, "device_time_ms": msg.device_time_ms, "text": msg.text},
                 host_time_ns=host_ns,
             )
+            writer.json(FOXGLOVE_LOG_TOPIC, foxglove_log(msg.level, msg.text, host_ns, "board"), host_time_ns=host_ns)
 
     def _sample(self, writer: CaptureWriter, host_ns: int, s: Sample) -> None:
         if self._origin_us is None:

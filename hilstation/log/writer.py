@@ -19,17 +19,18 @@ from mcap.writer import CompressionType, Writer
 
 from hilstation import __version__
 from hilstation.errors import HilstationError
-from hilstation.log import layout
+from hilstation.log import layout, schemas
 
 FLUSH_INTERVAL_S = 1.0
 # An accelerated capture receives minutes of samples per wall-clock second: flush by volume too, which
 # also bounds the memory of the open chunk.
 FLUSH_BYTES = 256 << 10
 
-_JSON_SCHEMAS = {
-    layout.STATUS_TOPIC: ("hilstation.Status", "The board's 1 Hz STATUS frame (PROTOCOL.md), plus host_time_ns."),
-    layout.EVENT_TOPIC: ("hilstation.Event", "A capture event: kind plus kind-specific fields."),
-    layout.LOG_TOPIC: ("hilstation.Log", "A LOG frame from the board: level, device_time_ms, text."),
+_JSON_SCHEMAS = {  # topic -> its JSON schema (log/schemas.py)
+    layout.STATUS_TOPIC: schemas.status_schema(),
+    layout.EVENT_TOPIC: schemas.event_schema(),
+    layout.LOG_TOPIC: schemas.log_schema(),
+    schemas.FOXGLOVE_LOG_TOPIC: schemas.foxglove_log_schema(),  # the device log again, for Foxglove's Log panel
 }
 
 
@@ -81,9 +82,8 @@ class CaptureWriter:
         sample_schema = w.register_schema(layout.SAMPLE_SCHEMA_NAME, "ros2msg", layout.SAMPLE_SCHEMA.encode())
         self.sample_channel = w.register_channel(layout.SAMPLE_TOPIC, "cdr", sample_schema)
         self._json_channels: dict[str, int] = {}
-        for topic, (name, description) in _JSON_SCHEMAS.items():
-            schema = json.dumps({"title": name, "description": description, "type": "object"}).encode()
-            schema_id = w.register_schema(name, "jsonschema", schema)
+        for topic, schema in _JSON_SCHEMAS.items():
+            schema_id = w.register_schema(schema["title"], "jsonschema", json.dumps(schema).encode())
             self._json_channels[topic] = w.register_channel(topic, "json", schema_id)
         self.raw_channel = w.register_channel(layout.RAW_TOPIC, "hilstation-wire", 0) if raw_frames else None
 

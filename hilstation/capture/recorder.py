@@ -79,6 +79,7 @@ class CaptureOptions:
     raw_frames: bool = False
     overwrite: bool = False
     reconnect_timeout_s: float = 60.0
+    device_clock: bool = False  # MCAP log_time on the device's clock (docs/log-format.md), not the receive time
 
 
 @dataclass
@@ -177,6 +178,8 @@ class Recorder:
         # run time of a sample = its device time - _origin_us; a new boot moves the origin (integer us: exact)
         self._origin_us: int | None = None
         self._run_us = 0  # run time of the last sample kept
+        self._clock_anchor_ns: int | None = None  # device_clock: the log time of run time 0
+        self._last_log_ns: int | None = None  # device_clock: the last sample's log time
         self._period_us = 0
         self._last_status: Status | None = None
         self._generation: int | None = None
@@ -245,13 +248,14 @@ class Recorder:
                 "notes": o.notes,
                 "raw_frames": o.raw_frames,
                 "reconnect_timeout_s": o.reconnect_timeout_s,
+                "log_time": "device" if o.device_clock else "host",
                 "command": shlex.join(["hilstation", *sys.argv[1:]]),  # as typed, whichever way it was started
             },
         )
         writer.metadata(layout.META_DEVICE, _device_record(session.info))
         writer.metadata(layout.META_PARAMETERS, _parameters(session))
         writer.metadata(layout.META_HOST, _host_record())
-        writer.json(layout.EVENT_TOPIC, {"kind": "capture_start", "port": o.port}, host_time_ns=time.time_ns())
+        self._json(writer, layout.EVENT_TOPIC, {"kind": "capture_start", "port": o.port}, host_time_ns=time.time_ns())
         writer.flush()
 
     def _loop(self, writer: CaptureWriter, uid: bytes, identity: UsbIdentity | None, started: float) -> CaptureEnd:
@@ -300,14 +304,23 @@ class Recorder:
             self._sample(writer, host_ns, msg)
         elif isinstance(msg, Status):
             self._last_status = msg
-            writer.json(layout.STATUS_TOPIC, asdict(msg), host_time_ns=host_ns)
+            self._json(writer, layout.STATUS_TOPIC, asdict(msg), host_time_ns=host_ns)
         elif isinstance(msg, Log):
-            writer.json(
+            self._json(
+                writer,
                 layout.LOG_TOPIC,
                 {"level": msg.level, "device_time_ms": msg.device_time_ms, "text": msg.text},
                 host_time_ns=host_ns,
             )
-            writer.json(FOXGLOVE_LOG_TOPIC, foxglove_log(msg.level, msg.text, host_ns, "board"), host_time_ns=host_ns)
+            self._json(
+                writer, FOXGLOVE_LOG_TOPIC, foxglove_log(msg.level, msg.text, host_ns, "board"), host_time_ns=host_ns
+            )
+
+    def _json(self, writer: CaptureWriter, topic: str, record: dict[str, Any], *, host_time_ns: int) -> None:
+        """A JSON message; on the device's clock it is logged at the last sample's time (never earlier than
+        what it follows)."""
+        log_ns = self._last_log_ns if self.options.device_clock else None
+        writer.json(topic, record, host_time_ns=host_time_ns, log_time_ns=log_ns)
 
     def _sample(self, writer: CaptureWriter, host_ns: int, s: Sample) -> None:
         if self._origin_us is None:
@@ -328,16 +341,20 @@ class Recorder:
         self._mark_next = 0
         if seen.lost_before:
             flags |= layout.HOST_GAP_BEFORE
-            writer.json(
+            self._json(
+                writer,
                 layout.EVENT_TOPIC,
                 {"kind": "gap", "before_seq": s.sample_seq, "lost": seen.lost_before},
                 host_time_ns=host_ns,
             )
         if seen.restarted:
             flags |= layout.HOST_NEW_BOOT
-            writer.json(layout.EVENT_TOPIC, {"kind": "device_restart", "seq": s.sample_seq}, host_time_ns=host_ns)
+            self._json(
+                writer, layout.EVENT_TOPIC, {"kind": "device_restart", "seq": s.sample_seq}, host_time_ns=host_ns
+            )
         if self._generation is not None and s.param_generation != self._generation:
-            writer.json(
+            self._json(
+                writer,
                 layout.EVENT_TOPIC,
                 {"kind": "param_change", "seq": s.sample_seq, "generation": s.param_generation},
                 host_time_ns=host_ns,
@@ -357,7 +374,19 @@ class Recorder:
             s.pitch_deg,
             s.roll_deg,
         )
-        writer.sample(payload, host_time_ns=host_ns, device_time_us=s.device_time_us, seq=s.sample_seq)
+        device_ns = None
+        if self.options.device_clock:
+            if self._clock_anchor_ns is None:
+                self._clock_anchor_ns = host_ns  # the first sample's receive time; then the device's run time
+            device_ns = self._clock_anchor_ns + run_us * 1000
+            self._last_log_ns = device_ns
+        writer.sample(
+            payload,
+            host_time_ns=host_ns,
+            device_time_us=s.device_time_us,
+            seq=s.sample_seq,
+            device_log_time_ns=device_ns,
+        )
 
     def _count_tail(self, writer: CaptureWriter, host_ns: int, first_past: Sample) -> None:
         """The first sample past the run's end: the samples between the last one kept and the end never came
@@ -374,7 +403,8 @@ class Recorder:
         self.tracker.gaps += 1
         self._lost_at_end = missing
         self._tail_after_outage = bool(self._mark_next & layout.HOST_AFTER_RECONNECT)
-        writer.json(
+        self._json(
+            writer,
             layout.EVENT_TOPIC,
             {"kind": "gap", "before_seq": first_past.sample_seq, "lost": missing, "at_end": True},
             host_time_ns=host_ns,
@@ -419,7 +449,7 @@ class Recorder:
         except (DeviceError, PortError) as exc:
             session.mark_lost(exc)  # no answer: the reconnect path waits for the board
             return
-        writer.json(layout.EVENT_TOPIC, {"kind": "stream_restarted", "reason": why}, host_time_ns=time.time_ns())
+        self._json(writer, layout.EVENT_TOPIC, {"kind": "stream_restarted", "reason": why}, host_time_ns=time.time_ns())
 
     def _reconnect(
         self, writer: CaptureWriter, old: DeviceSession, uid: bytes, identity: UsbIdentity | None, why: str
@@ -431,7 +461,7 @@ class Recorder:
         self._drain(writer)
         lost_at = time.time_ns()
         outage: dict[str, Any] = {"kind": "outage_start", "reason": why, "last_seq": self.tracker.last}
-        writer.json(layout.EVENT_TOPIC, outage, host_time_ns=lost_at)
+        self._json(writer, layout.EVENT_TOPIC, outage, host_time_ns=lost_at)
         writer.flush()
         self.progress.connected = False
         self._progress_cb(self.progress)
@@ -448,7 +478,8 @@ class Recorder:
                 continue
             if session.info.device_uid != uid:
                 session.close()
-                writer.json(
+                self._json(
+                    writer,
                     layout.EVENT_TOPIC,
                     {"kind": "wrong_board", "port": port, "uid": session.info.device_uid.hex()},
                     host_time_ns=time.time_ns(),
@@ -462,13 +493,14 @@ class Recorder:
                 continue
             back = time.time_ns()
             record = {"kind": "outage_end", "port": port, "outage_s": (back - lost_at) / 1e9}
-            writer.json(layout.EVENT_TOPIC, record, host_time_ns=back)
+            self._json(writer, layout.EVENT_TOPIC, record, host_time_ns=back)
             self._outages.append({"start_ns": lost_at, "end_ns": back, "reason": why})
             self._mark_next = layout.HOST_AFTER_RECONNECT
             self.progress.outages += 1
             self.progress.connected = True
             return session
-        writer.json(
+        self._json(
+            writer,
             layout.EVENT_TOPIC,
             {"kind": "gave_up", "after_s": self.options.reconnect_timeout_s},
             host_time_ns=time.time_ns(),
@@ -504,7 +536,9 @@ class Recorder:
             "device_dropped": None if self._last_status is None else self._last_status.samples_dropped,
             "lost_at_end": self._lost_at_end,
         }
-        writer.json(layout.EVENT_TOPIC, {"kind": "capture_stop", "reason": str(reason)}, host_time_ns=time.time_ns())
+        self._json(
+            writer, layout.EVENT_TOPIC, {"kind": "capture_stop", "reason": str(reason)}, host_time_ns=time.time_ns()
+        )
         writer.metadata(layout.META_SUMMARY, summary)
         writer.close()
 

@@ -40,6 +40,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="replace --out if it exists")
     parser.add_argument("--reconnect-timeout", default="60s", help="how long to wait for an unplugged board [60s]")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
+    parser.add_argument(
+        "--log-time",
+        choices=["host", "device"],
+        default="host",
+        help="MCAP log_time: the host's receive time, or the device's clock from the first sample (a viewer's "
+        "timeline then shows an accelerated hour as an hour) [host]",
+    )
     parser.set_defaults(run=run)
 
 
@@ -98,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
         raw_frames=args.raw,
         overwrite=args.force,
         reconnect_timeout_s=reconnect,
+        device_clock=args.log_time == "device",
     )
     try:
         result = capture(request, progress, cancel)

@@ -349,8 +349,14 @@ def _chunk(state: _State, body: memoryview) -> None:
         return
     _, runs = _records(state, raw, in_chunk=True)
     if runs:
-        state.rows.add(np.frombuffer(raw, dtype=np.uint8), runs)  # the chunk's bytes are let go right after
+        # the chunk's bytes are let go right after
+        state.rows.add(np.frombuffer(raw, dtype=np.uint8), runs, receive_time_in_publish=_device_clock(state))
         state.chunks += 1
+
+
+def _device_clock(state: _State) -> bool:
+    """A capture on the device's clock keeps each sample's receive time in publish_time (docs/log-format.md)."""
+    return state.metadata.get(layout.META_CAPTURE, {}).get("log_time") == "device"
 
 
 _HEAD_BYTES = 4096  # enough for the magic and the header record (profile and library strings)
@@ -568,7 +574,9 @@ def _ends_with_magic(f: BinaryIO, size: int, end: int) -> bool:
 
 
 class _Sink(Protocol):
-    def add(self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]]) -> None: ...
+    def add(
+        self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]], *, receive_time_in_publish: bool = False
+    ) -> None: ...
 
 
 class _Pending:
@@ -577,9 +585,11 @@ class _Pending:
     def __init__(self) -> None:
         self.chunks: list[tuple[npt.NDArray[Any], npt.NDArray[np.int64]]] = []
 
-    def add(self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]]) -> None:
+    def add(
+        self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]], *, receive_time_in_publish: bool = False
+    ) -> None:
         rows = _Rows(sum(count for _, count in runs))
-        rows.add(data, runs)
+        rows.add(data, runs, receive_time_in_publish=receive_time_in_publish)
         self.chunks.append(rows.result())
 
 
@@ -598,9 +608,13 @@ class _Rows:
         self._sample_bytes = self.samples.view(np.uint8).reshape(-1, layout.SAMPLE_BYTES)
         self._host_bytes = self.host_ns.view(np.uint8).reshape(-1, 8)
 
-    def add(self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]]) -> None:
+    def add(
+        self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]], *, receive_time_in_publish: bool = False
+    ) -> None:
         """Copy out runs ((offset of the first payload, count)) of equally spaced sample records of data: a run
-        is a (count, record length) byte matrix whose payload and log_time columns are sliced out."""
+        is a (count, record length) byte matrix whose payload and receive time columns are sliced out (the
+        receive time is the log_time, or the publish_time of a capture on the device's clock)."""
+        at = 8 if receive_time_in_publish else 16  # log_time sits 16 bytes before the payload, publish_time 8
         payload = _REC.size + _MSG_HEAD.size  # where the payload starts in a sample record
         for offset, count in runs:
             start = offset - payload
@@ -609,8 +623,8 @@ class _Rows:
             if stop > self.samples.size:
                 self._grow(stop)
             self._sample_bytes[self.n : stop] = block[:, payload : payload + layout.SAMPLE_BYTES]
-            # log_time sits 16 bytes before the payload (after channel_id u16 and sequence u32)
-            self._host_bytes[self.n : stop] = block[:, payload - 16 : payload - 8]
+            # after channel_id u16 and sequence u32: log_time u64, publish_time u64, then the payload
+            self._host_bytes[self.n : stop] = block[:, payload - at : payload - at + 8]
             self.n = stop
 
     def _grow(self, need: int) -> None:

@@ -121,22 +121,25 @@ class CaptureWriter:
         data = {k: v if isinstance(v, str) else json.dumps(v) for k, v in values.items()}
         self._guard(self._writer.add_metadata, name, data)
 
-    def sample(self, payload: bytes, *, host_time_ns: int, device_time_us: int, seq: int) -> None:
-        self._guard(
-            self._writer.add_message,
-            self.sample_channel,
-            host_time_ns,
-            payload,
-            device_time_us * 1000,
-            seq & 0xFFFFFFFF,
+    def sample(
+        self, payload: bytes, *, host_time_ns: int, device_time_us: int, seq: int, device_log_time_ns: int | None = None
+    ) -> None:
+        """A sample. Its MCAP log_time is the host's receive time and publish_time the device time; with
+        device_log_time_ns (a capture on the device's clock, docs/log-format.md) log_time is that and
+        publish_time the receive time."""
+        log_ns, publish_ns = (
+            (host_time_ns, device_time_us * 1000) if device_log_time_ns is None else (device_log_time_ns, host_time_ns)
         )
+        self._guard(self._writer.add_message, self.sample_channel, log_ns, payload, publish_ns, seq & 0xFFFFFFFF)
         self.samples_written += 1
         self._unflushed += len(payload) + 31  # plus the record header
 
-    def json(self, topic: str, record: dict[str, Any], *, host_time_ns: int) -> None:
-        """A JSON message (status, event, log); every one carries host_time_ns, its log_time."""
+    def json(self, topic: str, record: dict[str, Any], *, host_time_ns: int, log_time_ns: int | None = None) -> None:
+        """A JSON message (status, event, log); every one carries host_time_ns. Its MCAP log_time is that, or
+        log_time_ns (a capture on the device's clock)."""
         data = json.dumps({**record, "host_time_ns": host_time_ns}, separators=(",", ":")).encode()
-        self._guard(self._writer.add_message, self._json_channels[topic], host_time_ns, data, host_time_ns)
+        log_ns = host_time_ns if log_time_ns is None else log_time_ns
+        self._guard(self._writer.add_message, self._json_channels[topic], log_ns, data, host_time_ns)
         self._unflushed += len(data) + 31
 
     def raw(self, data: bytes, *, host_time_ns: int) -> None:

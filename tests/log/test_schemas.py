@@ -7,10 +7,12 @@ import json
 from pathlib import Path
 
 import jsonschema
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 
 from hilstation.log import layout
+from hilstation.log.reader import load_capture
 from hilstation.log.schemas import EVENT_FIELDS, FOXGLOVE_LOG_TOPIC
 from hilstation.protocol.messages import Status
 from tests.conftest import hilstation
@@ -79,3 +81,36 @@ def test_the_schemas_type_every_field_and_refuse_wrong_ones(faulty: Path) -> Non
     )
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate({"timestamp": {"sec": 1, "nsec": 2}, "level": 9, "message": "x"}, log)
+
+
+def test_a_capture_on_the_device_clock_spans_its_device_time(tmp_path: Path) -> None:
+    """--log-time device: an accelerated capture's MCAP timeline is the device's two minutes, not the few
+    seconds it took; load_capture still gives the receive times (kept in publish_time) and the same samples."""
+    port = "sim://?profile=paper&seed=5&speed=max&flash=none"
+    runs = {}
+    for mode in ("host", "device"):
+        out = tmp_path / f"{mode}.mcap"
+        proc = hilstation(
+            "capture", "--port", port, "--duration", "2m", "--out", str(out), "--quiet", "--log-time", mode
+        )
+        assert proc.returncode == 0, proc.stderr
+        runs[mode] = out
+    with runs["device"].open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        span_s = (summary.statistics.message_end_time - summary.statistics.message_start_time) / 1e9
+        log_times = [
+            m.log_time for _, c, m in reader.iter_messages(log_time_order=False) if c.topic == layout.SAMPLE_TOPIC
+        ]
+    assert 119.9 < span_s < 121  # the device's two minutes (JSON messages are logged at their sample's time)
+    assert set(np.diff(log_times).tolist()) == {10_000_000}
+    host, device = (load_capture(runs[m]) for m in ("host", "device"))
+    assert (
+        device.meta(layout.META_CAPTURE)["log_time"] == "device"
+        and host.meta(layout.META_CAPTURE)["log_time"] == "host"
+    )
+    np.testing.assert_array_equal(device.samples["gyro_raw_lsb"], host.samples["gyro_raw_lsb"])
+    wall_s = (device.host_time_ns[-1] - device.host_time_ns[0]) / 1e9
+    assert wall_s < 60  # receive times: an accelerated board sends two minutes in seconds
+    np.testing.assert_array_equal(np.diff(device.host_time_ns) >= 0, True)

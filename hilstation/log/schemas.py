@@ -10,24 +10,16 @@ from __future__ import annotations
 
 from typing import Any
 
-from hilstation.protocol.layout import FieldSpec
+from hilstation.protocol.layout import INT_RANGES, FieldSpec
 from hilstation.protocol.messages import LogLevel, Status
 
 FOXGLOVE_LOG_TOPIC = "/device/log/foxglove"
 _HOST_TIME = {"type": "integer", "minimum": 0, "description": "when the host received it, ns since the Unix epoch"}
-_INT_RANGE = {
-    "u8": (0, 2**8 - 1),
-    "u16": (0, 2**16 - 1),
-    "u32": (0, 2**32 - 1),
-    "u64": (0, 2**64 - 1),
-    "i16": (-(2**15), 2**15 - 1),
-    "i32": (-(2**31), 2**31 - 1),
-}
 
 
 def _field(spec: FieldSpec) -> dict[str, Any]:
-    if spec.kind in _INT_RANGE:
-        lo, hi = _INT_RANGE[spec.kind]
+    if spec.kind in INT_RANGES:
+        lo, hi = INT_RANGES[spec.kind]
         one: dict[str, Any] = {"type": "integer", "minimum": lo, "maximum": hi}
     elif spec.kind == "f32":
         one = {"type": "number"}

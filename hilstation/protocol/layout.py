@@ -25,3 +25,14 @@ class FieldSpec:
     kind: str
     count: int = 1
     size: int = 0
+
+
+# The value range of each integer field kind (inclusive): what encodes, what a schema allows.
+INT_RANGES = {
+    "u8": (0, 2**8 - 1),
+    "u16": (0, 2**16 - 1),
+    "u32": (0, 2**32 - 1),
+    "u64": (0, 2**64 - 1),
+    "i16": (-(2**15), 2**15 - 1),
+    "i32": (-(2**31), 2**31 - 1),
+}

@@ -8,17 +8,8 @@ from hypothesis import strategies as st
 
 from hilstation.protocol import MESSAGE_CLASSES, Message
 from hilstation.protocol.frame import Header
-from hilstation.protocol.layout import FieldSpec
+from hilstation.protocol.layout import INT_RANGES, FieldSpec
 from hilstation.protocol.messages import FrameFlag
-
-_INT_RANGES = {
-    "u8": (0, 2**8 - 1),
-    "u16": (0, 2**16 - 1),
-    "u32": (0, 2**32 - 1),
-    "u64": (0, 2**64 - 1),
-    "i16": (-(2**15), 2**15 - 1),
-    "i32": (-(2**31), 2**31 - 1),
-}
 
 
 def _text(max_bytes: int) -> st.SearchStrategy[str]:
@@ -30,7 +21,7 @@ def _text(max_bytes: int) -> st.SearchStrategy[str]:
 def _scalar(kind: str) -> st.SearchStrategy[Any]:
     if kind == "f32":
         return st.floats(width=32, allow_nan=False)
-    lo, hi = _INT_RANGES[kind]
+    lo, hi = INT_RANGES[kind]
     return st.integers(lo, hi)
 
 

@@ -13,6 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CORE = [
     "hilstation.protocol",
     "hilstation.errors",
+    "hilstation.units",
     "hilstation.filters",
     "hilstation.calib",
     "hilstation.calib.calibrate",

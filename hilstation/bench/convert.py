@@ -19,7 +19,7 @@ from hilstation.calib.record_check import record_parameters
 from hilstation.convert.imu import Calibration, ImuSeries, device_stamps_ns, imu_series
 from hilstation.convert.ros_messages import imu_cdr, imu_ros1, temperature_cdr, temperature_ros1
 from hilstation.errors import UsageError
-from hilstation.log import bags, tables
+from hilstation.log import bags, layout, tables
 from hilstation.log.reader import Capture, load_capture
 from hilstation.records import default_record_path, read_record
 
@@ -73,13 +73,13 @@ def _calibration(req: ConvertRequest, c: Capture) -> tuple[Calibration, str | No
     attitude = None
     if "sigma_roll_deg" in winner and "sigma_pitch_deg" in winner:
         attitude = (float(winner["sigma_roll_deg"]), float(winner["sigma_pitch_deg"]))
-    bias = tuple(params.get(f"gyro_bias_{a}_dps") for a in "xyz")
-    offset = tuple(params.get(f"accel_offset_{a}_g") for a in "xyz")
-    if req.calibrated and (None in bias or None in offset):
+    bias = _triple({a: params.get(f"gyro_bias_{a}_dps") for a in "xyz"}, None)
+    offset = _triple({a: params.get(f"accel_offset_{a}_g") for a in "xyz"}, None)
+    if req.calibrated and (bias is None or offset is None):
         raise UsageError(f"{path} holds no gyro bias and accelerometer offsets to apply: run calibrate first")
     cal = Calibration(
-        gyro_bias_dps=tuple(float(v or 0.0) for v in bias),  # type: ignore[arg-type]
-        accel_offset_g=tuple(float(v or 0.0) for v in offset),  # type: ignore[arg-type]
+        gyro_bias_dps=bias or (0.0, 0.0, 0.0),
+        accel_offset_g=offset or (0.0, 0.0, 0.0),
         applied=req.calibrated,
         gyro_sigma_dps=gyro_sigma,
         accel_sigma_g=accel_sigma,
@@ -88,9 +88,10 @@ def _calibration(req: ConvertRequest, c: Capture) -> tuple[Calibration, str | No
     return cal, str(path)
 
 
-def _triple(section: Any, key: str) -> tuple[float, float, float] | None:
+def _triple(section: Any, key: str | None) -> tuple[float, float, float] | None:
+    """section[axis][key] (or section[axis] with key None) for x, y, z as floats; None if any is missing."""
     try:
-        x, y, z = (float(section[a][key]) for a in "xyz")
+        x, y, z = (float(section[a] if key is None else section[a][key]) for a in "xyz")
     except (KeyError, TypeError, ValueError):
         return None
     return (x, y, z)
@@ -98,7 +99,7 @@ def _triple(section: Any, key: str) -> tuple[float, float, float] | None:
 
 def series_of(c: Capture, cal: Calibration, *, orientation: bool) -> ImuSeries:
     s = c.samples
-    stamps = device_stamps_ns(s["device_time_us"], c.host_time_ns, s["host_flags"])
+    stamps = device_stamps_ns(s["device_time_us"], c.host_time_ns, (s["host_flags"] & layout.HOST_NEW_BOOT) != 0)
     return imu_series(
         s["gyro_raw_lsb"],
         s["accel_raw_lsb"],

@@ -32,7 +32,6 @@ from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
 from hilstation.calib.record_check import record_parameters
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.errors import UsageError
-from hilstation.filters import recursive, window_sums
 from hilstation.log.counts import CaptureCounts, CaptureScan, scan_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
@@ -60,7 +59,7 @@ from hilstation.tune.search import (
     settings_of,
     stationary_of,
 )
-from hilstation.tune.stationary import AXES
+from hilstation.tune.stationary import AXES, compile_kernels
 
 MIN_DEVICE_S = 60.0  # of device time, samples lost on the way included (a board that dropped a few still ran a minute)
 Vec3 = tuple[float, float, float]
@@ -151,8 +150,7 @@ def _init_worker() -> None:
     (the search took twice as long)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threadpool_limits(1)
-    recursive.compile_kernels()  # a forked worker has them already; one from the fork server loads them
-    window_sums.compile_kernel()
+    compile_kernels()  # a forked worker has them already; one from the fork server loads them
 
 
 def work(axes: tuple[str, ...], job: _Job | None = None) -> dict[str, list[npt.NDArray[np.float64]]]:
@@ -261,8 +259,7 @@ def _in_workers(
     else:
         ctx = multiprocessing.get_context("fork")
         _FORKED["job"] = job
-        recursive.compile_kernels()  # once, here: the forked workers inherit them instead of each loading them
-        window_sums.compile_kernel()
+        compile_kernels()  # once, here: the forked workers inherit them instead of each loading them
     with _quiet_stderr(threaded):
         pool = ProcessPoolExecutor(len(parts) + threaded, mp_context=ctx, initializer=_init_worker)
         if threaded:

@@ -22,13 +22,13 @@ from hilstation.calib.accel import (
 from hilstation.calib.allan import AllanCurve, NoiseFit, allan_curves, fit_noise
 from hilstation.calib.gyro import GyroAxis, TempSlope, gyro_axes, temperature_slope
 from hilstation.calib.stationary import Interval, join, quiet_windows, window_std
+from hilstation.units import G_MPS2
 
 F64 = npt.NDArray[np.float64]
 MIN_STATIONARY_S = 30.0
 SETTLE_S = 2.0  # left out on each side of motion: the ring-down of a touch, the hand leaving the bench
 MIN_SEGMENT_S = 10.0  # a still stretch shorter than this between motions adds little and may be settling
 SAME_POSE_G = 0.03  # a still stretch whose mean acceleration differs more (about 1.7 deg) is another pose
-G_MPS2 = 9.80665
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,8 @@ from typing import Any
 
 from hilstation.calib.accel import MultiPosition
 from hilstation.calib.allan import AllanCurve, NoiseFit
-from hilstation.calib.calibrate import G_MPS2, Stationary
+from hilstation.calib.calibrate import Stationary
+from hilstation.units import G_MPS2, RAD_PER_DEG
 
 _UNITS = {"Q": "deg", "N": "deg/sqrt(s)", "B": "deg/s", "K": "deg/s/sqrt(s)", "R": "deg/s^2"}
 
@@ -142,7 +143,7 @@ def kalibr_yaml(st: Stationary, *, rate_hz: float, topic: str = "/imu/data") -> 
         known = [v for v in values if v is not None]
         return max(known) if known else None
 
-    rad = math.pi / 180.0
+    rad = RAD_PER_DEG
     g_n = worst([g.fit.terms["N"].value for g in st.gyro])
     g_k = worst([g.fit.terms["K"].value for g in st.gyro])
     a_n = worst([a.fit.terms["N"].value for a in st.accel])

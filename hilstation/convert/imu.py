@@ -10,18 +10,17 @@ REP-145: the per-sample variances on the diagonal where a calibration record mea
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from hilstation.units import G_MPS2, RAD_PER_DEG
+
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
-G_MPS2 = 9.80665
-DEG = math.pi / 180.0
+DEG = RAD_PER_DEG
 YAW_VARIANCE_RAD2 = 1e6  # the board has no heading: a variance no filter will trust (REP-145 has no "unknown axis")
-HOST_NEW_BOOT = 4  # layout.HOST_NEW_BOOT: the sample is the first of a new boot
 
 
 @dataclass(frozen=True)
@@ -40,14 +39,14 @@ class Calibration:
 @dataclass(frozen=True)
 class ImuSeries:
     """N measurements: stamps (N,) int64 ns since the Unix epoch; time_s (N,) device seconds since the
-    first sample; gyro_rad_s and accel_m_s2 (N, 3); orientation_xyzw (N, 4) or None; the three 3x3
-    covariances as 9-tuples, row-major (REP-145)."""
+    first sample; gyro_rad_s and accel_m_s2 (N, 3); the board's roll and pitch (N, 2) rad, or None when no
+    orientation is given; the three 3x3 covariances as 9-tuples, row-major (REP-145)."""
 
     stamp_ns: I64
     time_s: F64
     gyro_rad_s: F64
     accel_m_s2: F64
-    orientation_xyzw: F64 | None
+    roll_pitch_rad: F64 | None
     orientation_cov: tuple[float, ...]
     gyro_cov: tuple[float, ...]
     accel_cov: tuple[float, ...]
@@ -55,14 +54,14 @@ class ImuSeries:
     sample_seq: I64
 
 
-def device_stamps_ns(device_time_us: npt.NDArray[np.integer], host_ns: I64, host_flags: npt.NDArray[np.integer]) -> I64:
+def device_stamps_ns(device_time_us: npt.NDArray[np.integer], host_ns: I64, new_boot: npt.NDArray[np.bool_]) -> I64:
     """Each sample's time on the device's clock, ns since the Unix epoch: within a boot, the boot's first
-    sample's receive time plus the device time since it; a new boot (HOST_NEW_BOOT) starts a new anchor."""
+    sample's receive time plus the device time since it; a sample marked new_boot (N,) starts a new anchor."""
     t_us = np.asarray(device_time_us, dtype=np.int64)
     n = t_us.size
     if n == 0:
         return np.zeros(0, dtype=np.int64)
-    starts = np.flatnonzero((np.asarray(host_flags) & HOST_NEW_BOOT) != 0)
+    starts = np.flatnonzero(new_boot)
     starts = np.union1d([0], starts).astype(np.int64)
     boot = np.searchsorted(starts, np.arange(n), side="right") - 1  # each sample's boot
     anchor = starts[boot]
@@ -105,12 +104,10 @@ def imu_series(  # noqa: PLR0917 (one column each of a capture's samples)
         gyro_dps -= np.asarray(cal.gyro_bias_dps)
         accel_g -= np.asarray(cal.accel_offset_g)
     t0 = stamp_ns[0] if stamp_ns.size else 0
-    quat = None
+    attitude = None
     orientation_cov: tuple[float, ...] = (-1.0,) + (0.0,) * 8  # REP-145: no orientation estimate
     if orientation:
-        roll = np.asarray(board_roll_deg, dtype=np.float64) * DEG
-        pitch = np.asarray(board_pitch_deg, dtype=np.float64) * DEG
-        quat = quaternion_xyzw(roll, pitch)
+        attitude = np.stack([board_roll_deg, board_pitch_deg], axis=1).astype(np.float64) * DEG
         if cal.attitude_sigma_deg is None:
             orientation_cov = (0.0,) * 9
         else:
@@ -121,7 +118,7 @@ def imu_series(  # noqa: PLR0917 (one column each of a capture's samples)
         time_s=(np.asarray(stamp_ns, dtype=np.int64) - t0) / 1e9,
         gyro_rad_s=gyro_dps * DEG,
         accel_m_s2=accel_g * G_MPS2,
-        orientation_xyzw=quat,
+        roll_pitch_rad=attitude,
         orientation_cov=orientation_cov,
         gyro_cov=_diag(cal.gyro_sigma_dps, DEG),
         accel_cov=_diag(cal.accel_sigma_g, G_MPS2),

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from hilstation.convert.imu import ImuSeries
+from hilstation.convert.imu import ImuSeries, quaternion_xyzw
 
 U8 = npt.NDArray[np.uint8]
 _DOUBLES = 37
@@ -29,7 +29,10 @@ def _doubles(s: ImuSeries) -> npt.NDArray[np.float64]:
     """(N, 37) float64 of every message, in the message's order."""
     n = s.stamp_ns.size
     out = np.empty((n, _DOUBLES))
-    out[:, 0:4] = s.orientation_xyzw if s.orientation_xyzw is not None else UNKNOWN_ORIENTATION
+    if s.roll_pitch_rad is None:
+        out[:, 0:4] = UNKNOWN_ORIENTATION
+    else:
+        out[:, 0:4] = quaternion_xyzw(s.roll_pitch_rad[:, 0], s.roll_pitch_rad[:, 1])
     out[:, 4:13] = s.orientation_cov
     out[:, 13:16] = s.gyro_rad_s
     out[:, 16:25] = s.gyro_cov

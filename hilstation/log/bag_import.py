@@ -10,7 +10,6 @@ uniformly spaced at N/duration of the header stamps, as for CSV input; each stam
 from __future__ import annotations
 
 import hashlib
-import math
 from pathlib import Path
 from typing import Any
 
@@ -19,11 +18,10 @@ import numpy.typing as npt
 
 from hilstation.errors import UsageError
 from hilstation.log.importers import ImportedData, Preset, uniform_period_us
+from hilstation.units import G_MPS2, RAD_PER_DEG
 
 IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 TEMPERATURE_TYPES = ("sensor_msgs/msg/Temperature", "sensor_msgs/Temperature")
-DEG = math.pi / 180.0
-G_MPS2 = 9.80665
 ROS1_MAGIC = b"#ROSBAG V2.0"
 
 
@@ -31,11 +29,7 @@ def is_bag(path: Path) -> bool:
     """A ROS 2 bag directory, an MCAP file that is not a hilstation capture, or a ROS 1 bag."""
     if path.is_dir():
         return (path / "metadata.yaml").exists()
-    try:
-        with path.open("rb") as f:
-            head = f.read(4096)
-    except OSError:
-        return False
+    head = _head(path)
     if head.startswith(ROS1_MAGIC):
         return True
     return head.startswith(b"\x89MCAP0\r\n") and b"hilstation" not in head[:64]
@@ -47,7 +41,7 @@ def _reader(path: Path) -> Any:
         from rosbags.rosbag1 import Reader as Reader1  # noqa: PLC0415
     except ImportError:
         raise UsageError("reading bags needs rosbags: pip install 'hilstation[ros]'") from None
-    if path.is_file() and path.read_bytes()[: len(ROS1_MAGIC)] == ROS1_MAGIC and path.suffix != ".bag":
+    if path.is_file() and path.suffix != ".bag" and _head(path).startswith(ROS1_MAGIC):
         return "ros1", Reader1(path)
     return "ros1" if path.suffix == ".bag" else "ros2", AnyReader([path])
 
@@ -127,12 +121,12 @@ def read_bag(
     period_us, timing = uniform_period_us(t_s, rate_hz, "header stamps")
     gyro_note = f"{preset.gyro_lsb_per_dps:g} LSB/(deg/s)"
     accel_note = f"{preset.accel_lsb_per_g:g} LSB/g"
-    g_counts, g_rem = _counts(np.array(gyro) / DEG * preset.gyro_lsb_per_dps, "gyro", gyro_note, quantize)
+    g_counts, g_rem = _counts(np.array(gyro) / RAD_PER_DEG * preset.gyro_lsb_per_dps, "gyro", gyro_note, quantize)
     a_counts, a_rem = _counts(np.array(accel) / G_MPS2 * preset.accel_lsb_per_g, "accelerometer", accel_note, quantize)
     temp_counts = None
     t_rem = None
     if temps:
-        values = np.array([temps.get(int(s), math.nan) for s in stamp_ns])
+        values = np.array([temps.get(int(s), float("nan")) for s in stamp_ns])
         if np.all(np.isfinite(values)):
             note = f"{preset.temp_lsb_per_degc:g} LSB/degC from {preset.temp_offset_degc:g} degC"
             temp_counts, t_rem = _counts(
@@ -176,9 +170,20 @@ def _ros1_deserializer() -> Any:
     return get_typestore(Stores.ROS1_NOETIC).deserialize_ros1
 
 
+def _head(path: Path) -> bytes:
+    """The file's first 4 KiB (b"" if it cannot be read)."""
+    try:
+        with path.open("rb") as f:
+            return f.read(4096)
+    except OSError:
+        return b""
+
+
 def _digest(path: Path) -> str:
+    """sha256 of the file, or of a bag directory's files in name order, read in blocks (bags are large)."""
     h = hashlib.sha256()
     for p in sorted(path.rglob("*")) if path.is_dir() else [path]:
         if p.is_file():
-            h.update(p.read_bytes())
+            with p.open("rb") as f:
+                h.update(hashlib.file_digest(f, "sha256").digest())
     return h.hexdigest()

@@ -12,7 +12,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import numpy.typing as npt
 
 from hilstation.convert.imu import ImuSeries
@@ -42,10 +41,9 @@ def columns(s: ImuSeries) -> dict[str, npt.NDArray[Any]]:
     for i, axis in enumerate("xyz"):
         cols[f"accel_{axis}_m_s2"] = s.accel_m_s2[:, i]
     cols["temp_degc"] = s.temp_degc
-    if s.orientation_xyzw is not None:
-        x, y, z, w = s.orientation_xyzw.T
-        cols["board_roll_rad"] = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-        cols["board_pitch_rad"] = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    if s.roll_pitch_rad is not None:
+        cols["board_roll_rad"] = s.roll_pitch_rad[:, 0]
+        cols["board_pitch_rad"] = s.roll_pitch_rad[:, 1]
     return cols
 
 

@@ -19,14 +19,21 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from hilstation.filters import CausalAverage, CausalMedian
+from hilstation.filters import CausalAverage, CausalMedian, recursive
 from hilstation.filters.tilt import accel_angle_deg
-from hilstation.filters.window_sums import window_sums
+from hilstation.filters.window_sums import compile_kernel, window_sums
 from hilstation.tune.fusion import PathFilter
 
 F64 = npt.NDArray[np.float64]
 CHUNK_SAMPLES = 1 << 14  # 16,384: 8-16 k samples measured fastest (the per-block arrays stay in cache)
 AXES = ("pitch", "roll")  # pitch fuses gyro Y with the accelerometer pitch, roll gyro X with the roll
+
+
+def compile_kernels() -> None:
+    """Compile (or load from numba's disk cache) the kernels a search runs on: the paths' recursions and the
+    window sums. Before a fork, so that the workers inherit them."""
+    recursive.compile_kernels()
+    compile_kernel()
 
 
 @dataclass(frozen=True)

@@ -52,7 +52,8 @@ def test_the_tour_runs_as_written(tmp_path: Path) -> None:
     tour = tmp_path / "tour"
     assert "60000 samples at 100.000 Hz" in out[1] and "lost 0 samples" in out[1]
     assert re.search(r"\n    y   \+0\.00\d+ \+- 0\.\d+\s+\+\S+\s+0\.047\d\d", out[2])  # gyro noise, near the paper's
-    assert {p.name for p in (tour / "figures").iterdir()} == {"allan-gyro.png", "allan-accel.png", "drift.png"}
+    figures = ("allan-gyro", "allan-accel", "fig4-rate", "fig5-drift", "fig6-angles")
+    assert {p.name for p in (tour / "figures").iterdir()} == {f"{n}.{e}" for n in figures for e in ("png", "svg")}
     assert (tour / "front.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "saved to flash slot A" in out[4] and "read back bit for bit" in out[4]
     assert "PASS" in out[5]

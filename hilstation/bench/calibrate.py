@@ -19,6 +19,8 @@ from hilstation.calib.calibrate import Inputs, Stationary, stationary, tumble
 from hilstation.calib.record import multi_record, parameters_from, stationary_record
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.errors import UsageError
+from hilstation.filters import FilterParams
+from hilstation.filters.board import params_from_values
 from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
@@ -143,3 +145,19 @@ def multi_position_lines(mp: MultiPosition) -> list[str]:
     ]
     lines.append(f"  (+- one standard error; condition number of the fit {mp.condition:.3g})")
     return lines + [f"  NOTE: {n}" for n in mp.notes]
+
+
+TUNED = ("cf_b", "gyro_median_len", "gyro_avg_len", "accel_median_len", "accel_avg_len")
+
+
+def record_chain(record: dict[str, Any], inputs: Inputs) -> tuple[FilterParams, str]:
+    """The filter chain a record's parameters make (the schema's defaults for what it does not hold) at the
+    capture's rate and scales, and a label saying whose it is: the record's tuned values or the paper's."""
+    values = record.get("parameters", {})
+    params = params_from_values(
+        values, ts_s=inputs.ts_s, gyro_lsb_per_dps=inputs.gyro_lsb_per_dps, accel_lsb_per_g=inputs.accel_lsb_per_g
+    )
+    windows = f"{params.gyro_median_len}/{params.gyro_avg_len}/{params.accel_median_len}/{params.accel_avg_len}"
+    whose = "the record's tuned chain" if any(k in values for k in TUNED) else "the paper's chain (not tuned)"
+    fusion = f" ki {params.cf_ki:g}" if params.fusion == 1 else ""
+    return params, f"{whose}, b {params.b:.3f}{fusion}, windows {windows}, the record's bias and offsets"

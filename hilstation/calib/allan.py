@@ -378,3 +378,58 @@ def _longest_run(x: F64, mask: npt.NDArray[np.bool_]) -> tuple[float, float] | N
                 best = run
             start = None
     return best
+
+
+# where IEEE 952 reads each term off its asymptote (Annex C): Q at tau = sqrt(3) s, N at 1 s, K at 3 s, R at
+# sqrt(2) s, where the asymptote's value is the term itself; B on the flat part, at 0.6643 B
+READ_OFF_TAU_S = {"Q": math.sqrt(3.0), "N": 1.0, "K": 3.0, "R": math.sqrt(2.0)}
+FLAT_FACTOR = math.sqrt(FLICKER_AVAR)  # 0.6643: the flat part of the curve is this times B
+SLOPES = dict(_SLOPE)  # each term's slope on a log-log Allan plot
+
+
+def term_adev(name: str, value: float, tau_s: npt.ArrayLike) -> F64:
+    """The Allan deviation of term `name` (Q N B K R) alone, of the given value, at tau_s: its asymptote."""
+    t = np.asarray(tau_s, dtype=np.float64)
+    return np.asarray(np.sqrt(_basis(t)[:, TERMS.index(name)]) * value, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class ReadOff:
+    """Where a fitted term is read off its asymptote: (tau_s, adev) in s and the rate's units."""
+
+    name: str
+    value: float
+    tau_s: float
+    adev: float
+
+
+def read_off(name: str, value: float, tau_range_s: tuple[float, float] | None) -> ReadOff:
+    """The read-off point of a term: Q, N, K, R at their IEEE 952 taus; B at the geometric middle of the range
+    where it dominates (1 s without one), at 0.6643 B."""
+    if name == "B":
+        tau = math.sqrt(tau_range_s[0] * tau_range_s[1]) if tau_range_s else 1.0
+        return ReadOff(name, value, tau, FLAT_FACTOR * value)
+    tau = READ_OFF_TAU_S[name]
+    return ReadOff(name, value, tau, float(term_adev(name, value, [tau])[0]))
+
+
+def model_misfit(
+    curve: AllanCurve, model_adev: npt.ArrayLike, *, min_points: int = 3, min_ratio: float = 1.0
+) -> list[tuple[float, float]]:
+    """The tau ranges (s) where the model lies outside the curve's 95% interval, and off the curve by more
+    than the factor min_ratio, at `min_points` or more consecutive taus: where the model does not follow the
+    data."""
+    model = np.asarray(model_adev, dtype=np.float64)
+    ratio = model / np.maximum(curve.adev, 1e-300)
+    far = (ratio > min_ratio) | (ratio < 1.0 / min_ratio)
+    outside = ((model < curve.lo) | (model > curve.hi)) & far
+    runs: list[tuple[float, float]] = []
+    start = None
+    for i, flag in enumerate([*outside.tolist(), False]):
+        if flag and start is None:
+            start = i
+        elif not flag and start is not None:
+            if i - start >= min_points:
+                runs.append((float(curve.tau_s[start]), float(curve.tau_s[i - 1])))
+            start = None
+    return runs

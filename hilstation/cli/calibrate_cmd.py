@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from hilstation.bench.calibrate import CalibrateRequest, calibrate, multi_position_lines
+from hilstation.bench.calibrate import CalibrateRequest, calibrate, multi_position_lines, record_chain
 from hilstation.calib.record import kalibr_yaml
 from hilstation.cli.outputs import is_stdout, require_file, write_text
 from hilstation.cli.progress_line import StepLine
@@ -90,12 +90,10 @@ def run(args: argparse.Namespace) -> int:
         print("; ".join(written), file=report_to)
     if args.plot is not None:
         assert st is not None  # --tumble with --plot is refused above
-        from hilstation.plots import calibration as figures  # noqa: PLC0415 (Qt loads only for figures)
+        from hilstation.plots.calibration import calibration_figures  # noqa: PLC0415 (Qt loads only for figures)
 
-        paths = [
-            *figures.allan_pngs(args.plot, st),
-            figures.drift_png(args.plot / "drift.png", inputs.gyro_dps, inputs.ts_s, st),
-        ]
+        params, label = record_chain(record, inputs)
+        paths = calibration_figures(args.plot, st, inputs.gyro_counts, inputs.accel_counts, params, label)
         if not args.json:
             print("figures: " + ", ".join(str(p) for p in paths), file=report_to)
     return 0

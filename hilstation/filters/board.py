@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from hilstation.filters.chain import FilterParams
-from hilstation.protocol import PARAMS_BY_NAME, from_bits
+from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, from_bits, to_bits
 
 
 def params_from_board(
@@ -31,3 +31,16 @@ def params_from_board(
         fusion=int(v("fusion")),
         cf_ki=v("cf_ki"),
     )
+
+
+def params_from_values(
+    values: Mapping[str, float], *, ts_s: float, gyro_lsb_per_dps: float, accel_lsb_per_g: float
+) -> FilterParams:
+    """values: parameter name -> value (a record's `parameters`); a parameter it does not name takes the schema's
+    default, as a board fresh from the firmware build would run it."""
+    bits = {spec.id: spec.default_bits for spec in PARAMS_BY_ID.values()}
+    for name, value in values.items():
+        spec = PARAMS_BY_NAME.get(name)
+        if spec is not None:
+            bits[spec.id] = to_bits(spec.type, value)
+    return params_from_board(bits, ts_s=ts_s, gyro_lsb_per_dps=gyro_lsb_per_dps, accel_lsb_per_g=accel_lsb_per_g)

@@ -9,7 +9,8 @@ import numpy as np
 import numpy.typing as npt
 import pyqtgraph as pg
 
-from hilstation.plots.render import save_png
+from hilstation.plots.log_axes import log_ticks
+from hilstation.plots.render import save_figure
 from hilstation.tune.response import Response
 
 _GYRO, _ACCEL, _TOTAL = "#1f77b4", "#2ca02c", "#d62728"
@@ -20,16 +21,6 @@ LOW_HZ, HIGH_HZ = 0.01, 20.0  # beyond 20 Hz the windows' nulls make both paths 
 POINTS_PER_DECADE = 60
 
 
-def _log_ticks(low_hz: float, high_hz: float) -> list[list[tuple[float, str]]]:
-    """Decades labelled (0.01, 0.1, 1, 10), 2..9 of each decade as unlabelled minor ticks (log10 positions)."""
-    major: list[tuple[float, str]] = []
-    minor: list[tuple[float, str]] = []
-    for e in range(int(np.floor(np.log10(low_hz))), int(np.ceil(np.log10(high_hz))) + 1):
-        major.append((float(e), f"{10.0**e:g}"))
-        minor += [(float(np.log10(m * 10.0**e)), "") for m in range(2, 10)]
-    return [major, minor]
-
-
 def _plot(layout: Any, row: int, y_label: str) -> Any:
     plot = layout.addPlot(row=row, col=0)
     plot.setLogMode(x=True, y=False)
@@ -38,7 +29,7 @@ def _plot(layout: Any, row: int, y_label: str) -> Any:
     plot.setLabel("left", y_label, **{"font-size": "11pt"})
     for side in ("bottom", "left"):
         plot.getAxis(side).enableAutoSIPrefix(False)
-    plot.getAxis("bottom").setTicks(_log_ticks(LOW_HZ, HIGH_HZ))
+    plot.getAxis("bottom").setTicks(log_ticks(LOW_HZ, HIGH_HZ))
     plot.setXRange(np.log10(LOW_HZ), np.log10(HIGH_HZ), padding=0.01)
     plot.addLegend(offset=(10, -10))
     return plot
@@ -97,4 +88,4 @@ def response_png(path: Path, paper: Response, winner: Response, *, paper_label: 
     phase.setYRange(-200, 100)
     _curves(mag, phase, paper, "paper", pg.QtCore.Qt.PenStyle.DashLine)
     _curves(mag, phase, winner, "winner", pg.QtCore.Qt.PenStyle.SolidLine)
-    save_png(layout, path, SIZE[0], item=layout.scene())
+    save_figure(layout, path, SIZE[0], item=layout.scene())

@@ -92,13 +92,19 @@ def test_refusals_are_one_line_with_a_reason(tmp_path: Path) -> None:
     assert proc.returncode == 2 and "static poses, need at least 6" in proc.stderr
 
 
-def test_plot_writes_the_allan_and_drift_figures(tmp_path: Path) -> None:
+FIGURES = {"allan-gyro": (1400, 900), "allan-accel": (1400, 900), "fig4-rate": (1400, 1000),
+           "fig5-drift": (1400, 900), "fig6-angles": (1400, 1000)}  # fmt: skip
+
+
+def test_plot_writes_the_allan_and_the_papers_figures_as_png_and_svg(tmp_path: Path) -> None:
     cap = MPU_10MIN
     proc = hilstation("calibrate", str(cap), "--out", str(tmp_path / "r.json"), "--plot", str(tmp_path / "fig"))
     assert proc.returncode == 0, proc.stderr
-    for name in ("allan-gyro.png", "allan-accel.png", "drift.png"):
-        png = (tmp_path / "fig" / name).read_bytes()
-        assert png[:8] == b"\x89PNG\r\n\x1a\n" and struct.unpack(">II", png[16:24]) == (1400, 900), name
+    assert {p.name for p in (tmp_path / "fig").iterdir()} == {f"{n}.{e}" for n in FIGURES for e in ("png", "svg")}
+    for name, size in FIGURES.items():
+        png = (tmp_path / "fig" / f"{name}.png").read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and struct.unpack(">II", png[16:24]) == size, name
         assert len(png) > 30_000, name  # curves, legend and labels, not an empty canvas
+        assert (tmp_path / "fig" / f"{name}.svg").read_text().lstrip().startswith("<?xml"), name
     tumble = hilstation("calibrate", str(cap), "--tumble", "--plot", str(tmp_path / "t"), cwd=tmp_path)
     assert tumble.returncode == 2 and "a --tumble run has none" in tumble.stderr

@@ -191,6 +191,7 @@ def test_tunes_the_real_mpu6050(tmp_path: Path) -> None:
     png = (tmp_path / "front.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and struct.unpack(">II", png[16:24]) == (1400, 900)
     assert len(png) > 30_000  # points, legend and labels, not an empty canvas
+    assert (tmp_path / "front.svg").exists() and (tmp_path / "front-response.svg").exists()
     assert r["response_plot"] == str(tmp_path / "front-response.png")
     _check_response_figure(Path(r["response_plot"]))
     for entry in (r["winner"], r["paper"], *r["pareto"]):

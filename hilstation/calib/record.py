@@ -10,7 +10,10 @@ from hilstation.calib.allan import AllanCurve, NoiseFit
 from hilstation.calib.calibrate import Stationary
 from hilstation.units import G_MPS2, RAD_PER_DEG
 
+# each term in the rate's units: Q rate*s, N rate*sqrt(s), B rate, K rate/sqrt(s), R rate/s (the rate is in deg/s
+# for the gyro, in g for the accelerometer)
 _UNITS = {"Q": "deg", "N": "deg/sqrt(s)", "B": "deg/s", "K": "deg/s/sqrt(s)", "R": "deg/s^2"}
+_ACCEL_UNITS = {"Q": "g*s", "N": "g*sqrt(s)", "B": "g", "K": "g/sqrt(s)", "R": "g/s"}
 
 
 def _terms(fit: NoiseFit, units: dict[str, str]) -> dict[str, Any]:
@@ -48,7 +51,7 @@ def stationary_record(st: Stationary) -> dict[str, Any]:
             "allan_terms": _terms(g.fit, _UNITS),
             "allan": _curve(g.curve),
         }
-    accel_units = {k: v.replace("deg", "g") for k, v in _UNITS.items()}
+    accel_units = _ACCEL_UNITS
     accel = {
         a.axis: {
             "sigma_g": a.sigma_g,

@@ -1,0 +1,127 @@
+"""The report workflow: what a lab-notebook page on one board holds, gathered from its record, a capture and
+its push log (no rendering here: hilstation/report draws and writes the page).
+
+With a capture, the stationary estimates are made again from it (nothing is written) for the figures; without
+one, the page shows what the record holds.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hilstation.bench.calibrate import CalibrateRequest, CalibrationRun, calibrate, record_chain
+from hilstation.bench.progress import ProgressFn, Step, ignore_progress
+from hilstation.errors import UsageError
+from hilstation.filters import FilterParams
+from hilstation.log.summary import capture_info
+from hilstation.records import read_record
+from hilstation.records.snapshots import snapshot_dir
+from hilstation.tune.response import Response, response
+
+
+@dataclass(frozen=True)
+class ReportRequest:
+    """record: the board's calibration record. capture: a stationary capture for the figures (optional).
+    root: the folder whose snapshots/<uid>/push-log.jsonl holds the pushes (default: the record's folder)."""
+
+    record: Path
+    capture: Path | None = None
+    root: Path | None = None
+    up: str = "+z"
+
+
+@dataclass(frozen=True)
+class TunedResponse:
+    label: str
+    response: Response
+
+
+@dataclass(frozen=True)
+class ReportData:
+    record_path: Path
+    record: dict[str, Any]
+    capture: dict[str, Any] | None  # log.summary.capture_info of the capture
+    run: CalibrationRun | None  # the estimates made again from the capture
+    chain: FilterParams | None  # the record's chain at the capture's rate (figure 6)
+    chain_label: str
+    responses: tuple[TunedResponse, ...]  # the record's tuning: the paper's configuration and the winner
+    push_log: Path
+    pushes: tuple[dict[str, Any], ...]
+    notes: tuple[str, ...] = field(default=())  # what the page cannot show, and why
+
+
+def _pushes(path: Path) -> tuple[dict[str, Any], ...]:
+    """The push log's lines (a line that is not JSON is shown as text: a log is never refused)."""
+    try:
+        lines = path.read_text().splitlines()
+    except FileNotFoundError:
+        return ()
+    except OSError as exc:
+        raise UsageError(f"cannot read {path}: {exc.strerror or exc}") from None
+    out: list[dict[str, Any]] = []
+    for line in lines:
+        if not line.strip():
+            continue
+        try:
+            entry = json.loads(line)
+        except ValueError:
+            entry = {"unreadable line": line}
+        out.append(entry if isinstance(entry, dict) else {"entry": entry})
+    return tuple(out)
+
+
+def _responses(record: dict[str, Any], freqs_hz: np.ndarray) -> tuple[TunedResponse, ...]:
+    tuning = record.get("tuning")
+    if not isinstance(tuning, dict):
+        return ()
+    ts_s = float(tuning.get("sample_period_s", 0.01))
+    out = []
+    for key, label in (("paper", "paper"), ("winner", "winner")):
+        c = tuning.get(key)
+        if not isinstance(c, dict):
+            continue
+        windows = (
+            int(c["gyro_median_len"]),
+            int(c["gyro_avg_len"]),
+            int(c["accel_median_len"]),
+            int(c["accel_avg_len"]),
+        )
+        r = response(float(c["cf_b"]), windows, ts_s, freqs_hz, float(c.get("cf_ki", 0.0)))
+        out.append(TunedResponse(f"{label} b {float(c['cf_b']):.3f} {'/'.join(map(str, windows))}", r))
+    return tuple(out)
+
+
+def gather(req: ReportRequest, freqs_hz: np.ndarray, progress: ProgressFn = ignore_progress) -> ReportData:
+    """Everything the page shows. freqs_hz: where the tuned frequency responses are evaluated (Hz)."""
+    progress(Step("record", f"reading {req.record}", 0.0))
+    record = read_record(req.record)
+    notes: list[str] = []
+    info = run = chain = None
+    label = ""
+    if req.capture is not None:
+        progress(Step("capture", f"summarising {req.capture}", 0.05))
+        info = capture_info(req.capture)
+        uid = record.get("device_uid")
+        if uid and info["device"].get("device_uid") not in (None, uid):
+            notes.append(f"the capture is of board {info['device']['device_uid']}, the record of {uid}")
+        progress(Step("estimate", f"stationary estimates from {req.capture}", 0.1))
+        run = calibrate(CalibrateRequest(req.capture, up=req.up, write=False))
+        chain, label = record_chain(record, run.inputs)
+    else:
+        notes.append("no capture given (--capture): the figures of the rate, drift and angles need one")
+    root = req.root if req.root is not None else req.record.parent
+    log = snapshot_dir(root, str(record.get("device_uid", "unknown"))) / "push-log.jsonl"
+    pushes = _pushes(log)
+    if not pushes:
+        notes.append(f"no pushes logged in {log}")
+    if "tuning" not in record:
+        notes.append("the record has not been tuned (hilstation tune)")
+    progress(Step("done", "gathered", 1.0))
+    return ReportData(
+        req.record, record, info, run, chain, label, _responses(record, freqs_hz), log, pushes, tuple(notes)
+    )

@@ -28,6 +28,7 @@ from hilstation.bench.board import BoardLink, describe
 from hilstation.bench.live import LiveStream
 from hilstation.bench.ports import PortChoice, port_choices
 from hilstation.bench.progress import Cancel
+from hilstation.bench.scope import scope_process
 from hilstation.errors import HilstationError
 from hilstation.protocol.messages import DeviceInfo
 from hilstation.tui.panes.base import Pane
@@ -41,6 +42,7 @@ from hilstation.tui.panes.tumble import TumblePane
 from hilstation.tui.panes.tune import TunePane
 
 T = TypeVar("T")
+SCOPE_JOB = "the scope"
 P = TypeVar("P", bound=Widget)
 PANES: tuple[type[Pane], ...] = (
     ConnectPane,
@@ -70,6 +72,7 @@ class BenchApp(App[int]):
     BINDINGS: ClassVar[list[BindingType]] = [
         *(Binding(str(i + 1), f"show_tab('{p.PANE_ID}')", p.TITLE, show=False) for i, p in enumerate(PANES)),
         Binding("space", "toggle_stream", "stream"),
+        Binding("w", "scope", "scope window"),
         Binding("escape", "leave_field", "leave field", show=False),
         Binding("q", "quit", "quit"),
     ]
@@ -268,6 +271,25 @@ class BenchApp(App[int]):
             toggle,
             lambda on: self.say("streaming (space stops)" if on else "stream stopped (space starts it)"),
         )
+
+    def action_scope(self) -> None:
+        """The live scope in its own window (hilstation scope), on the board's port; w again closes it."""
+        if self.job == SCOPE_JOB:
+            self.cancel_job()
+            return
+        from hilstation.plots.display import display_problem  # noqa: PLC0415 (sets Qt's platform: only when asked)
+
+        problem = display_problem()
+        if problem is not None:
+            self.say(problem, error=True)
+            return
+        link = self.link
+        if link is None or not link.alive:
+            self.say("not connected: pick a port on 1 Connect", error=True)
+            return
+        port = link.port
+        if self.start_job(SCOPE_JOB, lambda cancel: scope_process(port, cancel), self.say, needs_port=True):
+            self.say(f"the scope window is open on {port}: close it (or w) to come back here")
 
     @property
     def live(self) -> LiveStream | None:

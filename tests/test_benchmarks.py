@@ -62,3 +62,9 @@ def test_bench_scale_prints_time_and_peak_memory_and_their_ratios() -> None:
         assert re.search(rf"hilstation {name}\s+0\.5 h\s+[\d.]+ s\s+peak\s+\d+ MB", out), out
         assert re.search(rf"hilstation {name}\s+0\.5 h / 0\.05 h: time ratio [\d.]+x .* peak ratio [\d.]+x", out), out
     SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
+
+
+def test_bench_view_prints_ratios() -> None:
+    out = run("bench_view.py", "--quick", "--repeats", "1")
+    assert re.search(r"whole capture\s+downsampled, clipped\s+[\d.]+ ms\s+ratio\s+[\d.]+x", out), out
+    assert re.search(r"10 s\s+every point \(baseline\)\s+[\d.]+ ms\s+ratio\s+1\.00x", out), out

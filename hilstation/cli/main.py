@@ -33,6 +33,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "export": ("export_cmd", "write a record's parameters as a C header, JSON or TOML"),
     "import": ("import_cmd", "convert another tool's log into a capture"),
     "convert": ("convert_cmd", "write a capture as a ROS 2 or ROS 1 bag, CSV or Parquet"),
+    "view": ("view_cmd", "browse a whole capture in a window: traces, events, the Allan deviation of a span"),
     "scope": ("scope_cmd", "a live window on a board's stream: gyro, accelerometer, pitch/roll (needs a display)"),
     "report": ("report_cmd", "one HTML page of a board: device, capture, figures, calibration, tuning, pushes"),
     "probe": ("probe_cmd", "connect to a board, show what it is and a short look at its data"),

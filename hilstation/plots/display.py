@@ -14,4 +14,6 @@ def display_problem() -> str | None:
         return None
     if os.environ.get("QT_QPA_PLATFORM") and not plots.OFFSCREEN_BY_DEFAULT:
         return None
-    return "no graphical display here (DISPLAY and WAYLAND_DISPLAY are unset): the scope needs one; ssh -X or a desktop"
+    return (
+        "no graphical display here (DISPLAY and WAYLAND_DISPLAY are unset): the scope needs one (ssh -X, or a desktop)"
+    )

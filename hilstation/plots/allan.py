@@ -137,9 +137,7 @@ def _slope_key(w: Any, x_range: tuple[float, float], y_range: tuple[float, float
     w.addItem(title)
 
 
-def _term_line(  # noqa: PLR0917 (one drawing step with its context)
-    w: Any, a: AllanAxis, r: ReadOff, x_range: tuple[float, float], named: bool, readout: Any
-) -> None:
+def _term_line(w: Any, r: ReadOff, x_range: tuple[float, float], named: bool) -> None:
     """The term's asymptote a decade either side of its read-off point (within the plot), and the point."""
     colour = TERM_COLOURS[r.name]
     lo = max(x_range[0], r.tau_s / 10.0)
@@ -161,17 +159,41 @@ def _term_line(  # noqa: PLR0917 (one drawing step with its context)
         symbolBrush="w",
         symbolPen=pg.mkPen(colour, width=2.5),
     )
-    factor, unit = readout[r.name]
-    # the axes' labels of one term stack (their read-off points are often within a pixel of each other); near
-    # the right edge they stand left of the point
-    left = math.log10(r.tau_s) > math.log10(x_range[1]) - 0.7
-    label = pg.TextItem(
-        html=f"<span style='color:{AXIS_COLOURS.get(a.axis, '#000')}; font-size:10pt'>{a.axis} {r.name} "
-        f"{r.value * factor:.3g} {unit}</span>",
-        anchor=(1 if left else 0, 1.1 + 1.1 * "xyz".find(a.axis)),
+
+
+def read_off_lines(axes: Sequence[AllanAxis], readout: Mapping[str, tuple[float, str]]) -> list[str]:
+    """Per axis, its reported terms as read off: "x: N 0.292 deg/&#8730;h at 1 s, B 3.18 deg/h at 250 s"."""
+    lines = []
+    for a in axes:
+        parts = []
+        for r in a.terms:
+            factor, unit = readout[r.name]
+            parts.append(f"{r.name} {r.value * factor:.3g} {unit} at {r.tau_s:.3g} s")
+        lines.append(f"{a.axis}: {', '.join(parts) if parts else 'no term reported'}")
+    return lines
+
+
+def _read_off_table(
+    w: Any,
+    axes: Sequence[AllanAxis],
+    readout: Mapping[str, tuple[float, str]],
+    x_range: tuple[float, float],
+    y_range: tuple[float, float],
+) -> None:
+    """The read-off values, one line an axis in its colour, low in the middle of the plot (the points are often
+    within a pixel of each other: labels beside them would overlap)."""
+    rows = "".join(
+        f"<div style='color:{AXIS_COLOURS.get(a.axis, '#000')}'>{line}</div>"
+        for a, line in zip(axes, read_off_lines(axes, readout), strict=True)
     )
-    label.setPos(math.log10(r.tau_s) + (-0.03 if left else 0.03), math.log10(r.adev))
-    w.addItem(label)
+    box = pg.TextItem(
+        html=f"<div style='font-size:10pt'><b>read off (rings)</b>{rows}</div>",
+        anchor=(0.5, 1),
+        fill=(255, 255, 255, 220),
+        border=pg.mkPen("#888888"),
+    )
+    box.setPos((math.log10(x_range[0]) + math.log10(x_range[1])) / 2, math.log10(y_range[0]) + 0.08)
+    w.addItem(box)
 
 
 def allan_figure(
@@ -217,9 +239,10 @@ def allan_plot(title: str, unit: str, axes: Sequence[AllanAxis], readout: Mappin
                 spans = ", ".join(f"{lo:.3g}-{hi:.3g} s" for lo, hi in off)
                 notes.append(f"{a.axis}: {spans}")
         for r in a.terms:
-            _term_line(w, a, r, x_range, r.name not in named, readout)
+            _term_line(w, r, x_range, r.name not in named)
             named.add(r.name)
     _slope_key(w, x_range, y_range)
+    _read_off_table(w, axes, readout, x_range, y_range)
     set_log_axes(w.plotItem, x_range, y_range)
     if notes:
         w.setTitle(

@@ -74,7 +74,7 @@ def drift_figure(path: Path, rate_dps: F64, ts_s: float, st: Stationary) -> list
         "angle (deg)",
     )
     w.addLegend(offset=(10, 10))
-    step = max(1, rate_dps.shape[0] // 20_000)  # a smooth line: 20k points an axis look the same and draw fast
+    step = max(1, rate_dps.shape[0] // 4_000)  # a smooth curve: 4k points an axis look the same, keep the SVG small
     for j, g in enumerate(st.gyro):
         colour = AXIS_COLOURS[g.axis]
         raw = np.cumsum(rate_dps[:, j]) * ts_s

@@ -71,7 +71,7 @@ def test_core_imports_nothing_from_edges_or_uis() -> None:
 # The bench job's steps (sessions, the recorder, pushes, records, estimation, the search, the replay) are carried
 # out in hilstation.bench alone; the user interfaces present them. Imports under TYPE_CHECKING (types only) are
 # allowed: they run nothing.
-UI_PACKAGES = ("cli", "tui")
+UI_PACKAGES = ("cli", "tui", "report")
 WORKFLOW_INTERNALS = (
     "hilstation.device",
     "hilstation.capture",

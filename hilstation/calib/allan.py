@@ -24,6 +24,8 @@ import numpy.typing as npt
 from scipy.optimize import nnls
 from scipy.special import chdtrc, chdtri  # chi2.sf(x, df) = chdtrc(df, x); chi2.ppf(q, df) = chdtri(df, 1 - q)
 
+from hilstation.calib.allan_sums import conditioned_phase, every_second_difference_sum, second_difference_sums
+
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 
@@ -39,27 +41,22 @@ def log_spaced_m(n_samples: int, *, per_decade: int = 10, max_fraction: float = 
 
 
 def overlapping_avar(rate: npt.ArrayLike, ts_s: float, m: npt.ArrayLike) -> F64:
-    """Overlapping Allan variance of rate (shape (N,) or (N, axes)) at tau = m * ts_s; shape (len(m), axes...)."""
+    """Overlapping Allan variance of rate (shape (N,) or (N, axes)) at tau = m * ts_s; shape (len(m), axes...).
+
+    The sums of squared second differences are compiled (calib/allan_sums.py): one pass over the record per m,
+    about 10x numpy's three passes and a dot product."""
     y = np.asarray(rate, dtype=np.float64)
     flat = y.reshape(y.shape[0], -1)
     n_phase = flat.shape[0] + 1
     ms = np.asarray(m, dtype=np.int64)
+    bad = ms[(ms < 1) | (2 * ms >= n_phase)]
+    if bad.size:
+        raise ValueError(f"m = {bad[0]} needs at least {2 * bad[0] + 1} phase points, have {n_phase}")
     out = np.empty((ms.size, flat.shape[1]))
-    theta = np.zeros(n_phase)
-    buffer = np.empty(n_phase)  # the second differences of every m, written in place (no array per m)
-    for j in range(flat.shape[1]):  # one contiguous phase array per axis: the differences stream through cache
-        np.cumsum(flat[:, j], out=theta[1:])
-        theta[1:] *= ts_s
-        for i, mi in enumerate(ms):
-            if mi < 1 or 2 * mi >= n_phase:
-                raise ValueError(f"m = {mi} needs at least {2 * mi + 1} phase points, have {n_phase}")
-            k = n_phase - 2 * mi
-            d = buffer[:k]
-            np.multiply(theta[mi : n_phase - mi], 2.0, out=d)
-            np.subtract(theta[2 * mi :], d, out=d)
-            d += theta[:k]
-            tau = mi * ts_s
-            out[i, j] = np.dot(d, d) / (2.0 * tau * tau * k)
+    tau = ms * ts_s
+    scale = 2.0 * tau * tau * (n_phase - 2 * ms)
+    for j in range(flat.shape[1]):
+        out[:, j] = second_difference_sums(conditioned_phase(flat[:, j], ts_s), ms) / scale
     return out.reshape((ms.size, *y.shape[1:]))
 
 
@@ -83,6 +80,21 @@ def edf_simple(n_phase: int, m: int, alpha: int) -> float:
     return max(edf, 1.0)
 
 
+def edf_overlapping(n_phase: int, m: npt.ArrayLike, alpha: npt.ArrayLike) -> F64:
+    """edf_simple for arrays of m and alpha (same shapes, or alpha a scalar): the same formulas, elementwise."""
+    n = float(n_phase)
+    mf = np.asarray(m, dtype=np.float64)
+    al = np.broadcast_to(np.asarray(alpha, dtype=np.int64), mf.shape)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        white_pm = (n + 1) * (n - 2 * mf) / (2 * (n - mf))
+        flicker_pm = np.exp(np.sqrt(np.log((n - 1) / (2 * mf)) * np.log((2 * mf + 1) * (n - 1) / 4)))
+        white_fm = (3 * (n - 1) / (2 * mf) - 2 * (n - 2) / n) * 4 * mf * mf / (4 * mf * mf + 5)
+        flicker_fm = np.where(mf == 1, 2 * (n - 2) / (2.3 * n - 4.9), 5 * n * n / (4 * mf * (n + 3 * mf)))
+        rw_fm = (n - 2) / (mf * (n - 3) ** 2) * ((n - 1) ** 2 - 3 * mf * (n - 1) + 4 * mf * mf)
+    edf = np.select([al == 2, al == 1, al == 0, al == -1], [white_pm, flicker_pm, white_fm, flicker_fm], rw_fm)
+    return np.asarray(np.maximum(edf, 1.0), dtype=np.float64)
+
+
 @dataclass(frozen=True)
 class AllanCurve:
     """One axis's Allan deviation with 95% confidence intervals. Units: those of the rate."""
@@ -103,16 +115,28 @@ def local_alpha(tau_s: F64, adev: F64, *, half_width: int = 2) -> I64:
     """Power-law noise type at each tau, from the slope of log(adev) vs log(tau) over 2*half_width+1 points.
 
     A straight-line fit over neighbours, not a two-point difference: at long tau the curve is noisy, and a
-    spurious steep slope would call it white phase noise, whose degrees of freedom do not fall with m.
+    spurious steep slope would call it white phase noise, whose degrees of freedom do not fall with m. The
+    fits of every window come from running sums (one pass, whatever the number of taus).
     """
     n = tau_s.size
     if n < 3:
         return np.zeros(n, dtype=np.int64)
     lx, ly = np.log(tau_s), np.log(np.maximum(adev, 1e-300))
-    slope = np.empty(n)
-    for i in range(n):
-        lo, hi = max(0, i - half_width), min(n, i + half_width + 1)
-        slope[i] = np.polyfit(lx[lo:hi], ly[lo:hi], 1)[0] if hi - lo >= 2 else -0.5
+    i = np.arange(n)
+    lo, hi = np.maximum(0, i - half_width), np.minimum(n, i + half_width + 1)
+
+    def window(v: F64) -> F64:
+        c = np.concatenate([[0.0], np.cumsum(v)])
+        return np.asarray(c[hi] - c[lo], dtype=np.float64)
+
+    # centred on each window's first point: the sums stay small, so the slope keeps its digits
+    count = (hi - lo).astype(np.float64)
+    x0 = lx[lo]
+    sx = window(lx) - count * x0
+    sxx = window(lx * lx) - 2 * x0 * window(lx) + count * x0 * x0
+    sy = window(ly)
+    sxy = window(lx * ly) - x0 * sy
+    slope = (count * sxy - sx * sy) / (count * sxx - sx * sx)
     return np.clip(np.round(-2 * slope - 1), -2, 2).astype(np.int64)
 
 
@@ -126,11 +150,13 @@ def chi2_interval(dof: npt.ArrayLike) -> tuple[F64, F64]:
 def allan_curves(
     rate: npt.ArrayLike,
     ts_s: float,
-    m: npt.ArrayLike | None = None,
+    m: npt.ArrayLike | str | None = None,
     *,
     segments: Sequence[tuple[int, int]] | None = None,
 ) -> list[AllanCurve]:
-    """Allan deviation curves, one per column of rate (shape (N,) or (N, axes)).
+    """Allan deviation curves, one per column of rate (shape (N,) or (N, axes)). m: the cluster sizes (default
+    log-spaced, 10 a decade), or "every" for every m = 1 .. N / 4 (by FFT: an hour's every tau in a few tenths
+    of a second, not the minutes of direct sums).
 
     segments: (start, stop) sample ranges of rate to use (default: all of it). Each cluster lies inside one
     segment: the variance pools the squared differences of every segment long enough for the tau, and the
@@ -143,14 +169,20 @@ def allan_curves(
     if not spans:
         raise ValueError("no segment of at least 2 samples")
     longest = max(b - a for a, b in spans)
-    ms = log_spaced_m(longest) if m is None else np.asarray(m, dtype=np.int64)
+    every = isinstance(m, str) and m == "every"
+    ms = log_spaced_m(longest) if m is None else every_m(longest) if every else np.asarray(m, dtype=np.int64)
     sums = np.zeros((ms.size, flat.shape[1]))
     counts = np.zeros(ms.size)
     phases = []
     for a, b in spans:
         n_phase = b - a + 1
         ok = 2 * ms < n_phase
-        if np.any(ok):
+        if every and np.any(ok):  # every m: by FFT (calib/allan_sums.py), a segment's valid m are 1 .. top
+            top = int(ms[ok][-1])
+            for j in range(flat.shape[1]):
+                sums[:top, j] += every_second_difference_sum(conditioned_phase(flat[a:b, j], ts_s), top)
+            counts[ok] += n_phase - 2 * ms[ok]
+        elif np.any(ok):
             # overlapping_avar's mean times its count is the segment's sum of squared second differences
             sums[ok] += (
                 overlapping_avar(flat[a:b], ts_s, ms[ok]).reshape(int(ok.sum()), -1) * (n_phase - 2 * ms[ok])[:, None]
@@ -163,19 +195,18 @@ def allan_curves(
     used = sum(b - a for a, b in spans)
     floor = np.zeros(ms.size)
     for n_phase in phases:
-        for i, mi in enumerate(ms):
-            if 2 * mi < n_phase:
-                cap = 1.5 * (n_phase - 1) / mi
-                floor[i] += min(*(edf_simple(n_phase, int(mi), al) for al in (0, -1, -2)), cap)
+        ok = 2 * ms < n_phase
+        cap = 1.5 * (n_phase - 1) / ms[ok]
+        fewest = np.minimum.reduce([edf_overlapping(n_phase, ms[ok], al) for al in (0, -1, -2)])
+        floor[ok] += np.minimum(fewest, cap)
     for j in range(flat.shape[1]):
         adev = np.asarray(np.sqrt(avar[:, j]), dtype=np.float64)
         alpha = local_alpha(tau, adev)
         edf = np.zeros(ms.size)
         for n_phase in phases:
-            for i, (mi, al) in enumerate(zip(ms, alpha, strict=True)):
-                if 2 * mi < n_phase:
-                    # never more than the overlapping clusters support
-                    edf[i] += min(edf_simple(n_phase, int(mi), int(al)), 1.5 * (n_phase - 1) / mi)
+            ok = 2 * ms < n_phase
+            # never more than the overlapping clusters support
+            edf[ok] += np.minimum(edf_overlapping(n_phase, ms[ok], alpha[ok]), 1.5 * (n_phase - 1) / ms[ok])
         lo_factor, hi_factor = chi2_interval(edf)
         lo, hi = adev * np.sqrt(lo_factor), adev * np.sqrt(hi_factor)
         curves.append(AllanCurve(tau, adev, lo, hi, edf, used, ts_s, np.minimum(floor, edf)))
@@ -433,3 +464,18 @@ def model_misfit(
                 runs.append((float(curve.tau_s[start]), float(curve.tau_s[i - 1])))
             start = None
     return runs
+
+
+def every_m(n_samples: int, *, max_fraction: float = 0.25) -> I64:
+    """Every cluster size m from 1 to max_fraction * n_samples."""
+    return np.arange(1, max(1, int(n_samples * max_fraction)) + 1, dtype=np.int64)
+
+
+def overlapping_avar_every(rate: npt.ArrayLike, ts_s: float, top_m: int | None = None) -> tuple[I64, F64]:
+    """The overlapping Allan variance of one rate record (N,) at every m = 1 .. top_m (default N / 4): (m, avar),
+    both (top_m,). By FFT (calib/allan_sums.py): O(N log^2 N) instead of O(N top_m)."""
+    y = np.asarray(rate, dtype=np.float64).ravel()
+    ms = every_m(y.size) if top_m is None else np.arange(1, top_m + 1, dtype=np.int64)
+    sums = every_second_difference_sum(conditioned_phase(y, ts_s), int(ms[-1]))
+    tau = ms * ts_s
+    return ms, np.asarray(sums / (2.0 * tau * tau * (y.size + 1 - 2 * ms)), dtype=np.float64)

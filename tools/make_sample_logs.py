@@ -23,6 +23,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -196,7 +197,7 @@ _HOST_KEYS = {"host_time_ns", "outage_s", "started_utc", "wall_s", "start_ns", "
 def _without_host(value: Any) -> Any:
     if isinstance(value, dict):
         return {k: _without_host(v) for k, v in value.items() if k not in _HOST_KEYS}
-    if isinstance(value, list):
+    if isinstance(value, Sequence) and not isinstance(value, (str, bytes)):  # lists, and a capture's statuses
         return [_without_host(v) for v in value]
     return value
 

@@ -51,8 +51,8 @@ def _capture_counts(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, str
     c = load_capture(path)
     s = c.samples
     same = (
-        float(c.device.get("gyro_lsb_per_dps", 0)) == GYRO_LSB_PER_DPS
-        and float(c.device.get("accel_lsb_per_g", 0)) == ACCEL_LSB_PER_G
+        c.scale("gyro_lsb_per_dps") == GYRO_LSB_PER_DPS  # checked: a damaged record is one line, not a traceback
+        and c.scale("accel_lsb_per_g") == ACCEL_LSB_PER_G
     )
     if same:
         return s["gyro_raw_lsb"], s["accel_raw_lsb"], s["temp_raw_lsb"], ""

@@ -13,10 +13,10 @@ import math
 import os
 import struct
 import zlib
-from collections.abc import Generator, Iterator
+from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO, Protocol, cast
+from typing import Any, BinaryIO, Protocol, cast, overload
 
 import lz4.frame  # type: ignore[import-untyped]
 import numpy as np
@@ -93,7 +93,7 @@ class Capture(Described):
     samples: npt.NDArray[Any]  # SAMPLE_DTYPE rows (raw counts, device time, flags, the board's pitch/roll)
     host_time_ns: npt.NDArray[np.int64]  # when the host received each sample (ns since the Unix epoch)
     metadata: dict[str, dict[str, str]]
-    statuses: list[dict[str, Any]] = field(default_factory=list)
+    statuses: Sequence[dict[str, Any]] = field(default_factory=list)  # STATUS records, parsed when first read
     events: list[dict[str, Any]] = field(default_factory=list)
     logs: list[dict[str, Any]] = field(default_factory=list)
     channels: dict[str, int] = field(default_factory=dict)  # topic -> message count
@@ -141,7 +141,9 @@ class Capture(Described):
     @property
     def temp_degc(self) -> npt.NDArray[np.float64]:
         """Die temperature in degC, shape (N,)."""
-        offset = float(self.device.get("temp_offset_degc", 0.0))
+        offset = self.device.get("temp_offset_degc", 0.0)
+        if isinstance(offset, bool) or not isinstance(offset, int | float) or not math.isfinite(offset):
+            raise CaptureFormatError(f"{self.path}: the device record's temp_offset_degc is {offset!r}, not a number")
         out = self.samples["temp_raw_lsb"].astype(np.float64)
         out /= self.scale("temp_lsb_per_degc")
         out += offset
@@ -210,6 +212,39 @@ def _decompress(kind: str, data: memoryview, size: int) -> bytes:
     raise CaptureFormatError(f"unsupported chunk compression {kind!r}")
 
 
+class JsonRecords(Sequence[dict[str, Any]]):
+    """JSON message payloads parsed on first access, each into a dict with host_time_ns (its log time) when it
+    has none; a payload that is not a JSON object is left out, as the eager reader left it out."""
+
+    def __init__(self, raw: list[tuple[bytes, int]]) -> None:
+        self._raw = raw
+        self._parsed: list[dict[str, Any]] | None = None
+
+    def _records(self) -> list[dict[str, Any]]:
+        if self._parsed is None:
+            out = []
+            for payload, log_time in self._raw:
+                try:
+                    record = json.loads(payload)
+                except ValueError:
+                    continue
+                if isinstance(record, dict):
+                    record.setdefault("host_time_ns", log_time)
+                    out.append(record)
+            self._parsed, self._raw = out, []
+        return self._parsed
+
+    @overload
+    def __getitem__(self, index: int) -> dict[str, Any]: ...
+    @overload
+    def __getitem__(self, index: slice) -> Sequence[dict[str, Any]]: ...
+    def __getitem__(self, index: int | slice) -> dict[str, Any] | Sequence[dict[str, Any]]:
+        return self._records()[index]
+
+    def __len__(self) -> int:
+        return len(self._records())
+
+
 @dataclass
 class _State:
     channels: dict[int, str] = field(default_factory=dict)
@@ -217,6 +252,8 @@ class _State:
     rows: _Sink = field(default_factory=lambda: _Rows(0))  # where each complete chunk's samples go
     chunks: int = 0  # complete chunks that held samples
     json: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    status_raw: list[tuple[bytes, int]] = field(default_factory=list)  # STATUS payloads and log times, unparsed
+    sample_prefix: tuple[int, bytes] = (-1, b"")  # (channel, the bytes every sample record of it starts with)
     counts: dict[str, int] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     bad_chunks: int = 0
@@ -245,7 +282,11 @@ def _message(state: _State, body: memoryview) -> None:
         size = len(body) - _MSG_HEAD.size
         state.odd_samples[size] = state.odd_samples.get(size, 0) + 1
         return
-    if topic in (layout.STATUS_TOPIC, layout.EVENT_TOPIC, layout.LOG_TOPIC):
+    if topic == layout.STATUS_TOPIC:
+        # one a second of the run (3,600 an hour): kept as bytes and parsed only if asked for (JsonRecords)
+        state.status_raw.append((bytes(body[_MSG_HEAD.size :]), log_time))
+        return
+    if topic in (layout.EVENT_TOPIC, layout.LOG_TOPIC):
         try:
             record = json.loads(bytes(body[_MSG_HEAD.size :]))
         except ValueError:
@@ -270,8 +311,78 @@ def _sample_run(data: npt.NDArray[np.uint8], pos: int, end: int, prefix: npt.NDA
         run, pos, look = run + n, pos + n * _SAMPLE_RECORD_STEP, min(look * 4, 1 << 16)
 
 
+def _chunk_runs(state: _State, data: bytes) -> tuple[int, list[tuple[int, int]]] | None:
+    """A chunk's records walked by guessing: a capture writes its samples in runs of the same length between
+    STATUS records, so a run is taken to be as long as the last one when the record at its last place is a
+    sample and the one after it is not, and every guessed run is then checked in one vectorised comparison.
+    Returns what _records returns, or None where the guess cannot be made or was wrong (a record opening a
+    channel inside the chunk, a guessed run with another record in it): the exact walk then reads the chunk.
+    The other records are handled only after the check, so a wrong guess leaves no trace."""
+    channel = state.sample_channel
+    if channel is None:
+        return None
+    if state.sample_prefix[0] != channel:
+        state.sample_prefix = (channel, _REC.pack(OP_MESSAGE, _SAMPLE_RECORD_LEN) + struct.pack("<H", channel))
+    prefix = state.sample_prefix[1]
+    array = np.frombuffer(data, dtype=np.uint8)
+    step = _SAMPLE_RECORD_STEP
+    end = len(data)
+    runs: list[tuple[int, int]] = []
+    guessed: list[tuple[int, int]] = []
+    others: list[tuple[int, int, int]] = []
+    pos = last = 0
+    starts = data.startswith
+    while pos + 9 <= end:
+        if starts(prefix, pos):
+            if pos + step > end:
+                break  # a sample record cut by the chunk's end: the exact walk stops there too
+            guess = pos + last * step
+            if last and guess <= end and starts(prefix, guess - step) and not starts(prefix, guess):
+                run = last
+                guessed.append((pos, run))
+            else:
+                run = _sample_run(array, pos, end, np.frombuffer(prefix, dtype=np.uint8))
+            runs.append((pos, run))
+            pos += run * step
+            last = run
+            continue
+        op, length = _REC.unpack_from(data, pos)
+        if pos + 9 + length > end:
+            break
+        if op == OP_CHANNEL:
+            return None
+        others.append((pos, op, length))
+        pos += 9 + length
+    if guessed and not _all_samples(array, guessed, np.frombuffer(prefix, dtype=np.uint8)):
+        return None
+    view = memoryview(data)
+    for p, op, length in others:
+        try:
+            _record(state, op, view[p + 9 : p + 9 + length], in_chunk=True)
+        except (struct.error, ValueError, IndexError):
+            state.bad_records += 1
+    return pos, [(p + _REC.size + _MSG_HEAD.size, n) for p, n in runs]
+
+
+def _all_samples(array: npt.NDArray[np.uint8], runs: list[tuple[int, int]], prefix: npt.NDArray[np.uint8]) -> bool:
+    """Whether every record of the runs ((first record's offset, count)) starts with the sample prefix."""
+    first = np.fromiter((p for p, _ in runs), dtype=np.int64, count=len(runs))
+    counts = np.fromiter((n for _, n in runs), dtype=np.int64, count=len(runs))
+    within = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
+    at = np.repeat(first, counts) + within * _SAMPLE_RECORD_STEP
+    # every 11-byte window of the chunk as a row (a view, no copy): taking rows copies 11 bytes a record
+    windows = np.lib.stride_tricks.as_strided(
+        array, shape=(array.size - _PREFIX_BYTES + 1, _PREFIX_BYTES), strides=(1, 1)
+    )
+    return bool((windows[at] == prefix).all())
+
+
 def _records(state: _State, data: bytes, *, in_chunk: bool) -> tuple[int, list[tuple[int, int]]]:
     """Walk records; returns (bytes consumed, runs of sample records as (first payload offset, count))."""
+    if in_chunk:
+        guessed = _chunk_runs(state, data)
+        if guessed is not None:
+            return guessed
     view = memoryview(data)
     array = np.frombuffer(data, dtype=np.uint8) if in_chunk else None
     prefix: npt.NDArray[np.uint8] | None = None
@@ -339,9 +450,12 @@ def _chunk(state: _State, body: memoryview) -> None:
     _start, _end, size, crc = _CHUNK_HEAD.unpack_from(body)
     kind, p = _string(body, _CHUNK_HEAD.size)
     (n,) = struct.unpack_from("<Q", body, p)
+    if size > MAX_CHUNK_BYTES:
+        state.bad_chunks += 1  # a damaged header: no capture writes a chunk this large (and it would be allocated)
+        return
     try:
         raw = _decompress(kind, body[p + 8 : p + 8 + n], size)
-    except (zstandard.ZstdError, RuntimeError, ValueError):
+    except (zstandard.ZstdError, RuntimeError, ValueError, MemoryError):
         state.bad_chunks += 1  # compressed bytes damaged: nothing in this chunk can be trusted
         return
     if crc and zlib.crc32(raw) != crc:
@@ -359,6 +473,8 @@ def _device_clock(state: _State) -> bool:
     return state.metadata.get(layout.META_CAPTURE, {}).get("log_time") == "device"
 
 
+# the writer closes a chunk at 64 MiB (log/writer.py); a header claiming more than this is damaged
+MAX_CHUNK_BYTES = 256 << 20
 _HEAD_BYTES = 4096  # enough for the magic and the header record (profile and library strings)
 _MAX_CHUNK_RATIO = 64  # a bound on a chunk's compression ratio, for a damaged header's uncompressed size
 
@@ -388,7 +504,7 @@ def _load(path: Path, f: BinaryIO, size: int) -> Capture:
         samples=samples,
         host_time_ns=host_ns,
         metadata=state.metadata,
-        statuses=state.json.get(layout.STATUS_TOPIC, []),
+        statuses=JsonRecords(state.status_raw),
         events=state.json.get(layout.EVENT_TOPIC, []),
         logs=state.json.get(layout.LOG_TOPIC, []),
         channels={**state.counts, layout.SAMPLE_TOPIC: int(samples.size)},

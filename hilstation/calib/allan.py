@@ -24,7 +24,13 @@ import numpy.typing as npt
 from scipy.optimize import nnls
 from scipy.special import chdtrc, chdtri  # chi2.sf(x, df) = chdtrc(df, x); chi2.ppf(q, df) = chdtri(df, 1 - q)
 
-from hilstation.calib.allan_sums import conditioned_phase, every_second_difference_sum, second_difference_sums
+from hilstation.calib.allan_sums import (
+    conditioned_phase,
+    conditioned_phases,
+    every_second_difference_sum,
+    second_difference_sums,
+    second_difference_sums_rows,
+)
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -52,12 +58,13 @@ def overlapping_avar(rate: npt.ArrayLike, ts_s: float, m: npt.ArrayLike) -> F64:
     bad = ms[(ms < 1) | (2 * ms >= n_phase)]
     if bad.size:
         raise ValueError(f"m = {bad[0]} needs at least {2 * bad[0] + 1} phase points, have {n_phase}")
-    out = np.empty((ms.size, flat.shape[1]))
     tau = ms * ts_s
     scale = 2.0 * tau * tau * (n_phase - 2 * ms)
-    for j in range(flat.shape[1]):
-        out[:, j] = second_difference_sums(conditioned_phase(flat[:, j], ts_s), ms) / scale
-    return out.reshape((ms.size, *y.shape[1:]))
+    if flat.shape[1] == 1:
+        out = (second_difference_sums(conditioned_phase(flat[:, 0], ts_s), ms) / scale)[:, None]
+    else:
+        out = second_difference_sums_rows(conditioned_phases(flat, ts_s), ms) / scale[:, None]
+    return np.asarray(out, dtype=np.float64).reshape((ms.size, *y.shape[1:]))
 
 
 def edf_simple(n_phase: int, m: int, alpha: int) -> float:
@@ -349,10 +356,15 @@ def _replicas(n_bins: int, bin_s: float, coef: F64, count: int, rng: np.random.G
         f = np.fft.rfftfreq(m, bin_s)
         amplitude = np.zeros_like(f)
         amplitude[1:] = np.sqrt(m * b2 / (math.pi * f[1:]) / (4 * bin_s))
-        spectrum = amplitude * (rng.normal(size=(count, f.size)) + 1j * rng.normal(size=(count, f.size)))
+        # the same draws in the same order as amplitude * (normal + 1j normal), without the temporaries
+        spectrum = np.empty((count, f.size), dtype=np.complex128)
+        spectrum.real = rng.normal(size=(count, f.size))
+        spectrum.imag = rng.normal(size=(count, f.size))
+        spectrum *= amplitude
         long = np.fft.irfft(spectrum, m, axis=1)
         start = rng.integers(0, m - n_bins + 1, count)
-        y += long[np.arange(count)[:, None], start[:, None] + np.arange(n_bins)]
+        windows = np.lib.stride_tricks.sliding_window_view(long, n_bins, axis=1)  # a view: rows are copied once
+        y += windows[np.arange(count), start]
     if k2 > 0:
         y += np.cumsum(rng.normal(0.0, math.sqrt(k2 * bin_s), (count, n_bins)), axis=1)
     return np.asarray(y.T, dtype=np.float64)

@@ -68,6 +68,28 @@ def _sums(theta: F64, ms: I64, out: F64) -> None:  # pragma: no cover (compiled 
         out[i] = (s0 + s1) + (s2 + s3)
 
 
+def _sums_rows(theta: F64, ms: I64, out: F64) -> None:  # pragma: no cover (compiled by numba)
+    """_sums for every row of theta (R, P): out (len(ms), R)."""
+    p = theta.shape[1]
+    for r in range(theta.shape[0]):
+        row = theta[r]
+        for i in range(ms.shape[0]):
+            m = ms[i]
+            s0 = s1 = 0.0
+            k = 0
+            k_end = p - 2 * m
+            while k + 2 <= k_end:
+                d0 = row[k + 2 * m] - 2.0 * row[k + m] + row[k]
+                d1 = row[k + 1 + 2 * m] - 2.0 * row[k + 1 + m] + row[k + 1]
+                s0 += d0 * d0
+                s1 += d1 * d1
+                k += 2
+            if k < k_end:
+                d0 = row[k + 2 * m] - 2.0 * row[k + m] + row[k]
+                s0 += d0 * d0
+            out[i, r] = s0 + s1
+
+
 def _triangle(theta: F64, lo: int, hi: int, head: F64) -> None:  # pragma: no cover (compiled by numba)
     """head[m] += sum_{lo <= j < m} theta[j] theta[j + m] for m in [lo, hi)."""
     for m in range(lo + 1, hi):
@@ -80,6 +102,33 @@ def _triangle(theta: F64, lo: int, hi: int, head: F64) -> None:  # pragma: no co
         if j < m:
             s0 += theta[j] * theta[j + m]
         head[m] += s0 + s1
+
+
+@functools.cache
+def _rows_kernel() -> Callable[[F64, I64, F64], None]:
+    import numba  # noqa: PLC0415 (see _kernels)
+
+    return cast(Callable[[F64, I64, F64], None], numba.njit(cache=True, nogil=True, fastmath=True)(_sums_rows))
+
+
+def second_difference_sums_rows(theta: npt.ArrayLike, ms: npt.ArrayLike) -> F64:
+    """S(m) of each row of theta (R, P), each m of ms: shape (len(ms), R). One compiled call for all rows (the
+    bootstrap's 200 replicas of 4,096 bins would spend more on 200 calls than on the sums)."""
+    th = np.ascontiguousarray(theta, dtype=np.float64)
+    m = np.ascontiguousarray(ms, dtype=np.int64)
+    out = np.empty((m.size, th.shape[0]))
+    _rows_kernel()(th, m, out)
+    return out
+
+
+def conditioned_phases(rate: npt.ArrayLike, ts_s: float) -> F64:
+    """conditioned_phase of every column of rate (N, R), as rows: (R, N + 1)."""
+    y = np.asarray(rate, dtype=np.float64)
+    theta = np.zeros((y.shape[1], y.shape[0] + 1))
+    np.cumsum((y - y.mean(axis=0)).T, axis=1, out=theta[:, 1:])
+    theta *= ts_s
+    theta -= theta.mean(axis=1, keepdims=True)
+    return theta
 
 
 @functools.cache

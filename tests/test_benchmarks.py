@@ -21,9 +21,16 @@ def run(script: str, *args: str) -> str:
     return proc.stdout
 
 
+def _ratio(pattern: str, out: str) -> float:
+    m = re.search(pattern + r".*?ratio\s+([\d.]+)x", out)
+    assert m, out
+    return float(m.group(1))
+
+
 def test_bench_load_prints_ratios() -> None:
     out = run("bench_load.py", "--quick", "--repeats", "1")
-    assert re.search(r"mcap iter_messages \(iterate only\)\s+[\d.]+ s\s+ratio\s+[\d.]+x", out), out
+    # the quick mode checks the ratio, not a time: this machine is shared (a full run measures 11x and more)
+    assert _ratio(r"mcap iter_messages \(iterate only\)", out) > 4, out
 
 
 def test_bench_capture_prints_rates() -> None:
@@ -36,6 +43,10 @@ def test_bench_capture_prints_rates() -> None:
 def test_bench_allan_prints_ratios() -> None:
     out = run("bench_allan.py", "--quick")
     assert re.search(r"allantools\.oadev\s+[\d.]+ ms\s+ratio\s+[\d.]+x\s+max rel diff [\d.e+-]+", out), out
+    assert _ratio(r"allantools\.oadev", out) > 1.5, out  # the compiled pass against allantools
+    assert _ratio(r"direct sums on every m", out) > 3, out  # every tau by FFT against direct sums
+    rel = re.search(r"max rel diff from allantools on \d+ of the taus ([\d.e+-]+)", out)
+    assert rel and float(rel.group(1)) < 1e-9, out
     SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
 
 

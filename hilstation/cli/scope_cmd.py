@@ -18,7 +18,6 @@ from pathlib import Path
 
 from hilstation.bench.scope import READY, ScopeFeed
 from hilstation.durations import parse_duration_s
-from hilstation.errors import UsageError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,11 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilstation.plots.display import display_problem  # noqa: PLC0415 (no Qt before it is needed)
+    from hilstation.plots.display import require_display  # noqa: PLC0415 (no Qt before it is needed)
 
-    problem = display_problem()
-    if problem is not None:
-        raise UsageError(problem)
+    require_display("the scope")
     from hilstation.plots.scope import run_scope  # noqa: PLC0415
 
     feed = ScopeFeed(args.port)

@@ -16,7 +16,6 @@ from pathlib import Path
 
 from hilstation.bench.view import load_view
 from hilstation.durations import parse_duration_s
-from hilstation.errors import UsageError
 
 
 def _span(text: str) -> tuple[float, float]:
@@ -36,11 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilstation.plots.display import display_problem  # noqa: PLC0415 (no Qt before it is needed)
+    from hilstation.plots.display import require_display  # noqa: PLC0415 (no Qt before it is needed)
 
-    problem = display_problem()
-    if problem is not None:
-        raise UsageError(problem.replace("the scope", "the viewer"))
+    require_display("the viewer")
     view = load_view(args.capture)
     from hilstation.plots.viewer import run_viewer  # noqa: PLC0415
 

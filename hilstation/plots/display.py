@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 from hilstation import plots
+from hilstation.errors import UsageError
 
 
 def display_problem() -> str | None:
@@ -17,3 +18,10 @@ def display_problem() -> str | None:
     return (
         "no graphical display here (DISPLAY and WAYLAND_DISPLAY are unset): the scope needs one (ssh -X, or a desktop)"
     )
+
+
+def require_display(what: str = "the scope") -> None:
+    """UsageError (one line) when no window can be shown here; what: the window's name in the message."""
+    problem = display_problem()
+    if problem is not None:
+        raise UsageError(problem.replace("the scope", what))

@@ -9,7 +9,7 @@ import base64
 import html
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from hilstation import __version__
@@ -46,15 +46,19 @@ def _num(value: Any, spec: str = ".5g") -> str:
     return _e(value)
 
 
-def _table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    head = "".join(f"<th>{_e(h)}</th>" for h in headers)
+def _table(headers: Sequence[str], rows: Iterable[Sequence[Any]], *, ours: bool = False) -> str:
+    """An HTML table; numbers right-aligned. Text is escaped, unless ours: headers and cells the page made
+    itself, which may hold entities (&#177;, &#8730;)."""
+    esc: Callable[[object], str] = str if ours else _e
+    head = "".join(f"<th>{esc(h)}</th>" for h in headers)
     body = []
     for row in rows:
         cells = []
         for cell in row:
-            numeric = isinstance(cell, (int, float)) and not isinstance(cell, bool)
-            text = _num(cell) if numeric or cell is None else _e(cell)
-            cells.append(f'<td class="num">{text}</td>' if numeric else f"<td>{text}</td>")
+            if isinstance(cell, (int, float)) and not isinstance(cell, bool):
+                cells.append(f'<td class="num">{_num(cell)}</td>')
+            else:
+                cells.append(f"<td>{'not reached' if cell is None else esc(cell)}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
     return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
 
@@ -171,7 +175,7 @@ def _calibration(data: ReportData) -> str:
             "gyro axis", "bias deg/s (95%)", "bias LSB", "sigma deg/s", "drift raw deg", "drift after bias deg",
             "ARW deg/&#8730;h [95%]", "bias instability deg/h [95%]", "RRW deg/h/&#8730;h [95%]",
         )  # fmt: skip
-        parts.append(_table_html_headers(headers, rows))
+        parts.append(_table(headers, rows, ours=True))
         accel = st.get("accel", {})
         single = st.get("accel_single_position", {})
         offsets = single.get("offset_g", [None, None, None])
@@ -189,7 +193,7 @@ def _calibration(data: ReportData) -> str:
             "bias instability mg [95%]",
             "single-position offset g",
         )
-        parts.append(_table_html_headers(headers, rows))
+        parts.append(_table(headers, rows, ours=True))
         parts.append(
             f"<p>Pitch and roll from the accelerometer alone: sigma {_num(st.get('accel_pitch_sigma_deg'), '.4f')} / "
             f"{_num(st.get('accel_roll_sigma_deg'), '.4f')} deg. Offsets {_e(single.get('note', ''))} "
@@ -227,26 +231,11 @@ def _calibration(data: ReportData) -> str:
                 )
             )
         parts.append("<h3>Multi-position accelerometer fit (&#177; one standard error)</h3>")
-        parts.append(_table_html_headers(("axis", "offset g", "scale error"), mp_rows))
+        parts.append(_table(("axis", "offset g", "scale error"), mp_rows, ours=True))
         parts.append(
             f"<p>residual rms {_num(mp.get('residual_rms_mg'), '.3f')} mg over {len(mp.get('poses', []))} poses</p>"
         )
     return "\n".join(parts)
-
-
-def _table_html_headers(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """A table whose headers and cells may hold entities (&#177;, &#8730;): the strings are ours, not the data's."""
-    head = "".join(f"<th>{h}</th>" for h in headers)
-    body = []
-    for row in rows:
-        cells = []
-        for cell in row:
-            if isinstance(cell, (int, float)) and not isinstance(cell, bool):
-                cells.append(f'<td class="num">{_num(cell)}</td>')
-            else:
-                cells.append(f"<td>{'not reached' if cell is None else cell}</td>")
-        body.append("<tr>" + "".join(cells) + "</tr>")
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
 
 
 def _candidate_row(label: str, c: dict[str, Any]) -> tuple[Any, ...]:

@@ -91,13 +91,16 @@ def _from_summary(path: Path) -> dict[str, Any] | None:
     device = meta[layout.META_DEVICE]
     n = int(counts.get(layout.SAMPLE_TOPIC, 0))
     gaps = [e for e in events if isinstance(e, dict) and e.get("kind") == "gap" and not e.get("at_end")]
-    lost = sum(int(e.get("lost", 0)) for e in gaps)
     period_us = device.get("sample_period_us", 10_000)
     if isinstance(period_us, bool) or not isinstance(period_us, int | float) or not period_us > 0:
         return None  # a damaged record: the full load says what is wrong with it
     period_s = float(period_us) / 1e6
-    # the recorder's run time: exact across a board restart, where the samples' own clocks leave a period out
-    duration_s = float(end.get("device_s", 0.0)) if n else 0.0
+    try:
+        lost = sum(int(e.get("lost", 0)) for e in gaps)
+        # the recorder's run time: exact across a board restart, where the samples' own clocks leave a period out
+        duration_s = float(end.get("device_s", 0.0)) if n else 0.0
+    except (TypeError, ValueError):
+        return None  # damaged figures in the summary or an event: the full load counts from the samples
     span_s = duration_s - period_s
     params = {k: v for k, v in meta.get(layout.META_PARAMETERS, {}).items() if not k.startswith("_")}
     return {

@@ -37,6 +37,7 @@ class ReportRequest:
 
 @dataclass(frozen=True)
 class TunedResponse:
+    role: str  # "paper" or "winner": which of the tuning's two configurations
     label: str
     response: Response
 
@@ -92,7 +93,7 @@ def _responses(record: dict[str, Any], freqs_hz: np.ndarray) -> tuple[TunedRespo
             int(c["accel_avg_len"]),
         )
         r = response(float(c["cf_b"]), windows, ts_s, freqs_hz, float(c.get("cf_ki", 0.0)))
-        out.append(TunedResponse(f"{label} b {float(c['cf_b']):.3f} {'/'.join(map(str, windows))}", r))
+        out.append(TunedResponse(key, f"{label} b {float(c['cf_b']):.3f} {'/'.join(map(str, windows))}", r))
     return tuple(out)
 
 

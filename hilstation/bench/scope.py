@@ -151,7 +151,7 @@ class ScopeFeed:
         accel = np.array([s.accel_raw_lsb for s in rows], dtype=np.int64).reshape(n, 3)
         if n == 0:
             empty = np.zeros(0)
-            return ScopeBatch(empty, gyro / 1.0, accel / 1.0, empty, empty, empty, empty)
+            return ScopeBatch(empty, np.zeros((0, 3)), np.zeros((0, 3)), empty, empty, empty, empty)
         out = self._chain.process(gyro, accel)
         return ScopeBatch(
             np.fromiter((s.device_time_us for s in rows), dtype=np.float64, count=n) / 1e6,

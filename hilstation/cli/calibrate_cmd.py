@@ -93,7 +93,8 @@ def run(args: argparse.Namespace) -> int:
         from hilstation.plots.calibration import calibration_figures  # noqa: PLC0415 (Qt loads only for figures)
 
         params, label = record_chain(record, inputs)
-        paths = calibration_figures(args.plot, st, inputs.gyro_counts, inputs.accel_counts, params, label)
+        figures = calibration_figures(args.plot, st, inputs.gyro_counts, inputs.accel_counts, params, label)
+        paths = [p for f in figures for p in (f.png, f.svg)]
         if not args.json:
             print("figures: " + ", ".join(str(p) for p in paths), file=report_to)
     return 0

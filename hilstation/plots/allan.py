@@ -101,7 +101,8 @@ def _terms_text(used: Sequence[str], terms: Mapping[str, Any]) -> str:
     return f"{text} ({', '.join(missing)} not found)" if missing else text
 
 
-def _ranges(axes: Sequence[AllanAxis]) -> tuple[tuple[float, float], tuple[float, float]]:
+def plot_ranges(axes: Sequence[AllanAxis]) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The tau (s) and deviation ranges the figure shows."""
     tau = np.concatenate([a.curve.tau_s for a in axes])
     lo = np.concatenate([a.curve.lo[a.curve.lo > 0] for a in axes] + [a.curve.adev for a in axes])
     hi = np.concatenate([a.curve.hi for a in axes])
@@ -114,11 +115,6 @@ SLOPE_KEY_DECADES = 0.5
 def slope_key_origin(x_range: tuple[float, float], y_range: tuple[float, float]) -> tuple[float, float]:
     """Where the slope key's lines start, in log10 view coordinates: the lower left of the plot."""
     return math.log10(x_range[0]) + 0.12, math.log10(y_range[0]) + 0.75
-
-
-def plot_ranges(axes: Sequence[AllanAxis]) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The tau (s) and deviation ranges the figure shows."""
-    return _ranges(axes)
 
 
 def _slope_key(w: Any, x_range: tuple[float, float], y_range: tuple[float, float]) -> None:
@@ -206,7 +202,7 @@ def allan_figure(
 def allan_plot(title: str, unit: str, axes: Sequence[AllanAxis], readout: Mapping[str, tuple[float, str]]) -> Any:
     """The figure drawn on a PlotWidget (log10 of tau and of the deviation are its view coordinates)."""
     w = plot_widget(title, "averaging time tau (s)", f"Allan deviation ({unit})")
-    x_range, y_range = _ranges(axes)
+    x_range, y_range = plot_ranges(axes)
     w.setLogMode(x=True, y=True)
     w.addLegend(offset=(-10, 10))
     dashed, dotted = pg.QtCore.Qt.PenStyle.DashLine, pg.QtCore.Qt.PenStyle.DotLine

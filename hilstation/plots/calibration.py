@@ -11,29 +11,25 @@ import numpy.typing as npt
 from hilstation.calib.calibrate import Stationary
 from hilstation.filters import FilterParams
 from hilstation.plots import paper
-from hilstation.plots.allan import ACCEL_READOUT, GYRO_READOUT, allan_figure, axis_from_fit
+from hilstation.plots.allan import ACCEL_READOUT, GYRO_READOUT, AllanAxis, allan_figure, axis_from_fit
+from hilstation.plots.render import Figure
 
 ALLAN_NOTE = "95% intervals (dotted), fitted model (dashed), asymptotes through the read-off points (dash-dot)"
 
 
-def allan_figures(folder: Path, st: Stationary) -> list[Path]:
-    """allan-gyro (deg/s) and allan-accel (g), PNG and SVG; returns the paths."""
-    return [
-        *allan_figure(
-            folder / "allan-gyro.png",
-            f"gyro Allan deviation: {ALLAN_NOTE}",
-            "deg/s",
-            [axis_from_fit(g.axis, g.curve, g.fit) for g in st.gyro],
-            GYRO_READOUT,
-        ),
-        *allan_figure(
-            folder / "allan-accel.png",
-            f"accelerometer Allan deviation: {ALLAN_NOTE}",
-            "g",
-            [axis_from_fit(a.axis, a.curve, a.fit) for a in st.accel],
-            ACCEL_READOUT,
-        ),
-    ]
+def allan_figures(folder: Path, gyro: list[AllanAxis], accel: list[AllanAxis]) -> list[Figure]:
+    """allan-gyro (deg/s) and allan-accel (g), PNG and SVG, of the axes given (none: no figure)."""
+    out = []
+    for axes, sensor, name, unit, readout in (
+        (gyro, "gyro", "gyro", "deg/s", GYRO_READOUT),
+        (accel, "accel", "accelerometer", "g", ACCEL_READOUT),
+    ):
+        if axes:
+            png, svg = allan_figure(
+                folder / f"allan-{sensor}.png", f"{name} Allan deviation: {ALLAN_NOTE}", unit, axes, readout
+            )
+            out.append(Figure(f"{name} Allan deviation", png, svg))
+    return out
 
 
 def calibration_figures(  # noqa: PLR0917 (the run's arrays and the chain it is drawn with)
@@ -43,15 +39,32 @@ def calibration_figures(  # noqa: PLR0917 (the run's arrays and the chain it is 
     accel_raw_lsb: npt.NDArray[np.integer],
     params: FilterParams,
     params_label: str,
-) -> list[Path]:
+) -> list[Figure]:
     """Every figure of a stationary run into folder: Allan deviations, the paper's figures 4 (rate), 5 (drift)
     and 6 (accelerometer angle against the complementary filter with params). Counts of the whole record, (N, 3);
-    the figures use the still stretches `st` used. Returns the paths (PNG and SVG of each)."""
+    the figures use the still stretches `st` used."""
     gyro = st.used_samples(np.asarray(gyro_raw_lsb, dtype=np.float64))
     accel = st.used_samples(np.asarray(accel_raw_lsb, dtype=np.float64))
+    rate = gyro / params.gyro_lsb_per_dps
+
+    def fig(title: str, paths: list[Path]) -> Figure:
+        return Figure(title, paths[0], paths[1])
+
     return [
-        *allan_figures(folder, st),
-        *paper.rate_figure(folder / "fig4-rate.png", gyro / params.gyro_lsb_per_dps, params.ts_s),
-        *paper.drift_figure(folder / "fig5-drift.png", gyro / params.gyro_lsb_per_dps, params.ts_s, st),
-        *paper.angle_figure(folder / "fig6-angles.png", gyro, accel, params, params_label),
+        *allan_figures(
+            folder,
+            [axis_from_fit(g.axis, g.curve, g.fit) for g in st.gyro],
+            [axis_from_fit(a.axis, a.curve, a.fit) for a in st.accel],
+        ),
+        fig(
+            "figure 4: the stationary angular velocity", paper.rate_figure(folder / "fig4-rate.png", rate, params.ts_s)
+        ),
+        fig(
+            "figure 5: drift of the integrated angle",
+            paper.drift_figure(folder / "fig5-drift.png", rate, params.ts_s, st),
+        ),
+        fig(
+            "figure 6: accelerometer angle and the filter chain's output",
+            paper.angle_figure(folder / "fig6-angles.png", gyro, accel, params, params_label),
+        ),
     ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -9,6 +10,15 @@ import pyqtgraph as pg
 from pyqtgraph.exporters import ImageExporter
 
 from hilstation.errors import UsageError
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A figure written as PNG and as SVG beside it, with the title a page gives it."""
+
+    title: str
+    png: Path
+    svg: Path
 
 
 def plot_widget(title: str, x_label: str, y_label: str, *, size: tuple[int, int] = (1400, 900)) -> Any:

@@ -62,7 +62,8 @@ class ViewerWindow(QtWidgets.QMainWindow):  # type: ignore[misc]
             if self.time_plots:
                 plot.setXLink(self.time_plots[0])
             self._mark_events(plot, labelled=row == 0)
-            region = pg.LinearRegionItem(values=self._initial_span(span), brush=(70, 130, 180, 40))
+            # the whole capture selected at first: the Allan plot opens on what calibrate would see
+            region = pg.LinearRegionItem(values=span, brush=(70, 130, 180, 40))
             region.sigRegionChanged.connect(self._sync_regions)
             region.sigRegionChangeFinished.connect(self._region_done)
             plot.addItem(region)
@@ -87,11 +88,6 @@ class ViewerWindow(QtWidgets.QMainWindow):  # type: ignore[misc]
         self.statusBar().addWidget(self.status, 1)
         self.allan_seconds = 0.0
         self._region_done()
-
-    @staticmethod
-    def _initial_span(span: tuple[float, float]) -> tuple[float, float]:
-        """The whole capture selected, so the Allan plot opens on what calibrate would see."""
-        return span
 
     def _mark_events(self, plot: Any, *, labelled: bool) -> None:
         shown = 0

@@ -14,8 +14,8 @@ from typing import Any
 
 from hilstation import __version__
 from hilstation.bench.report import ReportData
+from hilstation.plots.render import Figure
 from hilstation.protocol.messages import SensorPart
-from hilstation.report.figures import Figure
 
 SECTIONS = ("device", "capture", "figures", "calibration", "tuning", "parameters", "pushes", "notes")
 

@@ -28,6 +28,7 @@ from hilstation.calib.allan_sums import (
     conditioned_phase,
     conditioned_phases,
     every_second_difference_sum,
+    second_difference_sums,
     second_difference_sums_rows,
 )
 
@@ -59,7 +60,10 @@ def overlapping_avar(rate: npt.ArrayLike, ts_s: float, m: npt.ArrayLike) -> F64:
         raise ValueError(f"m = {bad[0]} needs at least {2 * bad[0] + 1} phase points, have {n_phase}")
     tau = ms * ts_s
     scale = 2.0 * tau * tau * (n_phase - 2 * ms)
-    out = second_difference_sums_rows(conditioned_phases(flat, ts_s), ms) / scale[:, None]
+    if flat.shape[1] == 1:
+        out = (second_difference_sums(conditioned_phase(flat[:, 0], ts_s), ms) / scale)[:, None]
+    else:
+        out = second_difference_sums_rows(conditioned_phases(flat, ts_s), ms) / scale[:, None]
     return np.asarray(out, dtype=np.float64).reshape((ms.size, *y.shape[1:]))
 
 

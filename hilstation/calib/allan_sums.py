@@ -6,7 +6,7 @@ For phase theta (P points) and cluster size m, the overlapping Allan variance ne
     S(m) = sum_{k=0}^{K-1} (theta[k+2m] - 2 theta[k+m] + theta[k])^2,   K = P - 2m.
 
 **A few m (the log-spaced taus of a calibration):** `second_difference_sums`, one compiled pass over the record
-per m with two partial sums, SIMD-reordered (numpy needs three passes and a dot product per m: 4x the memory traffic).
+per m with four partial sums (numpy needs three passes and a dot product per m: 4x the memory traffic).
 
 **Every m = 1 .. M:** expanding the square,
 
@@ -42,6 +42,30 @@ REL_ROUNDING = 1e-10  # the largest share of S(m) the FFT's rounding may be, els
 # the expansion's rounding error, per unit of sum(theta^2): measured at 50-100 eps on white and random-walk rates
 # (tests/calib/test_allan_sums.py), taken with a margin
 _ROUNDING_PER_TERM = 256 * float(np.finfo(np.float64).eps)
+
+
+def _sums(theta: F64, ms: I64, out: F64) -> None:  # pragma: no cover (compiled by numba)
+    p = theta.shape[0]
+    for i in range(ms.shape[0]):
+        m = ms[i]
+        k_end = p - 2 * m
+        s0 = s1 = s2 = s3 = 0.0
+        k = 0
+        while k + 4 <= k_end:
+            d0 = theta[k + 2 * m] - 2.0 * theta[k + m] + theta[k]
+            d1 = theta[k + 1 + 2 * m] - 2.0 * theta[k + 1 + m] + theta[k + 1]
+            d2 = theta[k + 2 + 2 * m] - 2.0 * theta[k + 2 + m] + theta[k + 2]
+            d3 = theta[k + 3 + 2 * m] - 2.0 * theta[k + 3 + m] + theta[k + 3]
+            s0 += d0 * d0
+            s1 += d1 * d1
+            s2 += d2 * d2
+            s3 += d3 * d3
+            k += 4
+        while k < k_end:
+            d0 = theta[k + 2 * m] - 2.0 * theta[k + m] + theta[k]
+            s0 += d0 * d0
+            k += 1
+        out[i] = (s0 + s1) + (s2 + s3)
 
 
 def _sums_rows(theta: F64, ms: I64, out: F64) -> None:  # pragma: no cover (compiled by numba)
@@ -82,10 +106,8 @@ def _triangle(theta: F64, lo: int, hi: int, head: F64) -> None:  # pragma: no co
 
 @functools.cache
 def _rows_kernel() -> Callable[[F64, I64, F64], None]:
-    import numba  # noqa: PLC0415 (see _triangle_kernel)
+    import numba  # noqa: PLC0415 (see _kernels)
 
-    # fastmath lets the compiler reorder the sums into SIMD lanes; each sum's rounding stays at a few units of
-    # the last place of itself, far below the 1e-9 the Allan deviation is held to
     return cast(Callable[[F64, I64, F64], None], numba.njit(cache=True, nogil=True, fastmath=True)(_sums_rows))
 
 
@@ -110,15 +132,22 @@ def conditioned_phases(rate: npt.ArrayLike, ts_s: float) -> F64:
 
 
 @functools.cache
-def _triangle_kernel() -> Callable[[F64, int, int, F64], None]:
+def _kernels() -> tuple[Callable[[F64, I64, F64], None], Callable[[F64, int, int, F64], None]]:
     import numba  # noqa: PLC0415 (on first use: 0.15 s to import, and only the Allan computations need it)
 
-    return cast(Callable[[F64, int, int, F64], None], numba.njit(cache=True, nogil=True)(_triangle))
+    # fastmath lets the compiler reorder the sums into SIMD lanes (about 2x); each sum's rounding stays at a few
+    # units of the last place of itself, far below the 1e-9 the Allan deviation is held to
+    jit = numba.njit(cache=True, nogil=True, fastmath=True)
+    return cast(Callable[[F64, I64, F64], None], jit(_sums)), cast(Callable[[F64, int, int, F64], None], jit(_triangle))
 
 
 def second_difference_sums(theta: npt.ArrayLike, ms: npt.ArrayLike) -> F64:
     """S(m) for each m of ms (each >= 1 with 2m < P) of one phase record theta (P,)."""
-    return second_difference_sums_rows(np.asarray(theta, dtype=np.float64)[None, :], ms)[:, 0]
+    th = np.ascontiguousarray(theta, dtype=np.float64)
+    m = np.ascontiguousarray(ms, dtype=np.int64)
+    out = np.empty(m.size)
+    _kernels()[0](th, m, out)
+    return out
 
 
 def _correlation(x: F64, y: F64, lags: int) -> F64:
@@ -131,7 +160,7 @@ def _correlation(x: F64, y: F64, lags: int) -> F64:
 def _head_sums(theta: F64, top: int) -> F64:
     """H[m] = sum_{j<m} theta[j] theta[j+m] for m = 0 .. top - 1 (H[0] = 0); needs 2 (top - 1) < theta.size."""
     head = np.zeros(top)
-    triangle = _triangle_kernel()
+    triangle = _kernels()[1]
     stack = [(0, top)]
     while stack:
         lo, hi = stack.pop()

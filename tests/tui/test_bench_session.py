@@ -51,6 +51,14 @@ def failed(app: BenchApp) -> bool:
     return app.job is None and "failed" in message(app)
 
 
+def live_loss_accounted(app: BenchApp) -> bool:
+    """What the live view lost, the board's STATUS counts as dropped (nothing vanished between them)."""
+    view = app.live.view() if app.live is not None else None
+    return view is not None and (
+        view.lost == 0 or (view.status is not None and view.lost <= view.status.samples_dropped)
+    )
+
+
 async def _key(pilot: object, *keys: str) -> None:
     await press(pilot, *keys)  # type: ignore[arg-type]
 
@@ -71,9 +79,12 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
             await until(lambda: connected(app), what="the handshake", app=app)
             # live
             await until(lambda: app.live is not None and app.live.samples > 200, what="the live view", app=app)
-            view = app.live.view() if app.live is not None else None
-            # a board that dropped samples (its transmit buffer full on a busy host) says so in STATUS
-            assert view is not None and view.samples > 200 and 50 < view.rate_hz <= 100.01
+            # a busy host can make the board drop samples (its transmit buffer full): the live view counts them
+            # from sample_seq, and the board's next STATUS accounts for every one
+            await until(lambda: live_loss_accounted(app), what="the board's count of the live view's loss", app=app)
+            view = app.live.view()
+            assert view.samples > 200 and view.rate_hz <= 100.01
+            assert view.lost > 0 or view.rate_hz > 50
             assert np.allclose(np.round(np.diff(view.t_s) / 0.01), np.diff(view.t_s) / 0.01)  # 10 ms steps
             stages["connect + live"] = time.monotonic() - started
             # capture one minute of device time

@@ -15,11 +15,10 @@ import time
 from pathlib import Path
 from typing import IO, Any
 
-from mcap.writer import CompressionType, Writer
-
 from hilstation import __version__
 from hilstation.errors import HilstationError
 from hilstation.log import layout, schemas
+from hilstation.log.mcap_writer import MESSAGE_OVERHEAD, McapWriter
 
 FLUSH_INTERVAL_S = 1.0
 # An accelerated capture receives minutes of samples per wall-clock second: flush by volume too, which
@@ -69,7 +68,7 @@ class CaptureWriter:
             raise CaptureIOError(f"{path} exists; choose another name or pass --force to replace it") from None
         except OSError as exc:
             raise CaptureIOError(f"cannot create {path}: {exc.strerror}") from exc
-        self._writer = Writer(self._file, chunk_size=64 << 20, compression=CompressionType.ZSTD)
+        self._writer = McapWriter(self._file, chunk_size=64 << 20)
         try:
             self._guard(self._start, raw_frames)
         except CaptureIOError:
@@ -132,7 +131,7 @@ class CaptureWriter:
         )
         self._guard(self._writer.add_message, self.sample_channel, log_ns, payload, publish_ns, seq & 0xFFFFFFFF)
         self.samples_written += 1
-        self._unflushed += len(payload) + 31  # plus the record header
+        self._unflushed += len(payload) + MESSAGE_OVERHEAD
 
     def json(self, topic: str, record: dict[str, Any], *, host_time_ns: int, log_time_ns: int | None = None) -> None:
         """A JSON message (status, event, log); every one carries host_time_ns. Its MCAP log_time is that, or
@@ -140,7 +139,7 @@ class CaptureWriter:
         data = json.dumps({**record, "host_time_ns": host_time_ns}, separators=(",", ":")).encode()
         log_ns = host_time_ns if log_time_ns is None else log_time_ns
         self._guard(self._writer.add_message, self._json_channels[topic], log_ns, data, host_time_ns)
-        self._unflushed += len(data) + 31
+        self._unflushed += len(data) + MESSAGE_OVERHEAD
 
     def raw(self, data: bytes, *, host_time_ns: int) -> None:
         if self.raw_channel is not None:
@@ -161,7 +160,7 @@ class CaptureWriter:
 
     def flush(self) -> None:
         def do() -> None:
-            self._writer.flush()  # type: ignore[no-untyped-call]
+            self._writer.flush()
             os.fsync(self._file.fileno())
 
         self._guard(do)

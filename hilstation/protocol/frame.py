@@ -9,6 +9,9 @@ from __future__ import annotations
 import enum
 import struct
 from dataclasses import dataclass, fields
+from typing import cast
+
+import numpy as np
 
 from hilstation.errors import ProtocolError
 from hilstation.protocol import cobs
@@ -25,6 +28,7 @@ from hilstation.protocol.messages import (
     Message,
     MsgType,
 )
+from hilstation.protocol.sample_block import MIN_BLOCK, SAMPLE_ENCODED_BYTES, SampleBlock, decode_sample_frames
 
 _HEADER = struct.Struct("<BBBHH")
 _CRC = struct.Struct("<I")
@@ -168,26 +172,83 @@ class FrameDecoder:
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[Frame | FrameError]:
         """Decode everything complete in data (plus what earlier calls left pending)."""
+        return cast(list[Frame | FrameError], self._feed(data, blocks=False))
+
+    def feed_blocks(self, data: bytes | bytearray | memoryview) -> list[Frame | FrameError | SampleBlock]:
+        """feed, with runs of SAMPLE frames decoded at once as SampleBlocks (their payloads decoded too).
+
+        The same frames, errors and counts as feed; only the form of accepted SAMPLE frames differs."""
+        return self._feed(data, blocks=True)
+
+    def _feed(self, data: bytes | bytearray | memoryview, *, blocks: bool) -> list[Frame | FrameError | SampleBlock]:
         chunk = bytes(data)
         self._counts["bytes_in"] += len(chunk)
-        out: list[Frame | FrameError] = []
-        start = 0
-        while True:
-            end = chunk.find(0, start)
-            if end < 0:
-                self._accumulate(chunk[start:], out)
+        out: list[Frame | FrameError | SampleBlock] = []
+        pieces = chunk.split(DELIMITER)
+        if len(pieces) > 1 and not (self._buf or self._lead_in or self._skipping):
+            whole = pieces[:-1]  # the chunk starts a frame: every piece before its last delimiter is whole
+        else:
+            self._accumulate(pieces[0], out)
+            if len(pieces) == 1:
                 return out
-            self._accumulate(chunk[start:end], out)
-            start = end + 1
-            if self._lead_in:
-                self._end_lead_in(out)
-            elif self._skipping:
-                self._skipping = False
-            elif self._buf:
-                out.append(self._finish(bytes(self._buf)))
-            self._buf.clear()
+            self._delimiter(out)
+            whole = pieces[1:-1]
+        # between two delimiters: whole frames, with nothing pending or skipped before them
+        if blocks:
+            self._whole_frames_in_blocks(whole, out)
+        else:
+            for piece in whole:
+                self._whole_frame(piece, out)
+        self._accumulate(pieces[-1], out)
+        return out
 
-    def _end_lead_in(self, out: list[Frame | FrameError]) -> None:
+    def _delimiter(self, out: list[Frame | FrameError | SampleBlock]) -> None:
+        if self._lead_in:
+            self._end_lead_in(out)
+        elif self._skipping:
+            self._skipping = False
+        elif self._buf:
+            out.append(self._finish(bytes(self._buf)))
+        self._buf.clear()
+
+    def _whole_frame(self, piece: bytes, out: list[Frame | FrameError | SampleBlock]) -> None:
+        if not piece:
+            return  # idle line
+        if len(piece) > MAX_ENCODED:
+            self._counts["oversize"] += 1
+            out.append(FrameError(ErrorKind.OVERSIZE, detail=f"more than {MAX_ENCODED} bytes without a delimiter"))
+            return
+        out.append(self._finish(piece))
+
+    def _whole_frames_in_blocks(self, pieces: list[bytes], out: list[Frame | FrameError | SampleBlock]) -> None:
+        run: list[bytes] = []
+        for piece in pieces:
+            if len(piece) == SAMPLE_ENCODED_BYTES:
+                run.append(piece)
+                continue
+            if run:
+                self._sample_run(run, out)
+                run = []
+            self._whole_frame(piece, out)
+        if run:
+            self._sample_run(run, out)
+
+    def _sample_run(self, run: list[bytes], out: list[Frame | FrameError | SampleBlock]) -> None:
+        """Frames of a SAMPLE frame's length: decoded at once; any that fails goes through _finish."""
+        if len(run) < MIN_BLOCK:
+            out.extend(self._finish(piece) for piece in run)
+            return
+        ok, rows = decode_sample_frames(b"".join(run), len(run))
+        start = 0
+        for bad in [*np.flatnonzero(~ok).tolist(), len(run)]:
+            if bad > start:
+                out.append(SampleBlock(rows[start:bad]))
+                self._counts["frames_ok"] += bad - start
+            if bad < len(run):
+                out.append(self._finish(run[bad]))
+            start = bad + 1
+
+    def _end_lead_in(self, out: list[Frame | FrameError | SampleBlock]) -> None:
         """The first delimiter after a mid-stream start: a whole frame before it counts, a tail does not."""
         self._lead_in = False
         if self._skipping:
@@ -203,7 +264,7 @@ class FrameDecoder:
         self._counts = saved  # the rejection was the lead-in's, not the link's
         self._counts["lead_in_bytes"] += len(self._buf)
 
-    def _accumulate(self, piece: bytes, out: list[Frame | FrameError]) -> None:
+    def _accumulate(self, piece: bytes, out: list[Frame | FrameError | SampleBlock]) -> None:
         if self._skipping and self._lead_in:
             self._counts["lead_in_bytes"] += len(piece)
         if self._skipping or not piece:

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 from hilstation.errors import MalformedPayloadError
 from hilstation.protocol.codec import decode_payload
 from hilstation.protocol.frame import DecoderStats, ErrorKind, Frame, FrameDecoder, FrameError, Header
 from hilstation.protocol.messages import Message, MsgType
+from hilstation.protocol.sample_block import SampleBlock
 
 
 @dataclass(frozen=True, slots=True)
@@ -34,9 +37,17 @@ class MessageDecoder:
         return self._frames.stats
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[Received | FrameError]:
-        out: list[Received | FrameError] = []
-        for item in self._frames.feed(data):
-            if isinstance(item, FrameError):
+        return cast(list[Received | FrameError], self._messages(self._frames.feed(data)))
+
+    def feed_blocks(self, data: bytes | bytearray | memoryview) -> list[Received | FrameError | SampleBlock]:
+        """feed, with runs of SAMPLE frames as SampleBlocks (FrameDecoder.feed_blocks): the fast path of a
+        stream's reader. SampleBlock.samples() gives what feed would have given for them."""
+        return self._messages(self._frames.feed_blocks(data))
+
+    def _messages(self, items: Sequence[Frame | FrameError | SampleBlock]) -> list[Received | FrameError | SampleBlock]:
+        out: list[Received | FrameError | SampleBlock] = []
+        for item in items:
+            if not isinstance(item, Frame):
                 out.append(item)
                 continue
             try:

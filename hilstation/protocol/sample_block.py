@@ -1,0 +1,107 @@
+"""Runs of SAMPLE frames decoded at once (no I/O): COBS, CRC, header and payload checked with numpy.
+
+At the board's 100 Hz a frame at a time costs nothing; a port carrying 100,000 samples a second (an
+accelerated simulation, a board at 8 kHz, a backlog read in one go) needs the per-frame Python work gone.
+A SAMPLE frame of the current layout is always 50 bytes on the wire (49 decoded: header 7, payload 38,
+CRC 4, one COBS code byte per block of 254), so a run of 50-byte frames is one (n, 50) array:
+
+- COBS: the code bytes form a chain from byte 0 (each points to the next); the chain's positions for all
+  rows at once come from pointer doubling (6 gathers for 64 steps). A frame is valid COBS if its chain
+  lands exactly on its end; its code positions decode to 0x00.
+- CRC-32 per row (zlib), the header's version, type and flags, then the payload as a structured view.
+
+A row that fails any check is not decided here: the caller sends it through the frame decoder, which
+names its error exactly as it would have (and may accept it: a 50-byte frame of another type).
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from hilstation.protocol.messages import CRC_SIZE, HEADER_SIZE, PROTOCOL_MAJOR, MsgType, Sample
+
+SAMPLE_PAYLOAD_BYTES = 38
+SAMPLE_DECODED_BYTES = HEADER_SIZE + SAMPLE_PAYLOAD_BYTES + CRC_SIZE  # 49
+SAMPLE_ENCODED_BYTES = SAMPLE_DECODED_BYTES + 1  # 50: one COBS code byte
+MIN_BLOCK = 16  # shorter runs go frame by frame: numpy's per-call cost would exceed the Python path's
+
+# Sample's fields in payload order (PROTOCOL.md)
+_PAYLOAD_FIELDS: list[tuple[str, str] | tuple[str, str, tuple[int]]] = [
+    ("sample_seq", "<u4"),
+    ("device_time_us", "<u8"),
+    ("gyro_raw_lsb", "<i2", (3,)),
+    ("accel_raw_lsb", "<i2", (3,)),
+    ("temp_raw_lsb", "<i2"),
+    ("sample_flags", "<u2"),
+    ("param_generation", "<u2"),
+    ("pitch_deg", "<f4"),
+    ("roll_deg", "<f4"),
+]
+_PAYLOAD_NAMES = tuple(f[0] for f in _PAYLOAD_FIELDS)
+_PAYLOAD = np.dtype(_PAYLOAD_FIELDS, align=False)
+SAMPLE_ROW = np.dtype([("frame_seq", "<u2"), *_PAYLOAD_FIELDS], align=False)  # one row: the frame's seq too
+assert _PAYLOAD.itemsize == SAMPLE_PAYLOAD_BYTES and SAMPLE_ROW.itemsize == 2 + SAMPLE_PAYLOAD_BYTES
+
+Rows = npt.NDArray[np.void]
+
+
+@dataclass(frozen=True, eq=False)
+class SampleBlock:
+    """Consecutive SAMPLE frames (no frame flags, ack_seq 0), decoded: rows is (n,) of SAMPLE_ROW."""
+
+    rows: Rows
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def samples(self) -> Iterator[tuple[int, Sample]]:
+        """(frame seq, Sample) of each row, as the frame-by-frame decoder makes them."""
+        for frame_seq, seq, t_us, gyro, accel, temp, flags, gen, pitch, roll in self.rows.tolist():
+            yield frame_seq, Sample(seq, t_us, tuple(gyro), tuple(accel), temp, flags, gen, pitch, roll)
+
+
+def decode_sample_frames(encoded: bytes, n: int) -> tuple[npt.NDArray[np.bool_], Rows]:
+    """n COBS-encoded frames of SAMPLE_ENCODED_BYTES each, concatenated (no delimiters).
+
+    Returns (ok (n,), rows (n,) SAMPLE_ROW): ok[i] is true where frame i is a valid SAMPLE frame of this
+    protocol version with no flags and ack_seq 0; rows[i] is meaningful only there."""
+    enc = np.frombuffer(encoded, dtype=np.uint8).reshape(n, SAMPLE_ENCODED_BYTES)
+    width = SAMPLE_ENCODED_BYTES
+    # next[j]: the code byte after the one at j; 50 is the exact end, 51 past it (both absorb). Held as
+    # indices into the flattened (n, 52) table, so that one fancy index follows every row's pointer.
+    row_base = np.arange(n, dtype=np.intp)[:, None] * (width + 2)
+    nxt = np.empty((n, width + 2), dtype=np.intp)
+    nxt[:, :width] = np.minimum(np.arange(width) + enc, width + 1)
+    nxt[:, width] = width
+    nxt[:, width + 1] = width + 1
+    jump = (nxt + row_base).ravel()
+    chain = row_base
+    for step in range(6):  # chain[:, k] = next^k(0) for k < 64; a 50-byte frame has at most 50 code bytes
+        chain = np.concatenate([chain, jump[chain]], axis=1)
+        if step < 5:
+            jump = jump[jump]
+    ok = chain[:, -1] - row_base[:, 0] == width
+    is_code = np.zeros(n * (width + 2), dtype=bool)
+    is_code[chain] = True
+    is_code = is_code.reshape(n, width + 2)
+    dec = np.where(is_code[:, 1:width], np.uint8(0), enc[:, 1:])
+    ok &= (dec[:, 0] == PROTOCOL_MAJOR) & (dec[:, 1] == MsgType.SAMPLE) & (dec[:, 2] == 0)  # no flags
+    ok &= (dec[:, 5] == 0) & (dec[:, 6] == 0)  # ack_seq 0: a block's rows carry only their frame seq
+    body = dec.tobytes()
+    step_bytes = SAMPLE_DECODED_BYTES
+    crc_end = step_bytes - CRC_SIZE
+    view = memoryview(body)
+    crcs = np.fromiter((zlib.crc32(view[i * step_bytes : i * step_bytes + crc_end]) for i in range(n)), np.uint32, n)
+    sent = np.ascontiguousarray(dec[:, crc_end:]).view("<u4")[:, 0]
+    ok &= crcs == sent
+    rows = np.empty(n, dtype=SAMPLE_ROW)
+    rows["frame_seq"] = dec[:, 3].astype(np.uint16) | (dec[:, 4].astype(np.uint16) << 8)
+    payload = np.ascontiguousarray(dec[:, HEADER_SIZE:crc_end]).view(_PAYLOAD)[:, 0]
+    for name in _PAYLOAD_NAMES:
+        rows[name] = payload[name]
+    return ok, rows

@@ -86,9 +86,9 @@ def decode_sample_frames(encoded: bytes, n: int) -> tuple[npt.NDArray[np.bool_],
         if step < 5:
             jump = jump[jump]
     ok = chain[:, -1] - row_base[:, 0] == width
-    is_code = np.zeros(n * (width + 2), dtype=bool)
-    is_code[chain] = True
-    is_code = is_code.reshape(n, width + 2)
+    code_flat = np.zeros(n * (width + 2), dtype=bool)
+    code_flat[chain] = True
+    is_code = code_flat.reshape(n, width + 2)
     dec = np.where(is_code[:, 1:width], np.uint8(0), enc[:, 1:])
     ok &= (dec[:, 0] == PROTOCOL_MAJOR) & (dec[:, 1] == MsgType.SAMPLE) & (dec[:, 2] == 0)  # no flags
     ok &= (dec[:, 5] == 0) & (dec[:, 6] == 0)  # ack_seq 0: a block's rows carry only their frame seq

@@ -7,7 +7,11 @@ rebooted (its counter restarted) or a duplicate arrived; neither is counted as l
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
 
 SEQ_MOD = 1 << 32
 # A jump this far forward is a wrap of the u32 counter only if the last value was near the top; a board
@@ -53,6 +57,23 @@ class SequenceTracker:
         if last is None:
             return False
         return self._new_boot or (seq < last and not (last > SEQ_MOD - _WRAP_WINDOW and seq < _WRAP_WINDOW))
+
+    def add_run(self, seqs: Sequence[int] | npt.NDArray[np.integer]) -> bool:
+        """Count a run of sequence numbers at once if each follows the one before it (no loss, no restart,
+        no wrap, nothing pending from resumed() or new_boot()) and return True; else count nothing and
+        return False (the caller adds them one by one)."""
+        last = self.last
+        n = len(seqs)
+        if last is None or self._new_boot or self._resumed or n == 0:
+            return False
+        first, final = int(seqs[0]), int(seqs[-1])
+        if first != last + 1 or final - first != n - 1:
+            return False
+        if n > 2 and not bool((np.diff(np.asarray(seqs, dtype=np.int64)) == 1).all()):
+            return False
+        self.received += n
+        self.last = final
+        return True
 
     def add(self, seq: int) -> SeqEvent:
         last = self.last

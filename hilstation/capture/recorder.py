@@ -24,6 +24,8 @@ from pathlib import Path
 from typing import Any
 
 import mcap
+import numpy as np
+import numpy.typing as npt
 import serial
 
 from hilstation import __version__
@@ -50,10 +52,13 @@ from hilstation.protocol.messages import (
     StreamStart,
     StreamStop,
 )
+from hilstation.protocol.sample_block import SampleBlock
+from hilstation.protocol.stream import block_received
 from hilstation.transport import PortError
 from hilstation.transport.usb import UsbIdentity, find_again, identity_of
 
 RECONNECT_POLL_S = 0.25
+LOOP_WAIT_S = 0.1  # the loop looks at the clock (flush, progress, a stop asked for) at least this often
 
 
 class CaptureEnd(StrEnum):
@@ -171,7 +176,7 @@ class Recorder:
         self._tap = tap  # a watcher of the stream (a live view), called on the reader thread
         self._should_stop = should_stop  # checked between records: Ctrl-C never tears a record
         self._progress_cb = progress or (lambda p: None)
-        self._queue: queue.SimpleQueue[tuple[int, Received | bytes]] = queue.SimpleQueue()
+        self._queue: queue.SimpleQueue[tuple[int, Received | SampleBlock | bytes]] = queue.SimpleQueue()
         self.tracker = SequenceTracker()
         self.progress = Progress(duration_s=options.duration_s)
         self._outages: list[dict[str, Any]] = []
@@ -197,11 +202,22 @@ class Recorder:
         if self._tap is not None:
             self._tap(item)
 
+    def _on_samples(self, block: SampleBlock) -> None:
+        self._queue.put((time.time_ns(), block))
+        if self._tap is not None:
+            for item in block_received(block):
+                self._tap(item)
+
     def _on_raw(self, data: bytes) -> None:
         self._queue.put((time.time_ns(), data))
 
     def _connect(self, port: str) -> DeviceSession:
-        return DeviceSession(port, on_stream=self._on_stream, on_raw=self._on_raw if self.options.raw_frames else None)
+        return DeviceSession(
+            port,
+            on_stream=self._on_stream,
+            on_samples=self._on_samples,
+            on_raw=self._on_raw if self.options.raw_frames else None,
+        )
 
     # -- main ---------------------------------------------------------------------------------------
 
@@ -262,7 +278,7 @@ class Recorder:
         last_progress = 0.0
         while True:
             try:
-                host_ns, item = self._queue.get(timeout=0.05)
+                host_ns, item = self._queue.get(timeout=LOOP_WAIT_S)
                 self._handle(writer, host_ns, item)
                 for _ in range(1000):  # a batch, then look at the clock again
                     host_ns, item = self._queue.get_nowait()
@@ -292,12 +308,16 @@ class Recorder:
                     self.session = new
                     self._last_sample_wall = time.monotonic()
 
-    def _handle(self, writer: CaptureWriter, host_ns: int, item: Received | bytes) -> None:
+    def _handle(self, writer: CaptureWriter, host_ns: int, item: Received | SampleBlock | bytes) -> None:
         if isinstance(item, bytes):
             writer.raw(item, host_time_ns=host_ns)
             return
         if self._done:
             return  # past the end of the run's device time: what the board sent before STREAM_STOP took effect
+        if isinstance(item, SampleBlock):
+            self._last_sample_wall = time.monotonic()
+            self._sample_block(writer, host_ns, item)
+            return
         msg = item.message
         if isinstance(msg, Sample):
             self._last_sample_wall = time.monotonic()
@@ -387,6 +407,50 @@ class Recorder:
             seq=s.sample_seq,
             device_log_time_ns=device_ns,
         )
+
+    def _sample_block(self, writer: CaptureWriter, host_ns: int, block: SampleBlock) -> None:
+        """A run of samples: written at once when nothing in it needs a decision (_plain_run), else one by one
+        through _sample, which decides exactly as for samples that came alone."""
+        run_us = self._plain_run(block)
+        if run_us is None:
+            for _, sample in block.samples():
+                if self._done:
+                    return
+                self._sample(writer, host_ns, sample)
+            return
+        rows = block.rows
+        self._run_us = int(run_us[-1])
+        self.progress.device_s = (self._run_us + self._period_us) / 1e6
+        device_ns = None
+        if self.options.device_clock:
+            assert self._clock_anchor_ns is not None  # _plain_run: set by an earlier sample
+            device_ns = self._clock_anchor_ns + run_us * 1000
+            self._last_log_ns = int(device_ns[-1])
+        writer.samples(
+            layout.pack_samples_cdr(rows),
+            host_time_ns=host_ns,
+            device_time_us=rows["device_time_us"].astype(np.int64),
+            seq=rows["sample_seq"].astype(np.int64),
+            device_log_time_ns=device_ns,
+        )
+
+    def _plain_run(self, block: SampleBlock) -> npt.NDArray[np.int64] | None:
+        """The run times of a block that continues the stream with nothing to decide (no loss, restart,
+        duplicate, parameter change, host flag, nor the run's end); its samples are counted then. None
+        (nothing counted) for any other block."""
+        if self._origin_us is None or self._mark_next or self._generation is None:
+            return None
+        if self.options.device_clock and self._clock_anchor_ns is None:
+            return None
+        rows = block.rows
+        if not bool((rows["param_generation"] == self._generation).all()):
+            return None
+        run_us = rows["device_time_us"].astype(np.int64) - self._origin_us
+        if int(run_us.max()) >= round(self.options.duration_s * 1e6):
+            return None
+        if not self.tracker.add_run(rows["sample_seq"]):
+            return None
+        return run_us
 
     def _count_tail(self, writer: CaptureWriter, host_ns: int, first_past: Sample) -> None:
         """The first sample past the run's end: the samples between the last one kept and the end never came

@@ -39,15 +39,24 @@ from hilstation.protocol import (
 )
 from hilstation.protocol.frame import ErrorKind
 from hilstation.protocol.messages import DeviceInfo, FrameFlag, Hello, MsgType, Nack, NackReason
+from hilstation.protocol.sample_block import SampleBlock
+from hilstation.protocol.stream import block_received
 from hilstation.transport import PortError, open_port
 
 StreamSink = Callable[[Received], None]
+SampleSink = Callable[[SampleBlock], None]  # runs of SAMPLE frames decoded at once (protocol/sample_block.py)
 RETRIES = 3  # PROTOCOL.md 6.2: up to 3 retries, 4 attempts
 # PROTOCOL.md 6.2: on a link that is damaging frames a request goes on being retried (the board's reply cache
 # makes that safe), each wait half as long again; REBOOT, the one that may act twice, is never retried so
 NOISY_ATTEMPTS = 16
 NOISY_HANDSHAKE_FACTOR = 4  # and the handshake may take this many times its timeout
 READ_CHUNK = 4096
+# A quiet stream (the board's 100 Hz is 5 kB/s) is read in batches: after a read of less than this, the
+# reader waits up to IDLE_BATCH_S for more to gather, unless a request waits for its reply (a request
+# wakes it). About 25 reads a second instead of one or two a frame; the OS buffers kilobytes, so nothing
+# is lost, and a fast stream is read back to back.
+SMALL_READ_BYTES = 1024
+IDLE_BATCH_S = 0.05
 
 
 @dataclass
@@ -74,12 +83,14 @@ class DeviceSession:
         port: str,
         *,
         on_stream: StreamSink | None = None,
+        on_samples: SampleSink | None = None,
         on_raw: Callable[[bytes], None] | None = None,
         handshake_timeout_s: float = 2.0,
         baudrate: int = 115200,
     ) -> None:
         self.port_name = port
         self._sink = on_stream or (lambda item: None)
+        self._samples_sink = on_samples
         self._raw_sink = on_raw
         self._baudrate = baudrate
         self._lock = threading.Lock()  # guards the seq counter and the waiter table
@@ -87,6 +98,7 @@ class DeviceSession:
         self._waiters: dict[int, _Waiter] = {}
         self._seq = random.randrange(1, 0xFFFF)  # a fresh process must not reuse the last one's seqs
         self._stop = threading.Event()
+        self._wake = threading.Event()  # a request is waiting: the reader stops batching
         self._lost: BaseException | None = None
         self.last_reply_seq: int | None = None  # the board's frame seq of the last reply a request received
         # the board may be sending already (a stream another program left running): the first bytes can be
@@ -114,6 +126,7 @@ class DeviceSession:
 
     def close(self) -> None:
         self._stop.set()
+        self._wake.set()
         if self._reader.is_alive() and self._reader is not threading.current_thread():
             self._reader.join(timeout=2.0)
         with contextlib.suppress(serial.SerialException, OSError):
@@ -224,6 +237,7 @@ class DeviceSession:
         waiter = _Waiter(seq, threading.Event())
         with self._lock:
             self._waiters[seq] = waiter
+        self._wake.set()
         damaged_before, frames_before = self._damaged(), self.decoder.stats.frames_ok
         try:
             attempt, wait = 0, timeout
@@ -286,13 +300,30 @@ class DeviceSession:
                 return
             if not data:
                 continue
-            if self._raw_sink is not None:
-                self._raw_sink(data)
-            for item in self.decoder.feed(data):
-                if isinstance(item, Received):
-                    self._route(item)
-                elif item.kind is ErrorKind.BAD_VERSION and item.header is not None:
-                    self._route_version_error(item)
+            self._take(data)
+            if len(data) < SMALL_READ_BYTES and not self._waiters:
+                self._wake.wait(IDLE_BATCH_S)  # let a quiet stream gather (a request or close() ends this)
+            self._wake.clear()
+
+    def _take(self, data: bytes) -> None:
+        """Decode what was read and route it."""
+        if self._raw_sink is not None:
+            self._raw_sink(data)
+        for item in self.decoder.feed_blocks(data):
+            if isinstance(item, SampleBlock):
+                self._route_samples(item)
+            elif isinstance(item, Received):
+                self._route(item)
+            elif item.kind is ErrorKind.BAD_VERSION and item.header is not None:
+                self._route_version_error(item)
+
+    def _route_samples(self, block: SampleBlock) -> None:
+        """A run of samples: to on_samples whole, or to on_stream one by one (never replies: no flags)."""
+        if self._samples_sink is not None:
+            self._samples_sink(block)
+            return
+        for item in block_received(block):
+            self._sink(item)
 
     def _route(self, item: Received) -> None:
         if item.header.is_reply:

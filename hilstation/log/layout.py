@@ -10,6 +10,7 @@ from __future__ import annotations
 import struct
 
 import numpy as np
+import numpy.typing as npt
 
 FORMAT_VERSION = "1"
 PROFILE = "hilstation"
@@ -100,3 +101,26 @@ def pack_sample_cdr(  # noqa: PLR0917 - positional on purpose: the per-sample pa
         pitch_deg,
         roll_deg,
     )
+
+
+_CDR_LE_HEADER_U32 = int.from_bytes(CDR_LE_HEADER, "little")
+
+
+def pack_samples_cdr(rows: npt.NDArray[np.void]) -> npt.NDArray[np.uint8]:
+    """Many /imu/sample payloads at once, host_flags 0: rows is (n,) of protocol.sample_block.SAMPLE_ROW;
+    returns (n, SAMPLE_BYTES), row i the bytes pack_sample_cdr gives for sample i."""
+    out = np.zeros(len(rows), dtype=SAMPLE_DTYPE)
+    out["cdr"] = _CDR_LE_HEADER_U32
+    for name in (
+        "device_time_us",
+        "sample_seq",
+        "param_generation",
+        "sample_flags",
+        "gyro_raw_lsb",
+        "accel_raw_lsb",
+        "temp_raw_lsb",
+        "pitch_deg",
+        "roll_deg",
+    ):
+        out[name] = rows[name]
+    return out.view(np.uint8).reshape(len(rows), SAMPLE_BYTES)

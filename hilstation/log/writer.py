@@ -15,6 +15,9 @@ import time
 from pathlib import Path
 from typing import IO, Any
 
+import numpy as np
+import numpy.typing as npt
+
 from hilstation import __version__
 from hilstation.errors import HilstationError
 from hilstation.log import layout, schemas
@@ -132,6 +135,24 @@ class CaptureWriter:
         self._guard(self._writer.add_message, self.sample_channel, log_ns, payload, publish_ns, seq & 0xFFFFFFFF)
         self.samples_written += 1
         self._unflushed += len(payload) + MESSAGE_OVERHEAD
+
+    def samples(
+        self,
+        payloads: npt.NDArray[np.uint8],
+        *,
+        host_time_ns: int,
+        device_time_us: npt.NDArray[np.int64],
+        seq: npt.NDArray[np.int64],
+        device_log_time_ns: npt.NDArray[np.int64] | None = None,
+    ) -> None:
+        """Samples received together: payloads (n, SAMPLE_BYTES), the others (n,). The same records as
+        sample() for each, with one receive time."""
+        n = len(payloads)
+        host = np.full(n, host_time_ns, dtype=np.int64)
+        log_ns, publish_ns = (host, device_time_us * 1000) if device_log_time_ns is None else (device_log_time_ns, host)
+        self._guard(self._writer.add_messages, self.sample_channel, log_ns, publish_ns, seq & 0xFFFFFFFF, payloads)
+        self.samples_written += n
+        self._unflushed += n * (layout.SAMPLE_BYTES + MESSAGE_OVERHEAD)
 
     def json(self, topic: str, record: dict[str, Any], *, host_time_ns: int, log_time_ns: int | None = None) -> None:
         """A JSON message (status, event, log); every one carries host_time_ns. Its MCAP log_time is that, or

@@ -16,6 +16,7 @@ names its error exactly as it would have (and may accept it: a 50-byte frame of 
 
 from __future__ import annotations
 
+import functools
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -65,6 +66,29 @@ class SampleBlock:
             yield frame_seq, Sample(seq, t_us, tuple(gyro), tuple(accel), temp, flags, gen, pitch, roll)
 
 
+@functools.cache
+def _crc_tables(length: int) -> tuple[npt.NDArray[np.uint32], int]:
+    """CRC-32 is affine over GF(2) for a fixed length: crc(x) = crc(0^L) ^ XOR_k T[k, x[k]], with
+    T[k, b] = crc(b at k, zeros elsewhere) ^ crc(0^L). Returns (T flattened (length * 256,), crc(0^L))."""
+    zero_crc = zlib.crc32(bytes(length))
+    table = np.empty((length, 256), dtype=np.uint32)
+    buf = bytearray(length)
+    for k in range(length):
+        for b in range(256):
+            buf[k] = b
+            table[k, b] = zlib.crc32(buf) ^ zero_crc
+        buf[k] = 0
+    return table.ravel(), zero_crc
+
+
+def crc32_rows(data: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint32]:
+    """The CRC-32 (crc.crc32) of each row of data (n, L), in a few numpy operations whatever n."""
+    length = data.shape[1]
+    table, zero_crc = _crc_tables(length)
+    parts = table[data.astype(np.intp) + (np.arange(length, dtype=np.intp) * 256)]
+    return np.bitwise_xor.reduce(parts, axis=1) ^ np.uint32(zero_crc)
+
+
 def decode_sample_frames(encoded: bytes, n: int) -> tuple[npt.NDArray[np.bool_], Rows]:
     """n COBS-encoded frames of SAMPLE_ENCODED_BYTES each, concatenated (no delimiters).
 
@@ -81,27 +105,51 @@ def decode_sample_frames(encoded: bytes, n: int) -> tuple[npt.NDArray[np.bool_],
     nxt[:, width + 1] = width + 1
     jump = (nxt + row_base).ravel()
     chain = row_base
-    for step in range(6):  # chain[:, k] = next^k(0) for k < 64; a 50-byte frame has at most 50 code bytes
+    end = row_base[:, 0] + width
+    for _ in range(6):  # chain[:, k] = next^k(0) for k < 64; a 50-byte frame has at most 50 code bytes
         chain = np.concatenate([chain, jump[chain]], axis=1)
-        if step < 5:
-            jump = jump[jump]
-    ok = chain[:, -1] - row_base[:, 0] == width
+        if bool((chain[:, -1] >= end).all()):
+            break  # every chain has reached its end (or run past it): further steps change nothing
+        jump = jump[jump]
+    ok = chain[:, -1] == end
     code_flat = np.zeros(n * (width + 2), dtype=bool)
     code_flat[chain] = True
     is_code = code_flat.reshape(n, width + 2)
     dec = np.where(is_code[:, 1:width], np.uint8(0), enc[:, 1:])
     ok &= (dec[:, 0] == PROTOCOL_MAJOR) & (dec[:, 1] == MsgType.SAMPLE) & (dec[:, 2] == 0)  # no flags
     ok &= (dec[:, 5] == 0) & (dec[:, 6] == 0)  # ack_seq 0: a block's rows carry only their frame seq
-    body = dec.tobytes()
-    step_bytes = SAMPLE_DECODED_BYTES
-    crc_end = step_bytes - CRC_SIZE
-    view = memoryview(body)
-    crcs = np.fromiter((zlib.crc32(view[i * step_bytes : i * step_bytes + crc_end]) for i in range(n)), np.uint32, n)
+    crc_end = SAMPLE_DECODED_BYTES - CRC_SIZE
     sent = np.ascontiguousarray(dec[:, crc_end:]).view("<u4")[:, 0]
-    ok &= crcs == sent
+    ok &= crc32_rows(dec[:, :crc_end]) == sent
     rows = np.empty(n, dtype=SAMPLE_ROW)
     rows["frame_seq"] = dec[:, 3].astype(np.uint16) | (dec[:, 4].astype(np.uint16) << 8)
     payload = np.ascontiguousarray(dec[:, HEADER_SIZE:crc_end]).view(_PAYLOAD)[:, 0]
     for name in _PAYLOAD_NAMES:
         rows[name] = payload[name]
     return ok, rows
+
+
+def encode_sample_frames(rows: Rows) -> bytes:
+    """The wire bytes of one SAMPLE frame per row (frame_seq from the row, no flags, ack_seq 0), delimiters
+    included: n * (SAMPLE_ENCODED_BYTES + 1) bytes, each frame what encode_frame gives for it."""
+    n = len(rows)
+    dec = np.zeros((n, SAMPLE_DECODED_BYTES), dtype=np.uint8)
+    dec[:, 0] = PROTOCOL_MAJOR
+    dec[:, 1] = MsgType.SAMPLE
+    dec[:, 3:5] = rows["frame_seq"].astype("<u2").view(np.uint8).reshape(n, 2)
+    payload = np.empty(n, dtype=_PAYLOAD)
+    for name in _PAYLOAD_NAMES:
+        payload[name] = rows[name]
+    crc_end = SAMPLE_DECODED_BYTES - CRC_SIZE
+    dec[:, HEADER_SIZE:crc_end] = payload.view(np.uint8).reshape(n, SAMPLE_PAYLOAD_BYTES)
+    dec[:, crc_end:] = crc32_rows(dec[:, :crc_end]).astype("<u4").view(np.uint8).reshape(n, CRC_SIZE)
+    # COBS: every 0x00 becomes the distance to the next 0x00 (a virtual one ends the frame), and a code byte
+    # in front gives the distance to the first; frames are far below 254 bytes, so no block splits
+    width = SAMPLE_DECODED_BYTES
+    zero = dec == 0
+    at = np.where(np.concatenate([zero, np.ones((n, 1), dtype=bool)], axis=1), np.arange(width + 1), width)
+    next_zero = np.minimum.accumulate(at[:, ::-1], axis=1)[:, ::-1]  # (n, 50): the first 0x00 at or after k
+    enc = np.zeros((n, SAMPLE_ENCODED_BYTES + 1), dtype=np.uint8)  # the last column: the delimiter
+    enc[:, 0] = next_zero[:, 0] + 1
+    enc[:, 1 : width + 1] = np.where(zero, next_zero[:, 1:] - np.arange(width), dec)
+    return enc.tobytes()

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import cast
 
@@ -56,3 +56,9 @@ class MessageDecoder:
                 self._frames.count_malformed()
                 out.append(FrameError(ErrorKind.MALFORMED, item.header, str(exc)))
         return out
+
+
+def block_received(block: SampleBlock) -> Iterator[Received]:
+    """A block's samples one by one, each as MessageDecoder.feed gives it."""
+    for frame_seq, sample in block.samples():
+        yield Received(Header(msg_type=MsgType.SAMPLE, seq=frame_seq), sample)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 from dataclasses import dataclass
-from typing import cast
 
 import numpy as np
 import numpy.typing as npt
@@ -73,6 +72,7 @@ from hilstation.protocol.messages import (
     TxnCommit,
     TxnResult,
 )
+from hilstation.protocol.sample_block import SAMPLE_ROW, encode_sample_frames
 from hilstation.sim import flash as flashlib
 from hilstation.sim.options import SimOptions
 from hilstation.sim.param_table import ParamTable
@@ -285,39 +285,37 @@ class Firmware:
         if self.tx.sink is not None:
             self._produce_unseen(n, faults, streaming)
             return
-        flags0 = int(SampleFlag.PARAMS_DIRTY if self.table.dirty else SampleFlag(0))
-        gyro = block.gyro_raw_lsb.tolist()
-        accel = block.accel_raw_lsb.tolist()
-        temp = block.temp_raw_lsb.tolist()
-        pitch = out.pitch_deg.tolist()
-        roll = out.roll_deg.tolist()
-        sat = (np.abs(block.gyro_raw_lsb.astype(np.int32)) >= 32767).any(axis=1) * int(SampleFlag.GYRO_SATURATED)
-        sat |= (np.abs(block.accel_raw_lsb.astype(np.int32)) >= 4095).any(axis=1) * int(SampleFlag.ACCEL_SATURATED)
-        sat_flags = cast(list[int], sat.tolist())
-        generation = self.table.generation
-        reset_at = 0 if self._filter_reset else -1  # the restart happened at this block's first sample
+        t_us = self.next_sample_us + np.arange(n, dtype=np.int64) * period
+        lost = t_us < self._save_stall_until
+        if faults is not None:
+            self.counters.device_dropped += int(np.count_nonzero(faults & ~lost))
+            lost |= faults
+        self.counters.samples_produced += n
+        self.counters.samples_dropped += int(np.count_nonzero(lost))
+        sent = np.flatnonzero(~lost) if streaming else np.zeros(0, dtype=np.intp)
+        flags = np.full(n, int(SampleFlag.PARAMS_DIRTY if self.table.dirty else SampleFlag(0)), dtype=np.uint16)
+        flags[(np.abs(block.gyro_raw_lsb.astype(np.int32)) >= 32767).any(axis=1)] |= int(SampleFlag.GYRO_SATURATED)
+        flags[(np.abs(block.accel_raw_lsb.astype(np.int32)) >= 4095).any(axis=1)] |= int(SampleFlag.ACCEL_SATURATED)
+        if self._filter_reset:
+            flags[0] |= int(SampleFlag.FILTER_RESET)  # the restart happened at this block's first sample
         self._filter_reset = False
-        for i in range(n):
-            t_us = self.next_sample_us + i * period
-            seq = self.sample_seq
-            self.sample_seq = (self.sample_seq + 1) & 0xFFFFFFFF
-            self.counters.samples_produced += 1
-            if t_us < self._save_stall_until or (faults is not None and faults[i]):
-                self.counters.samples_dropped += 1
-                self.counters.device_dropped += 0 if t_us < self._save_stall_until else 1
-                continue
-            if not streaming:
-                continue
-            flags = flags0 | sat_flags[i]
-            if i == reset_at:
-                flags |= int(SampleFlag.FILTER_RESET)
-            payload = pack_sample(
-                seq, t_us - self.boot_us, gyro[i], accel[i], temp[i], flags, generation, pitch[i], roll[i]
-            )
-            frame = encode_frame_fields(MsgType.SAMPLE, self.seq, 0, 0, payload)
-            self.seq = (self.seq + 1) & 0xFFFF
-            if not self.tx.offer(frame, reserve=REPLY_RESERVE):
-                self.counters.samples_dropped += 1
+        rows = np.empty(len(sent), dtype=SAMPLE_ROW)
+        rows["frame_seq"] = (self.seq + np.arange(len(sent))) & 0xFFFF
+        rows["sample_seq"] = (self.sample_seq + sent) & 0xFFFFFFFF
+        rows["device_time_us"] = t_us[sent] - self.boot_us
+        rows["gyro_raw_lsb"] = block.gyro_raw_lsb[sent]
+        rows["accel_raw_lsb"] = block.accel_raw_lsb[sent]
+        rows["temp_raw_lsb"] = block.temp_raw_lsb[sent]
+        rows["sample_flags"] = flags[sent]
+        rows["param_generation"] = self.table.generation
+        rows["pitch_deg"] = out.pitch_deg[sent]
+        rows["roll_deg"] = out.roll_deg[sent]
+        self.sample_seq = (self.sample_seq + n) & 0xFFFFFFFF
+        self.seq = (self.seq + len(sent)) & 0xFFFF
+        if len(sent):
+            # every frame takes a frame seq; those the full buffer cannot take are dropped (counted)
+            taken = self.tx.offer_frames(encode_sample_frames(rows), SAMPLE_FRAME_BYTES, reserve=REPLY_RESERVE)
+            self.counters.samples_dropped += len(sent) - taken
         self.next_sample_us += n * period
 
     def _statuses_unseen(self, until_us: int) -> None:

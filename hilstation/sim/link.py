@@ -16,6 +16,7 @@ import numpy as np
 from hilstation.protocol import FrameDecoder
 from hilstation.protocol.frame import Frame
 from hilstation.protocol.messages import MsgType
+from hilstation.protocol.sample_block import SampleBlock
 from hilstation.sim.firmware import Firmware
 from hilstation.sim.options import Outage, SimOptions
 
@@ -270,14 +271,19 @@ class Link:
 
     def _watch(self, data: bytes, shadow: FrameDecoder) -> None:
         """Count the intact samples the host receives: the ground truth for loss accounting tests."""
-        for item in shadow.feed(data):
-            if isinstance(item, Frame) and item.header.msg_type == MsgType.SAMPLE and len(item.payload) >= 4:
-                seq = int.from_bytes(item.payload[:4], "little")
-                self._counts["samples_delivered"] += 1
-                if self._first_seq is None:
-                    self._first_seq = seq
-                self._last_seq = seq
-                if self._runs and self._runs[-1][1] + 1 == seq:
-                    self._runs[-1][1] = seq
-                else:
-                    self._runs.append([seq, seq])
+        for item in shadow.feed_blocks(data):
+            if isinstance(item, SampleBlock):
+                for seq in item.rows["sample_seq"].tolist():
+                    self._delivered(seq)
+            elif isinstance(item, Frame) and item.header.msg_type == MsgType.SAMPLE and len(item.payload) >= 4:
+                self._delivered(int.from_bytes(item.payload[:4], "little"))
+
+    def _delivered(self, seq: int) -> None:
+        self._counts["samples_delivered"] += 1
+        if self._first_seq is None:
+            self._first_seq = seq
+        self._last_seq = seq
+        if self._runs and self._runs[-1][1] + 1 == seq:
+            self._runs[-1][1] = seq
+        else:
+            self._runs.append([seq, seq])

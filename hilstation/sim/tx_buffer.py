@@ -39,6 +39,19 @@ class TxBuffer:
         self.highwater = max(self.highwater, len(self._data))
         return True
 
+    def offer_frames(self, frames: bytes, frame_bytes: int, *, reserve: int = 0) -> int:
+        """Frames of frame_bytes each, concatenated: offer() each in turn; returns how many were queued (the
+        first ones: once one does not fit, none after it does)."""
+        count = len(frames) // frame_bytes
+        if self.sink is not None:
+            self.sink(len(frames))
+            return count
+        fit = min(count, max(0, (self.free - reserve) // frame_bytes))
+        if fit:
+            self._data += frames[: fit * frame_bytes]
+            self.highwater = max(self.highwater, len(self._data))
+        return fit
+
     def take(self, n: int) -> bytes:
         """Up to n bytes from the front."""
         out = bytes(self._data[:n])

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hilstation.capture.loss import SequenceTracker
+from hilstation.capture.loss import SeqEvent, SequenceTracker
 
 
 @given(st.integers(0, 2**32 - 1), st.lists(st.booleans(), min_size=2, max_size=400))
@@ -43,3 +44,31 @@ def test_a_known_new_boot_is_a_restart_even_when_its_counter_is_past_the_old_one
     assert first.restarted and first.lost_before == 0
     assert t.add(788).lost_before == 1  # after it, gaps count again
     assert (t.restarts, t.lost, t.gaps, t.received) == (1, 1, 1, 12)
+
+
+@given(
+    st.integers(0, 2**32 - 1),
+    st.lists(st.integers(0, 2**32 - 1), min_size=1, max_size=30),
+    st.booleans(),
+    st.sampled_from(["", "resumed", "new_boot"]),
+)
+def test_a_run_counted_at_once_counts_what_one_by_one_counts(
+    first: int, seqs: list[int], consecutive: bool, pending: str
+) -> None:
+    if consecutive:
+        seqs = [(first + 1 + i) % 2**32 for i in range(len(seqs))]
+    at_once, one_by_one = SequenceTracker(), SequenceTracker()
+    for t in (at_once, one_by_one):
+        t.add(first)
+        if pending:
+            getattr(t, pending)()
+    before = vars(at_once).copy()
+    if at_once.add_run(np.array(seqs, dtype=np.uint32)):
+        # only a plain continuation is taken at once: one by one it is no loss, restart nor duplicate
+        events = [one_by_one.add(s) for s in seqs]
+        assert all(e == SeqEvent(0, False, False) for e in events)
+        assert vars(at_once) == vars(one_by_one)
+    else:
+        assert vars(at_once) == before  # nothing counted: the caller adds them one by one
+        plain = not pending and all(s == first + 1 + i for i, s in enumerate(seqs))
+        assert not plain

@@ -5,6 +5,7 @@ from __future__ import annotations
 import random
 from dataclasses import replace
 
+import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -12,7 +13,13 @@ from hilstation.protocol import Received
 from hilstation.protocol.codec import encode_payload
 from hilstation.protocol.frame import FrameError, Header, encode_frame
 from hilstation.protocol.messages import FrameFlag, Message, MsgType, Sample
-from hilstation.protocol.sample_block import MIN_BLOCK, SAMPLE_ENCODED_BYTES, SampleBlock
+from hilstation.protocol.sample_block import (
+    MIN_BLOCK,
+    SAMPLE_ENCODED_BYTES,
+    SAMPLE_ROW,
+    SampleBlock,
+    encode_sample_frames,
+)
 from hilstation.protocol.stream import MessageDecoder
 from tests.protocol.strategies import any_message, message_strategy
 
@@ -106,3 +113,23 @@ def test_a_damaged_or_flagged_frame_splits_a_run_and_is_judged_frame_by_frame() 
     kinds = [type(x).__name__ if not isinstance(x, SampleBlock) else f"block{len(x)}" for x in items]
     assert kinds == ["block10", "FrameError", "block39", "FrameError", "block19", "Received", "block29"]
     assert _flatten(items) == _flatten(MessageDecoder().feed(data))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(message_strategy(Sample), st.integers(0, 0xFFFF)), min_size=1, max_size=40))
+def test_frames_encoded_at_once_are_the_frames_encoded_one_by_one(samples: list[tuple[Sample, int]]) -> None:
+    rows = np.zeros(len(samples), dtype=SAMPLE_ROW)
+    for i, (s, frame_seq) in enumerate(samples):
+        rows[i] = (
+            frame_seq,
+            s.sample_seq,
+            s.device_time_us,
+            s.gyro_raw_lsb,
+            s.accel_raw_lsb,
+            s.temp_raw_lsb,
+            s.sample_flags,
+            s.param_generation,
+            s.pitch_deg,
+            s.roll_deg,
+        )
+    assert encode_sample_frames(rows) == b"".join(_frame(s, frame_seq) for s, frame_seq in samples)

@@ -86,7 +86,8 @@ def crc32_rows(data: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint32]:
     length = data.shape[1]
     table, zero_crc = _crc_tables(length)
     parts = table[data.astype(np.intp) + (np.arange(length, dtype=np.intp) * 256)]
-    return np.bitwise_xor.reduce(parts, axis=1) ^ np.uint32(zero_crc)
+    crcs: npt.NDArray[np.uint32] = np.bitwise_xor.reduce(parts, axis=1) ^ np.uint32(zero_crc)
+    return crcs
 
 
 def decode_sample_frames(encoded: bytes, n: int) -> tuple[npt.NDArray[np.bool_], Rows]:

@@ -1,12 +1,17 @@
 #!/usr/bin/env python3
-"""The capture path: the sample rate it sustains, and its CPU use at the paper's 100 Hz.
+"""The capture path: the sample rate it sustains through a pty, and its CPU use at the paper's 100 Hz.
 
-Runs the real `hilstation sim` on a pty and the real `hilstation capture` against it:
-1. at speed=max for an hour of device time: the samples per second of wall time the whole path
-   (pty read, decode, loss accounting, MCAP write, fsync every second) sustains, as a ratio to 100 Hz;
-2. in real time at 100 Hz: the capture process's CPU time over its wall time.
+Runs the real `hilstation capture` on a pty (medians of --repeats):
+1. against the replay board (benchmarks/replay_board.py: the simulated board's protocol, a prepared
+   sample stream sent as fast as the pty takes it), an hour of device time: samples per second of wall
+   time through the whole path (pty read, decode, loss accounting, MCAP write, a flush every second),
+   and the capture's CPU time a sample after start-up (the difference from a 10 s capture);
+2. the same against `hilstation sim --speed max`, whose sensor and filter simulation sets the pace on
+   this 2-core machine;
+3. in real time at 100 Hz against `hilstation sim`: the capture's CPU time over its wall time after
+   start-up (the difference between a short and a long capture).
 
-    .venv/bin/python benchmarks/bench_capture.py [--quick]
+    .venv/bin/python benchmarks/bench_capture.py [--quick] [--repeats N]
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import argparse
 import os
 import re
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -24,10 +30,16 @@ from pathlib import Path
 HILSTATION = [sys.executable, "-m", "hilstation"]
 
 
-def start_sim(tmp: Path, *args: str) -> tuple[subprocess.Popen[str], Path]:
+def start_sim(tmp: Path, *args: str, replay_samples: int = 0) -> tuple[subprocess.Popen[str], Path]:
+    """`hilstation sim` (or the replay board with replay_samples) on a pty; returns once it is up."""
     link = tmp / "imu0"
+    board = (
+        [sys.executable, str(Path(__file__).with_name("replay_board.py")), "--samples", str(replay_samples)]
+        if replay_samples
+        else [*HILSTATION, "sim", "--flash", "none", *args]
+    )
     sim = subprocess.Popen(
-        [*HILSTATION, "sim", "--flash", "none", "--link", str(link), *args],
+        [*board, "--link", str(link)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -37,9 +49,12 @@ def start_sim(tmp: Path, *args: str) -> tuple[subprocess.Popen[str], Path]:
     return sim, link
 
 
-def stop(sim: subprocess.Popen[str]) -> None:
+def stop(sim: subprocess.Popen[str]) -> float:
+    """Stop the simulator; its CPU time in seconds."""
     sim.send_signal(signal.SIGTERM)
-    sim.communicate(timeout=30)
+    _, status, usage = os.wait4(sim.pid, 0)
+    sim.returncode = os.waitstatus_to_exitcode(status)
+    return usage.ru_utime + usage.ru_stime
 
 
 def run_capture(link: Path, out: Path, duration: str) -> tuple[float, float, str]:
@@ -59,29 +74,53 @@ def run_capture(link: Path, out: Path, duration: str) -> tuple[float, float, str
     return wall, usage.ru_utime + usage.ru_stime, stdout
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="10 min accelerated, 5 s real time")
-    args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as d:
-        tmp = Path(d)
-        sim, link = start_sim(tmp, "--speed", "max")
-        duration = "10m" if args.quick else "1h"
+def samples_in(out: str) -> int:
+    return int(re.search(r"(\d+) samples", out).group(1))  # type: ignore[union-attr]
+
+
+def fast_source(tmp: Path, label: str, repeats: int, duration: str, **board: int) -> list[float]:
+    """Captures of `duration` against one board: prints the medians; returns [samples/s]."""
+    rates, per_sample, cpus = [], [], []
+    for _ in range(repeats):
+        sim, link = start_sim(tmp, "--speed", "max", **board)
+        wall0, cpu0, out0 = run_capture(link, tmp / "short.mcap", "10s")  # start-up and handshake
         wall, cpu, out = run_capture(link, tmp / "max.mcap", duration)
         stop(sim)
-        samples = int(re.search(r"(\d+) samples", out).group(1))  # type: ignore[union-attr]
-        rate = samples / wall
+        samples, more = samples_in(out), samples_in(out) - samples_in(out0)
+        rates.append(more / (wall - wall0))
+        per_sample.append((cpu - cpu0) / more * 1e6)
+        cpus.append((cpu - cpu0) / (wall - wall0))
+    rate, us = statistics.median(rates), statistics.median(per_sample)
+    print(
+        f"sustained ({label}): {samples} samples, after start-up {rate:,.0f} samples/s = {rate / 100:.0f}x the "
+        f"paper's 100 Hz (required: 100,000 samples/s), capture CPU {100 * statistics.median(cpus):.0f}% of one "
+        f"core, {us:.1f} us a sample = {1e6 / us:,.0f} samples per second of one core"
+    )
+    return rates
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="10 min of device time, 2 and 12 s real time")
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    duration, samples = ("10m", 60_000) if args.quick else ("1h", 360_000)
+    print(f"medians of {args.repeats}")
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        fast_source(tmp, "replay board", args.repeats, duration, replay_samples=samples + 5_000)
+        fast_source(tmp, "hilstation sim --speed max", args.repeats, duration)
+        short_s, long_s = (2, 12) if args.quick else (3, 33)
+        steady = []
+        for _ in range(args.repeats if not args.quick else 1):
+            sim, link = start_sim(tmp)
+            wall0, cpu0, _ = run_capture(link, tmp / "rt0.mcap", f"{short_s}s")
+            wall, cpu, _ = run_capture(link, tmp / "rt.mcap", f"{long_s}s")
+            stop(sim)
+            steady.append((cpu - cpu0) / (wall - wall0))
         print(
-            f"sustained: {samples} samples in {wall:.1f} s = {rate:,.0f} samples/s = {rate / 100:.0f}x the paper's "
-            f"100 Hz (required: 20x); capture CPU {cpu:.1f} s ({100 * cpu / wall:.0f}% of one core)"
-        )
-        sim, link = start_sim(tmp)
-        seconds = 5 if args.quick else 30
-        wall, cpu, out = run_capture(link, tmp / "rt.mcap", f"{seconds}s")
-        stop(sim)
-        print(
-            f"at 100 Hz in real time: {seconds} s of samples, capture CPU {cpu:.2f} s over {wall:.1f} s wall "
-            f"= {100 * cpu / wall:.1f}% of one core (start-up included)"
+            f"at 100 Hz in real time: capture CPU after start-up {100 * statistics.median(steady):.1f}% of one core "
+            f"(required: at most 2%; {long_s} s less {short_s} s of capture)"
         )
     return 0
 

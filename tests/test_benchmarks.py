@@ -34,9 +34,19 @@ def test_bench_load_prints_ratios() -> None:
 
 
 def test_bench_capture_prints_rates() -> None:
-    out = run("bench_capture.py", "--quick")
-    assert re.search(r"sustained: \d+ samples in [\d.]+ s = [\d,]+ samples/s = \d+x", out), out
-    assert re.search(r"at 100 Hz in real time: .* = [\d.]+% of one core", out), out
+    out = run("bench_capture.py", "--quick", "--repeats", "1")
+    for source in ("replay board", "hilstation sim --speed max"):
+        m = re.search(rf"sustained \({source}\): \d+ samples, after start-up ([\d,]+) samples/s", out)
+        assert m and int(m.group(1).replace(",", "")) > 2_000, out  # 20x the board's 100 Hz, on a busy machine
+    assert re.search(r"at 100 Hz in real time: capture CPU after start-up [\d.]+% of one core", out), out
+    SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
+
+
+def test_bench_decode_prints_ratios() -> None:
+    out = run("bench_decode.py", "--quick", "--repeats", "1")
+    # a full run measures 3.9x and 7.0x; the quick mode checks that the fast paths stay ahead of the old ones
+    assert _ratio(r"decode: feed_blocks", out) > 1.5, out
+    assert _ratio(r"write: McapWriter.add_messages", out) > 2, out
     SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
 
 

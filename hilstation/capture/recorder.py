@@ -17,7 +17,7 @@ import shlex
 import socket
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -72,6 +72,22 @@ class CaptureEnd(StrEnum):
 
 STALL_S = 2.0  # no sample for this long (wall time) while the link is up: ask the board what happened
 STALL_PERIODS = 20  # ... or this many sample periods, for a board set to a slow rate
+
+
+# The reader thread decodes and this loop writes, both mostly in numpy calls, each of which lets go of
+# the GIL and must then wait for it: at Python's 5 ms switch interval the two threads convoy (an hour
+# through a pty took 4.4 s of wall time; at 0.5 ms, 3.0 s). Set for the capture's run, then restored.
+GIL_SWITCH_INTERVAL_S = 0.0005
+
+
+@contextlib.contextmanager
+def _quick_gil_handover() -> Iterator[None]:
+    before = sys.getswitchinterval()
+    sys.setswitchinterval(min(before, GIL_SWITCH_INTERVAL_S))
+    try:
+        yield
+    finally:
+        sys.setswitchinterval(before)
 
 
 @dataclass(frozen=True)
@@ -176,7 +192,8 @@ class Recorder:
         self._tap = tap  # a watcher of the stream (a live view), called on the reader thread
         self._should_stop = should_stop  # checked between records: Ctrl-C never tears a record
         self._progress_cb = progress or (lambda p: None)
-        self._queue: queue.SimpleQueue[tuple[int, Received | SampleBlock | bytes]] = queue.SimpleQueue()
+        # what the reader thread got, a read at a time (stream items, or raw bytes with raw_frames)
+        self._queue: queue.SimpleQueue[tuple[int, list[Received | SampleBlock] | bytes]] = queue.SimpleQueue()
         self.tracker = SequenceTracker()
         self.progress = Progress(duration_s=options.duration_s)
         self._outages: list[dict[str, Any]] = []
@@ -197,16 +214,15 @@ class Recorder:
 
     # -- sinks (reader thread) ----------------------------------------------------------------------
 
-    def _on_stream(self, item: Received) -> None:
-        self._queue.put((time.time_ns(), item))
+    def _on_read(self, items: list[Received | SampleBlock]) -> None:
+        self._queue.put((time.time_ns(), items))
         if self._tap is not None:
-            self._tap(item)
-
-    def _on_samples(self, block: SampleBlock) -> None:
-        self._queue.put((time.time_ns(), block))
-        if self._tap is not None:
-            for item in block_received(block):
-                self._tap(item)
+            for item in items:
+                if isinstance(item, SampleBlock):
+                    for sample in block_received(item):
+                        self._tap(sample)
+                else:
+                    self._tap(item)
 
     def _on_raw(self, data: bytes) -> None:
         self._queue.put((time.time_ns(), data))
@@ -214,14 +230,17 @@ class Recorder:
     def _connect(self, port: str) -> DeviceSession:
         return DeviceSession(
             port,
-            on_stream=self._on_stream,
-            on_samples=self._on_samples,
+            on_read=self._on_read,
             on_raw=self._on_raw if self.options.raw_frames else None,
         )
 
     # -- main ---------------------------------------------------------------------------------------
 
     def run(self) -> CaptureResult:
+        with _quick_gil_handover():
+            return self._run()
+
+    def _run(self) -> CaptureResult:
         opts = self.options
         started = time.monotonic()
         identity = identity_of(opts.port)
@@ -308,10 +327,14 @@ class Recorder:
                     self.session = new
                     self._last_sample_wall = time.monotonic()
 
-    def _handle(self, writer: CaptureWriter, host_ns: int, item: Received | SampleBlock | bytes) -> None:
-        if isinstance(item, bytes):
-            writer.raw(item, host_time_ns=host_ns)
+    def _handle(self, writer: CaptureWriter, host_ns: int, got: list[Received | SampleBlock] | bytes) -> None:
+        if isinstance(got, bytes):
+            writer.raw(got, host_time_ns=host_ns)
             return
+        for item in got:
+            self._handle_item(writer, host_ns, item)
+
+    def _handle_item(self, writer: CaptureWriter, host_ns: int, item: Received | SampleBlock) -> None:
         if self._done:
             return  # past the end of the run's device time: what the board sent before STREAM_STOP took effect
         if isinstance(item, SampleBlock):

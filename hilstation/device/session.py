@@ -44,19 +44,25 @@ from hilstation.protocol.stream import block_received
 from hilstation.transport import PortError, open_port
 
 StreamSink = Callable[[Received], None]
-SampleSink = Callable[[SampleBlock], None]  # runs of SAMPLE frames decoded at once (protocol/sample_block.py)
+# The stream items one read brought, in order (replies excepted); runs of samples come as SampleBlocks
+# (protocol/sample_block.py). A consumer of a fast stream takes a read at once instead of a message at a time.
+ReadSink = Callable[[list[Received | SampleBlock]], None]
 RETRIES = 3  # PROTOCOL.md 6.2: up to 3 retries, 4 attempts
 # PROTOCOL.md 6.2: on a link that is damaging frames a request goes on being retried (the board's reply cache
 # makes that safe), each wait half as long again; REBOOT, the one that may act twice, is never retried so
 NOISY_ATTEMPTS = 16
 NOISY_HANDSHAKE_FACTOR = 4  # and the handshake may take this many times its timeout
 READ_CHUNK = 4096
-# A quiet stream (the board's 100 Hz is 5 kB/s) is read in batches: after a read of less than this, the
-# reader waits up to IDLE_BATCH_S for more to gather, unless a request waits for its reply (a request
-# wakes it). About 25 reads a second instead of one or two a frame; the OS buffers kilobytes, so nothing
-# is lost, and a fast stream is read back to back.
+# A quiet stream (the board's 100 Hz is 5 kB/s) is read in batches: after a read of less than
+# SMALL_READ_BYTES the reader waits up to IDLE_BATCH_S for more to gather, unless a request waits for its
+# reply (a request wakes it) or the stream ran faster than QUIET_STREAM_BPS over the last RATE_WINDOW_S.
+# About 20 reads a second instead of one or two a frame (the capture at 100 Hz: 1.8% of a core, from
+# 4.6%); the OS buffers kilobytes, a second of such a stream, so nothing is lost.
 SMALL_READ_BYTES = 1024
+GATHER_BYTES = 64 << 10  # a fast stream's read goes on taking what has arrived, up to this
 IDLE_BATCH_S = 0.05
+QUIET_STREAM_BPS = 20_000
+RATE_WINDOW_S = 0.5
 
 
 @dataclass
@@ -83,14 +89,14 @@ class DeviceSession:
         port: str,
         *,
         on_stream: StreamSink | None = None,
-        on_samples: SampleSink | None = None,
+        on_read: ReadSink | None = None,
         on_raw: Callable[[bytes], None] | None = None,
         handshake_timeout_s: float = 2.0,
         baudrate: int = 115200,
     ) -> None:
         self.port_name = port
         self._sink = on_stream or (lambda item: None)
-        self._samples_sink = on_samples
+        self._read_sink = on_read  # when set, on_stream is not called
         self._raw_sink = on_raw
         self._baudrate = baudrate
         self._lock = threading.Lock()  # guards the seq counter and the waiter table
@@ -99,6 +105,9 @@ class DeviceSession:
         self._seq = random.randrange(1, 0xFFFF)  # a fresh process must not reuse the last one's seqs
         self._stop = threading.Event()
         self._wake = threading.Event()  # a request is waiting: the reader stops batching
+        self._quiet = True  # the stream was slower than QUIET_STREAM_BPS in the last window
+        self._window_start = time.monotonic()
+        self._window_bytes = 0
         self._lost: BaseException | None = None
         self.last_reply_seq: int | None = None  # the board's frame seq of the last reply a request received
         # the board may be sending already (a stream another program left running): the first bytes can be
@@ -286,7 +295,15 @@ class DeviceSession:
         """
         if self._read_waiting:
             waiting = self._serial.in_waiting
-            return bytes(self._serial.read(waiting if waiting else 1))
+            data = bytes(self._serial.read(waiting if waiting else 1))
+            # a fast stream: take what has arrived meanwhile too (a pty holds 4 KiB), so that a read is decoded
+            # in one pass of many frames; each read returns only what is already there
+            while len(data) >= SMALL_READ_BYTES and len(data) < GATHER_BYTES:
+                waiting = self._serial.in_waiting
+                if not waiting:
+                    break
+                data += self._serial.read(waiting)
+            return data
         return bytes(self._serial.read(READ_CHUNK))
 
     def _read_loop(self) -> None:
@@ -301,40 +318,55 @@ class DeviceSession:
             if not data:
                 continue
             self._take(data)
-            if len(data) < SMALL_READ_BYTES and not self._waiters:
+            if self._batching(len(data)):
                 self._wake.wait(IDLE_BATCH_S)  # let a quiet stream gather (a request or close() ends this)
             self._wake.clear()
 
+    def _batching(self, n_read: int) -> bool:
+        """Whether to let a quiet stream gather before the next read."""
+        now = time.monotonic()
+        self._window_bytes += n_read
+        if now - self._window_start >= RATE_WINDOW_S:
+            self._quiet = self._window_bytes / (now - self._window_start) < QUIET_STREAM_BPS
+            self._window_start, self._window_bytes = now, 0
+        return self._quiet and n_read < SMALL_READ_BYTES and not self._waiters
+
     def _take(self, data: bytes) -> None:
-        """Decode what was read and route it."""
+        """Decode what was read and route it: replies to their requests, the rest to the sinks."""
         if self._raw_sink is not None:
             self._raw_sink(data)
+        stream: list[Received | SampleBlock] = []
         for item in self.decoder.feed_blocks(data):
             if isinstance(item, SampleBlock):
-                self._route_samples(item)
+                stream.append(item)
             elif isinstance(item, Received):
-                self._route(item)
+                if not self._route_reply(item):
+                    stream.append(item)
             elif item.kind is ErrorKind.BAD_VERSION and item.header is not None:
                 self._route_version_error(item)
-
-    def _route_samples(self, block: SampleBlock) -> None:
-        """A run of samples: to on_samples whole, or to on_stream one by one (never replies: no flags)."""
-        if self._samples_sink is not None:
-            self._samples_sink(block)
+        if not stream:
             return
-        for item in block_received(block):
-            self._sink(item)
+        if self._read_sink is not None:
+            self._read_sink(stream)
+            return
+        for got in stream:
+            if isinstance(got, SampleBlock):
+                for sample in block_received(got):
+                    self._sink(sample)
+            else:
+                self._sink(got)
 
-    def _route(self, item: Received) -> None:
-        if item.header.is_reply:
-            with self._lock:
-                waiter = self._waiters.get(item.header.ack_seq)
-            if waiter is not None and not waiter.event.is_set():
-                waiter.reply = item.message
-                waiter.device_seq = item.header.seq
-                waiter.event.set()
-            return  # a late duplicate reply to a retried request: already answered
-        self._sink(item)
+    def _route_reply(self, item: Received) -> bool:
+        """A reply goes to the request waiting for it; True if item was a reply."""
+        if not item.header.is_reply:
+            return False
+        with self._lock:
+            waiter = self._waiters.get(item.header.ack_seq)
+        if waiter is not None and not waiter.event.is_set():
+            waiter.reply = item.message
+            waiter.device_seq = item.header.seq
+            waiter.event.set()
+        return True  # a late duplicate reply to a retried request: already answered
 
     def _route_version_error(self, item: FrameError) -> None:
         # A board of another major version answers in its own version: say so instead of timing out.

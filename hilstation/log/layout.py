@@ -12,6 +12,8 @@ import struct
 import numpy as np
 import numpy.typing as npt
 
+from hilstation.protocol.sample_block import SAMPLE_ROW
+
 FORMAT_VERSION = "1"
 PROFILE = "hilstation"
 
@@ -103,24 +105,33 @@ def pack_sample_cdr(  # noqa: PLR0917 - positional on purpose: the per-sample pa
     )
 
 
-_CDR_LE_HEADER_U32 = int.from_bytes(CDR_LE_HEADER, "little")
+def _cdr_gather() -> npt.NDArray[np.intp]:
+    """For each byte of a CDR sample (host_flags 0), where it comes from in a SAMPLE_ROW's bytes followed by
+    the CDR header and two zero bytes: pack_samples_cdr is then one gather."""
+    width = SAMPLE_ROW.itemsize
+    source = {name: SAMPLE_ROW.fields[name][1] for name in SAMPLE_ROW.names or ()}  # type: ignore[index]
+    index = np.empty(SAMPLE_BYTES, dtype=np.intp)
+    for name in SAMPLE_DTYPE.names or ():
+        dtype, offset = SAMPLE_DTYPE.fields[name][:2]  # type: ignore[index]
+        size = dtype.itemsize
+        if name == "cdr":
+            index[offset : offset + size] = np.arange(width, width + 4)
+        elif name == "host_flags":
+            index[offset : offset + size] = width + 4
+        else:
+            index[offset : offset + size] = np.arange(source[name], source[name] + size)
+    return index
+
+
+_CDR_GATHER = _cdr_gather()
+_CDR_TAIL = np.frombuffer(CDR_LE_HEADER + b"\x00", dtype=np.uint8)
 
 
 def pack_samples_cdr(rows: npt.NDArray[np.void]) -> npt.NDArray[np.uint8]:
     """Many /imu/sample payloads at once, host_flags 0: rows is (n,) of protocol.sample_block.SAMPLE_ROW;
     returns (n, SAMPLE_BYTES), row i the bytes pack_sample_cdr gives for sample i."""
-    out = np.zeros(len(rows), dtype=SAMPLE_DTYPE)
-    out["cdr"] = _CDR_LE_HEADER_U32
-    for name in (
-        "device_time_us",
-        "sample_seq",
-        "param_generation",
-        "sample_flags",
-        "gyro_raw_lsb",
-        "accel_raw_lsb",
-        "temp_raw_lsb",
-        "pitch_deg",
-        "roll_deg",
-    ):
-        out[name] = rows[name]
-    return out.view(np.uint8).reshape(len(rows), SAMPLE_BYTES)
+    n = len(rows)
+    source = np.empty((n, rows.dtype.itemsize + len(_CDR_TAIL)), dtype=np.uint8)
+    source[:, : rows.dtype.itemsize] = np.ascontiguousarray(rows).view(np.uint8).reshape(n, rows.dtype.itemsize)
+    source[:, rows.dtype.itemsize :] = _CDR_TAIL
+    return source[:, _CDR_GATHER]

@@ -12,6 +12,7 @@ fill (`add_messages`).
 from __future__ import annotations
 
 import array
+import functools
 import struct
 import sys
 import zlib
@@ -295,6 +296,7 @@ class McapWriter:
         return record(Op.STATISTICS, body + _U32.pack(len(counts)) + counts)
 
 
+@functools.cache
 def _message_dtype(width: int) -> np.dtype[np.void]:
     """A message record with `width` bytes of data, packed (no alignment), as numpy lays it out."""
     return np.dtype(

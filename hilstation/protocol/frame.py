@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 from typing import cast
 
 import numpy as np
+import numpy.typing as npt
 
 from hilstation.errors import ProtocolError
 from hilstation.protocol import cobs
@@ -221,32 +222,36 @@ class FrameDecoder:
         out.append(self._finish(piece))
 
     def _whole_frames_in_blocks(self, pieces: list[bytes], out: list[Frame | FrameError | SampleBlock]) -> None:
-        run: list[bytes] = []
-        for piece in pieces:
-            if len(piece) == SAMPLE_ENCODED_BYTES:
-                run.append(piece)
-                continue
-            if run:
-                self._sample_run(run, out)
-                run = []
-            self._whole_frame(piece, out)
-        if run:
-            self._sample_run(run, out)
-
-    def _sample_run(self, run: list[bytes], out: list[Frame | FrameError | SampleBlock]) -> None:
-        """Frames of a SAMPLE frame's length: decoded at once; any that fails goes through _finish."""
-        if len(run) < MIN_BLOCK:
-            out.extend(self._finish(piece) for piece in run)
+        """Every piece of a SAMPLE frame's length is decoded in one pass (numpy's cost is per call, so one
+        call a read, whatever the STATUS and reply frames between them); runs of accepted ones become
+        SampleBlocks, and every other piece goes through _finish in its place."""
+        candidates = [i for i, piece in enumerate(pieces) if len(piece) == SAMPLE_ENCODED_BYTES]
+        if len(candidates) < MIN_BLOCK:
+            for piece in pieces:
+                self._whole_frame(piece, out)
             return
-        ok, rows = decode_sample_frames(b"".join(run), len(run))
-        start = 0
-        for bad in [*np.flatnonzero(~ok).tolist(), len(run)]:
-            if bad > start:
-                out.append(SampleBlock(rows[start:bad]))
-                self._counts["frames_ok"] += bad - start
-            if bad < len(run):
-                out.append(self._finish(run[bad]))
-            start = bad + 1
+        ok, rows = decode_sample_frames(b"".join([pieces[i] for i in candidates]), len(candidates))
+        accepted = dict.fromkeys(np.asarray(candidates)[ok].tolist(), True)
+        block_start = -1  # the candidate index where the current block starts
+        k = 0  # the candidate index of the piece at hand
+        for i, piece in enumerate(pieces):
+            is_candidate = k < len(candidates) and candidates[k] == i
+            if is_candidate and i in accepted:
+                if block_start < 0:
+                    block_start = k
+                k += 1
+                continue
+            if block_start >= 0:
+                self._emit_block(rows[block_start:k], out)
+                block_start = -1
+            self._whole_frame(piece, out)  # a rejected candidate is judged and counted frame by frame
+            k += is_candidate
+        if block_start >= 0:
+            self._emit_block(rows[block_start:k], out)
+
+    def _emit_block(self, rows: npt.NDArray[np.void], out: list[Frame | FrameError | SampleBlock]) -> None:
+        out.append(SampleBlock(rows))
+        self._counts["frames_ok"] += len(rows)
 
     def _end_lead_in(self, out: list[Frame | FrameError | SampleBlock]) -> None:
         """The first delimiter after a mid-stream start: a whole frame before it counts, a tail does not."""

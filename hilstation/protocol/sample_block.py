@@ -107,10 +107,12 @@ def decode_sample_frames(encoded: bytes, n: int) -> tuple[npt.NDArray[np.bool_],
     jump = (nxt + row_base).ravel()
     chain = row_base
     end = row_base[:, 0] + width
-    for _ in range(6):  # chain[:, k] = next^k(0) for k < 64; a 50-byte frame has at most 50 code bytes
+    for step in range(6):  # chain[:, k] = next^k(0) for k < 64; a 50-byte frame has at most 50 code bytes
         chain = np.concatenate([chain, jump[chain]], axis=1)
-        if bool((chain[:, -1] >= end).all()):
-            break  # every chain has reached its end (or run past it): further steps change nothing
+        # once every chain has reached its end (or run past it), further steps change nothing; a frame of
+        # samples has some 10 to 30 zero bytes, so look from 16 steps on
+        if step >= 3 and bool((chain[:, -1] >= end).all()):
+            break
         jump = jump[jump]
     ok = chain[:, -1] == end
     code_flat = np.zeros(n * (width + 2), dtype=bool)

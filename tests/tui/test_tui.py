@@ -215,9 +215,10 @@ def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
             await until(lambda: connected(app), app=app)
             app.query_one("ContentTabs").focus()  # a tab's keys work whatever has the focus, at once
             await press(pilot, "3", "r")
-            await until(lambda: app.live is not None and app.job == "capture", app=app)
+            # the job starts before its worker takes the port over: until then the live view counts its own stream
+            await until(lambda: app.live is not None and app.job == "capture" and not app.link.alive, app=app)
             assert app.live is not None
-            started = app.live.samples  # the live view counts what the recording gets
+            started = app.live.samples  # from here the live view counts what the recording gets
             await until(lambda: app.live is not None and app.live.samples > started + 150, app=app)
             await press(pilot, "r")
             pane = app.query_one(CapturePane)

@@ -53,7 +53,7 @@ from hilstation.protocol.messages import (
     StreamStop,
 )
 from hilstation.protocol.sample_block import SampleBlock
-from hilstation.protocol.stream import block_received
+from hilstation.protocol.stream import each_received
 from hilstation.transport import PortError
 from hilstation.transport.usb import UsbIdentity, find_again, identity_of
 
@@ -217,12 +217,8 @@ class Recorder:
     def _on_read(self, items: list[Received | SampleBlock]) -> None:
         self._queue.put((time.time_ns(), items))
         if self._tap is not None:
-            for item in items:
-                if isinstance(item, SampleBlock):
-                    for sample in block_received(item):
-                        self._tap(sample)
-                else:
-                    self._tap(item)
+            for item in each_received(items):
+                self._tap(item)
 
     def _on_raw(self, data: bytes) -> None:
         self._queue.put((time.time_ns(), data))

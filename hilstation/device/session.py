@@ -40,7 +40,7 @@ from hilstation.protocol import (
 from hilstation.protocol.frame import ErrorKind
 from hilstation.protocol.messages import DeviceInfo, FrameFlag, Hello, MsgType, Nack, NackReason
 from hilstation.protocol.sample_block import SampleBlock
-from hilstation.protocol.stream import block_received
+from hilstation.protocol.stream import each_received
 from hilstation.transport import PortError, open_port
 
 StreamSink = Callable[[Received], None]
@@ -349,12 +349,8 @@ class DeviceSession:
         if self._read_sink is not None:
             self._read_sink(stream)
             return
-        for got in stream:
-            if isinstance(got, SampleBlock):
-                for sample in block_received(got):
-                    self._sink(sample)
-            else:
-                self._sink(got)
+        for got in each_received(stream):
+            self._sink(got)
 
     def _route_reply(self, item: Received) -> bool:
         """A reply goes to the request waiting for it; True if item was a reply."""

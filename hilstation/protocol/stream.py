@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import cast
 
@@ -62,3 +62,12 @@ def block_received(block: SampleBlock) -> Iterator[Received]:
     """A block's samples one by one, each as MessageDecoder.feed gives it."""
     for frame_seq, sample in block.samples():
         yield Received(Header(msg_type=MsgType.SAMPLE, seq=frame_seq), sample)
+
+
+def each_received(items: Iterable[Received | SampleBlock]) -> Iterator[Received]:
+    """Items of feed_blocks (errors aside) one message at a time, as MessageDecoder.feed gives them."""
+    for item in items:
+        if isinstance(item, SampleBlock):
+            yield from block_received(item)
+        else:
+            yield item

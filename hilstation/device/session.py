@@ -15,7 +15,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import serial
 
@@ -39,14 +39,16 @@ from hilstation.protocol import (
 )
 from hilstation.protocol.frame import ErrorKind
 from hilstation.protocol.messages import DeviceInfo, FrameFlag, Hello, MsgType, Nack, NackReason
-from hilstation.protocol.sample_block import SampleBlock
 from hilstation.protocol.stream import each_received
 from hilstation.transport import PortError, open_port
+
+if TYPE_CHECKING:
+    from hilstation.protocol.sample_block import SampleBlock
 
 StreamSink = Callable[[Received], None]
 # The stream items one read brought, in order (replies excepted); runs of samples come as SampleBlocks
 # (protocol/sample_block.py). A consumer of a fast stream takes a read at once instead of a message at a time.
-ReadSink = Callable[[list[Received | SampleBlock]], None]
+ReadSink = Callable[[list["Received | SampleBlock"]], None]
 RETRIES = 3  # PROTOCOL.md 6.2: up to 3 retries, 4 attempts
 # PROTOCOL.md 6.2: on a link that is damaging frames a request goes on being retried (the board's reply cache
 # makes that safe), each wait half as long again; REBOOT, the one that may act twice, is never retried so
@@ -337,13 +339,11 @@ class DeviceSession:
             self._raw_sink(data)
         stream: list[Received | SampleBlock] = []
         for item in self.decoder.feed_blocks(data):
-            if isinstance(item, SampleBlock):
-                stream.append(item)
-            elif isinstance(item, Received):
-                if not self._route_reply(item):
-                    stream.append(item)
-            elif item.kind is ErrorKind.BAD_VERSION and item.header is not None:
-                self._route_version_error(item)
+            if isinstance(item, FrameError):
+                if item.kind is ErrorKind.BAD_VERSION and item.header is not None:
+                    self._route_version_error(item)
+            elif not (isinstance(item, Received) and self._route_reply(item)):
+                stream.append(item)  # a message of the stream, or a SampleBlock
         if not stream:
             return
         if self._read_sink is not None:

@@ -9,10 +9,7 @@ from __future__ import annotations
 import enum
 import struct
 from dataclasses import dataclass, fields
-from typing import cast
-
-import numpy as np
-import numpy.typing as npt
+from typing import TYPE_CHECKING, cast
 
 from hilstation.errors import ProtocolError
 from hilstation.protocol import cobs
@@ -29,7 +26,17 @@ from hilstation.protocol.messages import (
     Message,
     MsgType,
 )
-from hilstation.protocol.sample_block import MIN_BLOCK, SAMPLE_ENCODED_BYTES, SampleBlock, decode_sample_frames
+
+if TYPE_CHECKING:  # numpy is imported with the first run of samples, not by every command
+    import numpy as np
+    import numpy.typing as npt
+
+    from hilstation.protocol.sample_block import SampleBlock
+
+# A SAMPLE frame of the current layout on the wire: header, the 38-byte payload, CRC, one COBS code byte
+# (protocol/sample_block.py decodes runs of them at once)
+SAMPLE_ENCODED_BYTES = HEADER_SIZE + 38 + CRC_SIZE + 1
+MIN_BLOCK = 16  # fewer go frame by frame: numpy's per-call cost would exceed the Python path's
 
 _HEADER = struct.Struct("<BBBHH")
 _CRC = struct.Struct("<I")
@@ -230,8 +237,10 @@ class FrameDecoder:
             for piece in pieces:
                 self._whole_frame(piece, out)
             return
+        from hilstation.protocol.sample_block import decode_sample_frames  # noqa: PLC0415 (numpy: see above)
+
         ok, rows = decode_sample_frames(b"".join([pieces[i] for i in candidates]), len(candidates))
-        accepted = dict.fromkeys(np.asarray(candidates)[ok].tolist(), True)
+        accepted = {i for i, good in zip(candidates, ok.tolist(), strict=True) if good}
         block_start = -1  # the candidate index where the current block starts
         k = 0  # the candidate index of the piece at hand
         for i, piece in enumerate(pieces):
@@ -250,6 +259,8 @@ class FrameDecoder:
             self._emit_block(rows[block_start:k], out)
 
     def _emit_block(self, rows: npt.NDArray[np.void], out: list[Frame | FrameError | SampleBlock]) -> None:
+        from hilstation.protocol.sample_block import SampleBlock  # noqa: PLC0415 (numpy: see above)
+
         out.append(SampleBlock(rows))
         self._counts["frames_ok"] += len(rows)
 

@@ -24,12 +24,14 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from hilstation.protocol.frame import MIN_BLOCK, SAMPLE_ENCODED_BYTES
 from hilstation.protocol.messages import CRC_SIZE, HEADER_SIZE, PROTOCOL_MAJOR, MsgType, Sample
+
+__all__ = ["MIN_BLOCK", "SAMPLE_ENCODED_BYTES", "SAMPLE_ROW", "SampleBlock", "decode_sample_frames"]
 
 SAMPLE_PAYLOAD_BYTES = 38
 SAMPLE_DECODED_BYTES = HEADER_SIZE + SAMPLE_PAYLOAD_BYTES + CRC_SIZE  # 49
-SAMPLE_ENCODED_BYTES = SAMPLE_DECODED_BYTES + 1  # 50: one COBS code byte
-MIN_BLOCK = 16  # shorter runs go frame by frame: numpy's per-call cost would exceed the Python path's
+assert SAMPLE_ENCODED_BYTES == SAMPLE_DECODED_BYTES + 1
 
 # Sample's fields in payload order (PROTOCOL.md)
 _PAYLOAD_FIELDS: list[tuple[str, str] | tuple[str, str, tuple[int]]] = [

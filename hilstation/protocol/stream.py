@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 from hilstation.errors import MalformedPayloadError
 from hilstation.protocol.codec import decode_payload
 from hilstation.protocol.frame import DecoderStats, ErrorKind, Frame, FrameDecoder, FrameError, Header
 from hilstation.protocol.messages import Message, MsgType
-from hilstation.protocol.sample_block import SampleBlock
+
+if TYPE_CHECKING:
+    from hilstation.protocol.sample_block import SampleBlock
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,7 +69,7 @@ def block_received(block: SampleBlock) -> Iterator[Received]:
 def each_received(items: Iterable[Received | SampleBlock]) -> Iterator[Received]:
     """Items of feed_blocks (errors aside) one message at a time, as MessageDecoder.feed gives them."""
     for item in items:
-        if isinstance(item, SampleBlock):
-            yield from block_received(item)
-        else:
+        if isinstance(item, Received):
             yield item
+        else:
+            yield from block_received(item)

@@ -55,11 +55,13 @@ RETRIES = 3  # PROTOCOL.md 6.2: up to 3 retries, 4 attempts
 NOISY_ATTEMPTS = 16
 NOISY_HANDSHAKE_FACTOR = 4  # and the handshake may take this many times its timeout
 READ_CHUNK = 4096
+_PORT_FAILURES = (serial.SerialException, OSError, TypeError, AttributeError)  # how a read ends when the port goes
 # A quiet stream (the board's 100 Hz is 5 kB/s) is read in batches: after a read of less than
-# SMALL_READ_BYTES the reader waits up to IDLE_BATCH_S for more to gather, unless a request waits for its
-# reply (a request wakes it) or the stream ran faster than QUIET_STREAM_BPS over the last RATE_WINDOW_S.
-# About 20 reads a second instead of one or two a frame (the capture at 100 Hz: 1.8% of a core, from
-# 4.6%); the OS buffers kilobytes, a second of such a stream, so nothing is lost.
+# SMALL_READ_BYTES the reader waits up to IDLE_BATCH_S for more to gather and decodes it all together,
+# unless a request waits for its reply (a request wakes it) or the stream ran faster than
+# QUIET_STREAM_BPS over the last RATE_WINDOW_S. About 20 reads a second instead of one or two a frame (the
+# capture at 100 Hz: about 2% of a core after start-up, from 4.6%); the OS buffers kilobytes, a second of
+# such a stream, so nothing is lost.
 SMALL_READ_BYTES = 1024
 GATHER_BYTES = 64 << 10  # a fast stream's read goes on taking what has arrived, up to this
 IDLE_BATCH_S = 0.05
@@ -312,17 +314,28 @@ class DeviceSession:
         while not self._stop.is_set():
             try:
                 data = self._read_once()
-            except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
-                if not self._stop.is_set():
-                    self._lost = exc
-                    self._wake_all()
+            except _PORT_FAILURES as exc:
+                self._fail(exc)
                 return
-            if not data:
-                continue
-            self._take(data)
-            if self._batching(len(data)):
-                self._wake.wait(IDLE_BATCH_S)  # let a quiet stream gather (a request or close() ends this)
+            if data and self._read_waiting and self._batching(len(data)):
+                # a quiet stream: let it gather and decode it together (a request or close() ends the wait)
+                self._wake.wait(IDLE_BATCH_S)
+                try:
+                    waiting = self._serial.in_waiting
+                    if waiting:
+                        data += self._serial.read(waiting)
+                except _PORT_FAILURES as exc:
+                    self._take(data)  # what was read before the port failed is kept
+                    self._fail(exc)
+                    return
             self._wake.clear()
+            if data:
+                self._take(data)
+
+    def _fail(self, exc: BaseException) -> None:
+        if not self._stop.is_set():
+            self._lost = exc
+            self._wake_all()
 
     def _batching(self, n_read: int) -> bool:
         """Whether to let a quiet stream gather before the next read."""

@@ -302,13 +302,18 @@ class DeviceSession:
             data = bytes(self._serial.read(waiting if waiting else 1))
             # a fast stream: take what has arrived meanwhile too (a pty holds 4 KiB), so that a read is decoded
             # in one pass of many frames; each read returns only what is already there
-            while len(data) >= SMALL_READ_BYTES and len(data) < GATHER_BYTES:
-                waiting = self._serial.in_waiting
-                if not waiting:
+            while SMALL_READ_BYTES <= len(data) < GATHER_BYTES:
+                more = self._read_arrived()
+                if not more:
                     break
-                data += self._serial.read(waiting)
+                data += more
             return data
         return bytes(self._serial.read(READ_CHUNK))
+
+    def _read_arrived(self) -> bytes:
+        """What has arrived and waits in the port's buffer, without waiting for more (posix ports)."""
+        waiting = self._serial.in_waiting
+        return bytes(self._serial.read(waiting)) if waiting else b""
 
     def _read_loop(self) -> None:
         while not self._stop.is_set():
@@ -321,9 +326,7 @@ class DeviceSession:
                 # a quiet stream: let it gather and decode it together (a request or close() ends the wait)
                 self._wake.wait(IDLE_BATCH_S)
                 try:
-                    waiting = self._serial.in_waiting
-                    if waiting:
-                        data += self._serial.read(waiting)
+                    data += self._read_arrived()
                 except _PORT_FAILURES as exc:
                     self._take(data)  # what was read before the port failed is kept
                     self._fail(exc)

@@ -240,23 +240,19 @@ class FrameDecoder:
         from hilstation.protocol.sample_block import decode_sample_frames  # noqa: PLC0415 (numpy: see above)
 
         ok, rows = decode_sample_frames(b"".join([pieces[i] for i in candidates]), len(candidates))
-        accepted = {i for i, good in zip(candidates, ok.tolist(), strict=True) if good}
-        block_start = -1  # the candidate index where the current block starts
-        k = 0  # the candidate index of the piece at hand
+        row_of = {i: r for r, (i, good) in enumerate(zip(candidates, ok.tolist(), strict=True)) if good}
+        start = end = -1  # the rows of the block being gathered
         for i, piece in enumerate(pieces):
-            is_candidate = k < len(candidates) and candidates[k] == i
-            if is_candidate and i in accepted:
-                if block_start < 0:
-                    block_start = k
-                k += 1
+            r = row_of.get(i)
+            if r is not None:  # accepted pieces next to each other are next to each other in rows
+                start, end = (r if start < 0 else start), r + 1
                 continue
-            if block_start >= 0:
-                self._emit_block(rows[block_start:k], out)
-                block_start = -1
+            if start >= 0:
+                self._emit_block(rows[start:end], out)
+                start = -1
             self._whole_frame(piece, out)  # a rejected candidate is judged and counted frame by frame
-            k += is_candidate
-        if block_start >= 0:
-            self._emit_block(rows[block_start:k], out)
+        if start >= 0:
+            self._emit_block(rows[start:end], out)
 
     def _emit_block(self, rows: npt.NDArray[np.void], out: list[Frame | FrameError | SampleBlock]) -> None:
         from hilstation.protocol.sample_block import SampleBlock  # noqa: PLC0415 (numpy: see above)

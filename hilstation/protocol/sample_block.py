@@ -45,10 +45,11 @@ _PAYLOAD_FIELDS: list[tuple[str, str] | tuple[str, str, tuple[int]]] = [
     ("pitch_deg", "<f4"),
     ("roll_deg", "<f4"),
 ]
-_PAYLOAD_NAMES = tuple(f[0] for f in _PAYLOAD_FIELDS)
-_PAYLOAD = np.dtype(_PAYLOAD_FIELDS, align=False)
-SAMPLE_ROW = np.dtype([("frame_seq", "<u2"), *_PAYLOAD_FIELDS], align=False)  # one row: the frame's seq too
-assert _PAYLOAD.itemsize == SAMPLE_PAYLOAD_BYTES and SAMPLE_ROW.itemsize == 2 + SAMPLE_PAYLOAD_BYTES
+# one row: the frame's seq (the header's bytes 3-4), then the payload's bytes as they are on the wire
+SAMPLE_ROW = np.dtype([("frame_seq", "<u2"), *_PAYLOAD_FIELDS], align=False)
+assert SAMPLE_ROW.itemsize == 2 + SAMPLE_PAYLOAD_BYTES
+_SEQ = slice(3, 5)  # in the decoded frame
+_BODY = slice(HEADER_SIZE, HEADER_SIZE + SAMPLE_PAYLOAD_BYTES)
 
 Rows = npt.NDArray[np.void]
 
@@ -126,12 +127,10 @@ def decode_sample_frames(encoded: bytes, n: int) -> tuple[npt.NDArray[np.bool_],
     crc_end = SAMPLE_DECODED_BYTES - CRC_SIZE
     sent = np.ascontiguousarray(dec[:, crc_end:]).view("<u4")[:, 0]
     ok &= crc32_rows(dec[:, :crc_end]) == sent
-    rows = np.empty(n, dtype=SAMPLE_ROW)
-    rows["frame_seq"] = dec[:, 3].astype(np.uint16) | (dec[:, 4].astype(np.uint16) << 8)
-    payload = np.ascontiguousarray(dec[:, HEADER_SIZE:crc_end]).view(_PAYLOAD)[:, 0]
-    for name in _PAYLOAD_NAMES:
-        rows[name] = payload[name]
-    return ok, rows
+    raw = np.empty((n, SAMPLE_ROW.itemsize), dtype=np.uint8)
+    raw[:, :2] = dec[:, _SEQ]
+    raw[:, 2:] = dec[:, _BODY]
+    return ok, raw.view(SAMPLE_ROW)[:, 0]
 
 
 def encode_sample_frames(rows: Rows) -> bytes:
@@ -141,12 +140,10 @@ def encode_sample_frames(rows: Rows) -> bytes:
     dec = np.zeros((n, SAMPLE_DECODED_BYTES), dtype=np.uint8)
     dec[:, 0] = PROTOCOL_MAJOR
     dec[:, 1] = MsgType.SAMPLE
-    dec[:, 3:5] = rows["frame_seq"].astype("<u2").view(np.uint8).reshape(n, 2)
-    payload = np.empty(n, dtype=_PAYLOAD)
-    for name in _PAYLOAD_NAMES:
-        payload[name] = rows[name]
+    raw = np.ascontiguousarray(rows, dtype=SAMPLE_ROW).view(np.uint8).reshape(n, SAMPLE_ROW.itemsize)
+    dec[:, _SEQ] = raw[:, :2]
+    dec[:, _BODY] = raw[:, 2:]
     crc_end = SAMPLE_DECODED_BYTES - CRC_SIZE
-    dec[:, HEADER_SIZE:crc_end] = payload.view(np.uint8).reshape(n, SAMPLE_PAYLOAD_BYTES)
     dec[:, crc_end:] = crc32_rows(dec[:, :crc_end]).astype("<u4").view(np.uint8).reshape(n, CRC_SIZE)
     # COBS: every 0x00 becomes the distance to the next 0x00 (a virtual one ends the frame), and a code byte
     # in front gives the distance to the first; frames are far below 254 bytes, so no block splits

@@ -18,6 +18,7 @@ import numpy.typing as npt
 from hilstation import __version__
 from hilstation.filters import FilterChain, FilterParams
 from hilstation.filters.board import params_from_board
+from hilstation.filters.chain import ChainOutput
 from hilstation.protocol import (
     PARAM_SPECS,
     PARAMS_BY_NAME,
@@ -77,7 +78,7 @@ from hilstation.sim import flash as flashlib
 from hilstation.sim.options import SimOptions
 from hilstation.sim.param_table import ParamTable
 from hilstation.sim.profile import load_profile
-from hilstation.sim.sensors import SensorSimulator
+from hilstation.sim.sensors import SensorBlock, SensorSimulator
 from hilstation.sim.tx_buffer import REPLY_RESERVE, TxBuffer
 
 FW_VERSION = tuple(int(p) for p in __version__.split(".")[:3])
@@ -281,10 +282,6 @@ class Firmware:
         block = self.sensors.next_block(n)
         out = self.chain.process(block.gyro_raw_lsb, block.accel_raw_lsb)
         faults = self._fault_rng.random(n) < self.options.device_drop if self.options.device_drop else None
-        streaming = bool(self.streams & StreamMask.SAMPLE)
-        if self.tx.sink is not None:
-            self._produce_unseen(n, faults, streaming)
-            return
         t_us = self.next_sample_us + np.arange(n, dtype=np.int64) * period
         lost = t_us < self._save_stall_until
         if faults is not None:
@@ -292,13 +289,32 @@ class Firmware:
             lost |= faults
         self.counters.samples_produced += n
         self.counters.samples_dropped += int(np.count_nonzero(lost))
+        streaming = bool(self.streams & StreamMask.SAMPLE)
         sent = np.flatnonzero(~lost) if streaming else np.zeros(0, dtype=np.intp)
-        flags = np.full(n, int(SampleFlag.PARAMS_DIRTY if self.table.dirty else SampleFlag(0)), dtype=np.uint16)
+        if self.tx.sink is not None:
+            # nobody can see them (tx.sink set): each takes its frame seq and bytes, without being framed; the
+            # sensors and the filter chain have run, so their state is the board's
+            if len(sent):
+                self.tx.sink(len(sent) * SAMPLE_FRAME_BYTES)
+        elif len(sent):
+            # every frame takes a frame seq; those the full buffer cannot take are dropped (counted)
+            frames = encode_sample_frames(self._sample_rows(block, out, t_us, sent))
+            taken = self.tx.offer_frames(frames, SAMPLE_FRAME_BYTES, reserve=REPLY_RESERVE)
+            self.counters.samples_dropped += len(sent) - taken
+        self._filter_reset = False
+        self.sample_seq = (self.sample_seq + n) & 0xFFFFFFFF
+        self.seq = (self.seq + len(sent)) & 0xFFFF
+        self.next_sample_us += n * period
+
+    def _sample_rows(
+        self, block: SensorBlock, out: ChainOutput, t_us: npt.NDArray[np.int64], sent: npt.NDArray[np.intp]
+    ) -> npt.NDArray[np.void]:
+        """The SAMPLE frames' contents (SAMPLE_ROW) of the block's reads at indices `sent`."""
+        flags = np.full(len(t_us), int(SampleFlag.PARAMS_DIRTY if self.table.dirty else SampleFlag(0)), np.uint16)
         flags[(np.abs(block.gyro_raw_lsb.astype(np.int32)) >= 32767).any(axis=1)] |= int(SampleFlag.GYRO_SATURATED)
         flags[(np.abs(block.accel_raw_lsb.astype(np.int32)) >= 4095).any(axis=1)] |= int(SampleFlag.ACCEL_SATURATED)
         if self._filter_reset:
             flags[0] |= int(SampleFlag.FILTER_RESET)  # the restart happened at this block's first sample
-        self._filter_reset = False
         rows = np.empty(len(sent), dtype=SAMPLE_ROW)
         rows["frame_seq"] = (self.seq + np.arange(len(sent))) & 0xFFFF
         rows["sample_seq"] = (self.sample_seq + sent) & 0xFFFFFFFF
@@ -310,13 +326,7 @@ class Firmware:
         rows["param_generation"] = self.table.generation
         rows["pitch_deg"] = out.pitch_deg[sent]
         rows["roll_deg"] = out.roll_deg[sent]
-        self.sample_seq = (self.sample_seq + n) & 0xFFFFFFFF
-        self.seq = (self.seq + len(sent)) & 0xFFFF
-        if len(sent):
-            # every frame takes a frame seq; those the full buffer cannot take are dropped (counted)
-            taken = self.tx.offer_frames(encode_sample_frames(rows), SAMPLE_FRAME_BYTES, reserve=REPLY_RESERVE)
-            self.counters.samples_dropped += len(sent) - taken
-        self.next_sample_us += n * period
+        return rows
 
     def _statuses_unseen(self, until_us: int) -> None:
         """The periodic STATUS frames due up to until_us, while nobody can see them (tx.sink set): each takes
@@ -329,26 +339,6 @@ class Firmware:
             if self.tx.sink is not None:
                 self.tx.sink(due * STATUS_FRAME_BYTES)
         self.next_status_us += due * STATUS_PERIOD_US
-
-    def _produce_unseen(self, n: int, faults: npt.NDArray[np.bool_] | None, streaming: bool) -> None:
-        """_produce's counting for frames nobody can see (tx.sink set): the same counters, sequence numbers
-        and bytes as framing each sample, without framing them. The sensors and the filter chain have run:
-        their state is the board's."""
-        period = self.sensors.sample_period_us
-        t_us = self.next_sample_us + np.arange(n, dtype=np.int64) * period
-        stalled = t_us < self._save_stall_until
-        faulted = np.zeros(n, dtype=bool) if faults is None else faults & ~stalled
-        dropped = int(np.count_nonzero(stalled | faulted))
-        self.sample_seq = (self.sample_seq + n) & 0xFFFFFFFF
-        self.counters.samples_produced += n
-        self.counters.samples_dropped += dropped
-        self.counters.device_dropped += int(np.count_nonzero(faulted))
-        self._filter_reset = False
-        sent = n - dropped if streaming else 0
-        self.seq = (self.seq + sent) & 0xFFFF
-        if sent and self.tx.sink is not None:
-            self.tx.sink(sent * SAMPLE_FRAME_BYTES)
-        self.next_sample_us += n * period
 
     # -- sending ------------------------------------------------------------------------------------
 

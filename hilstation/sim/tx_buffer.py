@@ -40,12 +40,10 @@ class TxBuffer:
         return True
 
     def offer_frames(self, frames: bytes, frame_bytes: int, *, reserve: int = 0) -> int:
-        """Frames of frame_bytes each, concatenated: offer() each in turn; returns how many were queued (the
+        """Frames of frame_bytes each, concatenated: offer() each in turn, with no sink set (frames nobody
+        sees are not framed: the firmware tells the sink their bytes); returns how many were queued (the
         first ones: once one does not fit, none after it does)."""
         count = len(frames) // frame_bytes
-        if self.sink is not None:
-            self.sink(len(frames))
-            return count
         fit = min(count, max(0, (self.free - reserve) // frame_bytes))
         if fit:
             self._data += frames[: fit * frame_bytes]

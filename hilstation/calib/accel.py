@@ -137,7 +137,7 @@ def _standard_errors(jac: F64, residual: F64, pose_noise_g: float) -> F64:
     if dof > 0:
         sigma = max(sigma, math.sqrt(float(np.dot(residual, residual)) / dof))
     cov = sigma * sigma * np.linalg.pinv(jac.T @ jac)
-    return np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return np.asarray(np.sqrt(np.maximum(np.diag(cov), 0.0)), dtype=np.float64)
 
 
 def multi_position(accel_raw: npt.ArrayLike, intervals: list[Interval], nominal_lsb_per_g: float) -> MultiPosition:

@@ -144,7 +144,7 @@ def local_alpha(tau_s: F64, adev: F64, *, half_width: int = 2) -> I64:
     sy = window(ly)
     sxy = window(lx * ly) - x0 * sy
     slope = (count * sxy - sx * sy) / (count * sxx - sx * sx)
-    return np.clip(np.round(-2 * slope - 1), -2, 2).astype(np.int64)
+    return np.asarray(np.clip(np.round(-2 * slope - 1), -2, 2), dtype=np.int64)
 
 
 def chi2_interval(dof: npt.ArrayLike) -> tuple[F64, F64]:

@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _ref_counts(values: np.ndarray, lsb_per_unit: float) -> np.ndarray:
-    return np.clip(np.round(values * lsb_per_unit), -32768, 32767).astype(np.int16)
+    return np.asarray(np.clip(np.round(values * lsb_per_unit), -32768, 32767), dtype=np.int16)
 
 
 def _capture_counts(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:

@@ -18,6 +18,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks.baseline import allan_sums_v0
 from benchmarks.bench_load import make_file
 from benchmarks.timing import median
 from hilstation.bench.calibrate import load_inputs
@@ -73,14 +74,17 @@ def main() -> int:
     # all of them take minutes) and allantools on a sample of the taus
     every_ms, every = overlapping_avar_every(rate, ts)
     fft = median(lambda: overlapping_avar_every(rate, ts), args.repeats)
-    sample = np.unique(np.linspace(1, every_ms[-1], 200).astype(np.int64))
     theta = conditioned_phase(rate, ts)
+    allan_sums_v0.every_second_difference_sum(theta[:1000], 100)  # compile (or load) its kernels
+    previous = median(lambda: allan_sums_v0.every_second_difference_sum(theta, int(every_ms[-1])), args.repeats)
+    sample = np.unique(np.linspace(1, every_ms[-1], 200).astype(np.int64))
     direct = (
         median(lambda: second_difference_sums(theta, sample), max(1, args.repeats // 2)) * every_ms.size / sample.size
     )
     _, adev_s, _, _ = allantools.oadev(rate, rate=1 / ts, data_type="freq", taus=sample * ts)
     rel_every = float(np.max(np.abs(np.sqrt(every[sample - 1]) - adev_s) / adev_s))
     print(f"every tau (m = 1 .. {every_ms[-1]}), by FFT   {fft * 1e3:8.1f} ms")
+    print(f"the previous every-tau sums (d5656d3)   {previous * 1e3:8.1f} ms   ratio {previous / fft:6.1f}x")
     print(
         f"direct sums on every m (scaled from {sample.size})   {direct * 1e3:8.1f} ms   ratio {direct / fft:6.1f}x   "
         f"max rel diff from allantools on {sample.size} of the taus {rel_every:.1e}"

@@ -53,7 +53,10 @@ def test_bench_decode_prints_ratios() -> None:
 def test_bench_allan_prints_ratios() -> None:
     out = run("bench_allan.py", "--quick")
     assert re.search(r"allantools\.oadev\s+[\d.]+ ms\s+ratio\s+[\d.]+x\s+max rel diff [\d.e+-]+", out), out
-    assert _ratio(r"allantools\.oadev", out) > 1.5, out  # the compiled pass against allantools
+    # a full run (an hour) measures 16x against allantools and 11x against the previous every-tau sums; six
+    # minutes measure 5x and 1.6x, and the quick mode checks that each stays ahead on a busy machine
+    assert _ratio(r"allantools\.oadev", out) > 2, out  # the compiled pass against allantools
+    assert _ratio(r"the previous every-tau sums", out) > 1, out
     assert _ratio(r"direct sums on every m", out) > 3, out  # every tau by FFT against direct sums
     rel = re.search(r"max rel diff from allantools on \d+ of the taus ([\d.e+-]+)", out)
     assert rel and float(rel.group(1)) < 1e-9, out

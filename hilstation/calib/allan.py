@@ -15,12 +15,14 @@ is 0.6643 B), K rate random walk (+1/2), R rate ramp (+1).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from numpy.polynomial import chebyshev
 from scipy.optimize import nnls
 from scipy.special import chdtrc, chdtri  # chi2.sf(x, df) = chdtrc(df, x); chi2.ppf(q, df) = chdtri(df, 1 - q)
 
@@ -147,11 +149,36 @@ def local_alpha(tau_s: F64, adev: F64, *, half_width: int = 2) -> I64:
     return np.asarray(np.clip(np.round(-2 * slope - 1), -2, 2), dtype=np.int64)
 
 
+CHI2_NODES = 40  # Chebyshev nodes of each interval factor: 1e-14 of chdtri's own value from d = 1 to 1e8
+
+
+@functools.cache
+def _factor_series(q: float) -> F64:
+    """Chebyshev coefficients of log(d / chdtri(d, q)) in x = 2 / sqrt(d) - 1 (x in (-1, 1] for d >= 1): the
+    factor is analytic in 1 / sqrt(d), 1 + O(1 / sqrt(d)) for large d."""
+    x = np.cos(np.pi * (np.arange(CHI2_NODES) + 0.5) / CHI2_NODES)
+    d = 4.0 / (x + 1.0) ** 2
+    return np.asarray(chebyshev.chebfit(x, np.log(d / chdtri(d, q)), CHI2_NODES - 1), dtype=np.float64)
+
+
+def _factor(d: F64, q: float) -> F64:
+    """d / chdtri(d, q) elementwise: for d >= 1 from the series (chdtri costs 0.35 us a value; every tau of an
+    hour has 90,000 of them), below that or not finite from chdtri itself."""
+    out = np.empty_like(d)
+    fit = np.isfinite(d) & (d >= 1.0)
+    out[fit] = np.exp(chebyshev.chebval(2.0 / np.sqrt(d[fit]) - 1.0, _factor_series(q)))
+    rest = ~fit
+    out[rest] = d[rest] / chdtri(d[rest], q)
+    return out
+
+
 def chi2_interval(dof: npt.ArrayLike) -> tuple[F64, F64]:
     """The factors that take a variance estimate on `dof` degrees of freedom (a scaled chi-square) to its 95%
-    interval: (dof / chi2_0.975, dof / chi2_0.025)."""
+    interval: (dof / chi2_0.975, dof / chi2_0.025), to 1e-13 of scipy's chdtri."""
     d = np.asarray(dof, dtype=np.float64)
-    return np.asarray(d / chdtri(d, 0.025), dtype=np.float64), np.asarray(d / chdtri(d, 0.975), dtype=np.float64)
+    flat = d.reshape(-1)
+    lo, hi = _factor(flat, 0.025).reshape(d.shape), _factor(flat, 0.975).reshape(d.shape)
+    return np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
 
 
 def allan_curves(
@@ -162,8 +189,8 @@ def allan_curves(
     segments: Sequence[tuple[int, int]] | None = None,
 ) -> list[AllanCurve]:
     """Allan deviation curves, one per column of rate (shape (N,) or (N, axes)). m: the cluster sizes (default
-    log-spaced, 10 a decade), or "every" for every m = 1 .. N / 4 (by FFT: an hour's every tau in a few tenths
-    of a second, not the minutes of direct sums).
+    log-spaced, 10 a decade), or "every" for every m = 1 .. N / 4 (by FFT: an hour's every tau in about 0.07 s with
+    its intervals, not the seconds of direct sums).
 
     segments: (start, stop) sample ranges of rate to use (default: all of it). Each cluster lies inside one
     segment: the variance pools the squared differences of every segment long enough for the tau, and the

@@ -5,8 +5,9 @@ from __future__ import annotations
 import allantools
 import numpy as np
 import pytest
+from scipy.special import chdtri
 
-from hilstation.calib.allan import allan_curves, fit_noise, log_spaced_m, overlapping_avar
+from hilstation.calib.allan import allan_curves, chi2_interval, fit_noise, log_spaced_m, overlapping_avar
 from tests.calib.truth import GyroTruth, gyro_axis
 
 TS = 0.01
@@ -68,3 +69,18 @@ def test_bias_instability_of_exact_flicker_within_20_percent() -> None:
         errors.append(b / truth.b - 1)
     assert abs(float(np.median(errors))) < 0.1 and max(abs(e) for e in errors) < 0.4
     assert fit.min_adev > 0.6643 * truth.b  # the minimum holds white noise too: B = min / 0.664 reads high
+
+
+def test_the_interval_factors_equal_scipys_chi_square_quantiles() -> None:
+    """chi2_interval takes dof >= 1 from a Chebyshev series (90,000 taus would cost 60 ms of chdtri): it must
+    give chdtri's factors everywhere, below 1 dof too, for arrays of any shape and for a scalar."""
+    dof = np.concatenate([np.linspace(0.05, 12, 5_000), np.geomspace(12, 1e9, 20_000)])
+    lo, hi = chi2_interval(dof)
+    np.testing.assert_allclose(lo, dof / chdtri(dof, 0.025), rtol=1e-13)
+    np.testing.assert_allclose(hi, dof / chdtri(dof, 0.975), rtol=1e-13)
+    lo2, hi2 = chi2_interval(dof[:24].reshape(2, 3, 4))
+    assert lo2.shape == hi2.shape == (2, 3, 4)
+    np.testing.assert_array_equal(lo2.reshape(-1), lo[:24])
+    lo1, hi1 = chi2_interval(7.5)
+    assert float(lo1) == pytest.approx(7.5 / chdtri(7.5, 0.025), rel=1e-13)
+    assert float(hi1) == pytest.approx(7.5 / chdtri(7.5, 0.975), rel=1e-13)

@@ -62,3 +62,26 @@ def test_the_compiled_pass_equals_the_every_m_result_and_refuses_taus_too_long()
         overlapping_avar(rate, TS, [1501])
     with pytest.raises(ValueError, match="phase points"):
         every_second_difference_sum(conditioned_phase(rate, TS), 1501)
+
+
+def test_every_m_of_an_hour_equals_direct_sums_to_1e_10() -> None:
+    """At an hour's length the expansion's terms are 10^4 and more times S(m) at small m: plain prefix sums of
+    theta^2 alone were off by 60 eps of their total there. Drift, oscillation and random walk make it worse."""
+    n = 360_000
+    rng = np.random.default_rng(7)
+    white = rng.normal(0.0, 0.05, n)
+    hour = np.arange(n) / n
+    records = {
+        "white and rate random walk": white + np.cumsum(rng.normal(0.0, 2e-5, n)),
+        "strong rate random walk": np.cumsum(rng.normal(0.0, 1e-3, n)),
+        "warm-up drift": white + 3.0 * hour**2,
+        "a slow oscillation": white + 0.3 * np.sin(2 * np.pi * 120 * hour),
+        "quantized": np.round(white * 14.375 + np.cumsum(rng.normal(0.0, 3e-3, n))) / 14.375,
+    }
+    top = n // 4
+    ms = np.unique(np.concatenate([np.arange(1, 40), np.geomspace(40, top, 30).astype(np.int64)]))
+    for name, rate in records.items():
+        theta = conditioned_phase(rate, TS)
+        fast = every_second_difference_sum(theta, top)[ms - 1]
+        rel = np.max(np.abs(fast / _direct(theta, ms) - 1))
+        assert rel < 1e-10, (name, rel)

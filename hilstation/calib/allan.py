@@ -372,28 +372,47 @@ BOOTSTRAP_BINS = 4096  # the replicas are made at the rate of bin means: B and K
 FLICKER_SPAN = 2
 
 
-def _replicas(n_bins: int, bin_s: float, coef: F64, count: int, rng: np.random.Generator) -> F64:
-    """`count` records of bin means (shape (n_bins, count), rate units) of noise with the fitted N, B, K:
-    white of variance N^2 / bin, flicker of one-sided spectrum B^2 / (pi f) from FFT over FLICKER_SPAN record
-    lengths (a random window of it), rate random walk of K^2 bin per step."""
-    n2, b2, k2 = (float(coef[TERMS.index(t)]) for t in ("N", "B", "K"))
-    y = rng.normal(0.0, math.sqrt(n2 / bin_s), (count, n_bins))
-    if b2 > 0:
+@functools.lru_cache(maxsize=1)
+def _unit_replicas(n_bins: int, count: int, flicker: bool) -> tuple[F64, F64, F64]:
+    """The bootstrap's draws at unit strength, (count, n_bins) each: white noise of variance 1, flicker of
+    spectrum 1 / (pi f) at unit B (its amplitude, m / sqrt(4 pi k) at bin k of m, does not depend on the bin
+    width), and the random walk of unit steps. Drawn from one seed in one order (white, flicker if any, walk),
+    so every curve of a calibration, whatever its N, B and K, is refitted on the same records: the six gyro
+    and accelerometer fits of a calibration share one set of draws (25 ms of the generator each) instead of
+    drawing the same numbers again. The one set kept is about 20 MB."""
+    rng = np.random.default_rng(0)
+    white = rng.normal(size=(count, n_bins))
+    pink = np.zeros((count, n_bins))
+    if flicker:
         m = n_bins * FLICKER_SPAN
-        f = np.fft.rfftfreq(m, bin_s)
-        amplitude = np.zeros_like(f)
-        amplitude[1:] = np.sqrt(m * b2 / (math.pi * f[1:]) / (4 * bin_s))
-        # the same draws in the same order as amplitude * (normal + 1j normal), without the temporaries
-        spectrum = np.empty((count, f.size), dtype=np.complex128)
-        spectrum.real = rng.normal(size=(count, f.size))
-        spectrum.imag = rng.normal(size=(count, f.size))
+        k = np.arange(m // 2 + 1, dtype=np.float64)
+        amplitude = np.zeros_like(k)
+        amplitude[1:] = m / np.sqrt(4 * math.pi * k[1:])
+        spectrum = np.empty((count, k.size), dtype=np.complex128)
+        spectrum.real = rng.normal(size=(count, k.size))
+        spectrum.imag = rng.normal(size=(count, k.size))
         spectrum *= amplitude
         long = np.fft.irfft(spectrum, m, axis=1)
         start = rng.integers(0, m - n_bins + 1, count)
         windows = np.lib.stride_tricks.sliding_window_view(long, n_bins, axis=1)  # a view: rows are copied once
-        y += windows[np.arange(count), start]
+        pink = np.ascontiguousarray(windows[np.arange(count), start])
+    walk = np.cumsum(rng.normal(size=(count, n_bins)), axis=1)
+    for draws in (white, pink, walk):
+        draws.flags.writeable = False  # shared by every caller
+    return white, pink, walk
+
+
+def _replicas(n_bins: int, bin_s: float, coef: F64, count: int) -> F64:
+    """`count` records of bin means (shape (n_bins, count), rate units) of noise with the fitted N, B, K:
+    white of variance N^2 / bin, flicker of one-sided spectrum B^2 / (pi f) from FFT over FLICKER_SPAN record
+    lengths (a random window of it), rate random walk of K^2 bin per step."""
+    n2, b2, k2 = (float(coef[TERMS.index(t)]) for t in ("N", "B", "K"))
+    white, pink, walk = _unit_replicas(n_bins, count, b2 > 0)
+    y = white * math.sqrt(n2 / bin_s)
+    if b2 > 0:
+        y += pink * math.sqrt(b2)
     if k2 > 0:
-        y += np.cumsum(rng.normal(0.0, math.sqrt(k2 * bin_s), (count, n_bins)), axis=1)
+        y += walk * math.sqrt(k2 * bin_s)
     return np.asarray(y.T, dtype=np.float64)
 
 
@@ -408,8 +427,7 @@ def _bootstrap_interval(curve: AllanCurve, coef: F64, k: int) -> tuple[float, fl
     n_bins = min(curve.n_samples, BOOTSTRAP_BINS)
     width = max(1, curve.n_samples // n_bins)
     bin_s = width * curve.ts_s
-    rng = np.random.default_rng(0)
-    y = _replicas(n_bins, bin_s, coef, BOOTSTRAP_REPLICAS, rng)
+    y = _replicas(n_bins, bin_s, coef, BOOTSTRAP_REPLICAS)
     ms = log_spaced_m(n_bins)
     avar = overlapping_avar(y, bin_s, ms)  # (taus, replicas)
     edf = allan_curves(y[:, 0], bin_s, ms)[0].edf  # the noise types are the model's: one replica tells them

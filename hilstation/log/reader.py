@@ -28,7 +28,7 @@ from hilstation.log import layout
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-OP_METADATA, OP_DATA_END = 0x0C, 0x0F
+OP_STATISTICS, OP_METADATA, OP_SUMMARY_OFFSET, OP_DATA_END = 0x0B, 0x0C, 0x0E, 0x0F
 _REC = struct.Struct("<BQ")
 _MSG_HEAD = struct.Struct("<HIQQ")  # channel_id, sequence, log_time, publish_time
 _CHUNK_HEAD = struct.Struct("<QQQI")  # start, end, uncompressed_size, uncompressed_crc
@@ -254,6 +254,7 @@ class _State:
     json: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     status_raw: list[tuple[bytes, int]] = field(default_factory=list)  # STATUS payloads and log times, unparsed
     sample_prefix: tuple[int, bytes] = (-1, b"")  # (channel, the bytes every sample record of it starts with)
+    last_run: int = 0  # the length of the last run of samples met: the guess for the next (_chunk_runs)
     counts: dict[str, int] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     bad_chunks: int = 0
@@ -311,7 +312,7 @@ def _sample_run(data: npt.NDArray[np.uint8], pos: int, end: int, prefix: npt.NDA
         run, pos, look = run + n, pos + n * _SAMPLE_RECORD_STEP, min(look * 4, 1 << 16)
 
 
-def _chunk_runs(state: _State, data: bytes) -> tuple[int, list[tuple[int, int]]] | None:
+def _chunk_runs(state: _State, data: bytes) -> tuple[int, npt.NDArray[np.uint8]] | None:
     """A chunk's records walked by guessing: a capture writes its samples in runs of the same length between
     STATUS records, so a run is taken to be as long as the last one when the record at its last place is a
     sample and the one after it is not, and every guessed run is then checked in one vectorised comparison.
@@ -330,7 +331,8 @@ def _chunk_runs(state: _State, data: bytes) -> tuple[int, list[tuple[int, int]]]
     runs: list[tuple[int, int]] = []
     guessed: list[tuple[int, int]] = []
     others: list[tuple[int, int, int]] = []
-    pos = last = 0
+    pos = 0
+    last = state.last_run  # a capture in real time writes a chunk a second: one run of ~100 samples and a STATUS
     starts = data.startswith
     while pos + 9 <= end:
         if starts(prefix, pos):
@@ -353,32 +355,45 @@ def _chunk_runs(state: _State, data: bytes) -> tuple[int, list[tuple[int, int]]]
             return None
         others.append((pos, op, length))
         pos += 9 + length
-    if guessed and not _all_samples(array, guessed, np.frombuffer(prefix, dtype=np.uint8)):
+    records = _run_records(data, runs)
+    if guessed and not (records[:, :_PREFIX_BYTES] == np.frombuffer(prefix, dtype=np.uint8)).all():
         return None
+    state.last_run = last
     view = memoryview(data)
     for p, op, length in others:
         try:
             _record(state, op, view[p + 9 : p + 9 + length], in_chunk=True)
         except (struct.error, ValueError, IndexError):
             state.bad_records += 1
-    return pos, [(p + _REC.size + _MSG_HEAD.size, n) for p, n in runs]
+    return pos, records
 
 
-def _all_samples(array: npt.NDArray[np.uint8], runs: list[tuple[int, int]], prefix: npt.NDArray[np.uint8]) -> bool:
-    """Whether every record of the runs ((first record's offset, count)) starts with the sample prefix."""
+def _run_records(data: bytes, runs: list[tuple[int, int]]) -> npt.NDArray[np.uint8]:
+    """Every sample record of the runs ((first record's offset, count)) as a row of its bytes, (records,
+    _SAMPLE_RECORD_STEP): a view of one run, a copy of a few, one gather of many (a capture writes a STATUS
+    among every 100 samples: a chunk of a capture at speed=max holds 30 runs and more)."""
+    array = np.frombuffer(data, dtype=np.uint8)
+    blocks = [array[p : p + n * _SAMPLE_RECORD_STEP].reshape(n, _SAMPLE_RECORD_STEP) for p, n in runs[: _FEW_RUNS + 1]]
+    if len(runs) <= 1:
+        return blocks[0] if blocks else np.empty((0, _SAMPLE_RECORD_STEP), dtype=np.uint8)
+    if len(runs) <= _FEW_RUNS:
+        return np.concatenate(blocks)
     first = np.fromiter((p for p, _ in runs), dtype=np.int64, count=len(runs))
     counts = np.fromiter((n for _, n in runs), dtype=np.int64, count=len(runs))
     within = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
     at = np.repeat(first, counts) + within * _SAMPLE_RECORD_STEP
-    # every 11-byte window of the chunk as a row (a view, no copy): taking rows copies 11 bytes a record
-    windows = np.lib.stride_tricks.as_strided(
-        array, shape=(array.size - _PREFIX_BYTES + 1, _PREFIX_BYTES), strides=(1, 1)
-    )
-    return bool((windows[at] == prefix).all())
+    # every record-long window of the chunk as one element (a view, no copy): taking elements copies each
+    # record with one memcpy, where rows of a 2-D byte view are copied byte by byte
+    step = np.dtype((np.void, _SAMPLE_RECORD_STEP))
+    windows = np.ndarray((len(data) - _SAMPLE_RECORD_STEP + 1,), dtype=step, buffer=data, strides=(1,))
+    return np.asarray(windows[at].view(np.uint8).reshape(-1, _SAMPLE_RECORD_STEP), dtype=np.uint8)
 
 
-def _records(state: _State, data: bytes, *, in_chunk: bool) -> tuple[int, list[tuple[int, int]]]:
-    """Walk records; returns (bytes consumed, runs of sample records as (first payload offset, count))."""
+_FEW_RUNS = 4  # up to this many runs a chunk's records are sliced and joined, beyond it gathered
+
+
+def _records(state: _State, data: bytes, *, in_chunk: bool) -> tuple[int, npt.NDArray[np.uint8]]:
+    """Walk records; returns (bytes consumed, the sample records met, a row of bytes each)."""
     if in_chunk:
         guessed = _chunk_runs(state, data)
         if guessed is not None:
@@ -406,7 +421,7 @@ def _records(state: _State, data: bytes, *, in_chunk: bool) -> tuple[int, list[t
             if prefix is None:
                 prefix = array[pos : pos + _PREFIX_BYTES].copy()
             run = _sample_run(array, pos, end, prefix)
-            samples.append((pos + _REC.size + _MSG_HEAD.size, run))
+            samples.append((pos, run))
             pos += run * _SAMPLE_RECORD_STEP
             continue
         body = view[body_start : body_start + length]
@@ -418,9 +433,9 @@ def _records(state: _State, data: bytes, *, in_chunk: bool) -> tuple[int, list[t
         if op == OP_CHANNEL:
             sample_channel = state.sample_channel
         if done:
-            return -1, samples
+            return -1, _run_records(data, samples)
         pos = body_start + length
-    return pos, samples
+    return pos, _run_records(data, samples)
 
 
 def _record(state: _State, op: int, body: memoryview, *, in_chunk: bool) -> bool:
@@ -461,10 +476,10 @@ def _chunk(state: _State, body: memoryview) -> None:
     if crc and zlib.crc32(raw) != crc:
         state.bad_chunks += 1  # a chunk torn by a crash: its CRC tells, skip it
         return
-    _, runs = _records(state, raw, in_chunk=True)
-    if runs:
+    _, records = _records(state, raw, in_chunk=True)
+    if records.size:
         # the chunk's bytes are let go right after
-        state.rows.add(np.frombuffer(raw, dtype=np.uint8), runs, receive_time_in_publish=_device_clock(state))
+        state.rows.add(records, receive_time_in_publish=_device_clock(state))
         state.chunks += 1
 
 
@@ -494,7 +509,8 @@ def load_capture(path: Path | str) -> Capture:
 
 def _load(path: Path, f: BinaryIO, size: int) -> Capture:
     pos = _data_start(path, f)
-    rows = _Rows(_sample_bound(f, pos, size))
+    counted = _summary_message_count(f, size)
+    rows = _Rows(_sample_bound(f, pos, size) if counted is None else counted)
     state = _State(rows=rows)
     end, ended = _walk(state, f, pos, size)
     samples, host_ns = rows.result()
@@ -618,6 +634,44 @@ class CaptureStream(Described):
                 return
 
 
+def _summary_message_count(f: BinaryIO, size: int) -> int | None:
+    """The number of messages a complete file's Statistics record gives (its summary, found from the footer
+    through the summary offsets), or None where the file has none or it does not parse. Only what the rows are
+    allocated for, so it is not trusted beyond that: a count too small grows them, one larger than the file
+    could hold is refused."""
+    footer = size - len(MAGIC) - _REC.size - _FOOTER.size
+    if footer <= 0:
+        return None
+    f.seek(footer)
+    tail = f.read(_REC.size + _FOOTER.size + len(MAGIC))
+    if len(tail) != size - footer or not tail.endswith(MAGIC) or _REC.unpack_from(tail) != (OP_FOOTER, _FOOTER.size):
+        return None
+    _summary_start, offsets_start, _crc = _FOOTER.unpack_from(tail, _REC.size)
+    if not 0 < offsets_start < footer:
+        return None
+    f.seek(offsets_start)
+    offsets = f.read(footer - offsets_start)
+    pos = 0
+    while pos + _REC.size + _SUMMARY_OFFSET.size <= len(offsets):
+        op, length = _REC.unpack_from(offsets, pos)
+        if op != OP_SUMMARY_OFFSET or length != _SUMMARY_OFFSET.size:
+            return None
+        group, start, group_length = _SUMMARY_OFFSET.unpack_from(offsets, pos + _REC.size)
+        if group == OP_STATISTICS and start > 0 and start + _REC.size + 8 <= footer:
+            f.seek(start)
+            head = f.read(_REC.size + 8)
+            op, length = _REC.unpack_from(head)
+            (count,) = struct.unpack_from("<Q", head, _REC.size)
+            plausible = count <= size * _MAX_CHUNK_RATIO // _SAMPLE_RECORD_STEP
+            return int(count) if op == OP_STATISTICS and length >= 8 and length <= group_length and plausible else None
+        pos += _REC.size + length
+    return None
+
+
+_FOOTER = struct.Struct("<QQI")  # summary_start, summary_offset_start, summary_crc
+_SUMMARY_OFFSET = struct.Struct("<BQQ")  # group_opcode, group_start, group_length
+
+
 def _sample_bound(f: BinaryIO, pos: int, size: int) -> int:
     """At most how many sample records the file's chunks hold, from their headers alone (a seek per
     record): what the rows are allocated for, so that they are not grown and copied."""
@@ -690,9 +744,7 @@ def _ends_with_magic(f: BinaryIO, size: int, end: int) -> bool:
 
 
 class _Sink(Protocol):
-    def add(
-        self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]], *, receive_time_in_publish: bool = False
-    ) -> None: ...
+    def add(self, records: npt.NDArray[np.uint8], *, receive_time_in_publish: bool = False) -> None: ...
 
 
 class _Pending:
@@ -701,11 +753,9 @@ class _Pending:
     def __init__(self) -> None:
         self.chunks: list[tuple[npt.NDArray[Any], npt.NDArray[np.int64]]] = []
 
-    def add(
-        self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]], *, receive_time_in_publish: bool = False
-    ) -> None:
-        rows = _Rows(sum(count for _, count in runs))
-        rows.add(data, runs, receive_time_in_publish=receive_time_in_publish)
+    def add(self, records: npt.NDArray[np.uint8], *, receive_time_in_publish: bool = False) -> None:
+        rows = _Rows(records.shape[0])
+        rows.add(records, receive_time_in_publish=receive_time_in_publish)
         self.chunks.append(rows.result())
 
 
@@ -724,24 +774,18 @@ class _Rows:
         self._sample_bytes = self.samples.view(np.uint8).reshape(-1, layout.SAMPLE_BYTES)
         self._host_bytes = self.host_ns.view(np.uint8).reshape(-1, 8)
 
-    def add(
-        self, data: npt.NDArray[np.uint8], runs: list[tuple[int, int]], *, receive_time_in_publish: bool = False
-    ) -> None:
-        """Copy out runs ((offset of the first payload, count)) of equally spaced sample records of data: a run
-        is a (count, record length) byte matrix whose payload and receive time columns are sliced out (the
-        receive time is the log_time, or the publish_time of a capture on the device's clock)."""
+    def add(self, records: npt.NDArray[np.uint8], *, receive_time_in_publish: bool = False) -> None:
+        """Copy out the payload and receive time columns of sample records (one record's bytes a row): the
+        receive time is the log_time, or the publish_time of a capture on the device's clock."""
         at = 8 if receive_time_in_publish else 16  # log_time sits 16 bytes before the payload, publish_time 8
         payload = _REC.size + _MSG_HEAD.size  # where the payload starts in a sample record
-        for offset, count in runs:
-            start = offset - payload
-            block = data[start : start + count * _SAMPLE_RECORD_STEP].reshape(count, _SAMPLE_RECORD_STEP)
-            stop = self.n + count
-            if stop > self.samples.size:
-                self._grow(stop)
-            self._sample_bytes[self.n : stop] = block[:, payload : payload + layout.SAMPLE_BYTES]
-            # after channel_id u16 and sequence u32: log_time u64, publish_time u64, then the payload
-            self._host_bytes[self.n : stop] = block[:, payload - at : payload - at + 8]
-            self.n = stop
+        stop = self.n + records.shape[0]
+        if stop > self.samples.size:
+            self._grow(stop)
+        self._sample_bytes[self.n : stop] = records[:, payload : payload + layout.SAMPLE_BYTES]
+        # after channel_id u16 and sequence u32: log_time u64, publish_time u64, then the payload
+        self._host_bytes[self.n : stop] = records[:, payload - at : payload - at + 8]
+        self.n = stop
 
     def _grow(self, need: int) -> None:
         samples, host_ns = self.samples, self.host_ns

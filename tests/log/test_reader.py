@@ -180,3 +180,35 @@ def test_loading_holds_the_samples_not_the_file(tmp_path: Path) -> None:
     arrays = c.samples.nbytes + c.host_time_ns.nbytes
     assert c.samples.size == 40_000
     assert peak < 1.25 * arrays + 300_000, (peak, arrays)
+
+
+def _statistics_count_at(data: bytes) -> int:
+    """Where a complete file's Statistics record keeps its message count (footer -> summary offsets)."""
+    _start, offsets, _crc = struct.unpack_from("<QQI", data, len(data) - 8 - 20)
+    pos = offsets
+    while data[pos] == 0x0E:
+        group, start, _length = struct.unpack_from("<BQQ", data, pos + 9)
+        if group == 0x0B:
+            return int(start) + 9
+        pos += 9 + 17
+    raise AssertionError("no statistics group")
+
+
+@pytest.mark.parametrize("count", [0, 1, N // 2, N + 97, 2**40, 2**64 - 1])
+def test_a_wrong_message_count_in_the_summary_changes_nothing_loaded(tmp_path: Path, count: int) -> None:
+    """The loader sizes its arrays from the summary's message count when the file has one: a count too small
+    (the arrays grow), too large, or larger than the file could hold (refused) gives the same samples."""
+    path = tmp_path / "c.mcap"
+    write_capture(path)
+    good = load_capture(path)
+    data = bytearray(path.read_bytes())
+    at = _statistics_count_at(bytes(data))
+    assert struct.unpack_from("<Q", data, at)[0] == N + len(good.statuses)
+    struct.pack_into("<Q", data, at, count)
+    wrong = tmp_path / "wrong.mcap"
+    wrong.write_bytes(bytes(data))
+    c = load_capture(wrong)
+    assert c.truncated is None
+    np.testing.assert_array_equal(c.samples, good.samples)
+    np.testing.assert_array_equal(c.host_time_ns, good.host_time_ns)
+    assert c.samples.base is None or c.samples.base.nbytes < 2 * good.samples.nbytes  # not kept oversized

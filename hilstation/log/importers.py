@@ -285,7 +285,11 @@ def read_imutk_pair(
     scale_note = "from the preset"
     if accel_scale is None:
         n_static = max(10, int(static_s * 1e6 / period_us))
-        accel_scale = float(np.linalg.norm(accel[:n_static].mean(axis=0)))
+        static = accel[:n_static]
+        # the counts summed exactly and the norm taken by math.hypot: the same last bit with every numpy (its
+        # float mean and BLAS norm moved it between numpy 2.3 and 2.4, and with it the imported file's bytes)
+        sums = static.astype(np.int64).sum(axis=0)
+        accel_scale = math.hypot(*(int(total) / static.shape[0] for total in sums))
         scale_note = f"|mean| of the first {static_s:g} s (static, |a| = 1 g): nominal only, to be calibrated"
     return ImportedData(
         gyro_raw_lsb=gyro,

@@ -2,7 +2,9 @@
 """Load time of a one-hour 100 Hz capture: hilstation's loader against iterating with the mcap library.
 
 Both are measured in the same run on the same file; the figure that matters is the ratio (medians of
-several runs; this machine is shared and noisy).
+several runs; this machine is shared and noisy). Two layouts of the same samples: a capture in real time
+closes a chunk every second (3,600 small chunks an hour), one at speed=max closes them by volume (about
+a hundred).
 
     .venv/bin/python benchmarks/bench_load.py [--quick] [--repeats N]
 """
@@ -26,11 +28,13 @@ from hilstation.log.reader import load_capture
 from hilstation.log.writer import CaptureWriter
 
 
-def make_file(path: Path, n: int) -> None:
+def make_file(path: Path, n: int, *, real_time: bool = True) -> None:
+    """n samples with a STATUS every 100; real_time: a chunk a second, as a capture in real time writes them
+    (else by volume, as one at speed=max)."""
     rng = np.random.default_rng(1)
     gyro = rng.integers(-3, 4, (n, 3))
     accel = np.add(rng.integers(-8, 9, (n, 3)), [0, 0, 256])
-    with CaptureWriter(path) as w:
+    with CaptureWriter(path, flush_interval_s=1.0 if real_time else None) as w:
         w.metadata(layout.META_CAPTURE, {"format_version": layout.FORMAT_VERSION})
         w.metadata(
             layout.META_DEVICE,
@@ -50,9 +54,12 @@ def make_file(path: Path, n: int) -> None:
                 device_time_us=i * 10_000,
                 seq=i,
             )
-            if i % 100 == 99:  # one STATUS and one chunk per second, as a real capture writes
+            if i % 100 == 99:  # one STATUS a second, and in real time one chunk
                 w.json(layout.STATUS_TOPIC, {"uptime_ms": i * 10}, host_time_ns=i * 10_000_000)
-                w.flush()
+                if real_time:
+                    w.flush()
+                else:
+                    w.flush_if_due()
 
 
 def with_hilstation(path: Path) -> int:
@@ -94,18 +101,20 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     n = 36_000 if args.quick else 360_000
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "hour.mcap"
-        make_file(path, n)
-        size_mb = path.stat().st_size / 1e6
-        ours, n1 = median_time(with_hilstation, path, args.repeats)
-        iterate, n2 = median_time(with_mcap_iterate_only, path, args.repeats)
-        decode, n3 = median_time(with_mcap, path, max(1, args.repeats // 2))
-    assert n1 == n2 == n3 == n, (n1, n2, n3)
-    print(f"file: {n} samples ({n / 360_000:.2f} h at 100 Hz), {size_mb:.1f} MB; medians of {args.repeats} runs")
-    print(f"hilstation load_capture             {ours:8.3f} s")
-    print(f"mcap iter_messages (iterate only)   {iterate:8.3f} s   ratio {iterate / ours:5.1f}x")
-    print(f"mcap iter_messages + numpy decode   {decode:8.3f} s   ratio {decode / ours:5.1f}x")
+    print(f"{n} samples ({n / 360_000:.2f} h at 100 Hz); medians of {args.repeats} runs")
+    for real_time, name in ((True, "in real time, a chunk a second"), (False, "at speed=max, chunks by volume")):
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "hour.mcap"
+            make_file(path, n, real_time=real_time)
+            size_mb = path.stat().st_size / 1e6
+            ours, n1 = median_time(with_hilstation, path, args.repeats)
+            iterate, n2 = median_time(with_mcap_iterate_only, path, args.repeats)
+            decode, n3 = median_time(with_mcap, path, max(1, args.repeats // 2))
+        assert n1 == n2 == n3 == n, (n1, n2, n3)
+        print(f"capture {name}: {size_mb:.1f} MB")
+        print(f"  hilstation load_capture             {ours:8.3f} s")
+        print(f"  mcap iter_messages (iterate only)   {iterate:8.3f} s   ratio {iterate / ours:5.1f}x")
+        print(f"  mcap iter_messages + numpy decode   {decode:8.3f} s   ratio {decode / ours:5.1f}x")
     return 0
 
 

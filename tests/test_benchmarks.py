@@ -29,8 +29,10 @@ def _ratio(pattern: str, out: str) -> float:
 
 def test_bench_load_prints_ratios() -> None:
     out = run("bench_load.py", "--quick", "--repeats", "1")
-    # the quick mode checks the ratio, not a time: this machine is shared (a full run measures 11x and more)
-    assert _ratio(r"mcap iter_messages \(iterate only\)", out) > 4, out
+    # the quick mode checks the ratios, not times: this machine is shared (a full run measures 20x and more)
+    ratios = re.findall(r"mcap iter_messages \(iterate only\).*?ratio\s+([\d.]+)x", out)
+    assert len(ratios) == 2 and min(float(r) for r in ratios) > 4, out  # both layouts
+    SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
 
 
 def test_bench_capture_prints_rates() -> None:

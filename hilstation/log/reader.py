@@ -1,9 +1,10 @@
 """Loading a capture into numpy, fast, including files cut short by a crash or a full disk.
 
-The reader walks the MCAP records itself: chunks are decompressed one by one and the fixed-size sample
-messages are gathered into one structured array with a single fancy index, instead of building a Python
-object per message. A file that ends mid-record (a killed capture) gives every complete chunk and says
-what was cut; a file that is not a hilstation capture is refused with the reason.
+The reader walks the MCAP records itself: chunks are decompressed a group at a time on a second thread
+while the first reads the ones before them, and the fixed-size sample messages are copied into one structured
+array a chunk at a time, instead of building a Python object per message. A file that ends mid-record (a
+killed capture) gives every complete chunk and says what was cut; a file that is not a hilstation capture is
+refused with the reason.
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ import math
 import os
 import struct
 import zlib
+from collections import deque
 from collections.abc import Generator, Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO, Protocol, cast, overload
@@ -461,18 +464,42 @@ def _record(state: _State, op: int, body: memoryview, *, in_chunk: bool) -> bool
     return op == OP_DATA_END and not in_chunk
 
 
-def _chunk(state: _State, body: memoryview) -> None:
+@dataclass(frozen=True)
+class _ChunkBody:
+    """A chunk record's header fields and its compressed bytes (a view of the record)."""
+
+    kind: str  # compression: "zstd", "lz4" or "" (none)
+    data: memoryview
+    size: int  # uncompressed
+    crc: int  # of the uncompressed bytes; 0: none written
+
+
+def _chunk_body(body: memoryview) -> _ChunkBody | None:
+    """The chunk's fields, or None for a header no capture writes (a chunk claiming more than MAX_CHUNK_BYTES:
+    damaged, and it would be allocated). Raises struct.error or ValueError for one whose lengths do not fit."""
     _start, _end, size, crc = _CHUNK_HEAD.unpack_from(body)
     kind, p = _string(body, _CHUNK_HEAD.size)
     (n,) = struct.unpack_from("<Q", body, p)
     if size > MAX_CHUNK_BYTES:
-        state.bad_chunks += 1  # a damaged header: no capture writes a chunk this large (and it would be allocated)
+        return None
+    return _ChunkBody(kind, body[p + 8 : p + 8 + n], size, crc)
+
+
+def _chunk(state: _State, body: memoryview) -> None:
+    chunk = _chunk_body(body)
+    if chunk is None:
+        state.bad_chunks += 1
         return
     try:
-        raw = _decompress(kind, body[p + 8 : p + 8 + n], size)
+        raw = _decompress(chunk.kind, chunk.data, chunk.size)
     except (zstandard.ZstdError, RuntimeError, ValueError, MemoryError):
         state.bad_chunks += 1  # compressed bytes damaged: nothing in this chunk can be trusted
         return
+    _chunk_contents(state, raw, chunk.crc)
+
+
+def _chunk_contents(state: _State, raw: bytes, crc: int) -> None:
+    """A decompressed chunk: checked against its CRC, its records read, its samples copied out."""
     if crc and zlib.crc32(raw) != crc:
         state.bad_chunks += 1  # a chunk torn by a crash: its CRC tells, skip it
         return
@@ -498,7 +525,8 @@ def load_capture(path: Path | str) -> Capture:
     """Load a hilstation capture. Raises CaptureFormatError for anything else.
 
     The file is read record by record and each chunk's samples are copied out as it is decompressed: memory
-    holds the samples (52 bytes each with their receive time), not the file or its decompressed chunks."""
+    holds the samples (52 bytes each with their receive time) and the few groups of chunks being decompressed
+    (_Unpacker), not the file or its decompressed chunks."""
     path = Path(path)
     try:
         with path.open("rb") as f:
@@ -697,13 +725,130 @@ _READ_OPS = frozenset((OP_CHANNEL, OP_MESSAGE, OP_METADATA, OP_CHUNK, OP_DATA_EN
 
 def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
     """Read the data section's records from pos; returns (where reading stopped, whether the data end record
-    was reached). A record cut by the end of the file ends the walk: a crash leaves the file so."""
-    steps = _walk_steps(state, f, pos, size)
-    while True:
+    was reached). A record cut by the end of the file ends the walk: a crash leaves the file so.
+
+    Chunks are decompressed a group at a time on a second thread while this one reads the chunks before them
+    (_Unpacker): on two cores the load takes about as long as the decompression alone. Everything else is done
+    here, in file order."""
+    with _Unpacker(state) as unpacker:
+        f.seek(pos)
+        while pos + 9 <= size:
+            head = f.read(9)
+            if len(head) < 9:
+                break
+            op, length = _REC.unpack(head)
+            if pos + 9 + length > size:
+                break
+            if op not in _READ_OPS:
+                f.seek(length, 1)
+                pos += 9 + length
+                continue
+            body = f.read(length)
+            if len(body) < length:
+                break
+            pos += 9 + length
+            if op == OP_CHUNK:
+                try:
+                    chunk = _chunk_body(memoryview(body))
+                except (struct.error, ValueError, IndexError):
+                    state.bad_records += 1
+                    continue
+                unpacker.add(chunk)
+                continue
+            unpacker.finish()  # a record between chunks is read after the chunks before it
+            try:
+                done = _record(state, op, memoryview(body), in_chunk=False)
+            except (struct.error, ValueError, IndexError):
+                state.bad_records += 1
+                done = False
+            if done:
+                return pos, True
+        unpacker.finish()  # the file ends without its data end record: every complete chunk still counts
+    return pos, False
+
+
+class _Unpacker:
+    """Decompresses chunks GROUP_BYTES of compressed bytes at a time on one worker thread, at most IN_FLIGHT
+    groups ahead of the reading, and hands each chunk to _chunk_contents in file order on the reading thread.
+
+    A group of zstd chunks is one call of zstandard's multi_decompress_to_buffer, which releases the GIL for the
+    whole group: one decompress call a chunk would take the GIL back 3,600 times an hour against the reading
+    thread (10x slower than alone, measured). A group with a damaged chunk in it is decompressed again chunk
+    by chunk here, so that the damage costs that chunk only. Memory: the groups in flight (at most IN_FLIGHT + 2
+    of GROUP_BYTES compressed, and their chunks decompressed), not the file."""
+
+    GROUP_BYTES = 512 << 10
+    IN_FLIGHT = 1
+
+    def __init__(self, state: _State) -> None:
+        self.state = state
+        self.group: list[_ChunkBody] = []
+        self.group_bytes = 0
+        self.pending: deque[tuple[list[_ChunkBody], Future[Any]]] = deque()
+        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="hilstation-chunks")
+
+    def __enter__(self) -> _Unpacker:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def add(self, chunk: _ChunkBody | None) -> None:
+        if chunk is None:
+            self.state.bad_chunks += 1
+            return
+        self.group.append(chunk)
+        self.group_bytes += len(chunk.data)
+        if self.group_bytes >= self.GROUP_BYTES:
+            self._submit()
+            while len(self.pending) > self.IN_FLIGHT:
+                self._hand_on(*self.pending.popleft())
+
+    def finish(self) -> None:
+        """Hand on every chunk added so far."""
+        self._submit()
+        while self.pending:
+            self._hand_on(*self.pending.popleft())
+
+    def _submit(self) -> None:
+        if not self.group:
+            return
+        group = self.group
+        self.group, self.group_bytes = [], 0
+        zstd = all(c.kind == "zstd" for c in group)
+        future = self.pool.submit(_decompress_group, group) if zstd else None
+        self.pending.append((group, future if future is not None else _done(None)))
+
+    def _hand_on(self, group: list[_ChunkBody], future: Future[Any]) -> None:
         try:
-            next(steps)
-        except StopIteration as stop:
-            return cast(tuple[int, bool], stop.value)
+            segments = future.result()
+        except (zstandard.ZstdError, ValueError, MemoryError):
+            segments = None  # a damaged chunk in the group: each chunk on its own, below
+        for i, chunk in enumerate(group):
+            if segments is not None:
+                raw = segments[i].tobytes()
+            else:
+                try:
+                    raw = _decompress(chunk.kind, chunk.data, chunk.size)
+                except (zstandard.ZstdError, RuntimeError, ValueError, MemoryError):
+                    self.state.bad_chunks += 1  # compressed bytes damaged: nothing in this chunk can be trusted
+                    continue
+            try:
+                _chunk_contents(self.state, raw, chunk.crc)
+            except (struct.error, ValueError, IndexError):
+                self.state.bad_records += 1  # as the walk counts a chunk record it cannot read
+
+
+def _decompress_group(group: list[_ChunkBody]) -> Any:
+    """The zstd chunks of group, decompressed in one call (on the worker thread; no Python between chunks)."""
+    sizes = struct.pack(f"={len(group)}Q", *(c.size for c in group))
+    return _ZSTD.multi_decompress_to_buffer([c.data for c in group], decompressed_sizes=sizes, threads=1)
+
+
+def _done(value: object) -> Future[Any]:
+    future: Future[Any] = Future()
+    future.set_result(value)
+    return future
 
 
 def _walk_steps(state: _State, f: BinaryIO, pos: int, size: int) -> Generator[None, None, tuple[int, bool]]:

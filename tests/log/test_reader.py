@@ -12,7 +12,7 @@ from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import Writer
 
 from hilstation.log import layout
-from hilstation.log.reader import CaptureFormatError, load_capture
+from hilstation.log.reader import CaptureFormatError, _Unpacker, load_capture
 from hilstation.log.writer import CaptureWriter
 
 N = 5000
@@ -125,7 +125,14 @@ def test_a_torn_chunk_is_skipped_not_fatal(tmp_path: Path) -> None:
     torn = tmp_path / "torn.mcap"
     torn.write_bytes(bytes(data))
     c = load_capture(torn)
-    assert 0 < c.samples.size < N
+    assert c.samples.size == N - 500  # the chunk of 500 samples it was in, no more
+    assert c.truncated is not None and c.truncated.startswith("1 damaged chunk(s)")
+    # two damaged chunks among the ones decompressed together: each costs itself only
+    data[len(data) // 2] ^= 0xFF
+    torn.write_bytes(bytes(data))
+    c = load_capture(torn)
+    assert c.samples.size == N - 1000
+    assert c.truncated is not None and c.truncated.startswith("2 damaged chunk(s)")
 
 
 def test_loss_counting_handles_wrap_and_restart(tmp_path: Path) -> None:
@@ -165,11 +172,11 @@ def test_loss_counting_does_not_depend_on_the_block_the_samples_fall_in(tmp_path
 
 
 def test_loading_holds_the_samples_not_the_file(tmp_path: Path) -> None:
-    # records are read one by one and each chunk's samples copied out as it is decompressed: the peak is the
-    # result's arrays and little more (reading the whole file and keeping every decompressed chunk, then
-    # joining them, peaked at three times the result)
+    # records are read one by one and each group of chunks copied out once decompressed: the peak is the
+    # result's arrays and the groups in flight (reading the whole file and keeping every decompressed chunk,
+    # then joining them, peaked at three times the result)
     path = tmp_path / "c.mcap"
-    write_capture(path, 40_000)
+    write_capture(path, 100_000)
     load_capture(path)  # imports and caches warm
     tracemalloc.start()
     try:
@@ -178,8 +185,9 @@ def test_loading_holds_the_samples_not_the_file(tmp_path: Path) -> None:
     finally:
         tracemalloc.stop()
     arrays = c.samples.nbytes + c.host_time_ns.nbytes
-    assert c.samples.size == 40_000
-    assert peak < 1.25 * arrays + 300_000, (peak, arrays)
+    assert c.samples.size == 100_000
+    in_flight = (_Unpacker.IN_FLIGHT + 2) * _Unpacker.GROUP_BYTES  # compressed groups read ahead, one at most
+    assert peak < 1.25 * arrays + in_flight + 300_000 < arrays + path.stat().st_size, (peak, arrays)
 
 
 def _statistics_count_at(data: bytes) -> int:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+import re
 import threading
 from dataclasses import replace
 from pathlib import Path
@@ -410,10 +411,16 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             expected = ("2 of 2 differ", "read back bit for bit", "saved to flash slot", "rebooted: the board")
 
             def push_log() -> str:
-                return "\n".join(str(line) for line in app.query_one("#push-log").lines)  # type: ignore[attr-defined]
+                """The log's text with its wrapping undone: a line is wrapped at the log's width when written,
+                which is narrower once the log has a scroll bar."""
+                lines = app.query_one("#push-log").lines  # type: ignore[attr-defined]
+                return re.sub(r"\s+", "", "".join(str(line) for line in lines))
 
             # the steps reach the log through the UI's queue, which may still hold some when the outcome is in
-            await until(lambda: all(line in push_log() for line in expected), what="the push log", app=app)
+            try:
+                await until(lambda: all(re.sub(r"\s+", "", line) in push_log() for line in expected), app=app)
+            except AssertionError as exc:
+                raise AssertionError(f"{exc}; the push log holds {push_log()!r}") from None
             await press(pilot, "v")
             await until(lambda: pane.verification is not None and connected(app), 60, "verify", app=app)
             assert pane.verification.passed and "PASS" in message(app)

@@ -258,6 +258,7 @@ class _State:
     status_raw: list[tuple[bytes, int]] = field(default_factory=list)  # STATUS payloads and log times, unparsed
     sample_prefix: tuple[int, bytes] = (-1, b"")  # (channel, the bytes every sample record of it starts with)
     last_run: int = 0  # the length of the last run of samples met: the guess for the next (_chunk_runs)
+    prefix_array: npt.NDArray[np.uint8] = field(default_factory=lambda: np.zeros(0, dtype=np.uint8))
     counts: dict[str, int] = field(default_factory=dict)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     bad_chunks: int = 0
@@ -327,12 +328,12 @@ def _chunk_runs(state: _State, data: bytes) -> tuple[int, npt.NDArray[np.uint8]]
         return None
     if state.sample_prefix[0] != channel:
         state.sample_prefix = (channel, _REC.pack(OP_MESSAGE, _SAMPLE_RECORD_LEN) + struct.pack("<H", channel))
+        state.prefix_array = np.frombuffer(state.sample_prefix[1], dtype=np.uint8)
     prefix = state.sample_prefix[1]
-    array = np.frombuffer(data, dtype=np.uint8)
     step = _SAMPLE_RECORD_STEP
     end = len(data)
     runs: list[tuple[int, int]] = []
-    guessed: list[tuple[int, int]] = []
+    guessed = False
     others: list[tuple[int, int, int]] = []
     pos = 0
     last = state.last_run  # a capture in real time writes a chunk a second: one run of ~100 samples and a STATUS
@@ -344,9 +345,9 @@ def _chunk_runs(state: _State, data: bytes) -> tuple[int, npt.NDArray[np.uint8]]
             guess = pos + last * step
             if last and guess <= end and starts(prefix, guess - step) and not starts(prefix, guess):
                 run = last
-                guessed.append((pos, run))
+                guessed = True
             else:
-                run = _sample_run(array, pos, end, np.frombuffer(prefix, dtype=np.uint8))
+                run = _sample_run(np.frombuffer(data, dtype=np.uint8), pos, end, state.prefix_array)
             runs.append((pos, run))
             pos += run * step
             last = run
@@ -359,7 +360,7 @@ def _chunk_runs(state: _State, data: bytes) -> tuple[int, npt.NDArray[np.uint8]]
         others.append((pos, op, length))
         pos += 9 + length
     records = _run_records(data, runs)
-    if guessed and not (records[:, :_PREFIX_BYTES] == np.frombuffer(prefix, dtype=np.uint8)).all():
+    if guessed and not (records[:, :_PREFIX_BYTES] == state.prefix_array).all():
         return None
     state.last_run = last
     view = memoryview(data)

@@ -18,10 +18,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks import long_capture
 from benchmarks.baseline import allan_sums_v0
-from benchmarks.bench_load import make_file
 from benchmarks.timing import median
-from hilstation.bench.calibrate import load_inputs
+from hilstation.bench.calibrate import CalibrateRequest, calibrate
 from hilstation.calib.allan import allan_curves, log_spaced_m, overlapping_avar, overlapping_avar_every
 from hilstation.calib.allan_sums import conditioned_phase, second_difference_sums
 from hilstation.calib.calibrate import Inputs, stationary
@@ -98,15 +98,13 @@ def main() -> int:
     )
     whole = median(lambda: stationary(inputs), max(1, args.repeats // 2))
     print(f"stationary calibration of {n / 360_000:.2f} h (6 Allan curves, fits, offsets, temperature): {whole:.3f} s")
+    # the calibrate workflow as `hilstation calibrate` runs it after start-up (load, every estimate, the record
+    # written; no plots), on the paper board's hour as a capture writes it (a chunk a second)
+    hour = long_capture.cached(n / 360_000)
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "run.mcap"
-        make_file(path, n)
-
-        def from_file() -> None:
-            stationary(load_inputs(path)[0])
-
-        total = median(from_file, max(1, args.repeats // 2))
-    print(f"capture file to figures (load_capture + stationary calibration), {n / 360_000:.2f} h: {total:.3f} s")
+        request = CalibrateRequest(capture=hour, out=Path(tmp) / "record.json")
+        total = median(lambda: calibrate(request), args.repeats)
+    print(f"calibrate of {n / 360_000:.2f} h of the paper board (load + every estimate + record): {total:.3f} s")
     return 0
 
 

@@ -62,6 +62,7 @@ def test_bench_allan_prints_ratios() -> None:
     assert _ratio(r"direct sums on every m", out) > 3, out  # every tau by FFT against direct sums
     rel = re.search(r"max rel diff from allantools on \d+ of the taus ([\d.e+-]+)", out)
     assert rel and float(rel.group(1)) < 1e-9, out
+    assert re.search(r"calibrate of [\d.]+ h of the paper board \(load \+ every estimate \+ record\): [\d.]+ s", out)
     SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
 
 

@@ -504,11 +504,46 @@ def _chunk_contents(state: _State, raw: bytes, crc: int) -> None:
     if crc and zlib.crc32(raw) != crc:
         state.bad_chunks += 1  # a chunk torn by a crash: its CRC tells, skip it
         return
-    _, records = _records(state, raw, in_chunk=True)
+    records = _second_chunk(state, raw)
+    if records is None:
+        _, records = _records(state, raw, in_chunk=True)
     if records.size:
         # the chunk's bytes are let go right after
         state.rows.add(records, receive_time_in_publish=_device_clock(state))
         state.chunks += 1
+
+
+def _second_chunk(state: _State, data: bytes) -> npt.NDArray[np.uint8] | None:
+    """The chunk a capture in real time writes every second, read in a few steps: as many samples as the last
+    run, then one STATUS message that ends the chunk. Returns its sample records, or None (nothing done) for any
+    other chunk, which _records then walks. Every record of the run is checked to be a sample, as a guessed
+    run is (_chunk_runs)."""
+    run = state.last_run
+    prefix = state.sample_prefix[1]
+    tail = run * _SAMPLE_RECORD_STEP
+    end = len(data)
+    if (
+        not run
+        or state.sample_prefix[0] != state.sample_channel
+        or tail + _REC.size + _MSG_HEAD.size > end
+        or not data.startswith(prefix, tail - _SAMPLE_RECORD_STEP)
+        or data.startswith(prefix, tail)
+    ):
+        return None
+    op, length = _REC.unpack_from(data, tail)
+    body = tail + _REC.size
+    if op != OP_MESSAGE or body + length != end or length < _MSG_HEAD.size:
+        return None
+    channel_id, _seq, log_time, _pub = _MSG_HEAD.unpack_from(data, body)
+    if channel_id == state.sample_channel or state.channels.get(channel_id) != layout.STATUS_TOPIC:
+        return None
+    records = np.frombuffer(data, dtype=np.uint8, count=tail).reshape(run, _SAMPLE_RECORD_STEP)
+    if not (records[:, :_PREFIX_BYTES] == state.prefix_array).all():
+        return None
+    # as _message keeps a STATUS
+    state.counts[layout.STATUS_TOPIC] = state.counts.get(layout.STATUS_TOPIC, 0) + 1
+    state.status_raw.append((data[body + _MSG_HEAD.size : end], log_time))
+    return records
 
 
 def _device_clock(state: _State) -> bool:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import struct
 import tracemalloc
 from pathlib import Path
@@ -220,3 +221,42 @@ def test_a_wrong_message_count_in_the_summary_changes_nothing_loaded(tmp_path: P
     np.testing.assert_array_equal(c.samples, good.samples)
     np.testing.assert_array_equal(c.host_time_ns, good.host_time_ns)
     assert c.samples.base is None or c.samples.base.nbytes < 2 * good.samples.nbytes  # not kept oversized
+
+
+def test_chunks_written_a_second_at_a_time_load_as_the_mcap_library_reads_them(tmp_path: Path) -> None:
+    """A capture in real time closes a chunk every second: ~100 samples and a STATUS. The loader reads such a
+    chunk in a few steps (the run as long as the last one, then the STATUS ending the chunk) and any other
+    chunk by walking it: runs that change length, an event among the samples, a STATUS that does not end its
+    chunk, two in one, must all come out as the mcap library reads them."""
+    rng = np.random.default_rng(9)
+    path = tmp_path / "seconds.mcap"
+    sizes = [100] * 20 + [99, 101, 100, 100, 37, 100, 100, 250, 100, 100, 1, 100, 100]
+    i = 0
+    with CaptureWriter(path) as w:
+        w.metadata(layout.META_CAPTURE, {"format_version": "1", "label": "seconds"})
+        for k, size in enumerate(sizes):
+            for j in range(size):
+                payload = layout.pack_sample_cdr(i * 10_000, i, 0, 0, (j, -j, k), (1, 2, 256), -13000, 0, 0.0, 0.0)
+                w.sample(payload, host_time_ns=10**18 + i * 10**7, device_time_us=i * 10_000, seq=i)
+                i += 1
+                if k == 24 and j == 10:
+                    w.json(layout.EVENT_TOPIC, {"kind": "note", "text": "mid-run"}, host_time_ns=10**18 + i)
+            if k != 28:  # one chunk without its STATUS, and (k = 27) one whose run is not the last one's
+                w.json(layout.STATUS_TOPIC, {"uptime_ms": i * 10}, host_time_ns=10**18 + i * 10**7)
+            if k == 30:
+                w.json(layout.STATUS_TOPIC, {"uptime_ms": i * 10 + 1}, host_time_ns=10**18 + i * 10**7 + 1)
+            if rng.random() < 0.9 or k < 22:
+                w.flush()
+    c = load_capture(path)
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        samples = [(m.log_time, m.data) for _, _, m in reader.iter_messages(topics=[layout.SAMPLE_TOPIC])]
+        f.seek(0)
+        statuses = [m.data for _, _, m in make_reader(f).iter_messages(topics=[layout.STATUS_TOPIC])]
+    assert c.samples.size == len(samples) == sum(sizes)
+    assert [int(t) for t in c.host_time_ns] == [t for t, _ in samples]
+    assert c.samples.tobytes() == b"".join(d for _, d in samples)
+    assert len(c.statuses) == len(statuses) == len(sizes)
+    assert [s["uptime_ms"] for s in c.statuses] == [json.loads(d)["uptime_ms"] for d in statuses]
+    assert [e["text"] for e in c.events] == ["mid-run"]
+    assert c.truncated is None

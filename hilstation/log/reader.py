@@ -768,24 +768,27 @@ def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
     here, in file order."""
     with _Unpacker(state) as unpacker:
         f.seek(pos)
+        block, base = memoryview(b""), pos  # the file's bytes [base, base + len(block)), read _BLOCK at a time
         while pos + 9 <= size:
-            head = f.read(9)
-            if len(head) < 9:
-                break
-            op, length = _REC.unpack(head)
+            if pos + 9 > base + len(block):
+                block, base = _read_block(f, pos, base + len(block), 9)
+                if len(block) < 9:
+                    break
+            op, length = _REC.unpack_from(block, pos - base)
             if pos + 9 + length > size:
                 break
             if op not in _READ_OPS:
-                f.seek(length, 1)
                 pos += 9 + length
                 continue
-            body = f.read(length)
-            if len(body) < length:
-                break
+            if pos + 9 + length > base + len(block):
+                block, base = _read_block(f, pos, base + len(block), 9 + length)
+                if len(block) < 9 + length:
+                    break
+            body = block[pos - base + 9 : pos - base + 9 + length]
             pos += 9 + length
             if op == OP_CHUNK:
                 try:
-                    chunk = _chunk_body(memoryview(body))
+                    chunk = _chunk_body(body)
                 except (struct.error, ValueError, IndexError):
                     state.bad_records += 1
                     continue
@@ -793,7 +796,7 @@ def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
                 continue
             unpacker.finish()  # a record between chunks is read after the chunks before it
             try:
-                done = _record(state, op, memoryview(body), in_chunk=False)
+                done = _record(state, op, body, in_chunk=False)
             except (struct.error, ValueError, IndexError):
                 state.bad_records += 1
                 done = False
@@ -801,6 +804,19 @@ def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
                 return pos, True
         unpacker.finish()  # the file ends without its data end record: every complete chunk still counts
     return pos, False
+
+
+_BLOCK = 256 << 10  # the walk reads the file in pieces of this size (a chunk of a real-time capture is ~4 KiB)
+
+
+def _read_block(f: BinaryIO, pos: int, read_to: int, need: int) -> tuple[memoryview, int]:
+    """The file's bytes from pos on, at least `need` of them where the file has them (fewer at its end), with
+    the file read from read_to (where the last block ended): the block's tail from pos, if pos is in it, is
+    read again rather than joined. Returns (the bytes, pos)."""
+    if pos != read_to:
+        f.seek(pos)
+    data = f.read(max(_BLOCK, need))
+    return memoryview(data), pos
 
 
 class _Unpacker:

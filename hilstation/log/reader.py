@@ -19,7 +19,7 @@ from collections.abc import Generator, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO, Protocol, cast, overload
+from typing import Any, BinaryIO, NamedTuple, Protocol, cast, overload
 
 import lz4.frame  # type: ignore[import-untyped]
 import numpy as np
@@ -38,6 +38,7 @@ _CHUNK_HEAD = struct.Struct("<QQQI")  # start, end, uncompressed_size, uncompres
 _SAMPLE_RECORD_LEN = _MSG_HEAD.size + layout.SAMPLE_BYTES
 _SAMPLE_RECORD_STEP = _REC.size + _SAMPLE_RECORD_LEN  # one whole sample record: opcode, length, body
 _PREFIX_BYTES = _REC.size + 2  # opcode, length and channel id: the same bytes in every sample record
+_PREFIX_VOID = np.dtype((np.void, _PREFIX_BYTES))
 _ZSTD = zstandard.ZstdDecompressor()
 
 
@@ -465,9 +466,9 @@ def _record(state: _State, op: int, body: memoryview, *, in_chunk: bool) -> bool
     return op == OP_DATA_END and not in_chunk
 
 
-@dataclass(frozen=True)
-class _ChunkBody:
-    """A chunk record's header fields and its compressed bytes (a view of the record)."""
+class _ChunkBody(NamedTuple):
+    """A chunk record's header fields and its compressed bytes (a view of the record). A named tuple, not a
+    frozen dataclass: one is made for every chunk, 86,400 a day, and a frozen dataclass takes 3x as long."""
 
     kind: str  # compression: "zstd", "lz4" or "" (none)
     data: memoryview
@@ -475,11 +476,18 @@ class _ChunkBody:
     crc: int  # of the uncompressed bytes; 0: none written
 
 
+_ZSTD_NAME = struct.pack("<I", 4) + b"zstd"  # the compression field of every chunk hilstation writes
+
+
 def _chunk_body(body: memoryview) -> _ChunkBody | None:
     """The chunk's fields, or None for a header no capture writes (a chunk claiming more than MAX_CHUNK_BYTES:
     damaged, and it would be allocated). Raises struct.error or ValueError for one whose lengths do not fit."""
     _start, _end, size, crc = _CHUNK_HEAD.unpack_from(body)
-    kind, p = _string(body, _CHUNK_HEAD.size)
+    at = _CHUNK_HEAD.size
+    if body[at : at + len(_ZSTD_NAME)] == _ZSTD_NAME:
+        kind, p = "zstd", at + len(_ZSTD_NAME)
+    else:
+        kind, p = _string(body, at)
     (n,) = struct.unpack_from("<Q", body, p)
     if size > MAX_CHUNK_BYTES:
         return None
@@ -537,9 +545,11 @@ def _second_chunk(state: _State, data: bytes) -> npt.NDArray[np.uint8] | None:
     channel_id, _seq, log_time, _pub = _MSG_HEAD.unpack_from(data, body)
     if channel_id == state.sample_channel or state.channels.get(channel_id) != layout.STATUS_TOPIC:
         return None
-    records = np.frombuffer(data, dtype=np.uint8, count=tail).reshape(run, _SAMPLE_RECORD_STEP)
-    if not (records[:, :_PREFIX_BYTES] == state.prefix_array).all():
+    # each record's first 11 bytes as one element, compared with one memcmp each (2 us; a byte matrix took 3)
+    heads = np.ndarray((run,), dtype=_PREFIX_VOID, buffer=data, strides=(_SAMPLE_RECORD_STEP,))
+    if np.count_nonzero(heads == state.prefix_array.view(_PREFIX_VOID)[0]) != run:
         return None
+    records = np.frombuffer(data, dtype=np.uint8, count=tail).reshape(run, _SAMPLE_RECORD_STEP)
     # as _message keeps a STATUS
     state.counts[layout.STATUS_TOPIC] = state.counts.get(layout.STATUS_TOPIC, 0) + 1
     state.status_raw.append((data[body + _MSG_HEAD.size : end], log_time))

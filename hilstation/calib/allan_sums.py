@@ -269,8 +269,9 @@ def _end_sums(theta: F64, top: int) -> F64:
     base = -(-top // 2**levels)
     span_top = base * 2**levels
     ends = np.zeros((2, 2 * span_top))
-    ends[0, : 2 * top] = theta[: 2 * top]
-    ends[1, : 2 * top] = theta[::-1][: 2 * top]
+    used = min(2 * top, theta.size)  # m < top reaches index 2m - 1 at most
+    ends[0, :used] = theta[:used]
+    ends[1, :used] = theta[::-1][:used]
     sums = np.zeros((2, span_top))
     row, col = ends.strides
     for level in range(levels):

@@ -85,3 +85,14 @@ def test_every_m_of_an_hour_equals_direct_sums_to_1e_10() -> None:
         fast = every_second_difference_sum(theta, top)[ms - 1]
         rel = np.max(np.abs(fast / _direct(theta, ms) - 1))
         assert rel < 1e-10, (name, rel)
+
+
+def test_every_m_of_short_records_up_to_the_longest_m_each_allows() -> None:
+    """Every length from 3 phase points and every top m up to the longest a length allows (2 m < P): a segment
+    of a record with gaps asks for exactly that (allan_curves(..., "every", segments=...))."""
+    rng = np.random.default_rng(12)
+    for p in range(3, 70):
+        theta = rng.normal(size=p) + np.linspace(0, 3, p) ** 2
+        for top in range(1, (p + 1) // 2):
+            fast = every_second_difference_sum(theta, top)
+            np.testing.assert_allclose(fast, _direct(theta, np.arange(1, top + 1)), rtol=1e-9, err_msg=f"{p} {top}")

@@ -213,11 +213,13 @@ def allan_curves(
         ok = 2 * ms < n_phase
         if every and np.any(ok):  # every m: by FFT (calib/allan_sums.py), a segment's valid m are 1 .. top
             top = int(ms[ok][-1])
+            scale = 2.0 * (ms[:top] * ts_s) ** 2  # as overlapping_avar divides each m's sum (besides its count)
             for j in range(flat.shape[1]):
-                sums[:top, j] += every_second_difference_sum(conditioned_phase(flat[a:b, j], ts_s), top)
+                sums[:top, j] += every_second_difference_sum(conditioned_phase(flat[a:b, j], ts_s), top) / scale
             counts[ok] += n_phase - 2 * ms[ok]
         elif np.any(ok):
-            # overlapping_avar's mean times its count is the segment's sum of squared second differences
+            # overlapping_avar's mean times its count is the segment's sum of squared second differences over
+            # 2 tau^2
             sums[ok] += (
                 overlapping_avar(flat[a:b], ts_s, ms[ok]).reshape(int(ok.sum()), -1) * (n_phase - 2 * ms[ok])[:, None]
             )

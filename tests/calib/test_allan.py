@@ -84,3 +84,21 @@ def test_the_interval_factors_equal_scipys_chi_square_quantiles() -> None:
     lo1, hi1 = chi2_interval(7.5)
     assert float(lo1) == pytest.approx(7.5 / chdtri(7.5, 0.025), rel=1e-13)
     assert float(hi1) == pytest.approx(7.5 / chdtri(7.5, 0.975), rel=1e-13)
+
+
+@pytest.mark.parametrize("segments", [None, [(0, 1001), (1500, 3000)], [(0, 1000), (1000, 1003), (1200, 2999)]])
+def test_every_tau_curves_equal_the_curves_at_those_taus(segments: list[tuple[int, int]] | None) -> None:
+    """allan_curves(..., "every") sums by FFT what the compiled pass sums at each m: the same deviations and
+    intervals for every tau, whole or in segments, for each column; and allantools' on a whole record."""
+    rate = np.random.default_rng(4).normal(0.0, 0.05, (3000, 2)) + np.linspace(0, 0.02, 3000)[:, None]
+    every = allan_curves(rate, TS, "every", segments=segments)
+    ms = np.arange(1, every[0].tau_s.size + 1)
+    np.testing.assert_allclose(every[0].tau_s, ms * TS)
+    at = allan_curves(rate, TS, ms, segments=segments)
+    for e, a in zip(every, at, strict=True):
+        np.testing.assert_allclose(e.adev, a.adev, rtol=1e-9)
+        np.testing.assert_allclose(e.lo, a.lo, rtol=1e-9)
+        np.testing.assert_allclose(e.hi, a.hi, rtol=1e-9)
+    if segments is None:
+        _taus, adev, _err, _n = allantools.oadev(rate[:, 1], rate=1 / TS, data_type="freq", taus=ms * TS)
+        np.testing.assert_allclose(every[1].adev, adev, rtol=1e-9)

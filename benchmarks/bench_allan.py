@@ -89,8 +89,13 @@ def main() -> int:
         f"direct sums on every m (scaled from {sample.size})   {direct * 1e3:8.1f} ms   ratio {direct / fft:6.1f}x   "
         f"max rel diff from allantools on {sample.size} of the taus {rel_every:.1e}"
     )
-    every_curves = median(lambda: allan_curves(rate, ts, "every"), max(1, args.repeats // 2))
-    print(f"allan_curves, every tau, with 95% intervals   {every_curves * 1e3:8.1f} ms")
+    every_curves = median(lambda: allan_curves(rate, ts, "every"), args.repeats)
+    curve = allan_curves(rate, ts, "every")[0]
+    rel_curves = float(np.max(np.abs(curve.adev[sample - 1] - adev_s) / adev_s))
+    print(
+        f"allan_curves, every tau, with 95% intervals   {every_curves * 1e3:8.1f} ms   "
+        f"max rel diff from allantools on {sample.size} of the taus {rel_curves:.1e}"
+    )
     gyro = np.column_stack([rate, rate[::-1], -rate]) + 0.01
     accel = np.add(rng.normal(0, 0.01, (n, 3)), [0, 0, 1])
     inputs = Inputs.in_units(

@@ -60,8 +60,8 @@ def test_bench_allan_prints_ratios() -> None:
     assert _ratio(r"allantools\.oadev", out) > 2, out  # the compiled pass against allantools
     assert _ratio(r"the previous every-tau sums", out) > 1, out
     assert _ratio(r"direct sums on every m", out) > 3, out  # every tau by FFT against direct sums
-    rel = re.search(r"max rel diff from allantools on \d+ of the taus ([\d.e+-]+)", out)
-    assert rel and float(rel.group(1)) < 1e-9, out
+    rels = re.findall(r"max rel diff from allantools on \d+ of the taus ([\d.e+-]+)", out)
+    assert len(rels) == 2 and max(float(r) for r in rels) < 1e-9, out  # the every-tau sums, and the curves
     assert re.search(r"calibrate of [\d.]+ h of the paper board \(load \+ every estimate \+ record\): [\d.]+ s", out)
     SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
 

@@ -39,6 +39,7 @@ _SAMPLE_RECORD_LEN = _MSG_HEAD.size + layout.SAMPLE_BYTES
 _SAMPLE_RECORD_STEP = _REC.size + _SAMPLE_RECORD_LEN  # one whole sample record: opcode, length, body
 _PREFIX_BYTES = _REC.size + 2  # opcode, length and channel id: the same bytes in every sample record
 _PREFIX_VOID = np.dtype((np.void, _PREFIX_BYTES))
+_PAYLOAD_VOID = np.dtype((np.void, layout.SAMPLE_BYTES))
 _ZSTD = zstandard.ZstdDecompressor()
 
 
@@ -839,7 +840,7 @@ class _Unpacker:
     by chunk here, so that the damage costs that chunk only. Memory: the groups in flight (at most IN_FLIGHT + 2
     of GROUP_BYTES compressed, and their chunks decompressed), not the file."""
 
-    GROUP_BYTES = 512 << 10
+    GROUP_BYTES = 256 << 10
     IN_FLIGHT = 1
 
     def __init__(self, state: _State) -> None:
@@ -886,25 +887,143 @@ class _Unpacker:
             segments = future.result()
         except (zstandard.ZstdError, ValueError, MemoryError):
             segments = None  # a damaged chunk in the group: each chunk on its own, below
-        for i, chunk in enumerate(group):
-            if segments is not None:
-                raw = segments[i].tobytes()
-            else:
-                try:
-                    raw = _decompress(chunk.kind, chunk.data, chunk.size)
-                except (zstandard.ZstdError, RuntimeError, ValueError, MemoryError):
-                    self.state.bad_chunks += 1  # compressed bytes damaged: nothing in this chunk can be trusted
-                    continue
+        if segments is not None and segments.joined is not None:
+            _group_contents(self.state, group, segments.joined, segments.sizes)
+            return
+        if segments is not None:
+            for chunk, raw in zip(group, segments.chunks, strict=True):
+                _checked_contents(self.state, raw, chunk.crc)
+            return
+        for chunk in group:
             try:
-                _chunk_contents(self.state, raw, chunk.crc)
-            except (struct.error, ValueError, IndexError):
-                self.state.bad_records += 1  # as the walk counts a chunk record it cannot read
+                raw = _decompress(chunk.kind, chunk.data, chunk.size)
+            except (zstandard.ZstdError, RuntimeError, ValueError, MemoryError):
+                self.state.bad_chunks += 1  # compressed bytes damaged: nothing in this chunk can be trusted
+                continue
+            _checked_contents(self.state, raw, chunk.crc)
 
 
-def _decompress_group(group: list[_ChunkBody]) -> Any:
-    """The zstd chunks of group, decompressed in one call (on the worker thread; no Python between chunks)."""
+def _checked_contents(state: _State, raw: bytes, crc: int) -> None:
+    try:
+        _chunk_contents(state, raw, crc)
+    except (struct.error, ValueError, IndexError):
+        state.bad_records += 1  # as the walk counts a chunk record it cannot read
+
+
+def _group_contents(state: _State, group: list[_ChunkBody], joined: bytes, sizes: list[int]) -> None:
+    """A decompressed group's chunks, in order, as _chunk_contents would take them one by one. The chunks of a
+    capture in real time (the last run's number of samples, then one STATUS ending the chunk) are found for the
+    whole group at once and their samples copied out in one go (_seconds); a chunk of any other shape, and every
+    chunk after it in the group, goes through _chunk_contents."""
+    ends = np.cumsum(sizes, dtype=np.int64)
+    starts = ends - np.diff(ends, prepend=0)
+    seconds = _Seconds(state, joined, starts, ends)
+    view = memoryview(joined)
+    for i, chunk in enumerate(group):
+        start, end = int(starts[i]), int(ends[i])
+        if chunk.crc and zlib.crc32(view[start:end]) != chunk.crc:
+            state.bad_chunks += 1  # a chunk torn by a crash: its CRC tells, skip it
+            continue
+        if seconds.take(i):
+            continue
+        seconds.flush()
+        seconds.stop()  # a chunk of another shape may open a channel or change the run: the rest one by one
+        _checked_contents(state, joined[start:end], 0)
+    seconds.flush()
+
+
+class _Seconds:
+    """The chunks of a group that are one second of a capture in real time: a run of state.last_run samples,
+    then one STATUS message that ends the chunk, every record of the run checked to be a sample (one vector
+    comparison for the group). take(i) keeps chunk i's STATUS and marks its samples; flush() copies the marked
+    samples out in one gather."""
+
+    def __init__(self, state: _State, joined: bytes, starts: npt.NDArray[np.int64], ends: npt.NDArray[np.int64]):
+        self.state, self.joined = state, joined
+        self.run = state.last_run
+        self.starts, self.ends = starts, ends
+        self.fit = np.zeros(starts.size, dtype=np.bool_)
+        self.log_ns = np.zeros(starts.size, dtype=np.int64)
+        self.marked: list[int] = []
+        status = [cid for cid, topic in state.channels.items() if topic == layout.STATUS_TOPIC]
+        known = self.run and state.sample_channel is not None and state.sample_prefix[0] == state.sample_channel
+        if known and len(status) == 1 and status[0] != state.sample_channel:
+            self._find(status[0])
+
+    def _find(self, status_channel: int) -> None:
+        data, run, step = self.joined, self.run, _SAMPLE_RECORD_STEP
+        at = self.starts + run * step  # where each chunk's STATUS would start
+        room = np.flatnonzero(self.ends - at >= _REC.size + _MSG_HEAD.size)
+        if room.size == 0:
+            return
+        a = at[room]
+        # unaligned views of the joined chunks, one element at every byte: gathered at the records' offsets
+        op = np.frombuffer(data, dtype=np.uint8)[a]
+        length = np.ndarray((len(data) - 7,), dtype="<i8", buffer=data, strides=(1,))[a + 1]
+        channel = np.ndarray((len(data) - 1,), dtype="<u2", buffer=data, strides=(1,))[a + _REC.size]
+        status = (
+            (op == OP_MESSAGE)
+            & (length >= _MSG_HEAD.size)
+            & (a + _REC.size + length == self.ends[room])
+            & (channel == status_channel)
+        )
+        room, a = room[status], a[status]
+        if room.size == 0:
+            return
+        heads = np.ndarray((len(data) - _PREFIX_BYTES + 1,), dtype=_PREFIX_VOID, buffer=data, strides=(1,))
+        samples = (
+            heads[self.starts[room][:, None] + np.arange(run) * step] == self.state.prefix_array.view(_PREFIX_VOID)[0]
+        )
+        whole = samples.all(axis=1)
+        self.fit[room[whole]] = True
+        times = np.ndarray((len(data) - 7,), dtype="<i8", buffer=data, strides=(1,))
+        self.log_ns[room[whole]] = times[a[whole] + _REC.size + 6]  # after channel_id u16 and sequence u32
+
+    def take(self, i: int) -> bool:
+        if not self.fit[i]:
+            return False
+        state, end = self.state, int(self.ends[i])
+        status_at = int(self.starts[i]) + self.run * _SAMPLE_RECORD_STEP + _REC.size + _MSG_HEAD.size
+        state.counts[layout.STATUS_TOPIC] = state.counts.get(layout.STATUS_TOPIC, 0) + 1  # as _message keeps it
+        state.status_raw.append((self.joined[status_at:end], int(self.log_ns[i])))
+        state.last_run = self.run
+        self.marked.append(i)
+        return True
+
+    def stop(self) -> None:
+        self.fit[:] = False
+
+    def flush(self) -> None:
+        if not self.marked:
+            return
+        first = self.starts[np.asarray(self.marked)]
+        at = (first[:, None] + np.arange(self.run) * _SAMPLE_RECORD_STEP).reshape(-1)
+        self.state.rows.add_at(self.joined, at, receive_time_in_publish=_device_clock(self.state))
+        self.state.chunks += len(self.marked)
+        self.marked = []
+
+
+class _Unpacked(NamedTuple):
+    """A group's chunks decompressed: joined (one bytes, each chunk's length in sizes) for a group of many small
+    chunks, read as one (_group_contents); else each chunk's bytes."""
+
+    joined: bytes | None
+    sizes: list[int]
+    chunks: list[bytes]
+
+
+_JOIN_CHUNKS = 16  # a group of at least this many chunks is joined (a capture in real time: ~128 a group)
+
+
+def _decompress_group(group: list[_ChunkBody]) -> _Unpacked:
+    """The zstd chunks of group decompressed in one call (on the worker thread; no Python between chunks), and
+    copied out of zstandard's buffers here, so that those are let go before the reading thread takes the group."""
     sizes = struct.pack(f"={len(group)}Q", *(c.size for c in group))
-    return _ZSTD.multi_decompress_to_buffer([c.data for c in group], decompressed_sizes=sizes, threads=1)
+    segments = _ZSTD.multi_decompress_to_buffer([c.data for c in group], decompressed_sizes=sizes, threads=1)
+    parts: list[Any] = [segments[i] for i in range(len(group))]  # BufferSegment: the buffer protocol, untyped
+    if len(group) >= _JOIN_CHUNKS:
+        return _Unpacked(b"".join(parts), [len(p) for p in parts], [])
+    return _Unpacked(None, [], [p.tobytes() for p in parts])
 
 
 def _done(value: object) -> Future[Any]:
@@ -953,6 +1072,8 @@ def _ends_with_magic(f: BinaryIO, size: int, end: int) -> bool:
 class _Sink(Protocol):
     def add(self, records: npt.NDArray[np.uint8], *, receive_time_in_publish: bool = False) -> None: ...
 
+    def add_at(self, data: bytes, at: npt.NDArray[np.int64], *, receive_time_in_publish: bool = False) -> None: ...
+
 
 class _Pending:
     """A stream's sink: each chunk's samples in arrays of their own, until the stream hands them on."""
@@ -963,6 +1084,11 @@ class _Pending:
     def add(self, records: npt.NDArray[np.uint8], *, receive_time_in_publish: bool = False) -> None:
         rows = _Rows(records.shape[0])
         rows.add(records, receive_time_in_publish=receive_time_in_publish)
+        self.chunks.append(rows.result())
+
+    def add_at(self, data: bytes, at: npt.NDArray[np.int64], *, receive_time_in_publish: bool = False) -> None:
+        rows = _Rows(at.size)
+        rows.add_at(data, at, receive_time_in_publish=receive_time_in_publish)
         self.chunks.append(rows.result())
 
 
@@ -992,6 +1118,22 @@ class _Rows:
         self._sample_bytes[self.n : stop] = records[:, payload : payload + layout.SAMPLE_BYTES]
         # after channel_id u16 and sequence u32: log_time u64, publish_time u64, then the payload
         self._host_bytes[self.n : stop] = records[:, payload - at : payload - at + 8]
+        self.n = stop
+
+    def add_at(self, data: bytes, at: npt.NDArray[np.int64], *, receive_time_in_publish: bool = False) -> None:
+        """Copy out the sample records that start at offsets `at` of data, gathered straight into the rows
+        (one gather for the payloads, one for the receive times)."""
+        stop = self.n + at.size
+        if stop > self.samples.size:
+            self._grow(stop)
+        payload = _REC.size + _MSG_HEAD.size
+        time_at = payload - (8 if receive_time_in_publish else 16)
+        size = len(data) - _SAMPLE_RECORD_STEP + 1  # every offset a whole record can start at
+        payloads = np.ndarray((size,), dtype=_PAYLOAD_VOID, buffer=data, offset=payload, strides=(1,))
+        times = np.ndarray((size,), dtype="<i8", buffer=data, offset=time_at, strides=(1,))
+        # fancy indexing copies each element with one memcpy; np.take(..., out=) took 0.3 us an element
+        self.samples.view(_PAYLOAD_VOID)[self.n : stop] = payloads[at]
+        self.host_ns[self.n : stop] = times[at]
         self.n = stop
 
     def _grow(self, need: int) -> None:

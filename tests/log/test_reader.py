@@ -13,7 +13,7 @@ from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import Writer
 
 from hilstation.log import layout
-from hilstation.log.reader import CaptureFormatError, _Unpacker, load_capture
+from hilstation.log.reader import CaptureFormatError, load_capture
 from hilstation.log.writer import CaptureWriter
 
 N = 5000
@@ -173,11 +173,11 @@ def test_loss_counting_does_not_depend_on_the_block_the_samples_fall_in(tmp_path
 
 
 def test_loading_holds_the_samples_not_the_file(tmp_path: Path) -> None:
-    # records are read one by one and each group of chunks copied out once decompressed: the peak is the
-    # result's arrays and the groups in flight (reading the whole file and keeping every decompressed chunk,
-    # then joining them, peaked at three times the result)
+    # records are read a block at a time and each group of chunks copied out once decompressed: the peak is the
+    # result's arrays and the groups in flight, whatever the file's length (reading the whole file and keeping
+    # every decompressed chunk, then joining them, peaked at three times the result)
     path = tmp_path / "c.mcap"
-    write_capture(path, 100_000)
+    write_capture(path, 250_000)
     load_capture(path)  # imports and caches warm
     tracemalloc.start()
     try:
@@ -186,9 +186,9 @@ def test_loading_holds_the_samples_not_the_file(tmp_path: Path) -> None:
     finally:
         tracemalloc.stop()
     arrays = c.samples.nbytes + c.host_time_ns.nbytes
-    assert c.samples.size == 100_000
-    in_flight = (_Unpacker.IN_FLIGHT + 2) * _Unpacker.GROUP_BYTES  # compressed groups read ahead, one at most
-    assert peak < 1.25 * arrays + in_flight + 300_000 < arrays + path.stat().st_size, (peak, arrays)
+    assert c.samples.size == 250_000
+    # a few groups of chunks, compressed and decompressed, beside the arrays: a small part of the file
+    assert peak - arrays < 0.25 * path.stat().st_size, (peak, arrays, path.stat().st_size)
 
 
 def _statistics_count_at(data: bytes) -> int:
@@ -230,7 +230,9 @@ def test_chunks_written_a_second_at_a_time_load_as_the_mcap_library_reads_them(t
     chunk, two in one, must all come out as the mcap library reads them."""
     rng = np.random.default_rng(9)
     path = tmp_path / "seconds.mcap"
-    sizes = [100] * 20 + [99, 101, 100, 100, 37, 100, 100, 250, 100, 100, 1, 100, 100]
+    # enough seconds for several groups of chunks decompressed together, the odd ones inside the second
+    odd = 100
+    sizes = [100] * 104 + [99, 101, 100, 100, 37, 100, 100, 250, 100, 100, 1, 100, 100] + [100] * 150
     i = 0
     with CaptureWriter(path) as w:
         w.metadata(layout.META_CAPTURE, {"format_version": "1", "label": "seconds"})
@@ -239,20 +241,23 @@ def test_chunks_written_a_second_at_a_time_load_as_the_mcap_library_reads_them(t
                 payload = layout.pack_sample_cdr(i * 10_000, i, 0, 0, (j, -j, k), (1, 2, 256), -13000, 0, 0.0, 0.0)
                 w.sample(payload, host_time_ns=10**18 + i * 10**7, device_time_us=i * 10_000, seq=i)
                 i += 1
-                if k == 24 and j == 10:
+                if k == odd + 8 and j == 10:
                     w.json(layout.EVENT_TOPIC, {"kind": "note", "text": "mid-run"}, host_time_ns=10**18 + i)
-            if k != 28:  # one chunk without its STATUS, and (k = 27) one whose run is not the last one's
+            if k != odd + 12:  # one chunk without its STATUS, and one before it whose run is not the last one's
                 w.json(layout.STATUS_TOPIC, {"uptime_ms": i * 10}, host_time_ns=10**18 + i * 10**7)
-            if k == 30:
+            if k == odd + 14:
                 w.json(layout.STATUS_TOPIC, {"uptime_ms": i * 10 + 1}, host_time_ns=10**18 + i * 10**7 + 1)
-            if rng.random() < 0.9 or k < 22:
+            if rng.random() < 0.9 or not odd < k < odd + 30:
                 w.flush()
     c = load_capture(path)
     with path.open("rb") as f:
         reader = make_reader(f)
         samples = [(m.log_time, m.data) for _, _, m in reader.iter_messages(topics=[layout.SAMPLE_TOPIC])]
         f.seek(0)
-        statuses = [m.data for _, _, m in make_reader(f).iter_messages(topics=[layout.STATUS_TOPIC])]
+        status_messages = [m for _, _, m in make_reader(f).iter_messages(topics=[layout.STATUS_TOPIC])]
+    statuses = [m.data for m in status_messages]
+    # each STATUS's log time as kept for the files whose payloads do not carry their own (JsonRecords)
+    assert [t for _, t in c.statuses._raw] == [m.log_time for m in status_messages]
     assert c.samples.size == len(samples) == sum(sizes)
     assert [int(t) for t in c.host_time_ns] == [t for t, _ in samples]
     assert c.samples.tobytes() == b"".join(d for _, d in samples)
@@ -260,3 +265,21 @@ def test_chunks_written_a_second_at_a_time_load_as_the_mcap_library_reads_them(t
     assert [s["uptime_ms"] for s in c.statuses] == [json.loads(d)["uptime_ms"] for d in statuses]
     assert [e["text"] for e in c.events] == ["mid-run"]
     assert c.truncated is None
+    # a chunk whose bytes decompress but do not match its CRC (the seconds are read a group at a time, each
+    # chunk still checked on its own): that chunk's 100 samples and STATUS are lost, no more
+    data = bytearray(path.read_bytes())
+    chunks, pos = [], 8
+    while data[pos] != 0x0F:  # to the data end record
+        op, length = struct.unpack_from("<BQ", data, pos)
+        if op == 0x06:
+            chunks.append(pos)
+        pos += 9 + length
+    data[chunks[80] + 9 + 24] ^= 0x01  # the uncompressed CRC of chunk 80 (a second of the second group)
+    torn = tmp_path / "torn.mcap"
+    torn.write_bytes(bytes(data))
+    t = load_capture(torn)
+    assert t.samples.size == sum(sizes) - 100 and len(t.statuses) == len(sizes) - 1
+    assert t.truncated is not None and t.truncated.startswith("1 damaged chunk(s)")
+    kept = np.ones(sum(sizes), dtype=bool)
+    kept[8000:8100] = False
+    assert t.samples.tobytes() == c.samples[kept].tobytes()

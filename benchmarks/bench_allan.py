@@ -22,7 +22,7 @@ from benchmarks import long_capture
 from benchmarks.baseline import allan_sums_v0
 from benchmarks.timing import median
 from hilstation.bench.calibrate import CalibrateRequest, calibrate
-from hilstation.calib.allan import allan_curves, log_spaced_m, overlapping_avar, overlapping_avar_every
+from hilstation.calib.allan import allan_curves, fit_noise, log_spaced_m, overlapping_avar, overlapping_avar_every
 from hilstation.calib.allan_sums import conditioned_phase, second_difference_sums
 from hilstation.calib.calibrate import Inputs, stationary
 
@@ -95,6 +95,12 @@ def main() -> int:
     print(
         f"allan_curves, every tau, with 95% intervals   {every_curves * 1e3:8.1f} ms   "
         f"max rel diff from allantools on {sample.size} of the taus {rel_curves:.1e}"
+    )
+    fit_every = median(lambda: fit_noise(curve), args.repeats)
+    fit_log = median(lambda: fit_noise(allan_curves(rate, ts)[0]), args.repeats)
+    print(
+        f"fit_noise of the every-tau curve   {fit_every * 1e3:8.1f} ms   (of the log-spaced one, curve included: "
+        f"{fit_log * 1e3:.1f} ms)"
     )
     gyro = np.column_stack([rate, rate[::-1], -rate]) + 0.01
     accel = np.add(rng.normal(0, 0.01, (n, 3)), [0, 0, 1])

@@ -448,26 +448,22 @@ def _rise_p_value(curve: AllanCurve, basis: F64, share_k: F64) -> float:
     idx = [TERMS.index(t) for t in ("Q", "N", "B")]
     avar = curve.adev**2
     without = basis[:, idx] @ _weighted_nnls(basis[:, idx], avar, curve.edf)
-    p = [
-        float(chdtrc(curve.edf[i], curve.edf[i] * avar[i] / without[i]))
-        for i in np.flatnonzero(share_k > 0.5)
-        if without[i] > 0
-    ]
-    return min(p) if p else 1.0
+    # every point at once (an every-tau curve has tens of thousands where K carries half the model)
+    at = np.flatnonzero((share_k > 0.5) & (without > 0))
+    if at.size == 0:
+        return 1.0
+    return float(np.min(chdtrc(curve.edf[at], curve.edf[at] * avar[at] / without[at])))
 
 
 def _longest_run(x: F64, mask: npt.NDArray[np.bool_]) -> tuple[float, float] | None:
-    best: tuple[float, float] | None = None
-    start = None
-    for i, flag in enumerate([*mask.tolist(), False]):
-        if flag and start is None:
-            start = i
-        elif not flag and start is not None:
-            run = (float(x[start]), float(x[i - 1]))
-            if best is None or run[1] - run[0] > best[1] - best[0]:
-                best = run
-            start = None
-    return best
+    """(x at its first point, x at its last) of the run of True in mask that spans the most x (the first of
+    equal ones), or None if mask has no True."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)  # stops one past each run
+    if starts.size == 0:
+        return None
+    k = int(np.argmax(x[stops - 1] - x[starts]))
+    return float(x[starts[k]]), float(x[stops[k] - 1])
 
 
 # where IEEE 952 reads each term off its asymptote (Annex C): Q at tau = sqrt(3) s, N at 1 s, K at 3 s, R at

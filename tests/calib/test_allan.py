@@ -7,7 +7,14 @@ import numpy as np
 import pytest
 from scipy.special import chdtri
 
-from hilstation.calib.allan import allan_curves, chi2_interval, fit_noise, log_spaced_m, overlapping_avar
+from hilstation.calib.allan import (
+    _longest_run,
+    allan_curves,
+    chi2_interval,
+    fit_noise,
+    log_spaced_m,
+    overlapping_avar,
+)
 from tests.calib.truth import GyroTruth, gyro_axis
 
 TS = 0.01
@@ -102,3 +109,27 @@ def test_every_tau_curves_equal_the_curves_at_those_taus(segments: list[tuple[in
     if segments is None:
         _taus, adev, _err, _n = allantools.oadev(rate[:, 1], rate=1 / TS, data_type="freq", taus=ms * TS)
         np.testing.assert_allclose(every[1].adev, adev, rtol=1e-9)
+
+
+def test_the_longest_run_is_the_first_of_the_widest_spans() -> None:
+    """_longest_run (where a term dominates the fitted model) is vectorised for every-tau curves of tens of
+    thousands of points: it must pick what a walk over the points picks, ties to the first, on any mask."""
+
+    def walk(x: np.ndarray, mask: np.ndarray) -> tuple[float, float] | None:
+        best, start = None, None
+        for i, flag in enumerate([*mask.tolist(), False]):
+            if flag and start is None:
+                start = i
+            elif not flag and start is not None:
+                run = (float(x[start]), float(x[i - 1]))
+                if best is None or run[1] - run[0] > best[1] - best[0]:
+                    best = run
+                start = None
+        return best
+
+    rng = np.random.default_rng(8)
+    for _ in range(3_000):
+        n = int(rng.integers(0, 30))
+        x = np.round(np.sort(rng.normal(size=n)), int(rng.integers(0, 3)))  # rounded: equal spans happen
+        mask = rng.random(n) < rng.random()
+        assert _longest_run(x, mask) == walk(x, mask), (x, mask)

@@ -378,11 +378,11 @@ def _run_records(data: bytes, runs: list[tuple[int, int]]) -> npt.NDArray[np.uin
     """Every sample record of the runs ((first record's offset, count)) as a row of its bytes, (records,
     _SAMPLE_RECORD_STEP): a view of one run, a copy of a few, one gather of many (a capture writes a STATUS
     among every 100 samples: a chunk of a capture at speed=max holds 30 runs and more)."""
-    array = np.frombuffer(data, dtype=np.uint8)
-    blocks = [array[p : p + n * _SAMPLE_RECORD_STEP].reshape(n, _SAMPLE_RECORD_STEP) for p, n in runs[: _FEW_RUNS + 1]]
-    if len(runs) <= 1:
-        return blocks[0] if blocks else np.empty((0, _SAMPLE_RECORD_STEP), dtype=np.uint8)
     if len(runs) <= _FEW_RUNS:
+        array = np.frombuffer(data, dtype=np.uint8)
+        blocks = [array[p : p + n * _SAMPLE_RECORD_STEP].reshape(n, _SAMPLE_RECORD_STEP) for p, n in runs]
+        if len(blocks) <= 1:
+            return blocks[0] if blocks else np.empty((0, _SAMPLE_RECORD_STEP), dtype=np.uint8)
         return np.concatenate(blocks)
     first = np.fromiter((p for p, _ in runs), dtype=np.int64, count=len(runs))
     counts = np.fromiter((n for _, n in runs), dtype=np.int64, count=len(runs))
@@ -513,48 +513,11 @@ def _chunk_contents(state: _State, raw: bytes, crc: int) -> None:
     if crc and zlib.crc32(raw) != crc:
         state.bad_chunks += 1  # a chunk torn by a crash: its CRC tells, skip it
         return
-    records = _second_chunk(state, raw)
-    if records is None:
-        _, records = _records(state, raw, in_chunk=True)
+    _, records = _records(state, raw, in_chunk=True)
     if records.size:
         # the chunk's bytes are let go right after
         state.rows.add(records, receive_time_in_publish=_device_clock(state))
         state.chunks += 1
-
-
-def _second_chunk(state: _State, data: bytes) -> npt.NDArray[np.uint8] | None:
-    """The chunk a capture in real time writes every second, read in a few steps: as many samples as the last
-    run, then one STATUS message that ends the chunk. Returns its sample records, or None (nothing done) for any
-    other chunk, which _records then walks. Every record of the run is checked to be a sample, as a guessed
-    run is (_chunk_runs)."""
-    run = state.last_run
-    prefix = state.sample_prefix[1]
-    tail = run * _SAMPLE_RECORD_STEP
-    end = len(data)
-    if (
-        not run
-        or state.sample_prefix[0] != state.sample_channel
-        or tail + _REC.size + _MSG_HEAD.size > end
-        or not data.startswith(prefix, tail - _SAMPLE_RECORD_STEP)
-        or data.startswith(prefix, tail)
-    ):
-        return None
-    op, length = _REC.unpack_from(data, tail)
-    body = tail + _REC.size
-    if op != OP_MESSAGE or body + length != end or length < _MSG_HEAD.size:
-        return None
-    channel_id, _seq, log_time, _pub = _MSG_HEAD.unpack_from(data, body)
-    if channel_id == state.sample_channel or state.channels.get(channel_id) != layout.STATUS_TOPIC:
-        return None
-    # each record's first 11 bytes as one element, compared with one memcmp each (2 us; a byte matrix took 3)
-    heads = np.ndarray((run,), dtype=_PREFIX_VOID, buffer=data, strides=(_SAMPLE_RECORD_STEP,))
-    if np.count_nonzero(heads == state.prefix_array.view(_PREFIX_VOID)[0]) != run:
-        return None
-    records = np.frombuffer(data, dtype=np.uint8, count=tail).reshape(run, _SAMPLE_RECORD_STEP)
-    # as _message keeps a STATUS
-    state.counts[layout.STATUS_TOPIC] = state.counts.get(layout.STATUS_TOPIC, 0) + 1
-    state.status_raw.append((data[body + _MSG_HEAD.size : end], log_time))
-    return records
 
 
 def _device_clock(state: _State) -> bool:
@@ -777,26 +740,9 @@ def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
     Chunks are decompressed a group at a time on a second thread while this one reads the chunks before them
     (_Unpacker): on two cores the load takes about as long as the decompression alone. Everything else is done
     here, in file order."""
+    records = _DataRecords(f, pos, size)
     with _Unpacker(state) as unpacker:
-        f.seek(pos)
-        block, base = memoryview(b""), pos  # the file's bytes [base, base + len(block)), read _BLOCK at a time
-        while pos + 9 <= size:
-            if pos + 9 > base + len(block):
-                block, base = _read_block(f, pos, base + len(block), 9)
-                if len(block) < 9:
-                    break
-            op, length = _REC.unpack_from(block, pos - base)
-            if pos + 9 + length > size:
-                break
-            if op not in _READ_OPS:
-                pos += 9 + length
-                continue
-            if pos + 9 + length > base + len(block):
-                block, base = _read_block(f, pos, base + len(block), 9 + length)
-                if len(block) < 9 + length:
-                    break
-            body = block[pos - base + 9 : pos - base + 9 + length]
-            pos += 9 + length
+        for op, body in records:
             if op == OP_CHUNK:
                 try:
                     chunk = _chunk_body(body)
@@ -812,22 +758,49 @@ def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
                 state.bad_records += 1
                 done = False
             if done:
-                return pos, True
+                return records.pos, True
         unpacker.finish()  # the file ends without its data end record: every complete chunk still counts
-    return pos, False
+    return records.pos, False
 
 
-_BLOCK = 256 << 10  # the walk reads the file in pieces of this size (a chunk of a real-time capture is ~4 KiB)
+class _DataRecords:
+    """The data section's records from pos on that the reader reads (_READ_OPS), as (opcode, body): the body a
+    view of a block of the file (a chunk of a real-time capture is ~4 KiB: a read and
+    a seek a record cost more than the record). The others are skipped unread. Iteration ends at the first
+    record cut by the end of the file (a crash leaves the file so); pos is then where reading stopped, and
+    after each record the position past it. block: the bytes read at a time (at least a whole record)."""
 
-
-def _read_block(f: BinaryIO, pos: int, read_to: int, need: int) -> tuple[memoryview, int]:
-    """The file's bytes from pos on, at least `need` of them where the file has them (fewer at its end), with
-    the file read from read_to (where the last block ended): the block's tail from pos, if pos is in it, is
-    read again rather than joined. Returns (the bytes, pos)."""
-    if pos != read_to:
+    def __init__(self, f: BinaryIO, pos: int, size: int, block: int = 256 << 10) -> None:
+        self.f, self.pos, self.size, self.block_bytes = f, pos, size, block
+        self.block, self.base = memoryview(b""), pos  # the file's bytes [base, base + len(block))
         f.seek(pos)
-    data = f.read(max(_BLOCK, need))
-    return memoryview(data), pos
+
+    def __iter__(self) -> Iterator[tuple[int, memoryview]]:
+        while self.pos + 9 <= self.size:
+            if not self._have(9):
+                return
+            op, length = _REC.unpack_from(self.block, self.pos - self.base)
+            end = self.pos + 9 + length
+            if end > self.size:
+                return
+            if op not in _READ_OPS:
+                self.pos = end
+                continue
+            if not self._have(9 + length):
+                return
+            body = self.block[self.pos - self.base + 9 : end - self.base]
+            self.pos = end
+            yield op, body
+
+    def _have(self, need: int) -> bool:
+        """Whether the block holds `need` bytes from pos, reading a block from pos when it does not (the tail of
+        the last one is read again rather than joined)."""
+        if self.pos + need <= self.base + len(self.block):
+            return True
+        if self.pos != self.base + len(self.block):
+            self.f.seek(self.pos)
+        self.block, self.base = memoryview(self.f.read(max(self.block_bytes, need))), self.pos
+        return len(self.block) >= need
 
 
 class _Unpacker:
@@ -847,7 +820,7 @@ class _Unpacker:
         self.state = state
         self.group: list[_ChunkBody] = []
         self.group_bytes = 0
-        self.pending: deque[tuple[list[_ChunkBody], Future[Any]]] = deque()
+        self.pending: deque[tuple[list[_ChunkBody], Future[_Unpacked] | None]] = deque()  # None: not zstd
         self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="hilstation-chunks")
 
     def __enter__(self) -> _Unpacker:
@@ -879,12 +852,11 @@ class _Unpacker:
         group = self.group
         self.group, self.group_bytes = [], 0
         zstd = all(c.kind == "zstd" for c in group)
-        future = self.pool.submit(_decompress_group, group) if zstd else None
-        self.pending.append((group, future if future is not None else _done(None)))
+        self.pending.append((group, self.pool.submit(_decompress_group, group) if zstd else None))
 
-    def _hand_on(self, group: list[_ChunkBody], future: Future[Any]) -> None:
+    def _hand_on(self, group: list[_ChunkBody], future: Future[_Unpacked] | None) -> None:
         try:
-            segments = future.result()
+            segments = None if future is None else future.result()
         except (zstandard.ZstdError, ValueError, MemoryError):
             segments = None  # a damaged chunk in the group: each chunk on its own, below
         if segments is not None and segments.joined is not None:
@@ -1026,40 +998,21 @@ def _decompress_group(group: list[_ChunkBody]) -> _Unpacked:
     return _Unpacked(None, [], [p.tobytes() for p in parts])
 
 
-def _done(value: object) -> Future[Any]:
-    future: Future[Any] = Future()
-    future.set_result(value)
-    return future
-
-
 def _walk_steps(state: _State, f: BinaryIO, pos: int, size: int) -> Generator[None, None, tuple[int, bool]]:
-    """_walk, pausing after every chunk (what a stream hands on before the next is read)."""
-    f.seek(pos)
-    while pos + 9 <= size:
-        head = f.read(9)
-        if len(head) < 9:
-            break
-        op, length = _REC.unpack(head)
-        if pos + 9 + length > size:
-            break
-        if op not in _READ_OPS:
-            f.seek(length, 1)
-            pos += 9 + length
-            continue
-        body = f.read(length)
-        if len(body) < length:
-            break
-        pos += 9 + length
+    """_walk chunk by chunk on this thread, pausing after every chunk (what a stream hands on before the next is
+    read); read in small blocks, since a stream holds one chunk at a time."""
+    records = _DataRecords(f, pos, size, block=64 << 10)
+    for op, body in records:
         try:
-            done = _record(state, op, memoryview(body), in_chunk=False)
+            done = _record(state, op, body, in_chunk=False)
         except (struct.error, ValueError, IndexError):
             state.bad_records += 1
             done = False
         if done:
-            return pos, True
+            return records.pos, True
         if op == OP_CHUNK:
             yield
-    return pos, False
+    return records.pos, False
 
 
 def _ends_with_magic(f: BinaryIO, size: int, end: int) -> bool:
@@ -1109,7 +1062,8 @@ class _Rows:
 
     def add(self, records: npt.NDArray[np.uint8], *, receive_time_in_publish: bool = False) -> None:
         """Copy out the payload and receive time columns of sample records (one record's bytes a row): the
-        receive time is the log_time, or the publish_time of a capture on the device's clock."""
+        receive time is the log_time, or the publish_time of a capture on the device's clock. (Slicing the
+        columns of a chunk's hundred records is 5% faster on a stream than gathering them as add_at does.)"""
         at = 8 if receive_time_in_publish else 16  # log_time sits 16 bytes before the payload, publish_time 8
         payload = _REC.size + _MSG_HEAD.size  # where the payload starts in a sample record
         stop = self.n + records.shape[0]
@@ -1122,7 +1076,8 @@ class _Rows:
 
     def add_at(self, data: bytes, at: npt.NDArray[np.int64], *, receive_time_in_publish: bool = False) -> None:
         """Copy out the sample records that start at offsets `at` of data, gathered straight into the rows
-        (one gather for the payloads, one for the receive times)."""
+        (one gather for the payloads, one for the receive times): the payload, and the receive time (the
+        log_time, or the publish_time of a capture on the device's clock)."""
         stop = self.n + at.size
         if stop > self.samples.size:
             self._grow(stop)

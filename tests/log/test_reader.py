@@ -224,9 +224,9 @@ def test_a_wrong_message_count_in_the_summary_changes_nothing_loaded(tmp_path: P
 
 
 def test_chunks_written_a_second_at_a_time_load_as_the_mcap_library_reads_them(tmp_path: Path) -> None:
-    """A capture in real time closes a chunk every second: ~100 samples and a STATUS. The loader reads such a
-    chunk in a few steps (the run as long as the last one, then the STATUS ending the chunk) and any other
-    chunk by walking it: runs that change length, an event among the samples, a STATUS that does not end its
+    """A capture in real time closes a chunk every second: ~100 samples and a STATUS. The loader finds such
+    chunks a group at a time (the run as long as the last one, then the STATUS ending the chunk) and reads any
+    other chunk by walking it: runs that change length, an event among the samples, a STATUS that does not end its
     chunk, two in one, must all come out as the mcap library reads them."""
     rng = np.random.default_rng(9)
     path = tmp_path / "seconds.mcap"

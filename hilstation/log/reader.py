@@ -16,10 +16,9 @@ import struct
 import zlib
 from collections import deque
 from collections.abc import Generator, Iterator, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO, NamedTuple, Protocol, cast, overload
+from typing import TYPE_CHECKING, Any, BinaryIO, NamedTuple, Protocol, cast, overload
 
 import lz4.frame  # type: ignore[import-untyped]
 import numpy as np
@@ -28,6 +27,9 @@ import zstandard
 
 from hilstation.errors import HilstationError
 from hilstation.log import layout
+
+if TYPE_CHECKING:
+    from concurrent.futures import Future
 
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
@@ -821,6 +823,9 @@ class _Unpacker:
         self.group: list[_ChunkBody] = []
         self.group_bytes = 0
         self.pending: deque[tuple[list[_ChunkBody], Future[_Unpacked] | None]] = deque()  # None: not zstd
+        # imported here: concurrent.futures takes 6 ms to import (logging with it), and only a load needs it
+        from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415
+
         self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="hilstation-chunks")
 
     def __enter__(self) -> _Unpacker:

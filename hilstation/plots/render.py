@@ -10,6 +10,7 @@ import pyqtgraph as pg
 from pyqtgraph.exporters import ImageExporter
 
 from hilstation.errors import UsageError
+from hilstation.plots.display import require_qt_platform
 
 
 @dataclass(frozen=True)
@@ -21,10 +22,17 @@ class Figure:
     svg: Path
 
 
+def qt_app(name: str = "hilstation") -> Any:
+    """The QApplication (created if needed), after checking that Qt can load its platform plugin here: without
+    its system libraries Qt aborts the process, so a UsageError (one line naming the packages) comes first."""
+    require_qt_platform("the figures")
+    return pg.mkQApp(name)
+
+
 def plot_widget(title: str, x_label: str, y_label: str, *, size: tuple[int, int] = (1400, 900)) -> Any:
     """A PlotWidget ready to draw on (creates the QApplication if needed, offscreen without a display)."""
     pg.setConfigOptions(antialias=True, foreground="k", background="w")
-    pg.mkQApp("hilstation")
+    qt_app()
     widget = pg.PlotWidget()
     widget.setTitle(title, size="12pt")
     widget.setFixedSize(*size)  # offscreen, resize() alone leaves the scene at Qt's default 640 x 480
@@ -38,7 +46,7 @@ def plot_widget(title: str, x_label: str, y_label: str, *, size: tuple[int, int]
 def layout_widget(size: tuple[int, int]) -> Any:
     """A GraphicsLayoutWidget (several plots in rows) ready to draw on, white, of a fixed size in pixels."""
     pg.setConfigOptions(antialias=True, foreground="k", background="w")
-    pg.mkQApp("hilstation")
+    qt_app()
     layout = pg.GraphicsLayoutWidget()
     layout.setFixedSize(*size)
     return layout

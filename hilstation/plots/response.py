@@ -10,7 +10,7 @@ import numpy.typing as npt
 import pyqtgraph as pg
 
 from hilstation.plots.log_axes import log_ticks
-from hilstation.plots.render import save_figure
+from hilstation.plots.render import qt_app, save_figure
 from hilstation.tune.response import Response
 
 _GYRO, _ACCEL, _TOTAL = "#1f77b4", "#2ca02c", "#d62728"
@@ -71,7 +71,7 @@ def response_png(path: Path, paper: Response, winner: Response, *, paper_label: 
     dashed, the winner solid; grey verticals at each crossover (Hz). Give responses at dense_frequencies_hz()
     for smooth curves."""
     pg.setConfigOptions(antialias=True, foreground="k", background="w")
-    pg.mkQApp("hilstation")
+    qt_app()
     layout = pg.GraphicsLayoutWidget()
     layout.setFixedSize(*SIZE)
     layout.addLabel(

@@ -100,6 +100,19 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+# the gyro table's headings, each with its unit, and their widths in characters
+_GYRO_COLUMNS = (
+    ("bias deg/s (95%)", 22),
+    ("bias LSB", 8),
+    ("sigma deg/s", 11),
+    ("drift raw deg", 13),
+    ("drift -bias deg", 15),
+    ("ARW deg/rt(h)", 13),
+    ("BI deg/h", 11),
+    ("RRW deg/h/rt(h)", 15),
+)
+
+
 def _fmt(value: float | None, spec: str, unit: str) -> str:
     return "not reached" if value is None else f"{value:{spec}} {unit}"
 
@@ -116,17 +129,20 @@ def _report(meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | Non
         print(f"stationary: {st.duration_s:.1f} s used{parts}")
         for e in st.excluded:
             print(f"  excluded {e.interval.start * ts_s:.1f}-{e.interval.stop * ts_s:.1f} s: {e.reason}")
-        print(
-            "  gyro          bias deg/s (95%)          bias LSB   sigma deg/s  drift raw  drift -bias   "
-            "ARW deg/rt(h)  BI deg/h     RRW deg/h/rt(h)"
-        )
+        print("  gyro  " + "  ".join(f"{h:<{w}}" for h, w in _GYRO_COLUMNS).rstrip())
         for g in st.gyro:
-            print(
-                f"    {g.axis}   {g.bias_dps:+.5f} +- {g.bias_ci95_dps:.5f}   {g.bias_lsb:+9.3f}   {g.sigma_dps:.5f}"
-                f"    {g.drift_deg:+8.2f}   {g.drift_after_bias_deg:+8.3f}     "
-                f"{_fmt(g.arw_deg_per_sqrt_h, '.4f', ''):<12} {_fmt(g.bias_instability_deg_per_h, '.3f', ''):<12}"
-                f" {_fmt(g.rrw_deg_per_h_per_sqrt_h, '.3f', '')}"
+            cells = (
+                f"{g.bias_dps:+.5f} +- {g.bias_ci95_dps:.5f}",
+                f"{g.bias_lsb:+9.3f}",
+                f"{g.sigma_dps:.5f}",
+                f"{g.drift_deg:+8.2f}",
+                f"{g.drift_after_bias_deg:+8.3f}",
+                _fmt(g.arw_deg_per_sqrt_h, ".4f", ""),
+                _fmt(g.bias_instability_deg_per_h, ".3f", ""),
+                _fmt(g.rrw_deg_per_h_per_sqrt_h, ".3f", ""),
             )
+            row = "  ".join(f"{cell.strip():<{w}}" for cell, (_, w) in zip(cells, _GYRO_COLUMNS, strict=True))
+            print(f"    {g.axis}   {row.rstrip()}")
         print(
             "    (bias interval: the mean's spread over the noise models the Allan curve allows, "
             "docs/calibration-statistics.md; "

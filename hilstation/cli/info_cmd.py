@@ -12,6 +12,7 @@ from pathlib import Path
 
 from hilstation.durations import format_duration_s
 from hilstation.log.summary import capture_info
+from hilstation.protocol import PARAMS_BY_NAME
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -66,7 +67,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"    outage {o['outage_s']:.2f} s (back on {o['port']})")
     print("  parameters at start:")
     for name, value in info["parameters"].items():
-        print(f"    {name:<20} {value:.6g}" if isinstance(value, float) else f"    {name:<20} {value}")
+        shown = f"{value:.6g}" if isinstance(value, float) else str(value)
+        spec = PARAMS_BY_NAME.get(name)  # a parameter this host does not know: its unit is not known either
+        print(f"    {name:<20} {shown:>10} {spec.unit if spec else '(unit unknown)'}")
     print("  channels:")
     for topic, count in sorted(info["channels"].items()):
         print(f"    {topic:<16} {count} messages")

@@ -138,8 +138,9 @@ _AXIS_WORDS = {
 
 
 def _row(label: str, c: Candidate, ts_s: float) -> str:
+    ki = f" ki {c.ki:<5g} 1/s^2 " if c.ki else ""
     return (
-        f"  {label:<8} b {c.b:<6g}{f' ki {c.ki:<5g}' if c.ki else ''} gyro {c.gyro_median_len}/{c.gyro_avg_len}  "
+        f"  {label:<8} b {c.b:<6g}{ki} gyro {c.gyro_median_len}/{c.gyro_avg_len}  "
         f"accel {c.accel_median_len}/"
         f"{c.accel_avg_len}   pitch {c.sigma_pitch_deg:.4f}  roll {c.sigma_roll_deg:.4f} deg   tracking "
         f"{c.tracking_deg:.3f} deg   settling {c.settling_s:.2f} s   delay gyro {1000 * c.gyro_delay_s:.0f} / "
@@ -186,10 +187,10 @@ def _report(
         if best is None:
             print(f"  best {label}: none within the budgets")
         else:
-            ki = f" ki {best['cf_ki']:g}" if best["fusion"] else ""
+            ki = f" ki {best['cf_ki']:g} 1/s^2" if best["fusion"] else ""
             print(
-                f"  best {label}: b {best['cf_b']:g}{ki} {best['gyro_median_len']}/{best['gyro_avg_len']}/"
-                f"{best['accel_median_len']}/{best['accel_avg_len']}, tracking {best['tracking_deg']:.3f} deg, "
+                f"  best {label}: b {best['cf_b']:g}{ki} windows {best['gyro_median_len']}/{best['gyro_avg_len']}/"
+                f"{best['accel_median_len']}/{best['accel_avg_len']} samples, tracking {best['tracking_deg']:.3f} deg, "
                 f"sigma {best['sigma_pitch_deg']:.4f} / {best['sigma_roll_deg']:.4f} deg"
             )
     axes = result["pareto_axes"]

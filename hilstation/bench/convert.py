@@ -14,9 +14,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from hilstation.bench.progress import ProgressFn, Step, ignore_progress
 from hilstation.calib.record_check import record_parameters
 from hilstation.convert.imu import Calibration, ImuSeries, device_stamps_ns, imu_series
+from hilstation.convert.orientation import (
+    Evaluated,
+    attitude_sigmas,
+    chain_of,
+    evaluated_chains,
+    made_by_start_chain,
+    start_generation,
+)
 from hilstation.convert.ros_messages import imu_cdr, imu_ros1, temperature_cdr, temperature_ros1
 from hilstation.errors import UsageError
 from hilstation.log import bags, layout, tables
@@ -58,21 +68,18 @@ class ConvertRun:
     about: dict[str, Any]
 
 
-def _calibration(req: ConvertRequest, c: Capture) -> tuple[Calibration, str | None]:
+def _calibration(req: ConvertRequest, c: Capture) -> tuple[Calibration, str | None, dict[str, Any]]:
+    """The record's calibration, its path (None: no record) and the record itself ({} without one)."""
     path = req.record or default_record_path(str(c.device.get("device_uid", "unknown")))
     if not path.exists():
         if req.record is not None or req.calibrated:
             raise UsageError(f"no calibration record at {path}")
-        return Calibration(), None
+        return Calibration(), None, {}
     record = read_record(path)
     params = record_parameters(record, source=str(path), required=False).values
     st = record.get("stationary") or {}
     gyro_sigma = _triple(st.get("gyro"), "sigma_dps")
     accel_sigma = _triple(st.get("accel"), "sigma_g")
-    winner = (record.get("tuning") or {}).get("winner") or {}
-    attitude = None
-    if "sigma_roll_deg" in winner and "sigma_pitch_deg" in winner:
-        attitude = (float(winner["sigma_roll_deg"]), float(winner["sigma_pitch_deg"]))
     bias = _triple({a: params.get(f"gyro_bias_{a}_dps") for a in "xyz"}, None)
     offset = _triple({a: params.get(f"accel_offset_{a}_g") for a in "xyz"}, None)
     if req.calibrated and (bias is None or offset is None):
@@ -83,9 +90,8 @@ def _calibration(req: ConvertRequest, c: Capture) -> tuple[Calibration, str | No
         applied=req.calibrated,
         gyro_sigma_dps=gyro_sigma,
         accel_sigma_g=accel_sigma,
-        attitude_sigma_deg=attitude,
     )
-    return cal, str(path)
+    return cal, str(path), record
 
 
 def _triple(section: Any, key: str | None) -> tuple[float, float, float] | None:
@@ -97,7 +103,48 @@ def _triple(section: Any, key: str | None) -> tuple[float, float, float] | None:
     return (x, y, z)
 
 
-def series_of(c: Capture, cal: Calibration, *, orientation: bool) -> ImuSeries:
+@dataclass(frozen=True)
+class OrientationSource:
+    """Which filter made the orientation and what its covariance came from: sigma (per sample, (N, 2) roll
+    and pitch deg, NaN where unknown) and, for the output's metadata, a sentence and the unknown count."""
+
+    sigma_deg: Any
+    about: dict[str, Any]
+
+
+def orientation_source(c: Capture, record: dict[str, Any], record_path: str | None) -> OrientationSource:
+    """The stationary sigmas of the filter chain that made each sample's pitch and roll: the capture-time
+    parameters (its metadata's, while the generation stays the start's within the first boot), as the
+    record's tuning measured that same chain; unknown (NaN) for other samples or a chain it did not measure."""
+    s = c.samples
+    params = c.parameters
+    first = int(s["param_generation"][0]) if s.size else 0
+    new_boot = (s["host_flags"] & layout.HOST_NEW_BOOT) != 0
+    known = made_by_start_chain(s["param_generation"], new_boot, start_generation(params, first))
+    chain = chain_of(params)
+    sigma: Evaluated | None = None if chain is None else evaluated_chains(record).get(chain)
+    about: dict[str, Any] = {"chain": None if chain is None else chain.label}
+    if sigma is None:
+        known[:] = False
+        about["from"] = (
+            "unknown: the capture's metadata has no filter parameters"
+            if chain is None
+            else "unknown: no calibration record"
+            if record_path is None
+            else f"unknown: {record_path}'s tuning did not measure this chain (tune a capture made with it)"
+        )
+    else:
+        about |= {
+            "from": f"{sigma.where} of {record_path}",
+            "sigma_roll_deg": sigma.sigma_roll_deg,
+            "sigma_pitch_deg": sigma.sigma_pitch_deg,
+        }
+    about["samples_unknown"] = int(s.size - np.count_nonzero(known))
+    return OrientationSource(attitude_sigmas(known, sigma), about)
+
+
+def series_of(c: Capture, cal: Calibration, *, orientation: bool, attitude_sigma_deg: Any = None) -> ImuSeries:
+    """The capture's samples as SI measurements (convert/imu.py); attitude_sigma_deg: orientation_source's."""
     s = c.samples
     stamps = device_stamps_ns(s["device_time_us"], c.host_time_ns, (s["host_flags"] & layout.HOST_NEW_BOOT) != 0)
     return imu_series(
@@ -112,6 +159,7 @@ def series_of(c: Capture, cal: Calibration, *, orientation: bool) -> ImuSeries:
         c.scale("accel_lsb_per_g"),
         cal,
         orientation=orientation,
+        attitude_sigma_deg=attitude_sigma_deg,
     )
 
 
@@ -125,8 +173,11 @@ def convert(req: ConvertRequest, progress: ProgressFn = ignore_progress) -> Conv
     started = time.perf_counter()
     progress(Step("load", f"reading {req.capture}", 0.0))
     c = load_capture(req.capture)
-    cal, record = _calibration(req, c)
-    series = series_of(c, cal, orientation=req.orientation)
+    cal, record, record_data = _calibration(req, c)
+    source = orientation_source(c, record_data, record) if req.orientation else None
+    series = series_of(
+        c, cal, orientation=req.orientation, attitude_sigma_deg=None if source is None else source.sigma_deg
+    )
     about = {
         "source": str(req.capture),
         "device": c.device,
@@ -137,6 +188,7 @@ def convert(req: ConvertRequest, progress: ProgressFn = ignore_progress) -> Conv
         "gyro_bias_dps_subtracted": list(cal.gyro_bias_dps) if cal.applied else None,
         "accel_offset_g_subtracted": list(cal.accel_offset_g) if cal.applied else None,
         "orientation": "the board's pitch and roll, yaw unknown" if req.orientation else "none",
+        "orientation_covariance": None if source is None else source.about,
         "truncated": c.truncated,
     }
     progress(Step("write", f"writing {req.out}", 0.2))

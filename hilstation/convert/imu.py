@@ -26,28 +26,29 @@ YAW_VARIANCE_RAD2 = 1e6  # the board has no heading: a variance no filter will t
 @dataclass(frozen=True)
 class Calibration:
     """What to subtract, in the sensors' units (deg/s, g), and the per-sample noise sigmas where measured
-    (deg/s, g, and the board's pitch/roll in deg); None: not known."""
+    (deg/s, g); None: not known. The orientation's sigmas depend on the filter that made each sample, not on
+    the record alone: imu_series takes them per sample."""
 
     gyro_bias_dps: tuple[float, float, float] = (0.0, 0.0, 0.0)
     accel_offset_g: tuple[float, float, float] = (0.0, 0.0, 0.0)
     applied: bool = False
     gyro_sigma_dps: tuple[float, float, float] | None = None
     accel_sigma_g: tuple[float, float, float] | None = None
-    attitude_sigma_deg: tuple[float, float] | None = None  # (roll, pitch) of the board's filter, stationary
 
 
 @dataclass(frozen=True)
 class ImuSeries:
     """N measurements: stamps (N,) int64 ns since the Unix epoch; time_s (N,) device seconds since the
     first sample; gyro_rad_s and accel_m_s2 (N, 3); the board's roll and pitch (N, 2) rad, or None when no
-    orientation is given; the three 3x3 covariances as 9-tuples, row-major (REP-145)."""
+    orientation is given; the orientation's covariance (N, 9) per message (the filter that made it may change
+    within a capture), the rates' and accelerations' 3x3 as 9-tuples, row-major (REP-145)."""
 
     stamp_ns: I64
     time_s: F64
     gyro_rad_s: F64
     accel_m_s2: F64
     roll_pitch_rad: F64 | None
-    orientation_cov: tuple[float, ...]
+    orientation_cov: F64
     gyro_cov: tuple[float, ...]
     accel_cov: tuple[float, ...]
     temp_degc: F64
@@ -95,9 +96,12 @@ def imu_series(  # noqa: PLR0917 (one column each of a capture's samples)
     cal: Calibration,
     *,
     orientation: bool,
+    attitude_sigma_deg: F64 | None = None,
 ) -> ImuSeries:
     """The samples (N, 3) counts and (N,) columns as SI measurements. With cal.applied the bias and
-    offsets are subtracted in the sensors' units first."""
+    offsets are subtracted in the sensors' units first. attitude_sigma_deg: (N, 2) the stationary roll and
+    pitch sigma (deg) of the filter that made each sample's orientation, NaN where not known (None: none
+    known): its variances and yaw's YAW_VARIANCE_RAD2 on the diagonal, all zeros (unknown) where NaN."""
     gyro_dps = np.asarray(gyro_raw, dtype=np.float64) / gyro_lsb_per_dps
     accel_g = np.asarray(accel_raw, dtype=np.float64) / accel_lsb_per_g
     if cal.applied:
@@ -105,14 +109,17 @@ def imu_series(  # noqa: PLR0917 (one column each of a capture's samples)
         accel_g -= np.asarray(cal.accel_offset_g)
     t0 = stamp_ns[0] if stamp_ns.size else 0
     attitude = None
-    orientation_cov: tuple[float, ...] = (-1.0,) + (0.0,) * 8  # REP-145: no orientation estimate
-    if orientation:
+    n = np.asarray(stamp_ns).size
+    orientation_cov = np.zeros((n, 9))
+    if not orientation:
+        orientation_cov[:, 0] = -1.0  # REP-145: no orientation estimate
+    else:
         attitude = np.stack([board_roll_deg, board_pitch_deg], axis=1).astype(np.float64) * DEG
-        if cal.attitude_sigma_deg is None:
-            orientation_cov = (0.0,) * 9
-        else:
-            r, p = ((s * DEG) ** 2 for s in cal.attitude_sigma_deg)
-            orientation_cov = (r, 0.0, 0.0, 0.0, p, 0.0, 0.0, 0.0, YAW_VARIANCE_RAD2)
+        if attitude_sigma_deg is not None:
+            known = np.isfinite(attitude_sigma_deg).all(axis=1)
+            variance = np.square(attitude_sigma_deg[known] * DEG)
+            orientation_cov[known, 0], orientation_cov[known, 4] = variance[:, 0], variance[:, 1]
+            orientation_cov[known, 8] = YAW_VARIANCE_RAD2
     return ImuSeries(
         stamp_ns=np.asarray(stamp_ns, dtype=np.int64),
         time_s=(np.asarray(stamp_ns, dtype=np.int64) - t0) / 1e9,

@@ -60,6 +60,7 @@ from hilstation.tune.search import (
     stationary_of,
 )
 from hilstation.tune.stationary import AXES, compile_kernels
+from hilstation.tune.verdict import verdict
 
 MIN_DEVICE_S = 60.0  # of device time, samples lost on the way included (a board that dropped a few still ran a minute)
 Vec3 = tuple[float, float, float]
@@ -397,6 +398,13 @@ def write_tuning(path: Path, uid: str, summary: dict[str, Any], chosen: Candidat
     write_record(path, record)
 
 
+def _verdict_fields(chosen: Candidate, paper: Candidate, objective: str) -> dict[str, Any]:
+    """The verdict against the paper's configuration, as every UI shows it (tune/verdict.py): the sentence,
+    its brief form for a narrow pane and, one item each, what the chosen combination gives up for its gains."""
+    v = verdict(chosen, paper, objective)
+    return {"verdict": v.text, "verdict_brief": v.brief, "verdict_costs": [c.full for c in v.costs]}
+
+
 def adopt(run: TuneRun, chosen: Candidate) -> TuneRun:
     """Make another candidate (one of the front, picked by the user) the record's parameters; the tuning
     section then says it was chosen by hand and keeps the search's own winner beside it."""
@@ -406,6 +414,7 @@ def adopt(run: TuneRun, chosen: Candidate) -> TuneRun:
     summary["chosen_by"] = "the user, from the Pareto front" if chosen != run.choice.winner else "the objective"
     summary["objective_winner"] = candidate_record(run.choice.winner, ts_s)
     summary["margin_sigma_pitch_percent"] = 100 * (1 - chosen.sigma_pitch_deg / run.paper.sigma_pitch_deg)
+    summary |= _verdict_fields(chosen, run.paper, run.choice.objective)
     uid = str(read_record(run.record_path, missing_ok=True).get("device_uid", "unknown"))
     write_tuning(run.record_path, uid, summary, chosen)
     return dataclasses.replace(run, summary=summary, chosen=chosen)
@@ -461,6 +470,7 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         "paper": candidate_record(paper, inputs.ts_s),
         "why": choice.why,
         "margin_sigma_pitch_percent": 100 * (1 - choice.winner.sigma_pitch_deg / paper.sigma_pitch_deg),
+        **_verdict_fields(choice.winner, paper, choice.objective),
         "pareto": [candidate_record(p, inputs.ts_s) for p in front],
         "pareto_axes": list(PARETO_AXES[choice.objective]),  # lower is better in each
     }

@@ -159,18 +159,7 @@ def _report(
     ts_s = float(result["sample_period_s"])
     print(_row("paper", paper, ts_s))
     print(_row("tuned", winner, ts_s))
-    track = 100 * (1 - winner.tracking_deg / paper.tracking_deg) if paper.tracking_deg else 0.0
-    margin = result["margin_sigma_pitch_percent"]
-    kept = (
-        "sigma and each path's delay no worse"
-        if result.get("objective_name") == "tracking"
-        else "settling and delay no worse"
-    )
-    print(
-        f"  against the paper's configuration on this capture: stationary pitch sigma {abs(margin):.1f}% "
-        f"{'lower' if margin >= 0 else 'higher'}, tracking error {abs(track):.0f}% "
-        f"{'lower' if track >= 0 else 'higher'}, {kept}"
-    )
+    print(f"  {result['verdict']}")
     print(
         "  tracking error (deg) per manoeuvre, paper -> tuned: "
         + ", ".join(

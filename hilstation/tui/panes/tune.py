@@ -67,7 +67,7 @@ class TunePane(Pane):
     TunePane #tune-summary { height: auto; max-height: 7; }
     TunePane #tune-fusion { width: auto; height: 1; border: none; padding: 0 1 0 0; margin: 0 2 0 0; }
     TunePane #tune-view { height: 1fr; }
-    TunePane #tune-why { height: auto; max-height: 4; padding: 0 1; color: $text-muted; }
+    TunePane #tune-why { height: auto; max-height: 6; padding: 0 1; color: $text-muted; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("t", "tune", "tune"),
@@ -166,10 +166,10 @@ class TunePane(Pane):
                 best = run.by_fusion[name]
                 none = (label, "none", "within", "the", "budgets", *[""] * (len(COLUMNS) - 5))
                 summary.add_row(*(cells(label, best) if best else none))
-        margin = run.summary["margin_sigma_pitch_percent"]
+        # the workflow's verdict (the CLI prints its full form): the gains and what the winner gives up for them
         self.query_one("#tune-why", Static).update(
-            f"{run.summary['combinations']} combinations in {run.summary['seconds']:.1f} s: sigma "
-            f"{abs(margin):.1f}% {'lower' if margin >= 0 else 'higher'} than the paper's; {run.choice.why}"
+            f"{run.summary['combinations']} combinations in {run.summary['seconds']:.1f} s: "
+            f"{run.summary['verdict_brief']}; {run.choice.why}"
         )
         self.front = list(run.front)
         front = self.query_one("#tune-front", DataTable)

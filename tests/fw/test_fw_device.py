@@ -273,8 +273,8 @@ def test_save_reboot_and_the_values_come_back(fw_host_binary: Path, tmp_path: Pa
             sector = flash_file.read_bytes()[:4096]
             persisted = sum(1 for spec in PARAM_SPECS if spec.flags & ParamFlag.PERSIST)  # 15 in schema 0xA23D40C2
             assert struct.unpack_from("<I", sector, 14 + 6 * persisted)[0] == saved.image_crc
+            old_boot = s.info.boot_id
             ack = s.request(Reboot(magic=REBOOT_MAGIC))
-            t_ack = time.monotonic()
             assert isinstance(ack, Ack) and ack.result == ResultCode.OK
             log.wait(lambda lg: any("boot" in m.text for m in lg.logs), 30.0, "the boot LOG after REBOOT")
             assert "flash slot A (save 1)" in log.logs[-1].text
@@ -284,8 +284,9 @@ def test_save_reboot_and_the_values_come_back(fw_host_binary: Path, tmp_path: Pa
             cf_b = _get(s, "cf_b")
             assert from_bits(ParamType.F32, cf_b.value_bits) == pytest.approx(0.97)
             assert (cf_b.generation, cf_b.value_flags) == (0, 0)  # a fresh boot, and equal to flash
-            # uptime restarted at the reboot, which came after the ACK
-            assert _status(s).uptime_ms / 1000 <= time.monotonic() - t_ack + 0.05
+            # the next boot, by the device's own count (not by an uptime against the wall clock, which a
+            # loaded machine stretches): hs_fw_host counts its boot id on at each REBOOT
+            assert info.boot_id == ((old_boot + 1) % 2**32 or 1), (old_boot, info.boot_id)
     finally:
         assert stop_fw_host(proc) == 0
     # a second process, and the image the Python store writes, load the same way
@@ -335,13 +336,24 @@ def test_streams_at_the_sample_rate_without_gaps(fw_device: str) -> None:
 
 
 def test_device_time_follows_the_wall_clock(fw_device: str) -> None:
+    """Each uptime is read between two wall-clock readings, so the device's interval must lie between the
+    shortest and the longest wall interval those allow, whatever a loaded machine does to the round trips
+    (a fixed tolerance around one wall interval would fail when a reply is slow)."""
     with _session(fw_device) as s:
-        t0 = time.monotonic()
+        t0_before = time.monotonic()
         first = _status(s).uptime_ms
+        t0_after = time.monotonic()
         time.sleep(2.0)  # the interval being measured, not a synchronisation
-        elapsed = time.monotonic() - t0
+        t1_before = time.monotonic()
         last = _status(s).uptime_ms
-    assert (last - first) / 1000 == pytest.approx(elapsed, abs=0.4)
+        t1_after = time.monotonic()
+    device_s = (last - first) / 1000
+    # uptime_ms is whole milliseconds, truncated: 1 ms either way
+    assert t1_before - t0_after - 0.001 <= device_s <= t1_after - t0_before + 0.001, (
+        device_s,
+        t1_before - t0_after,
+        t1_after - t0_before,
+    )
 
 
 def test_pipe_input_ends_and_the_device_keeps_answering(fw_host_binary: Path) -> None:

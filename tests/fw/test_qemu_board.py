@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import re
 import statistics
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -179,22 +178,27 @@ def test_the_timer_paces_sampling_at_the_parameters_rate(board: QemuBoard) -> No
 
 
 def test_a_hung_main_loop_is_reset_by_the_watchdog_and_the_board_answers_again(elf: Path) -> None:
+    """The proof is in device facts, not in wall time: the boot that hung names its boot id, and the board that
+    answers after the watchdog's line is the very next boot (cm3_boot_id.c counts on across a reset that keeps
+    RAM). No session is opened before the hang: on a loaded machine it could come after it, or straddle it
+    (QemuBoard.start has seen the board answer)."""
     board = QemuBoard.start(elf, hang_at_s=2)
     try:
-        with DeviceSession(board.path, handshake_timeout_s=HANDSHAKE_S) as s:
-            first = s.request(StatusRequest())
-            t_first = time.monotonic()
-        hung = board.lines.index(board.wait_line(lambda x: "main loop hangs" in x, 30.0, "the hang"))
-        board.wait_line(lambda x: x == "hs_fw_mps2: watchdog reset", 30.0, "the watchdog's reset", start=hung)
+        line = board.wait_line(lambda x: "main loop hangs" in x, 30.0, "the hang")
+        hung_match = re.search(r"boot_id (\d+)$", line)
+        assert hung_match, line
+        hung = int(hung_match.group(1))
+        board.wait_line(
+            lambda x: x == "hs_fw_mps2: watchdog reset", 30.0, "the watchdog's reset", start=board.lines.index(line)
+        )
         wait_until_ready(board.path, START_S)  # it boots again and answers
         with DeviceSession(board.path, handshake_timeout_s=HANDSHAKE_S) as s:
-            after = s.request(StatusRequest())
-            elapsed_ms = (time.monotonic() - t_first) * 1000
+            after = s.info.boot_id
+            status = s.request(StatusRequest())
     finally:
         board.stop()
-    assert isinstance(first, Status) and isinstance(after, Status)
-    # a new boot: its uptime counts from the reset, which came 2 s or more after power-on
-    assert after.uptime_ms < first.uptime_ms + elapsed_ms - 1500, (first.uptime_ms, after.uptime_ms, elapsed_ms)
+    assert after == ((hung + 1) % 2**32 or 1), (hung, after)  # the next boot (0 is never an id)
+    assert isinstance(status, Status)  # and it executes requests again
 
 
 def test_an_exported_header_is_what_the_arm_binary_boots_with(tmp_path: Path) -> None:

@@ -41,6 +41,9 @@ static inline void cm3_wfi(void)
     __asm volatile("dsb\n\twfi" ::: "memory");
 }
 
+/* This boot's DEVICE_INFO.boot_id, as hs_hal_boot_id gave it (cm3_boot_id.c); does not count a new one. */
+uint32_t cm3_boot_id(void);
+
 /* Requests a system reset; does not return. */
 __attribute__((noreturn)) static inline void cm3_system_reset(void)
 {

@@ -9,6 +9,7 @@
 #include <stdint.h>
 
 #include "hs_crc32.h"
+#include "cm3.h"
 #include "hs_hal.h"
 
 #define BOOT_ID_CHECK 0xB007AB1Eu
@@ -40,4 +41,9 @@ uint32_t hs_hal_boot_id(void)
     boot_words[0] = id;
     boot_words[1] = id ^ BOOT_ID_CHECK;
     return id;
+}
+
+uint32_t cm3_boot_id(void)
+{
+    return boot_words[0];
 }

@@ -232,12 +232,23 @@ void TIMER1_Handler(void)
     TIMER1_INT = 1u;
 }
 
+static char *put_u32(char *p, uint32_t v);
+static char *put_str(char *p, const char *s);
+
 /* --hang-at-s: a main loop stuck for good, as a driver spinning on a dead bus would be without its timeouts */
 static void hang_if_asked(uint64_t now_us)
 {
     if (mps2_options.hang_at_us != 0u && now_us >= mps2_options.hang_at_us && HANG_DONE != HANG_DONE_VALUE) {
+        char line[80];
+        char *p = line;
         HANG_DONE = HANG_DONE_VALUE;
-        semihost_write0("hs_fw_mps2: main loop hangs (--hang-at-s)\n");
+        /* the boot that hangs by its id: the test knows the watchdog's reset by the next boot's id, which
+         * counts on from it, whatever the host's load did to the timing */
+        p = put_str(p, "hs_fw_mps2: main loop hangs (--hang-at-s), boot_id ");
+        p = put_u32(p, cm3_boot_id());
+        p = put_str(p, "\n");
+        *p = '\0';
+        semihost_write0(line);
         cm3_irq_off();
         for (;;) {
         }

@@ -1,6 +1,13 @@
 # hilstation protocol, C side.
 #
-#   make test         host build with -fsanitize=address,undefined: shared vectors + fuzz + filter chain
+#   make test         host build with -fsanitize=address,undefined: shared vectors + random-stream + filter chain
+#   make random-stream  the decoder fed random and corrupted streams (seeded): no false accept, no crash
+#   make fuzz [FUZZ_SECONDS=600]  libFuzzer (clang, ASan, UBSan) on each target in fuzz/ for that long, from the
+#                     committed corpus (fuzz/corpus/TARGET, read only); new inputs go to $(BUILD)/fuzz/new/TARGET
+#   make fuzz-smoke [FUZZ_RUNS=2000]  the bounded run the test suite does: the corpus, then FUZZ_RUNS inputs each
+#   make fuzz-merge   adds what $(BUILD)/fuzz/new found to fuzz/corpus, minimised (-merge=1: only new coverage)
+#   make fuzz-coverage  line coverage (llvm-cov) of the code each target reaches from the committed corpus
+#   make decode-dump  $(BUILD)/decode_dump: files decoded as the firmware does, printed as JSON (tests/test_fuzz.py)
 #   make arm-size     Cortex-M3 build (arm-none-eabi-gcc -mcpu=cortex-m3 -mthumb -Os), prints code size
 #   make fw-host      the firmware core (fw/) as a device on a pty: $(BUILD)/hs_fw_host
 #   make fw-test      firmware core unit tests (tests/test_fw.c) under ASan/UBSan
@@ -20,6 +27,9 @@ BUILD ?= build
 PYTHON ?= python3
 FUZZ_SEED ?= 1
 FUZZ_BYTES ?= 1000000
+FUZZ_SECONDS ?= 600
+FUZZ_RUNS ?= 2000
+CLANG ?= clang
 
 CODEC_SRC := c/hs_bytes.c c/hs_cobs.c c/hs_crc32.c c/hs_frame.c c/hs_messages.c c/hs_params.c c/hs_schema.c
 FILTER_SRC := c/hs_filter.c
@@ -34,10 +44,10 @@ ARM_OBJCOPY ?= arm-none-eabi-objcopy
 comma := ,
 ARM_FLAGS := -mcpu=cortex-m3 -mthumb -Os -ffunction-sections -fdata-sections -fstack-usage
 
-.PHONY: test vectors fuzz filter arm-size fw-host fw-test fw-arm-size lpc1768-bin qemu-elf qemu-run drivers-test \
+.PHONY: test vectors random-stream fuzz fuzz-build fuzz-smoke fuzz-merge fuzz-coverage decode-dump filter arm-size fw-host fw-test fw-arm-size lpc1768-bin qemu-elf qemu-run drivers-test \
 	drivers-arm-size clean FORCE
 
-test: vectors fuzz filter fw-test drivers-test
+test: vectors random-stream filter fw-test drivers-test
 
 $(BUILD):
 	mkdir -p $(BUILD)
@@ -61,8 +71,79 @@ filter: $(BUILD)/test_filter
 vectors: $(BUILD)/test_vectors
 	$(BUILD)/test_vectors
 
-fuzz: $(BUILD)/fuzz_decoder
+random-stream: $(BUILD)/fuzz_decoder
 	$(BUILD)/fuzz_decoder $(FUZZ_SEED) $(FUZZ_BYTES)
+
+# -- libFuzzer (fuzz/) --------------------------------------------------------------------------------
+# FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION (the name libFuzzer and OSS-Fuzz projects use): hs_frame.c then
+# accepts a wrong CRC, so the fuzzer reaches the payloads. Only these two binaries are built with it; every
+# firmware image and host build refuses it (fw/target/hs_main.c, fw/host/hs_fw_host.c: #error).
+
+FUZZ_TARGETS := fuzz_frame fuzz_fw_rx
+FUZZ_FLAGS := -std=c99 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+	-fno-omit-frame-pointer -ffp-contract=off -DFUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
+FUZZ_OPTS := -print_final_stats=1 -timeout=10 -rss_limit_mb=1024 -max_len=2048
+LLVM_PROFDATA ?= llvm-profdata
+LLVM_COV ?= llvm-cov
+FUZZ_SRC_fuzz_frame = $(CODEC_SRC)
+FUZZ_SRC_fuzz_fw_rx = $(FW_SRC) $(CODEC_SRC) $(FILTER_SRC)
+
+$(BUILD)/fuzz/fuzz_frame: fuzz/fuzz_frame.c $(CODEC_SRC) $(CODEC_HDR)
+	mkdir -p $(BUILD)/fuzz
+	$(CLANG) $(FUZZ_FLAGS) -Ic fuzz/fuzz_frame.c $(CODEC_SRC) -o $@
+
+$(BUILD)/fuzz/fuzz_fw_rx: fuzz/fuzz_fw_rx.c $(FW_SRC) $(FW_HDR) $(CODEC_SRC) $(FILTER_SRC) $(CODEC_HDR)
+	mkdir -p $(BUILD)/fuzz
+	$(CLANG) $(FUZZ_FLAGS) -Ic -Ifw fuzz/fuzz_fw_rx.c $(FW_SRC) $(CODEC_SRC) $(FILTER_SRC) -lm -o $@
+
+fuzz-build: $(addprefix $(BUILD)/fuzz/,$(FUZZ_TARGETS))
+
+# the committed corpus comes second: libFuzzer writes what it finds into the first folder only
+fuzz-smoke: fuzz-build
+	@for t in $(FUZZ_TARGETS); do \
+		mkdir -p $(BUILD)/fuzz/new/$$t $(BUILD)/fuzz/artifacts/$$t; \
+		$(BUILD)/fuzz/$$t $(FUZZ_OPTS) -seed=1 -runs=$(FUZZ_RUNS) -artifact_prefix=$(BUILD)/fuzz/artifacts/$$t/ \
+			$(BUILD)/fuzz/new/$$t fuzz/corpus/$$t > $(BUILD)/fuzz/$$t.log 2>&1; rc=$$?; \
+		grep -E 'INITED|DONE|^Done|^stat::' $(BUILD)/fuzz/$$t.log | sed "s/^/$$t: /"; \
+		if [ $$rc -ne 0 ]; then tail -n 60 $(BUILD)/fuzz/$$t.log; echo "$$t: FAILED (exit $$rc)"; exit 1; fi; \
+	done
+
+fuzz: fuzz-build
+	@for t in $(FUZZ_TARGETS); do \
+		mkdir -p $(BUILD)/fuzz/new/$$t $(BUILD)/fuzz/artifacts/$$t; \
+		echo "$$t: $(FUZZ_SECONDS) s"; \
+		$(BUILD)/fuzz/$$t $(FUZZ_OPTS) -max_total_time=$(FUZZ_SECONDS) -artifact_prefix=$(BUILD)/fuzz/artifacts/$$t/ \
+			$(BUILD)/fuzz/new/$$t fuzz/corpus/$$t || exit 1; \
+	done
+
+fuzz-merge: fuzz-build
+	@for t in $(FUZZ_TARGETS); do \
+		$(BUILD)/fuzz/$$t -merge=1 -use_counters=0 fuzz/corpus/$$t $(BUILD)/fuzz/new/$$t || exit 1; \
+	done
+
+# line coverage of the committed corpus (source-based, no sanitizers): what the corpus reaches, per file
+define fuzz_cov
+	$(CLANG) -std=c99 -g -O0 -fsanitize=fuzzer -fprofile-instr-generate -fcoverage-mapping -ffp-contract=off \
+		-DFUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION -Ic -Ifw fuzz/$(1).c $(FUZZ_SRC_$(1)) -lm -o $(BUILD)/fuzz/cov/$(1)
+	LLVM_PROFILE_FILE=$(BUILD)/fuzz/cov/$(1).profraw $(BUILD)/fuzz/cov/$(1) -runs=0 fuzz/corpus/$(1) \
+		> $(BUILD)/fuzz/cov/$(1).log 2>&1 || { cat $(BUILD)/fuzz/cov/$(1).log; exit 1; }
+	$(LLVM_PROFDATA) merge -o $(BUILD)/fuzz/cov/$(1).profdata $(BUILD)/fuzz/cov/$(1).profraw
+	@echo "$(1): line coverage of fuzz/corpus/$(1)"
+	@$(LLVM_COV) report $(BUILD)/fuzz/cov/$(1) -instr-profile=$(BUILD)/fuzz/cov/$(1).profdata $(FUZZ_SRC_$(1))
+endef
+
+fuzz-coverage:
+	@mkdir -p $(BUILD)/fuzz/cov
+	$(call fuzz_cov,fuzz_frame)
+	$(call fuzz_cov,fuzz_fw_rx)
+
+$(BUILD)/msg_json.c: gen/msg_json_to_c.py gen/protogen.py messages.toml | $(BUILD)
+	$(PYTHON) gen/msg_json_to_c.py $@
+
+$(BUILD)/decode_dump: tests/decode_dump.c $(BUILD)/msg_json.c $(CODEC_SRC) $(CODEC_HDR)
+	$(CC) $(WARN) $(SAN) -Ic tests/decode_dump.c $(BUILD)/msg_json.c $(CODEC_SRC) -o $@
+
+decode-dump: $(BUILD)/decode_dump
 
 $(BUILD)/arm/%.o: c/%.c $(CODEC_HDR)
 	mkdir -p $(BUILD)/arm

@@ -1,4 +1,6 @@
-"""Builds and runs the C side: shared vectors and fuzzing under ASan/UBSan, and the Cortex-M3 build.
+"""Builds and runs the C side: shared vectors and random streams under ASan/UBSan, and the Cortex-M3 build.
+
+The libFuzzer targets are tests/test_fuzz.py's.
 
 The closing summary of the pytest run prints the Cortex-M3 code size (see conftest.py).
 """
@@ -41,7 +43,7 @@ def test_c_vectors_pass(build: Path) -> None:
 
 
 def test_c_fuzz_pass(build: Path) -> None:
-    out = make(build, "fuzz", FUZZ_SEED="20261212", FUZZ_BYTES=str(FUZZ_BYTES))
+    out = make(build, "random-stream", FUZZ_SEED="20261212", FUZZ_BYTES=str(FUZZ_BYTES))
     garbage = re.search(r"pass 1: (\d+) random bytes, (\d+) frames accepted", out)
     corrupt = re.search(r"pass 2: (\d+) bytes, (\d+) frames sent, (\d+) accepted intact, (\d+) accepted corrupted", out)
     assert garbage and corrupt, out

@@ -25,6 +25,12 @@ command -v arm-none-eabi-gcc >/dev/null || need_apt+=(gcc-arm-none-eabi libnewli
 if [ ${#need_apt[@]} -gt 0 ]; then
   apt_install "the C toolchains are missing" "${need_apt[@]}"
 fi
+# libFuzzer with ASan/UBSan on the C decoders and the firmware's receive path (tests/test_fuzz.py): clang and
+# its runtime libraries (libclang-rt-dev holds libFuzzer's); a link of an empty target tells both are there
+fuzz_probe='int LLVMFuzzerTestOneInput(const unsigned char *d, unsigned long n) { (void)d; (void)n; return 0; }'
+if ! echo "$fuzz_probe" | clang -x c -fsanitize=fuzzer,address,undefined -o /dev/null - 2>/dev/null; then
+  apt_install "clang with libFuzzer is missing" clang libclang-rt-dev
+fi
 # the firmware's ARM binary runs in the loop on QEMU's emulated Cortex-M3 (tests/fw/test_qemu_board.py);
 # its recommends (GUI, EFI firmware, block drivers) are of no use to a headless Cortex-M3
 if ! command -v qemu-system-arm >/dev/null; then

@@ -115,9 +115,15 @@ static hs_rx_result_t hs_finish(hs_decoder_t *dec, hs_rx_frame_t *out)
     }
     body_len = len - HS_CRC_SIZE;
     sent = hs_load_u32(&dec->buf[body_len]);
+#ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
+    /* fuzzing builds only (make fuzz-*): a fuzzer cannot forge a CRC-32, so every frame's payload reaches the
+     * decoders and the request handler. Never defined in a firmware or host build (tests/test_fuzz.py checks). */
+    (void)sent;
+#else
     if (hs_crc32(0u, dec->buf, body_len) != sent) {
         return hs_reject(dec, out, HS_RXERR_CRC);
     }
+#endif
     out->header.version = dec->buf[0];
     out->header.msg_type = dec->buf[1];
     out->header.flags = dec->buf[2];

@@ -27,6 +27,11 @@
 #include "hs_hal.h"
 #include "hs_messages.h"
 
+/* hs_frame.c accepts a wrong CRC in a fuzzing build: never in something that talks to a host */
+#ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
+#error "FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION is for the fuzz/ targets only, not for a firmware image"
+#endif
+
 #define HOST_RECORD_BYTES 14 /* 7 x int16 little-endian: gyro x y z, accel x y z, temperature */
 #define HOST_IDLE_US 10000   /* longest select() wait: the loop looks at the clock at least this often */
 /* A level board at rest: zero rate, +1 g on z, 25 degC (raw = (25 - 35) * 280 - 13200). */

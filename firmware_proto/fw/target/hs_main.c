@@ -15,6 +15,11 @@
 #include "hs_fw.h"
 #include "hs_messages.h"
 
+/* hs_frame.c accepts a wrong CRC in a fuzzing build: never in something that talks to a host */
+#ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
+#error "FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION is for the fuzz/ targets only, not for a firmware image"
+#endif
+
 #define RX_CHUNK_BYTES 64u
 #define LOAD_PERIODS 100u /* load figures are summed over this many sample periods */
 

@@ -11,11 +11,13 @@
  *   bits 3-4: what the UART takes per drain: all, 16 bytes, 1 byte, nothing (a full link: frames dropped)
  *   bit 5:    the sensors fail (stale samples, SENSOR_ERROR)
  *   bit 6:    the flash fails to erase and program (SAVE answers FLASH_ERROR)
- * After each frame the core is polled up to the new time and its ring drained, as hs_main.c's loop does.
+ *   bit 7:    time passes (and the core is polled) only at an idle line, 0x00 0x00, not after every frame
+ * At each of those points the core is polled up to the new time and its ring drained, as hs_main.c's loop does.
  *
  * Beyond "no crash, no sanitizer report", it aborts when:
- * - the same input given to hs_fw_rx one byte per call and one frame per call gives different bytes on the
- *   UART (the receive path must not depend on how the UART driver hands bytes over);
+ * - the same input given to hs_fw_rx one byte per call and all at once between two polls (a frame, or with
+ *   bit 7 several) gives different bytes on the UART (the receive path must not depend on how the UART
+ *   driver hands bytes over);
  * - anything the firmware sends is not a whole frame that passes every receive check and whose payload
  *   decodes (frames go into the ring whole or not at all), but for the one a reset cut short.
  */
@@ -155,11 +157,13 @@ static void run_to(uint64_t now_us)
     hs_fw_tx_drain(&fw);
 }
 
-/* Runs the stream through a fresh board; bytewise: one byte per hs_fw_rx call, else one frame per call. */
+/* Runs the stream through a fresh board; bytewise: one byte per hs_fw_rx call, else all the bytes between two
+ * poll points in one call. */
 static void run(uint8_t options, const uint8_t *data, size_t size, int bytewise)
 {
     uint64_t now = 0;
     size_t start = 0, i, k;
+    int batched = (options & 0x80u) != 0u;
 
     memset(flash, 0xFF, sizeof flash);
     uart_take = takes[(options >> 3) & 3u];
@@ -175,7 +179,10 @@ static void run(uint8_t options, const uint8_t *data, size_t size, int bytewise)
     now = cfg.boot_us;
     run_to(now);
     for (i = 0; i < size; ++i) {
-        if (data[i] != 0u && i + 1u < size) {
+        /* a poll point: the end of the input, the end of a frame, or with bit 7 only an idle line (0x00 0x00),
+         * so that one hs_fw_rx call holds several frames */
+        int last = i + 1u == size;
+        if (!last && (data[i] != 0u || (batched && (i == 0u || data[i - 1u] != 0u)))) {
             continue;
         }
         if (bytewise) {

@@ -102,9 +102,12 @@ def fw_rx_seeds() -> dict[str, bytes]:
             TxnBegin(txn_id=0),
         ),
         "flash_fails": session(hello, cf_b, Save(), Save()),
+        # bit 7: polled only at the idle line in the middle, so each hs_fw_rx call holds several frames
+        "batched": session(hello, cf_b, StatusRequest(), TxnBegin(txn_id=3)) + b"\x00" + session(median, Save()),
         "garbage": b"\x01\x02\x03\x00" + session(hello) + bytes(range(1, 256)) * 2 + b"\x00" + session(StatusRequest()),
     }
-    # options: bits 0-2 time step, 3-4 UART take, 5 sensors fail, 6 flash fails (fuzz/fuzz_fw_rx.c)
+    # options: bits 0-2 time step, 3-4 UART take, 5 sensors fail, 6 flash fails, 7 poll at idle lines only
+    # (fuzz/fuzz_fw_rx.c)
     options = {
         "handshake": 0x00,
         "describe": 0x02,
@@ -117,6 +120,7 @@ def fw_rx_seeds() -> dict[str, bytes]:
         "garbage": 0x15,
         "refusals": 0x01,
         "flash_fails": 0x42,
+        "batched": 0x83,
     }
     return {name: bytes([options[name]]) + data for name, data in sessions.items()}
 

@@ -105,7 +105,9 @@ class SaveOutcome:
 @dataclass(frozen=True)
 class PushOutcome:
     """What happened. generation: the board's parameter generation after the push. reboot_s: how long the
-    board took to answer again after REBOOT (None without a reboot)."""
+    board took to answer again after REBOOT (None without a reboot). unsaved: the parameters whose value in
+    the board's flash differs from the one it runs, as read back after the push (none after a save). flash:
+    one line saying what the board's flash holds, for every UI to show (empty for a dry run)."""
 
     plan: PushPlan
     dry_run: bool
@@ -115,6 +117,8 @@ class PushOutcome:
     reboot_s: float | None = None
     log_path: Path | None = None
     read_back: dict[int, int] = field(default_factory=dict)
+    unsaved: tuple[str, ...] = ()
+    flash: str = ""
 
 
 def check_request(req: PushRequest) -> None:
@@ -163,12 +167,36 @@ def values_line(bits: Mapping[int, int]) -> str:
     )
 
 
+def flash_line(saved: SaveOutcome | None, unsaved: tuple[str, ...], *, rollback: bool) -> str:
+    """What the board's flash holds after a push that did not fail, as read back: the line both UIs show."""
+    what = "the rolled-back values" if rollback else "the pushed values"
+    if saved is not None:
+        slot = "AB"[saved.slot] if saved.slot < 2 else str(saved.slot)
+        return f"flash: holds {what} (slot {slot}, save #{saved.save_counter}); a restart keeps them"
+    if not unsaved:
+        return f"flash: not saved, but it already holds {what} (read back); a restart keeps them"
+    n = len(unsaved)
+    return (
+        f"flash: NOT saved: it holds other values of {n} parameter{'s' * (n != 1)} ({', '.join(unsaved)}); "
+        f"a power cycle or reboot brings the flash's values back; --save keeps {what}"
+    )
+
+
 def _ro(pid: int) -> bool:
     return PARAMS_BY_ID[pid].read_only
 
 
 def _log_changes(changes: tuple[Change, ...]) -> list[dict[str, Any]]:
-    return [{"name": c.spec.name, "old": c.old, "new": c.new, "new_bits": f"0x{c.new_bits:08X}"} for c in changes]
+    return [
+        {
+            "name": c.spec.name,
+            "old": c.old,
+            "new": c.new,
+            "old_bits": f"0x{c.old_bits:08X}",
+            "new_bits": f"0x{c.new_bits:08X}",
+        }
+        for c in changes
+    ]
 
 
 class _Push:
@@ -186,6 +214,7 @@ class _Push:
         self.log: dict[str, Any] = {"port": req.port}
         self.reboot_s = 0.0
         self.txn_id = new_txn_id()
+        self.saved = False  # the new values are in the board's flash (a SAVE succeeded and was not put back)
 
     def say(self, stage: str, line: str) -> None:
         say(self.progress, stage, line)
@@ -241,6 +270,7 @@ class _Push:
         held the board's values before the push (nothing was unsaved then); the message says what the board
         runs and what its flash holds, as read back."""
         assert self.before is not None
+        self.saved = False
         line = self.restore(why, flash_note="")
         try:
             session = self.session if self.session is not None and self.session.alive else self.reconnect()
@@ -365,19 +395,28 @@ def push(
                 cancel.check(f"after the push, before saving: the board runs the new values, unsaved ({snapshot})")
                 outcome.update(_save(job))
         except (PushError, DeviceError) as exc:
-            job.log["outcome"] = f"failed: {exc}"
+            job.log.update({"outcome": f"failed: {exc}", "saved": job.saved})
             append_log(req.root, uid, job.log)
             if isinstance(exc, PushError):
                 raise
             raise PushError(str(exc)) from exc
         except BaseException as exc:  # cancelled or interrupted between proven steps: say how far it got
-            job.log["outcome"] = f"stopped: {exc}"
+            job.log.update({"outcome": f"stopped: {exc}", "saved": job.saved})
             append_log(req.root, uid, job.log)
             raise
-        job.log["outcome"] = "ok"
+        saved: SaveOutcome | None = outcome.get("saved")
+        unsaved: tuple[str, ...] = outcome.get("unsaved", ())
+        flash = flash_line(saved, unsaved, rollback=req.rollback is not None)
+        job.say("flash", flash)
+        job.log.update({"outcome": "ok", "saved": saved is not None})
+        if saved is not None:
+            job.log.update({"flash_slot": "AB"[saved.slot] if saved.slot < 2 else saved.slot})
+            job.log.update({"save_counter": saved.save_counter})
+        else:
+            job.log["unsaved"] = list(unsaved)
         log_path = append_log(req.root, uid, job.log)
         job.say("done", f"logged to {log_path}")
-    return PushOutcome(plan, dry_run=False, snapshot=snapshot, log_path=log_path, **outcome)
+    return PushOutcome(plan, dry_run=False, snapshot=snapshot, log_path=log_path, flash=flash, **outcome)
 
 
 def _apply(job: _Push, changes: tuple[Change, ...]) -> dict[str, Any]:
@@ -420,7 +459,11 @@ def _apply(job: _Push, changes: tuple[Change, ...]) -> dict[str, Any]:
         if not seen:
             raise PushError(job.restore(f"no sample carried generation {generation} within {GENERATION_TIMEOUT_S:g} s"))
         job.say("generation", f"samples carry generation {generation}: the board computes with the new parameters")
-    return {"generation": generation, "read_back": dict(after.bits)}
+    return {"generation": generation, "read_back": dict(after.bits), "unsaved": _unsaved(after)}
+
+
+def _unsaved(values: BoardValues) -> tuple[str, ...]:
+    return tuple(PARAMS_BY_ID[pid].name for pid in values.unsaved)
 
 
 def _uptime_ms(session: DeviceSession) -> int:
@@ -500,8 +543,9 @@ def _save(job: _Push) -> dict[str, Any]:
         f"image CRC 0x{result.image_crc:08X}); nothing differs from flash",
     )
     saved = SaveOutcome(result.slot, result.save_counter, result.image_crc)
+    job.saved = True
     if not job.req.reboot:
-        return {"saved": saved}
+        return {"saved": saved, "unsaved": ()}
     job.cancel.check("after saving, before the reboot: the board runs the new values, saved")
     job.progress(Step("reboot", "rebooting the board", 0.85))
     try:
@@ -520,4 +564,4 @@ def _save(job: _Push) -> dict[str, Any]:
         f"rebooted: the board answered again after {took:.1f} s; read back after reboot: all "
         f"{len(rebooted.bits)} parameters as expected, loaded from flash",
     )
-    return {"saved": saved, "reboot_s": took, "read_back": dict(rebooted.bits)}
+    return {"saved": saved, "reboot_s": took, "read_back": dict(rebooted.bits), "unsaved": ()}

@@ -119,7 +119,8 @@ def test_the_push_reports_the_lines_the_cli_prints_in_order(tmp_path: Path) -> N
     )
     assert outcome.generation == outcome.plan.before.generation + 1
     assert lines[1].endswith("2 of 2 differ")
-    assert [line.split(" ")[0] for line in lines[-4:]] == ["committed", "read", "samples", "logged"]
+    assert [line.split(" ")[0] for line in lines[-5:]] == ["committed", "read", "samples", "flash:", "logged"]
+    assert lines[-2] == outcome.flash and outcome.flash.startswith("flash: NOT saved: it holds other values of 2")
 
 
 def test_cancelled_tune_and_calibrate_leave_the_record_as_it_was(tmp_path: Path) -> None:

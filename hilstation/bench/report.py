@@ -26,13 +26,15 @@ from hilstation.tune.response import Response, response
 
 @dataclass(frozen=True)
 class ReportRequest:
-    """record: the board's calibration record. capture: a stationary capture for the figures (optional).
+    """record: the board's calibration record. capture: a capture for the figures (optional): a stationary
+    run, or with tumble a multi-position run (its fit is made again, as calibrate --tumble makes it).
     root: the folder whose snapshots/<uid>/push-log.jsonl holds the pushes (default: the record's folder)."""
 
     record: Path
     capture: Path | None = None
     root: Path | None = None
     up: str = "+z"
+    tumble: bool = False
 
 
 @dataclass(frozen=True)
@@ -110,9 +112,16 @@ def gather(req: ReportRequest, freqs_hz: np.ndarray, progress: ProgressFn = igno
         uid = record.get("device_uid")
         if uid and info["device"].get("device_uid") not in (None, uid):
             notes.append(f"the capture is of board {info['device']['device_uid']}, the record of {uid}")
-        progress(Step("estimate", f"stationary estimates from {req.capture}", 0.1))
-        run = calibrate(CalibrateRequest(req.capture, up=req.up, write=False))
+        kind = "the multi-position fit" if req.tumble else "stationary estimates"
+        progress(Step("estimate", f"{kind} from {req.capture}", 0.1))
+        run = calibrate(CalibrateRequest(req.capture, up=req.up, tumble=req.tumble, write=False))
         chain, label = record_chain(record, run.inputs)
+        if req.tumble and "multi_position" not in record:
+            notes.append(
+                f"the record holds no multi-position fit: `hilstation calibrate {req.capture} --tumble` writes it"
+            )
+        if req.tumble and "stationary" not in record:
+            notes.append("a tumble capture has no figures of the rate, drift and angles: they need a stationary run")
     else:
         notes.append("no capture given (--capture): the figures of the rate, drift and angles need one")
     root = req.root if req.root is not None else req.record.parent

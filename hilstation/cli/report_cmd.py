@@ -3,6 +3,7 @@
   hilstation report calibration/<uid>.json -o report.html                      what the record holds
   hilstation report calibration/<uid>.json --capture run.mcap -o report.html   with every figure of the run
   hilstation report R.json --capture run.mcap -o report.html --figures figs    and the PNG/SVG files kept
+  hilstation report R.json --capture tumble.mcap --tumble -o report.html       a multi-position capture
 
 The page holds the device, the capture, every figure (the Allan deviations with their read-off points, the
 paper's figures 4-6, the tuned chain's frequency response), the calibration tables with units and 95%
@@ -20,11 +21,15 @@ from pathlib import Path
 from hilstation.bench.report import ReportRequest, gather
 from hilstation.cli.outputs import write_text
 from hilstation.cli.progress_line import StepLine
+from hilstation.errors import UsageError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("record", type=Path, help="the board's calibration record (.json)")
     parser.add_argument("--capture", type=Path, help="a stationary capture (.mcap) for the figures")
+    parser.add_argument(
+        "--tumble", action="store_true", help="the capture is a multi-position run (calibrate --tumble)"
+    )
     parser.add_argument("-o", "--out", type=Path, required=True, help="the page (.html; - for standard output)")
     parser.add_argument("--root", type=Path, help="where snapshots/<uid>/push-log.jsonl is [the record's folder]")
     parser.add_argument("--up", default="+z", help="the axis that pointed up in the capture [+z]")
@@ -38,9 +43,13 @@ def run(args: argparse.Namespace) -> int:
     from hilstation.report.figures import render  # noqa: PLC0415
     from hilstation.report.page import page  # noqa: PLC0415
 
+    if args.tumble and args.capture is None:
+        raise UsageError("--tumble says what the --capture is: give the tumble capture with --capture")
     line = StepLine("report", always=args.progress)
     try:
-        data = gather(ReportRequest(args.record, args.capture, args.root, args.up), dense_frequencies_hz(), line)
+        data = gather(
+            ReportRequest(args.record, args.capture, args.root, args.up, args.tumble), dense_frequencies_hz(), line
+        )
         with tempfile.TemporaryDirectory(prefix="hilstation-report-") as tmp:
             folder = Path(tmp) if args.figures is None else args.figures
             figures = render(data, folder)

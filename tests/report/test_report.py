@@ -97,17 +97,17 @@ def test_the_page_holds_every_section_figure_table_and_push(board: Path, tmp_pat
     for unit in (
         "bias deg/s (95%)",
         "sigma deg/s",
-        "ARW deg/\u221ah [95%]",
-        "VRW m/s/\u221ah [95%]",
+        "ARW deg/\u221ah (95% interval)",
+        "VRW m/s/\u221ah (95% interval)",
         "sigma pitch deg",
     ):
         assert unit in headers, unit
     assert re.search(r"\+?-?0\.00\d+ \u00b1 0\.00\d+", " ".join(page.cells))  # bias with its half-width
-    assert re.search(r"0\.29\d\d \[0\.2\d+, 0\.2\d+\]", " ".join(page.cells))  # ARW near the paper's board, interval
+    assert re.search(r"0\.29\d\d \(0\.2\d+ to 0\.2\d+\)", " ".join(page.cells))  # ARW near the paper's board, interval
     assert "mbed-LPC1768-sim" in page.cells and "ITG3200" in " ".join(page.cells)
     # the tuning and the push: the winner's b went to the board
     assert "winner" in page.cells and "ok" in page.cells
-    assert re.search(r"cf_b 0\.985 -> 0\.99\d", " ".join(page.cells))
+    assert re.search(r"cf_b 0\.985 \u2192 0\.99\d", " ".join(page.cells))
     SUMMARY.append(f"report of the paper's 10 min with every figure: {len(text.encode()) / 1e6:.2f} MB")
 
 

@@ -1,0 +1,153 @@
+"""Every kind of record the calibrate workflow writes, made with the real CLI from sample_logs/, and the
+report pages of each (with and without its capture), made once per test run and shared by the page's tests
+(tests/report/test_report_kinds.py) and the browser's (tests/report/test_browser.py)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import hilstation
+from tests.sample_logs import MPU_10MIN, PAPER_10MIN, PAPER_FAULTS, PAPER_TUMBLE, XSENS
+
+
+@dataclass(frozen=True)
+class Kind:
+    """steps: CLI commands run in the kind's folder ({dir} is that folder); the first's rc is checked, a step
+    ending in "!fail" must fail (a push cut off by the simulated board: a failed line in the push log).
+    record: the record they leave (relative to the folder; a glob matching one file). capture/report: what
+    `report --capture` gets."""
+
+    steps: tuple[tuple[str, ...], ...]
+    record: str
+    capture: Path
+    report: tuple[str, ...] = ()
+
+
+def _board(name: str, extra: str = "") -> str:
+    return f"sim://?speed=max&flash={{dir}}/{name}.flash{extra}"
+
+
+PAPER = str(PAPER_10MIN)
+_PUSHES: tuple[tuple[str, ...], ...] = (
+    ("push", "--port", _board("b"), "r.json", "--save", "--root", "{dir}"),
+    ("push", "--port", _board("b"), "--rollback", "--no-save", "--root", "{dir}"),
+    ("push", "--port", _board("b"), "--rollback", "--root", "{dir}"),
+    ("push", "--port", _board("b"), "r.json", "--root", "{dir}"),
+    ("push", "--port", _board("b", "&unplug_on=PARAM_SET:3:1"), "r.json", "--save", "--root", "{dir}", "!fail"),
+)
+
+KINDS: dict[str, Kind] = {
+    "stationary": Kind((("calibrate", PAPER, "--out", "r.json"),), "r.json", PAPER_10MIN),
+    "stationary-kalibr": Kind(
+        (("calibrate", PAPER, "--out", "r.json", "--kalibr", "imu.yaml"),), "r.json", PAPER_10MIN
+    ),
+    "upside-down": Kind(
+        (("calibrate", str(MPU_10MIN), "--up=-z", "--out", "r.json"),), "r.json", MPU_10MIN, ("--up=-z",)
+    ),
+    "faults": Kind((("calibrate", str(PAPER_FAULTS), "--out", "r.json"),), "r.json", PAPER_FAULTS),
+    # the README's: 38 poses of a real Xsens
+    "tumble": Kind((("calibrate", str(XSENS), "--tumble", "--out", "r.json"),), "r.json", XSENS, ("--tumble",)),
+    # the TUI's guided tumble: the same workflow into the board's default record, calibration/<uid>.json
+    "tumble-default-record": Kind(
+        (("calibrate", str(PAPER_TUMBLE), "--tumble"),),
+        "calibration/*.json",
+        PAPER_TUMBLE,
+        ("--tumble",),
+    ),
+    "tumble-tuned": Kind(
+        (("calibrate", str(XSENS), "--tumble", "--out", "r.json"), ("tune", PAPER, "--record", "r.json")),
+        "r.json",
+        XSENS,
+        ("--tumble",),
+    ),
+    "tuned": Kind(
+        (("calibrate", PAPER, "--out", "r.json"), ("tune", PAPER, "--record", "r.json")), "r.json", PAPER_10MIN
+    ),
+    "tuned-pushed": Kind(
+        (("calibrate", PAPER, "--out", "r.json"), ("tune", PAPER, "--record", "r.json"), *_PUSHES),
+        "r.json",
+        PAPER_10MIN,
+    ),
+    # both fits in one record, tuned, pushed, and a push log that began with an older hilstation's lines
+    "everything": Kind(
+        (
+            ("calibrate", str(PAPER_TUMBLE), "--tumble", "--out", "r.json"),
+            ("calibrate", PAPER, "--out", "r.json"),
+            ("tune", PAPER, "--record", "r.json"),
+            *_PUSHES,
+        ),
+        "r.json",
+        PAPER_10MIN,
+    ),
+}
+
+# a push log line as hilstation wrote it before it logged "saved" and each change's old bits
+_OLD_LINE = {
+    "changes": [{"name": "cf_b", "new": 0.9900000095367432, "new_bits": "0x3F7D70A4", "old": 0.9850000143051147}],
+    "outcome": "ok",
+    "port": "/dev/ttyACM0",
+    "rollback": False,
+    "snapshot": "calibration/snapshots/c2d34cdf0d5e90dc76b8cf08021df811/20260101T000000.000000000Z-before-push.json",
+    "source": "calibration/c2d34cdf0d5e90dc76b8cf08021df811.json",
+    "utc": "2026-01-01T00:00:00Z",
+}
+
+
+def _make(kind: Kind, folder: Path) -> Path:
+    folder.mkdir(parents=True)
+    for step in kind.steps:
+        must_fail = step[-1] == "!fail"
+        args = [a.replace("{dir}", str(folder)) for a in (step[:-1] if must_fail else step)]
+        proc = hilstation(*args, cwd=folder)
+        assert (proc.returncode != 0) == must_fail, (args, proc.stdout, proc.stderr)
+    logs = list(folder.glob("snapshots/*/push-log.jsonl"))
+    if logs and "everything" in folder.name:
+        old = json.dumps(_OLD_LINE, sort_keys=True)
+        logs[0].write_text(old + "\n" + logs[0].read_text())
+    (record,) = folder.glob(kind.record)
+    return record
+
+
+@dataclass(frozen=True)
+class Page:
+    kind: str
+    with_capture: bool
+    record: Path
+    html: Path
+    stderr: str
+
+
+class Pages:
+    """The records and their pages, made when first asked for."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self._records: dict[str, Path] = {}
+        self._pages: dict[tuple[str, bool], Page] = {}
+
+    def record(self, kind: str) -> Path:
+        if kind not in self._records:
+            self._records[kind] = _make(KINDS[kind], self.root / kind)
+        return self._records[kind]
+
+    def page(self, kind: str, with_capture: bool) -> Page:
+        key = (kind, with_capture)
+        if key not in self._pages:
+            record = self.record(kind)
+            k = KINDS[kind]
+            out = self.root / f"{kind}{'-capture' if with_capture else ''}.html"
+            extra = ("--capture", str(k.capture), *k.report) if with_capture else ()
+            folder = self.root / kind
+            proc = hilstation("report", str(record), *extra, "-o", str(out), "--root", str(folder), cwd=folder)
+            assert proc.returncode == 0, proc.stderr
+            self._pages[key] = Page(kind, with_capture, record, out, proc.stderr)
+        return self._pages[key]
+
+
+@pytest.fixture(scope="session")
+def pages(tmp_path_factory: pytest.TempPathFactory) -> Pages:
+    return Pages(tmp_path_factory.mktemp("report-kinds"))

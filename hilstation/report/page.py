@@ -8,6 +8,7 @@ from __future__ import annotations
 import base64
 import contextlib
 import html
+import re
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import PurePath
@@ -28,15 +29,25 @@ body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1200px; 
 h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; padding-bottom: 0.2em; margin-top: 2em; }
 table { border-collapse: collapse; margin: 0.6em 0 1.2em; font-size: 0.92em; max-width: 100%; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; vertical-align: top; }
-td { overflow-wrap: anywhere; } p, li, figcaption, h1 { overflow-wrap: anywhere; }
+td { overflow-wrap: break-word; } td.long, p, li, figcaption, h1 { overflow-wrap: anywhere; }
 th { background: #f3f3f3; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
-figure { margin: 1em 0 2em; } figure img { width: 100%; height: auto; border: 1px solid #ddd; }
-figcaption { font-size: 0.9em; color: #444; } .note { color: #8a4b00; }
+figure { margin: 1em 0 2em; } figure img { width: 100%; height: auto; box-sizing: border-box; border: 1px solid #ddd; }
+figcaption { font-size: 0.9em; color: #444; } .note { color: #8a4b00; } .nw { white-space: nowrap; }
 """
 
 
 class Html(str):
     """Text the page made itself, already HTML (it may hold entities and tags): a cell not escaped."""
+
+
+class Long(str):
+    """A cell of text that may hold a long unbroken token (a path, a port URL, a failure message naming
+    one): it may break anywhere, so that it never widens its table past the page. Other cells break
+    between words only, so that a short column keeps its words whole."""
+
+
+def _long(value: Any) -> Long:
+    return Long(plain(value))
 
 
 def _e(value: object) -> str:
@@ -53,6 +64,8 @@ def _table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
         for cell in row:
             if isinstance(cell, Html):
                 cells.append(f"<td>{cell}</td>")
+            elif isinstance(cell, Long):
+                cells.append(f'<td class="long">{_e(cell)}</td>')
             elif isinstance(cell, (int, float)) and not isinstance(cell, bool):
                 cells.append(f'<td class="num">{_e(cell)}</td>')
             else:
@@ -99,7 +112,7 @@ def _device(data: ReportData) -> str:
             ("accelerometer", f"{_part(d.get('accel_part'))}, {_scale(d.get('accel_lsb_per_g'))} LSB/g"),
         ]
     rows += [
-        ("record", str(data.record_path)),
+        ("record", _long(data.record_path)),
         ("record updated (UTC)", r.get("updated_utc")),
         ("parameter schema", r.get("parameter_schema_hash")),
     ]
@@ -126,12 +139,13 @@ _SOURCE_LABELS = (
 def _source(src: Mapping[str, Any]) -> str:
     """Where a section of the record came from (calibrate's meta), each field named in words."""
     known = dict(_SOURCE_LABELS)
-    rows = [
+    rows: list[tuple[str, Any]] = [
         (label, plain(src.get(key), missing="no") if key == "truncated" else src.get(key))
         for key, label in _SOURCE_LABELS
         if key in src
     ]
-    rows += [(k, v) for k, v in sorted(src.items()) if k not in known]
+    rows = [(k, _long(v) if k == "capture" else v) for k, v in rows]
+    rows += [(k, _long(v)) for k, v in sorted(src.items()) if k not in known]
     return _pairs(rows)
 
 
@@ -147,10 +161,10 @@ def _capture(data: ReportData) -> str:
         return text
     cap = info.get("capture", {})
     rows: list[tuple[str, Any]] = [
-        ("file", info["file"]),
+        ("file", _long(info["file"])),
         ("label", cap.get("label", "")),
         ("started (UTC)", cap.get("started_utc")),
-        ("port", cap.get("port")),
+        ("port", _long(cap.get("port"))),
         ("samples", info["samples"]),
         ("rate (Hz)", Html(_e(plain(float(info["rate_hz"]), spec=".6g")))),
         ("duration of device time (s)", Html(number(float(info["duration_s"]), ".2f"))),
@@ -162,6 +176,8 @@ def _capture(data: ReportData) -> str:
     if info.get("truncated"):
         rows.append(("note", info["truncated"]))
     params = info.get("parameters", {})
+    if not params:
+        return _pairs(rows) + "<p>The capture holds no board parameters (an imported recording has none).</p>"
     return _pairs(rows) + "<p>The board's parameters at the start of the capture:</p>" + _params_table(params)
 
 
@@ -412,9 +428,22 @@ def _logged_value(change: Mapping[str, Any], key: str) -> str:
     return param_value(name, change[key]) if key in change else MISSING
 
 
+def _nowrap(text: str) -> str:
+    """HTML of text kept on one line (a time, a word, one change: the column is as wide as it needs)."""
+    return f'<span class="nw">{text}</span>'
+
+
 def _change_text(change: Mapping[str, Any]) -> str:
     name = change.get("name", "?")
-    return f"{_e(name)} {_e(_logged_value(change, 'old'))} &#8594; {_e(_logged_value(change, 'new'))}"
+    return _nowrap(f"{_e(name)} {_e(_logged_value(change, 'old'))} &#8594; {_e(_logged_value(change, 'new'))}")
+
+
+def _when(utc: Any) -> Html:
+    """The log's UTC stamp (2026-01-01T00:00:00Z) as a person writes it, on one line (the header says UTC)."""
+    text = plain(utc)
+    if isinstance(utc, str) and re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", utc):
+        text = utc[:10] + " " + utc[11:19]
+    return Html(_nowrap(_e(text)))
 
 
 def _changes(value: Any) -> Html:
@@ -425,32 +454,40 @@ def _changes(value: Any) -> Html:
     return Html("<br>".join(_change_text(c) if isinstance(c, dict) else _e(c) for c in value))
 
 
-def _saved(entry: Mapping[str, Any]) -> str:
+def _saved(entry: Mapping[str, Any]) -> Html:
+    """Whether flash holds the push's values: HTML."""
     if "saved" not in entry:
-        return "not logged"
+        return Html("not logged")
     if entry["saved"] is True:
         slot, counter = entry.get("flash_slot"), entry.get("save_counter")
         where = f" (slot {plain(slot)}, save #{plain(counter)})" if slot is not None and counter is not None else ""
-        return "yes" + where
+        return Html(_e("yes" + where))
     unsaved = entry.get("unsaved")
-    if isinstance(unsaved, list) and unsaved:
-        n = len(unsaved)
-        return f"no: flash holds other values of {n} parameter{'s' * (n != 1)} ({plain(unsaved)})"
-    return "no"
+    if not isinstance(unsaved, list):  # a failed or stopped push: its outcome says what flash holds
+        return Html("no")
+    if not unsaved:
+        return Html("not saved; flash already held these values")
+    n = len(unsaved)
+    changes = entry.get("changes")
+    changed = {c.get("name") for c in changes if isinstance(c, dict)} if isinstance(changes, list) else set()
+    if set(unsaved) == changed:
+        return Html(f"no: flash holds other values of {'all ' if n > 1 else ''}{n} changed parameter{'s' * (n != 1)}")
+    names = ", ".join(_nowrap(_e(name)) for name in unsaved)
+    return Html(f"no: flash holds other values of {n} parameter{'s' * (n != 1)}: {names}")
 
 
 def _push_row(entry: Mapping[str, Any], extra: Sequence[str]) -> list[Any]:
     snapshot = entry.get("snapshot")
     return [
-        entry.get("utc"),
-        entry.get("outcome"),
+        _when(entry.get("utc")),
+        _long(entry.get("outcome")),
         _saved(entry),
         _changes(entry.get("changes", [])),
-        "rollback" if entry.get("rollback") else "push",
-        entry.get("source"),
-        "none (nothing changed)" if snapshot is None else PurePath(str(snapshot)).name,
-        entry.get("port"),
-        *(entry.get(k) for k in extra),
+        Html(_nowrap("rollback" if entry.get("rollback") else "push")),
+        _long(entry.get("source")),
+        _long("none (nothing changed)" if snapshot is None else PurePath(str(snapshot)).name),
+        _long(entry.get("port")),
+        *(_long(entry.get(k)) for k in extra),
     ]
 
 

@@ -194,9 +194,9 @@ def test_the_push_history_reads_when_outcome_saved_changes_first_to_each_values_
     # the older hilstation's line, then: push --save, rollback --no-save, rollback, push, a push cut off
     assert saved[0] == "not logged"
     assert re.fullmatch(r"yes \(slot [AB], save #\d+\)", saved[1])
-    assert saved[2].startswith("no: flash holds other values of 11 parameters (cf_b, ")
+    assert saved[2] == "no: flash holds other values of all 11 changed parameters"
     assert re.fullmatch(r"yes \(slot [AB], save #\d+\)", saved[3])
-    assert saved[4].startswith("no: flash holds other values of 11 parameters")
+    assert saved[4] == "no: flash holds other values of all 11 changed parameters"
     assert rows[5]["outcome"].startswith("failed: ") and saved[5] == "no"
     assert [r["kind"] for r in rows] == ["push", "push", "rollback", "rollback", "push", "push"]
     changes = rows[1]["changes (board before \u2192 pushed)"].split("\n")

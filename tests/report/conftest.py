@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import hilstation
-from tests.sample_logs import MPU_10MIN, PAPER_10MIN, PAPER_FAULTS, PAPER_TUMBLE, XSENS
+from tests.sample_logs import MPU_10MIN, PAPER_10MIN, PAPER_FAULTS, PAPER_TUMBLE, SAMPLE_LOGS, XSENS
 
 
 @dataclass(frozen=True)
@@ -23,7 +23,7 @@ class Kind:
 
     steps: tuple[tuple[str, ...], ...]
     record: str
-    capture: Path
+    capture: Path | str  # a str: in the kind's folder, made by a step
     report: tuple[str, ...] = ()
 
 
@@ -32,6 +32,7 @@ def _board(name: str, extra: str = "") -> str:
 
 
 PAPER = str(PAPER_10MIN)
+_SIX_FACES = "sim://?profile=paper&seed=5&speed=max&flash=none&motion=tumble:dwell=8,move=3,poses=6"
 _PUSHES: tuple[tuple[str, ...], ...] = (
     ("push", "--port", _board("b"), "r.json", "--save", "--root", "{dir}"),
     ("push", "--port", _board("b"), "--rollback", "--no-save", "--root", "{dir}"),
@@ -48,14 +49,33 @@ KINDS: dict[str, Kind] = {
     "upside-down": Kind(
         (("calibrate", str(MPU_10MIN), "--up=-z", "--out", "r.json"),), "r.json", MPU_10MIN, ("--up=-z",)
     ),
+    "x-up": Kind(
+        (("calibrate", str(SAMPLE_LOGS / "mpu6050-x-up.mcap"), "--up=+x", "--out", "r.json"),),
+        "r.json",
+        SAMPLE_LOGS / "mpu6050-x-up.mcap",
+        ("--up=+x",),
+    ),
+    "y-down": Kind(
+        (("calibrate", str(SAMPLE_LOGS / "mpu6050-y-down.mcap"), "--up=-y", "--out", "r.json"),),
+        "r.json",
+        SAMPLE_LOGS / "mpu6050-y-down.mcap",
+        ("--up=-y",),
+    ),
     "faults": Kind((("calibrate", str(PAPER_FAULTS), "--out", "r.json"),), "r.json", PAPER_FAULTS),
     # the README's: 38 poses of a real Xsens
     "tumble": Kind((("calibrate", str(XSENS), "--tumble", "--out", "r.json"),), "r.json", XSENS, ("--tumble",)),
-    # the TUI's guided tumble: the same workflow into the board's default record, calibration/<uid>.json
-    "tumble-default-record": Kind(
-        (("calibrate", str(PAPER_TUMBLE), "--tumble"),),
+    "tumble-12-poses": Kind(
+        (("calibrate", str(PAPER_TUMBLE), "--tumble", "--out", "r.json"),), "r.json", PAPER_TUMBLE, ("--tumble",)
+    ),
+    # the TUI's guided tumble: the six faces up (which cannot tell misalignment), recorded from the board,
+    # fitted by the same workflow into the board's default record, calibration/<uid>.json
+    "guided-tumble": Kind(
+        (
+            ("capture", "--port", _SIX_FACES, "--duration", "66s", "--out", "six.mcap"),
+            ("calibrate", "six.mcap", "--tumble"),
+        ),
         "calibration/*.json",
-        PAPER_TUMBLE,
+        "six.mcap",
         ("--tumble",),
     ),
     "tumble-tuned": Kind(
@@ -140,8 +160,9 @@ class Pages:
             record = self.record(kind)
             k = KINDS[kind]
             out = self.root / f"{kind}{'-capture' if with_capture else ''}.html"
-            extra = ("--capture", str(k.capture), *k.report) if with_capture else ()
             folder = self.root / kind
+            capture = folder / k.capture if isinstance(k.capture, str) else k.capture
+            extra = ("--capture", str(capture), *k.report) if with_capture else ()
             proc = hilstation("report", str(record), *extra, "-o", str(out), "--root", str(folder), cwd=folder)
             assert proc.returncode == 0, proc.stderr
             self._pages[key] = Page(kind, with_capture, record, out, proc.stderr)

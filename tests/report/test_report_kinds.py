@@ -155,6 +155,10 @@ def test_every_kind_of_record_renders_every_section_without_a_repr(kind: str, wi
         rows = parsed.tables["calibration"][-1]
         assert rows[0] == ["axis", "offset g", "scale error", "misalignment deg"]
         assert all(re.fullmatch(r"[+-]\d\.\d{5} \u00b1 \d\.\d{5}", c) for r in rows[1:] for c in r[1:3])
+        fit = record["multi_position"]
+        if fit["misalignment_deg"] is None:  # six faces: what the poses cannot tell, said in words
+            assert [r[3] for r in rows[1:]] == ["not determined"] * 3
+            assert all(note in text for note in fit["notes"]) and fit["notes"]
     if "stationary" not in record:
         assert "The record holds no stationary calibration." in text
     if with_capture and "stationary" in record:

@@ -16,7 +16,7 @@ from tests.sample_logs import MPU_10MIN, PAPER_10MIN, PAPER_FAULTS, PAPER_TUMBLE
 
 @dataclass(frozen=True)
 class Kind:
-    """steps: CLI commands run in the kind's folder ({dir} is that folder); the first's rc is checked, a step
+    """steps: CLI commands run in the kind's folder ({dir} is that folder), each must succeed, but a step
     ending in "!fail" must fail (a push cut off by the simulated board: a failed line in the push log).
     record: the record they leave (relative to the folder; a glob matching one file). capture/report: what
     `report --capture` gets."""
@@ -86,11 +86,6 @@ KINDS: dict[str, Kind] = {
     ),
     "tuned": Kind(
         (("calibrate", PAPER, "--out", "r.json"), ("tune", PAPER, "--record", "r.json")), "r.json", PAPER_10MIN
-    ),
-    "tuned-pushed": Kind(
-        (("calibrate", PAPER, "--out", "r.json"), ("tune", PAPER, "--record", "r.json"), *_PUSHES),
-        "r.json",
-        PAPER_10MIN,
     ),
     # both fits in one record, tuned, pushed, and a push log that began with an older hilstation's lines
     "everything": Kind(

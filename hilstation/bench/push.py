@@ -5,7 +5,9 @@ Order: the target is checked against the schema (names, types, ranges) before th
 board's current values are read and written as a rollback point; the diff is reported; only what differs
 is sent, in one transaction committed with the CRC of the set; every value is read back and compared bit
 for bit; the stream is watched until samples carry the new parameter generation. With save the board
-writes its flash (two slots), with reboot it restarts and is read back again. On any failure the board is
+writes its flash (two slots), with reboot it restarts and is read back again. A push that does not fail ends
+with one line on what the board's flash holds, as read back (PushOutcome.flash), and the push log says
+whether it was saved. On any failure the board is
 left on (or put back to) its previous parameters and the PushError says what happened. Cancelling stops
 before the transaction (nothing written) or after a proven step (the log says how far it got).
 """

@@ -7,9 +7,9 @@ is sent, in one transaction committed with the CRC of the set; every value is re
 for bit; the stream is watched until samples carry the new parameter generation. With save the board
 writes its flash (two slots), with reboot it restarts and is read back again. A push that does not fail ends
 with one line on what the board's flash holds, as read back (PushOutcome.flash), and the push log says
-whether it was saved. On any failure the board is
-left on (or put back to) its previous parameters and the PushError says what happened. Cancelling stops
-before the transaction (nothing written) or after a proven step (the log says how far it got).
+whether it was saved. On any failure the board is left on (or put back to) its previous parameters and the
+PushError says what happened. Cancelling stops before the transaction (nothing written) or after a proven
+step (the log says how far it got).
 """
 
 from __future__ import annotations

@@ -43,12 +43,15 @@ _OPTION_FLAGS = {
     "unplug-on": "fault: TYPE:N:DURATION_S, the link drops when the Nth request of TYPE arrives (PARAM_SET:3:2)",
     "filter-fault": "fault: 1 = the firmware's complementary filter runs with b - 0.01 (a wrong build)",
     "protocol": "protocol minor version the board speaks: 1.1, or 1.0 (an older firmware, to try hosts on) [1.1]",
+    "info": "a lie, for testing hosts: FIELD=VALUE sends DEVICE_INFO's FIELD as VALUE (sample_period_us=0); repeat",
+    "seq-jump": "a lie, for testing hosts: AT_S:N, sample_seq jumps N ahead at AT_S while the clock goes on; repeat",
 }
+_REPEATED = ("disconnect", "reset", "info", "seq-jump")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     for flag, text in _OPTION_FLAGS.items():
-        parser.add_argument(f"--{flag}", action="append" if flag in ("disconnect", "reset") else "store", help=text)
+        parser.add_argument(f"--{flag}", action="append" if flag in _REPEATED else "store", help=text)
     parser.add_argument("--link", type=Path, help="keep a symlink at this path to the current pty")
     parser.add_argument("--tcp", metavar="HOST:PORT", help="listen on loopback TCP instead of a pty")
     parser.add_argument("--for", dest="duration", help="stop after this much wall time (e.g. 30s, 10m)")
@@ -71,8 +74,17 @@ def _pairs(args: argparse.Namespace) -> list[tuple[str, str]]:
             "power-cut-on-save": "power_cut_on_save",
             "unplug-on": "unplug_on",
             "filter-fault": "filter_fault",
+            "seq-jump": "seq_jump",
         }.get(flag, flag)
-        pairs.extend((key, v) for v in (value if isinstance(value, list) else [value]))
+        values = value if isinstance(value, list) else [value]
+        if flag == "info":  # --info FIELD=VALUE is the URL's info.FIELD=VALUE
+            for v in values:
+                name, eq, text = v.partition("=")
+                if not eq:
+                    raise UsageError(f"--info wants FIELD=VALUE (e.g. sample_period_us=0), got {v!r}")
+                pairs.append((f"info.{name.strip()}", text))
+            continue
+        pairs.extend((key, v) for v in values)
     return pairs
 
 

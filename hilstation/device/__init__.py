@@ -1,6 +1,7 @@
 """Talking to a board: the device session (handshake, reader thread, requests, streams)."""
 
 from hilstation.device.errors import (
+    DeviceClaimError,
     DeviceError,
     DeviceNackError,
     DeviceTimeoutError,
@@ -11,6 +12,7 @@ from hilstation.device.errors import (
 from hilstation.device.session import DeviceSession
 
 __all__ = [
+    "DeviceClaimError",
     "DeviceError",
     "DeviceNackError",
     "DeviceSession",

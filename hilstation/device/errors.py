@@ -44,3 +44,17 @@ class PushError(DeviceError):
     """A push did not complete; the message says what happened and what the board runs now."""
 
     exit_code = 6
+
+
+class DeviceClaimError(DeviceError):
+    """The board claims (DEVICE_INFO) or streams what no board of its schema can mean; the message names the
+    field and its value (hilstation.protocol.plausible, docs/device-claims.md).
+
+    Example: sample_period_us = 0, gyro_lsb_per_dps = nan, a sample_seq 2^31 ahead of the device's clock.
+    """
+
+    def __init__(self, message: str, field: str, value: int | float, *, in_stream: bool) -> None:
+        super().__init__(message)
+        self.field = field
+        self.value = value
+        self.in_stream = in_stream  # False: refused at the handshake; True: a stream fault

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import serial
 
 from hilstation.device.errors import (
+    DeviceClaimError,
     DeviceError,
     DeviceNackError,
     DeviceTimeoutError,
@@ -38,7 +39,8 @@ from hilstation.protocol import (
     encode_message,
 )
 from hilstation.protocol.frame import ErrorKind
-from hilstation.protocol.messages import DeviceInfo, FrameFlag, Hello, MsgType, Nack, NackReason
+from hilstation.protocol.messages import DeviceInfo, FrameFlag, Hello, MsgType, Nack, NackReason, Sample
+from hilstation.protocol.plausible import Implausible, StreamPlausibility, check_device_info
 from hilstation.protocol.stream import each_received
 from hilstation.transport import PortError, open_port
 
@@ -97,7 +99,10 @@ class DeviceSession:
         on_raw: Callable[[bytes], None] | None = None,
         handshake_timeout_s: float = 2.0,
         baudrate: int = 115200,
+        plausibility: StreamPlausibility | None = None,
     ) -> None:
+        """plausibility: the stream check to feed (a capture passes one across its reconnects, so that a jump
+        over an outage is checked too); a fresh one by default."""
         self.port_name = port
         self._sink = on_stream or (lambda item: None)
         self._read_sink = on_read  # when set, on_stream is not called
@@ -113,6 +118,9 @@ class DeviceSession:
         self._window_start = time.monotonic()
         self._window_bytes = 0
         self._lost: BaseException | None = None
+        # every sample is checked from the first handshake on (protocol/plausible.py); the reader thread feeds it
+        self._plausibility = plausibility or StreamPlausibility()
+        self._checking = False
         self.last_reply_seq: int | None = None  # the board's frame seq of the last reply a request received
         # the board may be sending already (a stream another program left running): the first bytes can be
         # the tail of a frame, which is not a link error
@@ -199,6 +207,11 @@ class DeviceSession:
                 f"{self.port_name} has parameter schema 0x{reply.schema_hash:08X}, this hilstation has "
                 f"0x{SCHEMA_HASH:08X}: the firmware and hilstation were built from different params.toml"
             )
+        found = check_device_info(reply)
+        if found is not None:
+            raise DeviceClaimError(f"{self.port_name}: {found.message}", found.field, found.value, in_stream=False)
+        self._plausibility.claimed(reply)
+        self._checking = True
         return reply
 
     def _damaged(self) -> int:
@@ -243,6 +256,8 @@ class DeviceSession:
         Raises DeviceTimeoutError after the last attempt, DeviceNackError when the board refuses the frame,
         LinkLostError when the port fails.
         """
+        if isinstance(self._lost, DeviceError):
+            raise self._lost  # the board's own fault (a stream fault, another protocol): as it was said
         if self._lost is not None:
             raise LinkLostError(f"{self.port_name}: the link is down ({self._lost})")
         timeout = (msg.TIMEOUT_MS / 1000.0 if msg.TIMEOUT_MS else 0.2) if timeout_s is None else timeout_s
@@ -362,11 +377,41 @@ class DeviceSession:
                 stream.append(item)  # a message of the stream, or a SampleBlock
         if not stream:
             return
+        if self._checking:
+            stream = self._plausible(stream)
+            if not stream:
+                return
         if self._read_sink is not None:
             self._read_sink(stream)
             return
         for got in each_received(stream):
             self._sink(got)
+
+    def _plausible(self, stream: list[Received | SampleBlock]) -> list[Received | SampleBlock]:
+        """The stream items up to the first sample no honest board sends; at that one the session ends with a
+        DeviceClaimError (what came before it is delivered: nothing received in good faith is lost)."""
+        if self._lost is not None:
+            return []  # after a stream fault nothing the board sends is believed
+        check = self._plausibility
+        for i, item in enumerate(stream):
+            if not isinstance(item, Received):  # a SampleBlock (not imported: numpy only when samples come)
+                rows = item.rows
+                cut = check.add_rows(rows["sample_seq"], rows["device_time_us"], rows["param_generation"])
+                if cut is not None:
+                    j, found = cut
+                    self._stream_fault(found)
+                    return [*stream[:i], type(item)(rows[:j])] if j else stream[:i]
+            elif isinstance(item.message, Sample):
+                s = item.message
+                found_one = check.add(s.sample_seq, s.device_time_us, s.param_generation)
+                if found_one is not None:
+                    self._stream_fault(found_one)
+                    return stream[:i]
+        return stream
+
+    def _stream_fault(self, found: Implausible) -> None:
+        self._lost = DeviceClaimError(f"{self.port_name}: {found.message}", found.field, found.value, in_stream=True)
+        self._wake_all()
 
     def _route_reply(self, item: Received) -> bool:
         """A reply goes to the request waiting for it; True if item was a reply."""

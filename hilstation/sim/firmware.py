@@ -157,6 +157,8 @@ class Firmware:
         self.requests_seen: dict[str, int] = {}  # per request type, since power-on of the simulation
         self.minor = int(options.protocol.split(".")[1])  # 0: a 1.0 firmware, as boards ran before 1.1
         self._resets = [round(at * 1e6) for at in options.resets if at * 1e6 > now_us]  # the reset fault
+        # the counter lie (seq_jump): (simulated us, steps), applied to the first sample read at or after it
+        self._seq_jumps = [(round(j.at_s * 1e6), j.steps) for j in options.seq_jumps if j.at_s * 1e6 > now_us]
         self._power_on(now_us)
 
     # -- power and boot -----------------------------------------------------------------------------
@@ -265,12 +267,16 @@ class Firmware:
                     self._send(self._status(), unsolicited=True)
                 self.next_status_us += STATUS_PERIOD_US
                 continue
+            while self._seq_jumps and self._seq_jumps[0][0] <= self.next_sample_us:
+                self.sample_seq = (self.sample_seq + self._seq_jumps.pop(0)[1]) & 0xFFFFFFFF
             if self.next_sample_us > now_us:
                 return
             unseen = self.tx.sink is not None  # STATUS frames nobody sees are counted after each block
             limit = now_us if unseen else min(now_us, self.next_status_us - 1)
             if reset is not None:
                 limit = min(limit, reset - 1)
+            if self._seq_jumps:
+                limit = min(limit, self._seq_jumps[0][0] - 1)
             period = self.sensors.sample_period_us
             n = min(UNSEEN_BLOCK if unseen else 1000, (limit - self.next_sample_us) // period + 1)
             self._produce(max(1, n))
@@ -636,6 +642,8 @@ class Firmware:
             boot_id=self.boot_id,
             uptime_ms=(now_us - self.boot_us) // 1000,
         )
+        if self.options.info:
+            info = dataclasses.replace(info, **dict(self.options.info))  # type: ignore[arg-type]  # a lie, for hosts
         if self.minor >= 1:
             return info
         return _Payload(MsgType.DEVICE_INFO, encode_payload(info)[:DEVICE_INFO_1_0_BYTES])  # the 1.0 layout

@@ -2,7 +2,10 @@
 
     sim://?profile=paper&seed=1&speed=max&orientation=+z&corrupt=1e-4&disconnect=600:5&reset=1200
 
-Every option has a default, so `sim://` alone is a paper-profile board in real time.
+Every option has a default, so `sim://` alone is a paper-profile board in real time. Two kinds of option
+make a board that lies, for testing hosts (docs/simulator.md): `info.FIELD=VALUE` overrides a DEVICE_INFO
+field (`info.sample_period_us=0`, `info.gyro_lsb_per_dps=nan`), `seq_jump=AT_S:N` makes the sample counter
+jump N ahead at a simulated time while the clock goes on.
 """
 
 from __future__ import annotations
@@ -11,8 +14,9 @@ import math
 import urllib.parse
 from dataclasses import dataclass, field, fields, replace
 
-from hilstation.errors import UsageError
-from hilstation.protocol.messages import MsgType
+from hilstation.errors import EncodeError, UsageError
+from hilstation.protocol.codec import encode_payload
+from hilstation.protocol.messages import DeviceInfo, MsgType
 
 MAX_SPEED = math.inf  # speed=max: as fast as the host reads
 PROTOCOL_VERSIONS = ("1.0", "1.1")  # what a simulated firmware can speak: today's, and the one before it
@@ -36,6 +40,18 @@ class RequestOutage:
     msg_type: str
     count: int
     duration_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class SeqJump:
+    """A lie of the sample counter: at `at_s` simulated seconds sample_seq jumps `steps` ahead (mod 2^32), the
+    device clock going on as before (a firmware bug, a flipped RAM bit)."""
+
+    at_s: float
+    steps: int
+
+
+InfoValue = int | float | str | bytes
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,6 +81,9 @@ class SimOptions:
     filter_fault: bool = False  # a deliberately wrong firmware filter (b - 0.01), for hardware-in-the-loop tests
     boot_ms: float = 300.0  # time from reset to the firmware answering
     protocol: str = "1.1"  # the protocol version the firmware speaks: "1.0" is an older firmware (PROTOCOL.md 2.3)
+    # lies, for testing hosts: DEVICE_INFO fields sent as given, and jumps of the sample counter
+    info: tuple[tuple[str, InfoValue], ...] = field(default_factory=tuple)
+    seq_jumps: tuple[SeqJump, ...] = field(default_factory=tuple)
 
     @property
     def realtime(self) -> bool:
@@ -73,7 +92,47 @@ class SimOptions:
 
 _FLOATS = {"corrupt", "drop_bytes", "corrupt_rx", "device_drop", "slow_reader_bps", "boot_ms"}
 _ALIASES = {"drop": "drop_bytes", "slow_reader": "slow_reader_bps"}
-_KNOWN = ({f.name for f in fields(SimOptions)} - {"resets"}) | set(_ALIASES) | {"disconnect", "reset"}
+_KNOWN = ({f.name for f in fields(SimOptions)} - {"resets", "info", "seq_jumps"}) | set(_ALIASES)
+_KNOWN |= {"disconnect", "reset", "seq_jump", "info.FIELD"}
+_INFO_FIELDS = {f.name: f for f in DeviceInfo.FIELDS}
+INFO_PREFIX = "info."
+
+
+def parse_info_value(name: str, text: str) -> InfoValue:
+    """The value of an `info.NAME` option as DEVICE_INFO's field NAME holds it: integers in any base Python reads
+    (0x...), f32 as Python floats (nan, inf), strings as given, bytes in hex. Raises UsageError."""
+    spec = _INFO_FIELDS.get(name)
+    if spec is None:
+        raise UsageError(f"info.{name}: DEVICE_INFO has no field {name!r}; it has {', '.join(_INFO_FIELDS)}")
+    value: InfoValue
+    try:
+        if spec.kind == "f32":
+            value = float(text)
+        elif spec.kind == "str":
+            value = text
+        elif spec.kind == "bytes":
+            value = bytes.fromhex(text)
+        else:
+            value = int(text, 0)
+    except ValueError:
+        raise UsageError(f"info.{name} must be a {spec.kind}, got {text!r}") from None
+    try:
+        encode_payload(replace(DeviceInfo(), **{name: value}))  # type: ignore[arg-type]
+    except EncodeError as exc:
+        raise UsageError(f"info.{name} = {text!r} does not fit DEVICE_INFO: {exc}") from None
+    return value
+
+
+def parse_seq_jump(text: str) -> SeqJump:
+    """'2:2147483648' -> 2 s into the simulation, sample_seq jumps 2^31 ahead."""
+    try:
+        at, steps = text.split(":")
+        jump = SeqJump(float(at), int(steps, 0))
+    except ValueError:
+        raise UsageError(f"seq_jump must be AT_S:N (e.g. 2:2147483648), got {text!r}") from None
+    if not jump.at_s >= 0 or not 1 <= jump.steps < 1 << 32:
+        raise UsageError(f"seq_jump needs AT_S >= 0 and 1 <= N < 2^32, got {text!r}")
+    return jump
 
 
 def parse_request_outage(text: str) -> RequestOutage:
@@ -135,8 +194,17 @@ def options_from_pairs(pairs: list[tuple[str, str]]) -> SimOptions:
     values: dict[str, object] = {}
     outages: list[Outage] = []
     resets: list[float] = []
+    info: dict[str, InfoValue] = {}
+    jumps: list[SeqJump] = []
     for raw_key, value in pairs:
         key = _ALIASES.get(raw_key, raw_key)
+        if raw_key.startswith(INFO_PREFIX):
+            name = raw_key[len(INFO_PREFIX) :]
+            info[name] = parse_info_value(name, value)
+            continue
+        if key == "seq_jump":
+            jumps += [parse_seq_jump(v) for v in value.split(",") if v]
+            continue
         if raw_key not in _KNOWN:
             raise UsageError(f"unknown sim option {raw_key!r}; known: {', '.join(sorted(_KNOWN))}")
         if key == "disconnect":
@@ -170,6 +238,10 @@ def options_from_pairs(pairs: list[tuple[str, str]]) -> SimOptions:
         opts = replace(opts, outages=tuple(sorted(outages, key=lambda o: o.at_s)))
     if resets:
         opts = replace(opts, resets=tuple(sorted(resets)))
+    if info:
+        opts = replace(opts, info=tuple(info.items()))
+    if jumps:
+        opts = replace(opts, seq_jumps=tuple(sorted(jumps, key=lambda j: j.at_s)))
     if opts.baud <= 0:
         raise UsageError(f"baud must be positive, got {opts.baud}")
     return opts

@@ -15,7 +15,7 @@ import pytest
 from hilstation.device import DeviceSession, DeviceTimeoutError, LinkLostError, ProtocolMismatchError
 from hilstation.device.collect import StreamCollector
 from hilstation.device.params import read_values
-from hilstation.protocol import PARAMS_BY_ID, SCHEMA_HASH, MessageDecoder, Received, encode_message
+from hilstation.protocol import PARAM_SPECS, PARAMS_BY_ID, SCHEMA_HASH, MessageDecoder, Received, encode_message
 from hilstation.protocol.messages import DeviceInfo, Hello, Sample, Status, StatusRequest, StreamStart
 from hilstation.sim import bench
 from tests.conftest import SimProcess, poll_until
@@ -102,6 +102,7 @@ def good_info() -> DeviceInfo:
         proto_minor=0,
         schema_hash=SCHEMA_HASH,
         sample_period_us=10000,
+        param_count=len(PARAM_SPECS),
         gyro_lsb_per_dps=14.375,
         accel_lsb_per_g=256.0,
         board_name="fake",

@@ -17,14 +17,10 @@ import numpy as np
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
 from hilstation.device import DeviceError, DeviceSession
 from hilstation.device.collect import StreamCollector
+from hilstation.device.params import describe_table
 from hilstation.protocol import PARAMS_BY_ID, from_bits
 from hilstation.protocol.messages import (
     Capability,
-    ParamDescribe,
-    ParamDescription,
-    ParamGet,
-    ParamType,
-    ParamValue,
     SensorPart,
     StreamStart,
     StreamStop,
@@ -51,12 +47,8 @@ class ProbeResult:
 
 def describe_parameters(session: DeviceSession) -> list[dict[str, Any]]:
     out = []
-    for index in range(session.info.param_count):
-        d = session.request(ParamDescribe(index=index))
-        assert isinstance(d, ParamDescription)
-        v = session.request(ParamGet(param_id=d.param_id))
-        assert isinstance(v, ParamValue)
-        ptype = ParamType(d.param_type)
+    for p in describe_table(session):  # a board whose table contradicts its param_count is refused there
+        d, v, ptype = p.description, p.value, p.type
         known = PARAMS_BY_ID.get(d.param_id)
         out.append(
             {
@@ -80,7 +72,9 @@ def stream_summary(session: DeviceSession, c: StreamCollector) -> dict[str, Any]
     seqs = np.array([s.sample_seq for s in samples], dtype=np.int64)
     gyro = np.array([s.gyro_raw_lsb for s in samples], dtype=np.float64) / info.gyro_lsb_per_dps
     accel = np.array([s.accel_raw_lsb for s in samples], dtype=np.float64) / info.accel_lsb_per_g
-    temp = np.array([s.temp_raw_lsb for s in samples], dtype=np.float64) / info.temp_lsb_per_degc
+    # the session refused a DEVICE_INFO whose scales are not scales: every division here is by a plausible one
+    has_temp = bool(info.capabilities & Capability.TEMPERATURE)  # else the samples carry no temperature
+    temp = np.array([s.temp_raw_lsb for s in samples], dtype=np.float64) / (info.temp_lsb_per_degc if has_temp else 1)
     temp += info.temp_offset_degc
     pitch = np.array([s.pitch_deg for s in samples], dtype=np.float64)
     roll = np.array([s.roll_deg for s in samples], dtype=np.float64)
@@ -99,7 +93,7 @@ def stream_summary(session: DeviceSession, c: StreamCollector) -> dict[str, Any]
         "gyro_sigma_dps": gyro.std(axis=0).tolist(),
         "accel_mean_g": accel.mean(axis=0).tolist(),
         "accel_sigma_g": accel.std(axis=0).tolist(),
-        "temp_degc": [float(temp.min()), float(temp.max())],
+        "temp_degc": [float(temp.min()), float(temp.max())] if has_temp else None,
         "pitch_deg": [float(pitch.mean()), float(pitch.std())],
         "roll_deg": [float(roll.mean()), float(roll.std())],
     }

@@ -30,8 +30,9 @@ import serial
 
 from hilstation import __version__
 from hilstation.capture.loss import SequenceTracker
-from hilstation.device import DeviceError, DeviceSession, LinkLostError
+from hilstation.device import DeviceClaimError, DeviceError, DeviceSession, LinkLostError
 from hilstation.device.errors import DeviceNackError
+from hilstation.device.params import describe_table
 from hilstation.log import layout
 from hilstation.log.schemas import FOXGLOVE_LOG_TOPIC, foxglove_log
 from hilstation.log.writer import CaptureWriter
@@ -40,11 +41,6 @@ from hilstation.protocol.messages import (
     DeviceInfo,
     Log,
     NackReason,
-    ParamDescribe,
-    ParamDescription,
-    ParamGet,
-    ParamType,
-    ParamValue,
     Sample,
     Status,
     StatusFlag,
@@ -52,6 +48,7 @@ from hilstation.protocol.messages import (
     StreamStart,
     StreamStop,
 )
+from hilstation.protocol.plausible import StreamPlausibility
 from hilstation.protocol.sample_block import SampleBlock
 from hilstation.protocol.stream import each_received
 from hilstation.transport import PortError
@@ -68,6 +65,8 @@ class CaptureEnd(StrEnum):
     INTERRUPTED = "interrupted"  # cancelled (Ctrl-C, SIGTERM, the TUI): the file is complete up to then
     DEVICE_LOST = "device lost"  # the board did not come back within reconnect_timeout_s
     OUTAGE_PAST_END = "outage past the end"  # the board came back after the run's end: its tail is lost
+    # the board claimed or streamed what it cannot mean (protocol/plausible.py): the file holds the run up to it
+    DEVICE_FAULT = "device fault"
 
 
 STALL_S = 2.0  # no sample for this long (wall time) while the link is up: ask the board what happened
@@ -133,6 +132,7 @@ class CaptureResult:
     wall_s: float = 0.0
     device_dropped: int | None = None  # STATUS samples_dropped at the end (the board's own count)
     lost_at_end: int = 0  # of `lost`: the run's last samples, never received (an outage past the end)
+    fault: str = ""  # DEVICE_FAULT: the one line saying what the board claimed or streamed
 
 
 def _device_record(info: DeviceInfo) -> dict[str, Any]:
@@ -144,12 +144,9 @@ def _device_record(info: DeviceInfo) -> dict[str, Any]:
 def _parameters(session: DeviceSession) -> dict[str, Any]:
     values: dict[str, Any] = {}
     table = []
-    for index in range(session.info.param_count):
-        d = session.request(ParamDescribe(index=index))
-        v = session.request(ParamGet(param_id=d.param_id)) if isinstance(d, ParamDescription) else None
-        if not isinstance(d, ParamDescription) or not isinstance(v, ParamValue):
-            continue
-        value = from_bits(ParamType(d.param_type), v.value_bits)
+    for p in describe_table(session):  # a table that contradicts the board's param_count: DeviceClaimError
+        d, v = p.description, p.value
+        value = from_bits(p.type, v.value_bits)
         values[d.name] = value
         table.append(
             {
@@ -211,6 +208,9 @@ class Recorder:
         self._tail_after_outage = False  # the run's end fell in an outage (_count_tail)
         self._lost_at_end = 0
         self._last_sample_wall = time.monotonic()
+        # one stream check across the reconnects: a jump of sample_seq over an outage is checked too
+        self._plausibility = StreamPlausibility()
+        self._fault: DeviceClaimError | None = None
 
     # -- sinks (reader thread) ----------------------------------------------------------------------
 
@@ -228,6 +228,7 @@ class Recorder:
             port,
             on_read=self._on_read,
             on_raw=self._on_raw if self.options.raw_frames else None,
+            plausibility=self._plausibility,
         )
 
     # -- main ---------------------------------------------------------------------------------------
@@ -256,12 +257,21 @@ class Recorder:
             reason = self._loop(writer, uid, identity, started)
         except KeyboardInterrupt:
             reason = CaptureEnd.INTERRUPTED
+        except DeviceClaimError as exc:
+            reason, self._fault = CaptureEnd.DEVICE_FAULT, exc
         finally:
             with contextlib.suppress(DeviceError, PortError):  # the board may be gone; the file matters now
                 self.session.request(StreamStop(streams=3), retries=1)
             self.session.close()
             if not writer.failed:
-                self._drain(writer)
+                self._drain(writer)  # what came before the fault is kept
+                if self._fault is not None:
+                    self._json(
+                        writer,
+                        layout.EVENT_TOPIC,
+                        {"kind": "device_fault", "field": self._fault.field, "message": str(self._fault)},
+                        host_time_ns=time.time_ns(),
+                    )
             self._finish(writer, reason, time.monotonic() - started)
         return self._result(reason, time.monotonic() - started, self.session)
 
@@ -556,6 +566,8 @@ class Recorder:
             port = find_again(self.options.port, identity)
             try:
                 session = self._connect(port)
+            except DeviceClaimError:
+                raise  # the board is back and says what it cannot mean: no reason to wait for it
             except (PortError, DeviceError):
                 time.sleep(RECONNECT_POLL_S)
                 continue
@@ -619,6 +631,8 @@ class Recorder:
             "device_dropped": None if self._last_status is None else self._last_status.samples_dropped,
             "lost_at_end": self._lost_at_end,
         }
+        if self._fault is not None:
+            summary["fault"] = str(self._fault)  # what the board claimed or streamed, as the CLI said it
         self._json(
             writer, layout.EVENT_TOPIC, {"kind": "capture_stop", "reason": str(reason)}, host_time_ns=time.time_ns()
         )
@@ -641,4 +655,5 @@ class Recorder:
             wall_s=wall_s,
             device_dropped=None if self._last_status is None else self._last_status.samples_dropped,
             lost_at_end=self._lost_at_end,
+            fault="" if self._fault is None else str(self._fault),
         )

@@ -9,7 +9,8 @@ serial number where the OS gives one, else by path), records the outage and goes
 
 exit codes: 0 complete; 130 stopped by Ctrl-C or SIGTERM (file complete); 2 bad arguments;
 3 the port cannot be opened; 4 the board failed or did not come back within --reconnect-timeout
-(file complete up to then); 5 the file cannot be written (disk full: the file holds all but the last
+(file complete up to then), or claimed or streamed what it cannot mean (a sample_seq ahead of its clock:
+the file holds the run up to it); 5 the file cannot be written (disk full: the file holds all but the last
 second)
 """
 
@@ -127,6 +128,7 @@ def run(args: argparse.Namespace) -> int:
         CaptureEnd.DEVICE_LOST: (
             f"the board did not come back within {args.reconnect_timeout}; {out} holds the run up to the unplug"
         ),
+        CaptureEnd.DEVICE_FAULT: f"{result.fault} ({out} holds the run up to it)",
     }
     if result.reason in ended_badly:
         print(f"hilstation: error: {ended_badly[result.reason]}", file=sys.stderr)

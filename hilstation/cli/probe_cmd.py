@@ -86,6 +86,7 @@ def _print_report(
     print(f"  gyro sigma deg/s   {_axes(s['gyro_sigma_dps'], '.4f')}")
     print(f"  accel mean g       {_axes(s['accel_mean_g'], '+.4f')}")
     print(f"  accel sigma g      {_axes(s['accel_sigma_g'], '.4f')}")
-    print(f"  temperature degC   {s['temp_degc'][0]:.2f} .. {s['temp_degc'][1]:.2f}")
+    if s["temp_degc"] is not None:  # None: the board has no TEMPERATURE capability
+        print(f"  temperature degC   {s['temp_degc'][0]:.2f} .. {s['temp_degc'][1]:.2f}")
     print(f"  device pitch deg   mean {s['pitch_deg'][0]:+.3f}  sigma {s['pitch_deg'][1]:.4f}")
     print(f"  device roll  deg   mean {s['roll_deg'][0]:+.3f}  sigma {s['roll_deg'][1]:.4f}")

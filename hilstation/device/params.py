@@ -8,11 +8,14 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-from hilstation.device.errors import DeviceError
+from hilstation.device.errors import DeviceClaimError, DeviceError
 from hilstation.device.session import DeviceSession
 from hilstation.protocol import PARAM_SPECS, Received
 from hilstation.protocol.messages import (
+    ParamDescribe,
+    ParamDescription,
     ParamGet,
+    ParamType,
     ParamValue,
     ResultCode,
     Sample,
@@ -105,3 +108,60 @@ def confirm_generation(session: DeviceSession, watch: GenerationWatch, generatio
     """Watch the stream until a sample carries `generation` (running the SAMPLE stream meanwhile)."""
     with sample_stream(session):
         return watch.wait_for(generation, timeout_s)
+
+
+@dataclass(frozen=True, slots=True)
+class DescribedParam:
+    """One parameter as the board describes it (PARAM_DESCRIBE) and its active value (PARAM_GET)."""
+
+    description: ParamDescription
+    value: ParamValue
+
+    @property
+    def type(self) -> ParamType:
+        return ParamType(self.description.param_type)
+
+
+def describe_table(session: DeviceSession) -> list[DescribedParam]:
+    """Every parameter of the board's table, index 0..param_count-1, as the board describes it.
+
+    An index below the DEVICE_INFO's param_count that the board does not describe (UNKNOWN_PARAM), or describes
+    with a type the protocol has not, contradicts its own claim: DeviceClaimError naming param_count."""
+    out = []
+    count = session.info.param_count
+    for index in range(count):
+        d = session.request(ParamDescribe(index=index))
+        if not isinstance(d, ParamDescription) or d.result != ResultCode.OK or d.param_type not in _TYPES:
+            got = (
+                f"type {d.param_type}"
+                if isinstance(d, ParamDescription) and d.result == ResultCode.OK
+                else _result_name(d)
+            )
+            raise DeviceClaimError(
+                f"{session.port_name}: the board's DEVICE_INFO says param_count = {count}, but PARAM_DESCRIBE of "
+                f"index {index} answered {got}",
+                "param_count",
+                count,
+                in_stream=False,
+            )
+        v = session.request(ParamGet(param_id=d.param_id))
+        if not isinstance(v, ParamValue) or v.result != ResultCode.OK:
+            raise DeviceClaimError(
+                f"{session.port_name}: the board describes parameter {d.param_id} ({d.name}) at index {index}, but "
+                f"PARAM_GET of it answered {_result_name(v)}",
+                "param_id",
+                d.param_id,
+                in_stream=False,
+            )
+        out.append(DescribedParam(d, v))
+    return out
+
+
+_TYPES = {int(t) for t in ParamType}
+
+
+def _result_name(reply: object) -> str:
+    result = getattr(reply, "result", None)
+    if result is None:
+        return type(reply).__name__
+    return ResultCode(result).name if result in {int(r) for r in ResultCode} else f"result {result}"

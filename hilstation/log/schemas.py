@@ -70,6 +70,7 @@ EVENT_FIELDS: dict[str, dict[str, Any]] = {  # each kind's own fields (the recor
     "outage_end": {"port": _S, "outage_s": _N},
     "wrong_board": {"port": _S, "uid": _S},
     "gave_up": {"after_s": _N},
+    "device_fault": {"field": _S, "message": _S},  # the board claimed or streamed what it cannot mean
 }
 
 

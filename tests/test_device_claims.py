@@ -1,0 +1,94 @@
+"""A board that says what it cannot mean (issue 31, 5-9): probe and capture refuse it in one line naming the
+field and its value, exit non-zero, print no traceback, and a capture keeps everything recorded before.
+
+The boards are the simulator with its lies for testing hosts (info.FIELD=VALUE, seq_jump=AT_S:N,
+docs/simulator.md); the class of claims is tested in tests/protocol/test_plausible.py.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from hilstation.log.reader import load_capture
+from tests.conftest import hilstation
+
+SIM = "sim://?speed=max&flash=none"
+
+# (lie, what the refusal must say): DEVICE_INFO claims refused at the handshake
+CLAIMS = [
+    ("info.sample_period_us=0", "sample_period_us = 0:"),
+    ("info.sample_period_us=1", "sample_period_us = 1:"),
+    ("info.sample_period_us=0xFFFFFFFF", "sample_period_us = 4294967295:"),
+    ("info.sample_period_us=10001", "sample_period_us = 10001:"),
+    ("info.param_count=40", "param_count = 40:"),
+    ("info.param_count=0", "param_count = 0:"),
+    ("info.gyro_lsb_per_dps=nan", "gyro_lsb_per_dps = nan:"),
+    ("info.gyro_lsb_per_dps=0", "gyro_lsb_per_dps = 0:"),
+    ("info.accel_lsb_per_g=inf", "accel_lsb_per_g = inf:"),
+    ("info.accel_lsb_per_g=-256", "accel_lsb_per_g = -256:"),
+    ("info.temp_lsb_per_degc=0", "temp_lsb_per_degc = 0:"),
+    ("info.temp_offset_degc=nan", "temp_offset_degc = nan:"),
+]
+# streams that contradict the claim or the device's own clock: caught once the samples show it
+STREAMS = [
+    ("info.sample_period_us=20000", "sample_period_us = 20000 but its samples are 10000 us apart"),
+    ("info.sample_period_us=1000", "sample_period_us = 1000 but its samples are 10000 us apart"),
+    ("seq_jump=2:2147483648", "sample_seq went from 199 to 2147483848 (2,147,483,648 samples missing)"),
+    ("seq_jump=2:5", "sample_seq went from 199 to 205 (5 samples missing)"),
+]
+
+
+def _one_line(stderr: str, says: str) -> None:
+    assert "Traceback" not in stderr and "Warning" not in stderr, stderr
+    assert stderr.count("\n") == 1 and stderr.startswith("hilstation: error: "), stderr
+    assert says in stderr, stderr
+
+
+@pytest.mark.parametrize(("lie", "says"), CLAIMS + STREAMS)
+def test_probe_refuses_a_lying_board_in_one_line(lie: str, says: str) -> None:
+    proc = hilstation("probe", "--port", f"{SIM}&{lie}", "--duration", "4s", timeout=120)
+    assert proc.returncode == 4, proc.stderr
+    _one_line(proc.stderr, says)
+    assert "nan" not in proc.stdout.lower()  # no statistics made from what the board said
+
+
+@pytest.mark.parametrize(("lie", "says"), CLAIMS)
+def test_capture_refuses_a_lying_handshake_before_writing_anything(tmp_path: Path, lie: str, says: str) -> None:
+    out = tmp_path / "run.mcap"
+    proc = hilstation("capture", "--port", f"{SIM}&{lie}", "--duration", "4s", "--out", str(out), "--quiet")
+    assert proc.returncode == 4, proc.stderr
+    _one_line(proc.stderr, says)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("lie", "says"), STREAMS)
+def test_capture_ends_at_a_stream_fault_keeping_what_came_before(tmp_path: Path, lie: str, says: str) -> None:
+    out = tmp_path / "run.mcap"
+    proc = hilstation("capture", "--port", f"{SIM}&{lie}", "--duration", "4s", "--out", str(out), "--quiet")
+    assert proc.returncode == 4, proc.stderr
+    _one_line(proc.stderr, says)
+    assert f"({out} holds the run up to it)" in proc.stderr
+    assert proc.stdout.rstrip().endswith("; device fault"), proc.stdout
+    c = load_capture(out)
+    summary = c.meta("hilstation.summary")
+    assert summary["reason"] == "device fault" and says in summary["fault"]
+    assert summary["lost"] == 0  # no fiction counted as loss
+    seqs = c.samples["sample_seq"].tolist()
+    assert len(seqs) >= 20 and seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # the honest run before it
+    faults = [e for e in c.events if e.get("kind") == "device_fault"]
+    assert len(faults) == 1 and says in faults[0]["message"], c.events
+    info = hilstation("info", str(out))
+    assert info.returncode == 0 and "ended: device fault" in info.stdout, info.stderr
+
+
+def test_an_honest_board_still_probes_and_captures(tmp_path: Path) -> None:
+    proc = hilstation("probe", "--port", SIM, "--duration", "4s", "--json", timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert report["device"]["sample_rate_hz"] == 100 and report["stream"]["lost_samples"] == 0
+    out = tmp_path / "run.mcap"
+    proc = hilstation("capture", "--port", SIM, "--duration", "4s", "--out", str(out), "--quiet")
+    assert proc.returncode == 0 and proc.stdout.rstrip().endswith("; complete"), proc.stderr

@@ -12,6 +12,7 @@ import pytest
 import serial
 
 from hilstation.transport import PortError, open_port, port_holders
+from hilstation.transport.usb import serial_ports
 from tests.conftest import SimProcess, hilstation, poll_until
 
 HILSTATION = [sys.executable, "-m", "hilstation"]
@@ -67,3 +68,31 @@ def test_a_port_is_one_programs_and_the_second_is_told_who_has_it(
     # once the first has let go, the port opens again
     port = open_port(str(link))
     port.close()
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["probe"],
+        ["capture", "--duration", "1s", "--out", "{tmp}/run.mcap"],
+        ["protocol", "conform"],
+        ["push", "tests/loop/golden/tuned-record.json"],
+        ["verify", "--duration", "1s"],
+    ],
+)
+def test_a_port_that_does_not_exist_is_said_once_with_the_ports_that_do(tmp_path: Path, command: list[str]) -> None:
+    # issue 31, 20: "cannot open P: [Errno 2] could not open port P: [Errno 2] No such file or directory: 'P'"
+    missing = str(tmp_path / "ttyUSB9")
+    args = [a.replace("{tmp}", str(tmp_path)) for a in command]
+    proc = hilstation(*args, "--port", missing, cwd=Path(__file__).resolve().parents[1], timeout=120)
+    assert proc.returncode == 3, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.count(missing) == 1 and "Errno" not in proc.stderr, proc.stderr
+    assert f"cannot open {missing}: no such port; " in proc.stderr
+    listed = [p.device for p in serial_ports()]
+    if listed:
+        assert "the serial ports here: " in proc.stderr and all(p in proc.stderr for p in listed)
+    else:
+        assert "this machine lists no serial port" in proc.stderr
+    assert "(or sim:// for the simulated board)" in proc.stderr
+    assert not (tmp_path / "run.mcap").exists()

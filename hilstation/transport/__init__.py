@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import errno
 import os
+import re
 from pathlib import Path
 
 import serial
@@ -45,7 +46,28 @@ def open_port(url: str, *, baudrate: int = 115200, timeout: float | None = 0.05)
     except (serial.SerialException, OSError, ValueError) as exc:
         if "exclusively lock" in str(exc):
             raise PortError(f"cannot open {url}: {holder_line(url)}") from exc
-        raise PortError(f"cannot open {url}: {exc}{_hint(url, exc)}") from exc
+        raise PortError(f"cannot open {url}: {_reason(url, exc)}{_hint(url, exc)}") from exc
+
+
+def _reason(url: str, exc: BaseException) -> str:
+    """Why the open failed, once: pyserial says "[Errno 2] could not open port P: [Errno 2] No such file or
+    directory: 'P'", the errno and the path twice; the OS's words for the errno are enough."""
+    code = getattr(exc, "errno", None)
+    if isinstance(code, int) and code in errno.errorcode:
+        if code == errno.ENOENT and "://" not in url:
+            return f"no such port; {ports_here()}"
+        return os.strerror(code)
+    text = re.sub(r"^\[Errno \d+\] ", "", str(exc))
+    return re.sub(rf"(?i)^could not open port {re.escape(url)}: ", "", text)
+
+
+def ports_here() -> str:
+    """The serial ports the OS lists, as one clause (a user who mistyped a port sees which exist)."""
+    from hilstation.transport.usb import serial_ports  # noqa: PLC0415  (list_ports: only when an open failed)
+
+    found = [p.device + (f" ({p.description})" if p.description not in ("", "n/a") else "") for p in serial_ports()]
+    listed = f"the serial ports here: {', '.join(found)}" if found else "this machine lists no serial port"
+    return f"{listed} (or sim:// for the simulated board)"
 
 
 def holder_line(path: str) -> str:

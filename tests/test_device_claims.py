@@ -92,3 +92,28 @@ def test_an_honest_board_still_probes_and_captures(tmp_path: Path) -> None:
     out = tmp_path / "run.mcap"
     proc = hilstation("capture", "--port", SIM, "--duration", "4s", "--out", str(out), "--quiet")
     assert proc.returncode == 0 and proc.stdout.rstrip().endswith("; complete"), proc.stderr
+
+
+def test_a_jump_over_an_outage_is_a_fault_and_an_honest_outage_a_loss(tmp_path: Path) -> None:
+    # the recorder's stream check spans its reconnects: the samples missed in an outage are what its device
+    # time holds (100 at 100 Hz for 1 s), never the 1,000 more the counter jumped meanwhile
+    out = tmp_path / "jump.mcap"
+    lie = f"{SIM}&disconnect=2:1&seq_jump=2.5:1000"
+    proc = hilstation("capture", "--port", lie, "--duration", "5s", "--out", str(out), "--quiet")
+    assert proc.returncode == 4, proc.stderr
+    _one_line(proc.stderr, "(1,101 samples missing) in 1,020,000 us of device time")
+    summary = load_capture(out).meta("hilstation.summary")
+    assert summary["reason"] == "device fault" and summary["lost"] == 0 and len(summary["outages"]) == 1
+    honest = tmp_path / "honest.mcap"
+    proc = hilstation("capture", "--port", f"{SIM}&disconnect=2:1", "--duration", "5s", "--out", str(honest), "--quiet")
+    assert proc.returncode == 0 and proc.stdout.rstrip().endswith("; complete"), proc.stderr
+    assert load_capture(honest).meta("hilstation.summary")["lost"] == 101
+
+
+@pytest.mark.parametrize(("lie", "says"), CLAIMS[::3])
+def test_conform_fails_the_handshake_rule_with_the_same_line(lie: str, says: str) -> None:
+    # conform speaks to the board frame by frame (no session), and applies the same check as a rule
+    proc = hilstation("protocol", "conform", "--port", f"{SIM}&{lie}", "--only", "handshake", timeout=120)
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+    line = next(line for line in proc.stdout.splitlines() if line.strip().startswith("handshake"))
+    assert "FAIL" in line and says in line, proc.stdout

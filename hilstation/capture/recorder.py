@@ -567,7 +567,9 @@ class Recorder:
             try:
                 session = self._connect(port)
             except DeviceClaimError:
-                raise  # the board is back and says what it cannot mean: no reason to wait for it
+                # the board is back and says what it cannot mean: no reason to wait for it
+                self._outages.append({"start_ns": lost_at, "end_ns": time.time_ns(), "reason": why})
+                raise
             except (PortError, DeviceError):
                 time.sleep(RECONNECT_POLL_S)
                 continue
@@ -583,6 +585,12 @@ class Recorder:
                 continue
             try:
                 session.request(StreamStart(streams=3))
+            except DeviceClaimError:
+                # its stream's first samples did not follow the last ones: waiting longer would only let the
+                # device time grow until the jump fits in it
+                session.close()
+                self._outages.append({"start_ns": lost_at, "end_ns": time.time_ns(), "reason": why})
+                raise
             except (DeviceError, PortError):
                 session.close()
                 continue

@@ -118,9 +118,9 @@ class DeviceSession:
         self._window_start = time.monotonic()
         self._window_bytes = 0
         self._lost: BaseException | None = None
-        # every sample is checked from the first handshake on (protocol/plausible.py); the reader thread feeds it
+        # every sample the sinks get is checked (protocol/plausible.py), those of a stream already running before
+        # the handshake too (they are a capture's after a reconnect); the reader thread feeds it
         self._plausibility = plausibility or StreamPlausibility()
-        self._checking = False
         self.last_reply_seq: int | None = None  # the board's frame seq of the last reply a request received
         # the board may be sending already (a stream another program left running): the first bytes can be
         # the tail of a frame, which is not a link error
@@ -211,7 +211,6 @@ class DeviceSession:
         if found is not None:
             raise DeviceClaimError(f"{self.port_name}: {found.message}", found.field, found.value, in_stream=False)
         self._plausibility.claimed(reply)
-        self._checking = True
         return reply
 
     def _damaged(self) -> int:
@@ -377,10 +376,9 @@ class DeviceSession:
                 stream.append(item)  # a message of the stream, or a SampleBlock
         if not stream:
             return
-        if self._checking:
-            stream = self._plausible(stream)
-            if not stream:
-                return
+        stream = self._plausible(stream)
+        if not stream:
+            return
         if self._read_sink is not None:
             self._read_sink(stream)
             return
@@ -390,7 +388,7 @@ class DeviceSession:
     def _plausible(self, stream: list[Received | SampleBlock]) -> list[Received | SampleBlock]:
         """The stream items up to the first sample no honest board sends; at that one the session ends with a
         DeviceClaimError (what came before it is delivered: nothing received in good faith is lost)."""
-        if self._lost is not None:
+        if isinstance(self._lost, DeviceClaimError):
             return []  # after a stream fault nothing the board sends is believed
         check = self._plausibility
         for i, item in enumerate(stream):

@@ -165,8 +165,12 @@ class StreamPlausibility:
         if info.boot_id and self._boot_id and info.boot_id != self._boot_id:
             self._last = None  # another boot: its counter starts again
         self._boot_id = info.boot_id
+        # the same boot again (a reconnect after an outage) claiming the period its stream kept: the regime goes
+        # on, so a jump over the outage is held to that period
+        same = self._last is not None and self._period_us == info.sample_period_us
         self._claim_us = info.sample_period_us
-        self._new_regime(keep_claim=True)
+        if not same:
+            self._new_regime(keep_claim=True)
 
     def _new_regime(self, *, keep_claim: bool) -> None:
         if not keep_claim:

@@ -189,3 +189,16 @@ def test_a_block_at_once_decides_as_its_samples_one_by_one(steps: list[int], at:
             got = (start + cut[0], cut[1])
             break
     assert got == single
+
+
+def test_a_reconnect_to_the_same_boot_goes_on_checking_and_another_boot_starts_again() -> None:
+    check = StreamPlausibility()
+    check.claimed(HONEST)
+    times = [300_000 + i * 10_000 for i in range(30)]
+    assert _feed(check, list(range(30)), times) is None
+    check.claimed(HONEST)  # the same boot, after an outage of 1 s: 100 samples fit, 101 do not
+    assert check.add(29 + 100, times[-1] + 100 * 10_000, 1) is None
+    found = check.add(129 + 102, times[-1] + 200 * 10_000, 1)
+    assert found is not None and found.field == "sample_seq"
+    check.claimed(replace(HONEST, boot_id=8))  # another boot: nothing before it is compared
+    assert check.add(5000, 100, 1) is None

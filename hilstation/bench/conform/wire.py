@@ -29,6 +29,7 @@ from hilstation.protocol.messages import (
     TxnBegin,
     TxnResult,
 )
+from hilstation.protocol.plausible import check_device_info
 
 _HEADER = struct.Struct("<BBBHH")
 UNKNOWN_TYPE = 0x7F  # no message has it in 1.x
@@ -60,6 +61,8 @@ def device_info(b: Board) -> str:
     expect(info.boot_id != 0, "boot_id is 0")
     expect(info.schema_hash == SCHEMA_HASH, f"schema 0x{info.schema_hash:08X}, params.toml 0x{SCHEMA_HASH:08X}")
     expect(info.param_count == len(PARAM_SPECS), f"param_count {info.param_count}, schema {len(PARAM_SPECS)}")
+    implausible = check_device_info(info)  # the check every session makes (docs/device-claims.md)
+    expect(implausible is None, implausible.message if implausible else "")
     later = b.hello()
     expect(later.boot_id == info.boot_id, f"boot_id changed without a reboot: {info.boot_id:#x} -> {later.boot_id:#x}")
     expect(later.uptime_ms >= info.uptime_ms, f"uptime went back: {info.uptime_ms} -> {later.uptime_ms} ms")

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from hilstation.log.reader import load_capture
-from tests.conftest import hilstation
+from tests.conftest import SimProcess, hilstation
 
 SIM = "sim://?speed=max&flash=none"
 
@@ -117,3 +117,32 @@ def test_conform_fails_the_handshake_rule_with_the_same_line(lie: str, says: str
     assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
     line = next(line for line in proc.stdout.splitlines() if line.strip().startswith("handshake"))
     assert "FAIL" in line and says in line, proc.stdout
+
+
+def test_hilstation_sim_lies_on_a_pty_too(sim_factory: type[SimProcess], tmp_path: Path) -> None:
+    # the same lies as `hilstation sim` flags, for hosts that are not hilstation (a terminal, another program)
+    path = sim_factory("--speed", "max", "--flash", "none", "--seq-jump", "1:1000").next_path()
+    proc = hilstation("probe", "--port", path, "--duration", "3s", timeout=120)
+    assert proc.returncode == 4, proc.stderr
+    _one_line(proc.stderr, "(1,000 samples missing)")
+    lies = ("--info", "board_name=liar", "--info", "accel_lsb_per_g=0")
+    path = sim_factory("--speed", "max", "--flash", "none", *lies).next_path()
+    proc = hilstation("capture", "--port", path, "--duration", "1s", "--out", str(tmp_path / "x.mcap"), timeout=120)
+    assert proc.returncode == 4, proc.stderr
+    _one_line(proc.stderr, "accel_lsb_per_g = 0:")
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        "info.no_such_field=1",
+        "info.sample_period_us=-1",
+        "info.param_count=70000",
+        "info.gyro_lsb_per_dps=x",
+        "seq_jump=5",
+    ],
+)
+def test_a_lie_the_simulator_cannot_tell_is_a_usage_error(bad: str) -> None:
+    proc = hilstation("probe", "--port", f"{SIM}&{bad}", timeout=60)
+    assert proc.returncode == 3 and proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert bad.split("=", maxsplit=1)[0] in proc.stderr

@@ -12,7 +12,13 @@ from dataclasses import replace
 
 import pytest
 
-from hilstation.device import DeviceSession, DeviceTimeoutError, LinkLostError, ProtocolMismatchError
+from hilstation.device import (
+    DeviceClaimError,
+    DeviceSession,
+    DeviceTimeoutError,
+    LinkLostError,
+    ProtocolMismatchError,
+)
 from hilstation.device.collect import StreamCollector
 from hilstation.device.params import read_values
 from hilstation.protocol import PARAM_SPECS, PARAMS_BY_ID, SCHEMA_HASH, MessageDecoder, Received, encode_message
@@ -121,6 +127,32 @@ def test_mismatched_boards_are_refused_naming_both_sides(change: dict[str, int],
     try:
         with pytest.raises(ProtocolMismatchError, match=message):
             DeviceSession(path, handshake_timeout_s=2)
+    finally:
+        stop.set()
+        for fd in fds:
+            os.close(fd)
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"sample_period_us": 0}, "sample_period_us = 0:"),
+        ({"sample_period_us": 0xFFFFFFFF}, "sample_period_us = 4294967295:"),
+        ({"param_count": 17}, "param_count = 17:"),
+        ({"gyro_lsb_per_dps": float("nan")}, "gyro_lsb_per_dps = nan:"),
+        ({"accel_lsb_per_g": 0.0}, "accel_lsb_per_g = 0:"),
+    ],
+)
+def test_a_fake_board_that_claims_what_it_cannot_mean_is_refused_naming_the_field(
+    change: dict[str, float], field: str
+) -> None:
+    # another implementation than the simulator: a pty peer that answers HELLO with the lie (issue 31, 5-9)
+    path, stop, fds = fake_board(replace(good_info(), **change))
+    try:
+        with pytest.raises(DeviceClaimError) as e:
+            DeviceSession(path, handshake_timeout_s=2)
+        assert field in str(e.value) and "\n" not in str(e.value) and not e.value.in_stream
+        assert e.value.field == field.split(" ", maxsplit=1)[0]
     finally:
         stop.set()
         for fd in fds:

@@ -207,12 +207,13 @@ class StreamPlausibility:
                 f"from {last_seq} to {seq}: a stream fault",
             )
         period = self._period_us if self._period_us is not None else float(PERIOD_MIN_US)
-        if steps > 1 and steps > capacity(dt, period):
+        held = capacity(dt, period)
+        if steps > 1 and steps > held:
             return Implausible(
                 "sample_seq",
                 seq,
                 f"the board's sample_seq went from {last_seq} to {seq} ({steps - 1:,} samples missing) in {dt:,} us "
-                f"of device time, which holds at most {capacity(dt, period):,} sample periods of {period:,.0f} us: "
+                f"of device time, which holds {held:,} sample period{'s' * (held != 1)} of {period:,.0f} us: "
                 "a stream fault, not a loss",
             )
         self._last = (seq, t_us)

@@ -180,7 +180,8 @@ class StreamPlausibility:
         self._period_us = None
 
     def add(self, seq: int, t_us: int, generation: int) -> Implausible | None:
-        """One sample; Implausible when it cannot follow the one before (then nothing is remembered of it)."""
+        """One sample; Implausible when it cannot follow the one before (it does not become the last sample; the
+        session ends there, so what else the check holds no longer matters)."""
         last = self._last
         if self._generation is not None and generation != self._generation:
             self._new_regime(keep_claim=False)

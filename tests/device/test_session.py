@@ -7,7 +7,7 @@ import re
 import threading
 import time
 import tty
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 
 import pytest
@@ -20,9 +20,28 @@ from hilstation.device import (
     ProtocolMismatchError,
 )
 from hilstation.device.collect import StreamCollector
-from hilstation.device.params import read_values
-from hilstation.protocol import PARAM_SPECS, PARAMS_BY_ID, SCHEMA_HASH, MessageDecoder, Received, encode_message
-from hilstation.protocol.messages import DeviceInfo, Hello, Sample, Status, StatusRequest, StreamStart
+from hilstation.device.params import describe_table, read_values
+from hilstation.protocol import (
+    PARAM_SPECS,
+    PARAMS_BY_ID,
+    SCHEMA_HASH,
+    Message,
+    MessageDecoder,
+    Received,
+    encode_message,
+)
+from hilstation.protocol.messages import (
+    DeviceInfo,
+    FrameFlag,
+    Hello,
+    ParamDescribe,
+    ParamDescription,
+    ResultCode,
+    Sample,
+    Status,
+    StatusRequest,
+    StreamStart,
+)
 from hilstation.sim import bench
 from tests.conftest import SimProcess, poll_until
 
@@ -74,8 +93,10 @@ def test_a_silent_port_times_out_with_a_clear_message() -> None:
         os.close(slave)
 
 
-def fake_board(info: DeviceInfo) -> tuple[str, threading.Event, list[int]]:
-    """A pty peer that answers every HELLO with `info`."""
+def fake_board(
+    info: DeviceInfo, answer: Callable[[Message], Message | None] | None = None
+) -> tuple[str, threading.Event, list[int]]:
+    """A pty peer that answers every HELLO with `info`, and other requests with `answer` (None: no reply)."""
     master, slave = os.openpty()
     tty.setraw(slave)
     stop = threading.Event()
@@ -93,10 +114,11 @@ def fake_board(info: DeviceInfo) -> tuple[str, threading.Event, list[int]]:
             except OSError:
                 return
             for item in dec.feed(data):
-                if isinstance(item, Received) and isinstance(item.message, Hello):
-                    from hilstation.protocol.messages import FrameFlag
-
-                    os.write(master, encode_message(info, seq=1, ack_seq=item.header.seq, flags=FrameFlag.REPLY))
+                if not isinstance(item, Received):
+                    continue
+                reply = info if isinstance(item.message, Hello) else answer(item.message) if answer else None
+                if reply is not None:
+                    os.write(master, encode_message(reply, seq=1, ack_seq=item.header.seq, flags=FrameFlag.REPLY))
 
     threading.Thread(target=serve, daemon=True).start()
     return os.ttyname(slave), stop, fds
@@ -153,6 +175,25 @@ def test_a_fake_board_that_claims_what_it_cannot_mean_is_refused_naming_the_fiel
             DeviceSession(path, handshake_timeout_s=2)
         assert field in str(e.value) and "\n" not in str(e.value) and not e.value.in_stream
         assert e.value.field == field.split(" ", maxsplit=1)[0]
+    finally:
+        stop.set()
+        for fd in fds:
+            os.close(fd)
+
+
+def test_a_board_whose_table_is_shorter_than_its_param_count_is_refused_naming_it() -> None:
+    # probe's ParamType(0) ValueError (issue 31, 6): the UNKNOWN_PARAM of an index below param_count
+    def answer(msg: Message) -> Message | None:
+        if isinstance(msg, ParamDescribe):
+            return ParamDescription(index=msg.index, result=ResultCode.UNKNOWN_PARAM)
+        return None
+
+    path, stop, fds = fake_board(good_info(), answer)
+    try:
+        with DeviceSession(path) as s, pytest.raises(DeviceClaimError) as e:
+            describe_table(s)
+        assert "param_count = 16, but PARAM_DESCRIBE of index 0 answered UNKNOWN_PARAM" in str(e.value)
+        assert e.value.field == "param_count"
     finally:
         stop.set()
         for fd in fds:

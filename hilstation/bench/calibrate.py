@@ -8,7 +8,7 @@ record (docs/calibration-record.md) keeps what this run does not estimate.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +21,7 @@ from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.errors import UsageError
 from hilstation.filters import FilterParams
 from hilstation.filters.board import params_from_values
-from hilstation.log.reader import load_capture
+from hilstation.log.reader import Damage, accept_damage, load_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
 
@@ -37,6 +37,7 @@ class CalibrateRequest:
     tumble: bool = False
     out: Path | None = None
     write: bool = True
+    allow_damaged: bool = False  # go on with a capture some of whose data could not be read (DamagedCaptureError)
 
 
 @dataclass(frozen=True)
@@ -49,11 +50,14 @@ class CalibrationRun:
     multi_position: MultiPosition | None
     record: dict[str, Any]
     record_path: Path | None  # where the record was written (None when write was False)
+    damage: Damage = field(default_factory=Damage)  # what the capture's reading skipped (allowed by the request)
 
 
-def load_inputs(path: Path) -> tuple[Inputs, dict[str, Any]]:
-    """The calibration inputs of a capture (deg/s, g, degC, s) and what the record says of their source."""
-    c = load_capture(path)
+def load_inputs(path: Path, *, allow_damaged: bool = False) -> tuple[Inputs, dict[str, Any], Damage]:
+    """The calibration inputs of a capture (deg/s, g, degC, s), what the record says of their source and what the
+    reading skipped (DamagedCaptureError for a skip without allow_damaged)."""
+    c = load_capture(path, data_crc=True)
+    accept_damage(path, c.damage, allow_damaged=allow_damaged)
     if c.samples.size == 0:
         raise UsageError(f"{path} holds no samples")
     device = c.device
@@ -74,7 +78,7 @@ def load_inputs(path: Path) -> tuple[Inputs, dict[str, Any]]:
         "lost_samples": c.lost_samples,
         "truncated": c.truncated,
     }
-    return inputs, meta
+    return inputs, meta, c.damage
 
 
 def merge_record(
@@ -113,7 +117,7 @@ def calibrate(
     the record as it was. Raises UsageError for a capture that cannot be calibrated (the reason in the message)."""
     cancel = cancel or Cancel()
     progress(Step("load", f"loading {req.capture}", 0.0))
-    inputs, meta = load_inputs(req.capture)
+    inputs, meta, damage = load_inputs(req.capture, allow_damaged=req.allow_damaged)
     cancel.check("nothing was written")
     kind = "multi-position fit" if req.tumble else "stationary estimates (Allan deviation of six axes)"
     progress(Step("estimate", f"{meta['samples']:,} samples: {kind}", 0.2, {"samples": meta["samples"]}))
@@ -126,7 +130,7 @@ def calibrate(
         progress(Step("write", f"writing {out}", 0.95))
         write_record(out, record)
     progress(Step("done", "calibrated", 1.0))
-    return CalibrationRun(inputs, meta, st, mp, record, out)
+    return CalibrationRun(inputs, meta, st, mp, record, out, damage)
 
 
 def multi_position_lines(mp: MultiPosition) -> list[str]:

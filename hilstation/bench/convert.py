@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import shutil
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +20,7 @@ from hilstation.convert.imu import Calibration, ImuSeries, device_stamps_ns, imu
 from hilstation.convert.ros_messages import imu_cdr, imu_ros1, temperature_cdr, temperature_ros1
 from hilstation.errors import UsageError
 from hilstation.log import bags, layout, tables
-from hilstation.log.reader import Capture, load_capture
+from hilstation.log.reader import Capture, Damage, accept_damage, load_capture
 from hilstation.records import default_record_path, read_record
 
 FORMATS = {
@@ -29,6 +29,9 @@ FORMATS = {
     "csv": "CSV, one row per sample, SI units (pandas: read_csv(path, comment='#'))",
     "parquet": "Parquet (zstd), the same columns (pandas, pyarrow, polars)",
 }
+
+
+BAG_TOPICS = ("IMU", "temperature")  # a bag's topics: one message on each for every sample
 
 
 @dataclass(frozen=True)
@@ -47,15 +50,21 @@ class ConvertRequest:
     calibrated: bool = False
     orientation: bool = True
     force: bool = False
+    allow_damaged: bool = False  # go on with a capture some of whose data could not be read (DamagedCaptureError)
 
 
 @dataclass(frozen=True)
 class ConvertRun:
+    """rows: the samples converted (a table's rows, each bag topic's messages); messages: what a bag holds in
+    all (IMU and temperature: two a sample), 0 for a table."""
+
     out: Path
+    rows: int
     messages: int
     bytes_written: int
     seconds: float
     about: dict[str, Any]
+    damage: Damage = field(default_factory=Damage)  # what the capture's reading skipped (allowed by the request)
 
 
 def _calibration(req: ConvertRequest, c: Capture) -> tuple[Calibration, str | None]:
@@ -124,7 +133,8 @@ def convert(req: ConvertRequest, progress: ProgressFn = ignore_progress) -> Conv
         raise UsageError(f"{req.out} exists: choose another name or pass --force")
     started = time.perf_counter()
     progress(Step("load", f"reading {req.capture}", 0.0))
-    c = load_capture(req.capture)
+    c = load_capture(req.capture, data_crc=True)
+    accept_damage(req.capture, c.damage, allow_damaged=req.allow_damaged)
     cal, record = _calibration(req, c)
     series = series_of(c, cal, orientation=req.orientation)
     about = {
@@ -148,13 +158,15 @@ def convert(req: ConvertRequest, progress: ProgressFn = ignore_progress) -> Conv
         tmp.rename(req.out)
     finally:
         _remove(tmp)
-    progress(Step("done", f"{series.stamp_ns.size} messages", 1.0))
-    return ConvertRun(req.out, int(series.stamp_ns.size), _size(req.out), time.perf_counter() - started, about)
+    rows = int(series.stamp_ns.size)
+    messages = rows * len(BAG_TOPICS) if req.to in ("ros1", "ros2") else 0
+    progress(Step("done", f"{rows} samples", 1.0))
+    return ConvertRun(req.out, rows, messages, _size(req.out), time.perf_counter() - started, about, c.damage)
 
 
 def _write(req: ConvertRequest, s: ImuSeries, about: dict[str, Any], tmp: Path, progress: ProgressFn) -> None:
     def messages(done: int, of: int) -> None:
-        progress(Step("write", f"{done} of {of} messages", 0.2 + 0.8 * done / max(of, 1), {"done": done, "of": of}))
+        progress(Step("write", f"{done} of {of} samples", 0.2 + 0.8 * done / max(of, 1), {"done": done, "of": of}))
 
     if req.to == "ros2":
         topics = [

@@ -7,7 +7,6 @@ one, the page shows what the record holds.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ from hilstation.log.summary import capture_info
 from hilstation.records import read_record
 from hilstation.records.snapshots import snapshot_dir
 from hilstation.tune.response import Response, response
+from hilstation.user_files import try_json
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,7 @@ class ReportRequest:
     capture: Path | None = None
     root: Path | None = None
     up: str = "+z"
+    allow_damaged: bool = False  # go on with a capture some of whose data could not be read (DamagedCaptureError)
 
 
 @dataclass(frozen=True)
@@ -68,9 +69,8 @@ def _pushes(path: Path) -> tuple[dict[str, Any], ...]:
     for line in lines:
         if not line.strip():
             continue
-        try:
-            entry = json.loads(line)
-        except ValueError:
+        entry = try_json(line)
+        if entry is None:
             entry = {"unreadable line": line}
         out.append(entry if isinstance(entry, dict) else {"entry": entry})
     return tuple(out)
@@ -107,11 +107,13 @@ def gather(req: ReportRequest, freqs_hz: np.ndarray, progress: ProgressFn = igno
     if req.capture is not None:
         progress(Step("capture", f"summarising {req.capture}", 0.05))
         info = capture_info(req.capture)
+        if info["skipped"]:
+            notes.append(f"the capture is damaged: {info['skipped']}")
         uid = record.get("device_uid")
         if uid and info["device"].get("device_uid") not in (None, uid):
             notes.append(f"the capture is of board {info['device']['device_uid']}, the record of {uid}")
         progress(Step("estimate", f"stationary estimates from {req.capture}", 0.1))
-        run = calibrate(CalibrateRequest(req.capture, up=req.up, write=False))
+        run = calibrate(CalibrateRequest(req.capture, up=req.up, write=False, allow_damaged=req.allow_damaged))
         chain, label = record_chain(record, run.inputs)
     else:
         notes.append("no capture given (--capture): the figures of the rate, drift and angles need one")

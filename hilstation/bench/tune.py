@@ -17,7 +17,6 @@ import signal
 import sys
 import threading
 import time
-import tomllib
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -33,6 +32,7 @@ from hilstation.calib.record_check import record_parameters
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.errors import UsageError
 from hilstation.log.counts import CaptureCounts, CaptureScan, scan_capture
+from hilstation.log.reader import Damage, accept_damage
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
 from hilstation.tune.fusion import Fusion
@@ -60,6 +60,7 @@ from hilstation.tune.search import (
     stationary_of,
 )
 from hilstation.tune.stationary import AXES, compile_kernels
+from hilstation.user_files import parse_toml
 
 MIN_DEVICE_S = 60.0  # of device time, samples lost on the way included (a board that dropped a few still ran a minute)
 Vec3 = tuple[float, float, float]
@@ -83,6 +84,7 @@ class TuneRequest:
     max_sigma_deg: float | None = None
     max_gyro_delay_ms: float | None = None
     max_accel_delay_ms: float | None = None
+    allow_damaged: bool = False  # go on with a capture some of whose data could not be read (DamagedCaptureError)
 
 
 @dataclass(frozen=True)
@@ -101,6 +103,7 @@ class TuneRun:
     chosen: Candidate  # the record's parameters: the objective's winner, or the front member the user adopted
     # with fusion 1 in the grid: the objective's winner among each fusion stage alone (None: none in budget)
     by_fusion: dict[str, Candidate | None] = dataclasses.field(default_factory=dict)
+    damage: Damage = dataclasses.field(default_factory=Damage)  # what reading the capture skipped (allowed)
 
 
 def default_grid_path() -> Path:
@@ -125,9 +128,10 @@ def load_grid(path: Path | None) -> Grid:
     """The grid of b values and window lengths (the default one for None)."""
     path = path or default_grid_path()
     try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
         raise UsageError(f"cannot read the grid {path}: {exc}") from exc
+    data = parse_toml(text, source=str(path), what="a tuning grid")
     return parse_grid(data, str(path))
 
 
@@ -419,6 +423,8 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
     progress(Step("load", f"reading {req.capture}", 0.0))
     # The capture is read a chunk at a time, here and by each worker: memory does not grow with its length.
     c = scan_capture(req.capture)
+    accept_damage(req.capture, c.damage, allow_damaged=req.allow_damaged)
+    damage = c.damage
     device_s = (c.samples + c.lost_samples) * c.sample_period_s
     if device_s < MIN_DEVICE_S - 1e-9:
         raise UsageError(f"{req.capture} holds {c.samples} samples ({device_s:.1f} s); tuning wants at least a minute")
@@ -473,4 +479,4 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
     progress(Step("write", f"writing {record_path}", 0.97))
     write_tuning(record_path, uid, summary, choice.winner)
     progress(Step("done", "tuned", 1.0))
-    return TuneRun(cands, paper, choice, front, summary, record_path, jobs, choice.winner, by_fusion)
+    return TuneRun(cands, paper, choice, front, summary, record_path, jobs, choice.winner, by_fusion, damage)

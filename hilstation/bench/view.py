@@ -12,7 +12,7 @@ import numpy.typing as npt
 from hilstation.calib.allan import AllanCurve, allan_curves
 from hilstation.errors import UsageError
 from hilstation.log.events import EventMark, event_marks, sample_clock_s
-from hilstation.log.reader import load_capture
+from hilstation.log.reader import accept_damage, load_capture
 
 F64 = npt.NDArray[np.float64]
 MIN_ALLAN_SAMPLES = 20  # a span shorter than this has no Allan deviation worth drawing
@@ -55,9 +55,10 @@ class CaptureView:
         return allan_curves(self.gyro_dps[start:stop], self.ts_s)
 
 
-def load_view(path: Path) -> CaptureView:
+def load_view(path: Path, *, allow_damaged: bool = False) -> CaptureView:
     """The whole capture, in units (raises UsageError for a file that is not a capture, or holds no samples)."""
-    c = load_capture(path)
+    c = load_capture(path, data_crc=True)
+    accept_damage(path, c.damage, allow_damaged=allow_damaged)
     if c.samples.size == 0:
         raise UsageError(f"{path} holds no samples")
     clock = sample_clock_s(c)

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 from hilstation.bench.calibrate import CalibrateRequest, calibrate, multi_position_lines, record_chain
 from hilstation.calib.record import kalibr_yaml
+from hilstation.cli.damaged import add_allow_damaged, say_damage
 from hilstation.cli.outputs import is_stdout, require_file, write_text
 from hilstation.cli.progress_line import StepLine
 from hilstation.errors import UsageError
@@ -47,6 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--plot", type=Path, metavar="DIR", help="write allan-gyro.png, allan-accel.png and drift.png here"
     )
     parser.add_argument("--progress", action="store_true", help="progress on stderr even when it is not a terminal")
+    add_allow_damaged(parser)
     parser.set_defaults(run=run)
 
 
@@ -65,7 +67,12 @@ def run(args: argparse.Namespace) -> int:
     if args.kalibr is not None and args.tumble:
         raise UsageError("--kalibr needs a stationary run (noise terms), not --tumble")
     request = CalibrateRequest(
-        capture=args.capture, up=args.up, tumble=args.tumble, out=args.out, write=not is_stdout(args.out)
+        capture=args.capture,
+        up=args.up,
+        tumble=args.tumble,
+        out=args.out,
+        write=not is_stdout(args.out),
+        allow_damaged=args.allow_damaged,
     )
     line = StepLine("calibrate", always=args.progress)
     try:
@@ -73,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         line.done()
     inputs, meta, st, mp, record = result.inputs, result.meta, result.stationary, result.multi_position, result.record
+    say_damage(args.capture, result.damage)
     out: Path = result.record_path or args.out
     # stdout carries one output alone when one is asked for there; the report then goes to stderr
     report_to = sys.stderr if is_stdout(out) or is_stdout(args.kalibr) else sys.stdout

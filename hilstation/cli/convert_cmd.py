@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from hilstation.bench.convert import FORMATS, ConvertRequest, convert
+from hilstation.cli.damaged import add_allow_damaged, say_damage
 from hilstation.cli.progress_line import StepLine
 
 
@@ -38,6 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--no-orientation", action="store_true", help="no orientation (REP-145: covariance[0] = -1)")
     parser.add_argument("--force", action="store_true", help="replace an existing output")
+    add_allow_damaged(parser)
     parser.add_argument("--progress", action="store_true", help="progress on stderr even when it is not a terminal")
     parser.set_defaults(run=run)
 
@@ -54,16 +56,22 @@ def run(args: argparse.Namespace) -> int:
         calibrated=args.calibrated,
         orientation=not args.no_orientation,
         force=args.force,
+        allow_damaged=args.allow_damaged,
     )
     line = StepLine("convert", always=args.progress)
     try:
         result = convert(request, line)
     finally:
         line.done()
+    say_damage(args.capture, result.damage)
     cal = "calibration applied" if result.about["calibration_applied"] else "calibration not applied"
+    held = (
+        f"{result.messages} messages ({result.rows} samples on {args.topic} and on {args.temp_topic})"
+        if result.messages
+        else f"{result.rows} rows"
+    )
     print(
-        f"{result.out}: {result.messages} messages, {result.bytes_written / 1e6:.1f} MB in {result.seconds:.1f} s "
-        f"({args.to}, {cal})",
+        f"{result.out}: {held}, {result.bytes_written / 1e6:.1f} MB in {result.seconds:.1f} s ({args.to}, {cal})",
         file=sys.stderr,
     )
     return 0

@@ -17,10 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from hilstation.cli.damaged import add_allow_damaged, say_damage
 from hilstation.cli.outputs import is_stdout
 from hilstation.durations import parse_duration_s
 from hilstation.errors import UsageError
-from hilstation.log.reader import load_capture
+from hilstation.log.reader import accept_damage, load_capture
 from hilstation.records.store import write_bytes_atomic
 from hilstation.sim.feed import encode_records
 from hilstation.sim.firmware import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, TEMP_LSB_PER_DEGC, TEMP_OFFSET_DEGC
@@ -38,6 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--orientation", default="+z", help="which board axis points up [+z]")
     parser.add_argument("--motion", help="scripted motion, as for `hilstation sim`")
     parser.add_argument("--duration", default="10m", help="length at 100 Hz (models only) [10m]")
+    add_allow_damaged(parser)
     parser.set_defaults(run=run)
 
 
@@ -45,10 +47,12 @@ def _ref_counts(values: np.ndarray, lsb_per_unit: float) -> np.ndarray:
     return np.asarray(np.clip(np.round(values * lsb_per_unit), -32768, 32767), dtype=np.int16)
 
 
-def _capture_counts(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+def _capture_counts(path: Path, *, allow_damaged: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     """The capture's counts in the reference board's units (ITG-3200, ADXL345): as recorded when the capture
     is of such a board, else converted through deg/s, g and degC and quantized to the reference resolution."""
-    c = load_capture(path)
+    c = load_capture(path, data_crc=True)
+    accept_damage(path, c.damage, allow_damaged=allow_damaged)
+    say_damage(path, c.damage)
     s = c.samples
     same = (
         c.scale("gyro_lsb_per_dps") == GYRO_LSB_PER_DPS  # checked: a damaged record is one line, not a traceback
@@ -71,7 +75,7 @@ def _capture_counts(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, str
 
 def run(args: argparse.Namespace) -> int:
     if args.capture is not None:
-        gyro, accel, temp, note = _capture_counts(args.capture)
+        gyro, accel, temp, note = _capture_counts(args.capture, allow_damaged=args.allow_damaged)
         data = encode_records(gyro, accel, temp)
         n = int(gyro.shape[0])
         if note:

@@ -2,21 +2,29 @@
 
 hilstation info run.mcap
 hilstation info run.mcap --json
+
+Every chunk is checked against its CRC (an hour in about 35 ms). A file some of whose data cannot be read is
+described (what was skipped, what was read) and exits 3 (--allow-damaged: 0).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
+from typing import Any
 
+from hilstation.cli.damaged import add_allow_damaged
 from hilstation.durations import format_duration_s
+from hilstation.log.reader import DamagedCaptureError
 from hilstation.log.summary import capture_info
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", type=Path, help="a capture (.mcap)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    add_allow_damaged(parser)
     parser.set_defaults(run=run)
 
 
@@ -24,9 +32,19 @@ def run(args: argparse.Namespace) -> int:
     info = capture_info(args.file)
     if args.json:
         print(json.dumps(info, indent=1))
-        return 0
+    else:
+        _print(info)
+    if info["skipped"] and not args.allow_damaged:
+        sys.stdout.flush()
+        raise DamagedCaptureError(f"{info['file']} is damaged: {info['skipped']} (--allow-damaged: exit 0)")
+    return 0
+
+
+def _print(info: dict[str, Any]) -> None:
     d, cap = info["device"], info["capture"]
     print(f"{info['file']}")
+    if info["skipped"]:
+        print(f"  DAMAGED: {info['skipped']}; the figures below are of what was read")
     if info["truncated"]:
         print(f"  NOTE: {info['truncated']}")
     label = f" '{cap['label']}'" if cap.get("label") else ""
@@ -61,13 +79,23 @@ def run(args: argparse.Namespace) -> int:
         f"{len(info['outages'])} outages; {info['restarts']} device restarts"
     )
     reason = summary.get("reason")
-    print(f"  ended: {reason}" if isinstance(reason, str) else "  ended: unknown (no summary: it did not finish)")
+    since = " (when it was recorded; the file was damaged since)" if info["skipped"] else ""
+    unknown = "  ended: unknown (no summary: it did not finish)"
+    print(f"  ended: {reason}{since}" if isinstance(reason, str) else unknown)
     for o in info["outages"]:
-        print(f"    outage {o['outage_s']:.2f} s (back on {o['port']})")
+        print(f"    outage {_outage(o)} (back on {o['port']})")
     print("  parameters at start:")
     for name, value in info["parameters"].items():
         print(f"    {name:<20} {value:.6g}" if isinstance(value, float) else f"    {name:<20} {value}")
     print("  channels:")
     for topic, count in sorted(info["channels"].items()):
         print(f"    {topic:<16} {count} messages")
-    return 0
+
+
+def _outage(o: dict[str, Any]) -> str:
+    """An outage in device time, as every other figure; the host's wall time only where the board's is unknown."""
+    wall = o.get("outage_s")
+    wall_text = f"{wall:.2f} s of host wall time" if isinstance(wall, int | float) else "of unknown length"
+    if isinstance(o.get("device_s"), int | float):
+        return f"{o['device_s']:.2f} s of device time ({wall_text})"
+    return f"{wall_text} (its device time unknown: no gap follows it, or the board restarted)"

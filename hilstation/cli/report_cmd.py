@@ -18,6 +18,7 @@ import tempfile
 from pathlib import Path
 
 from hilstation.bench.report import ReportRequest, gather
+from hilstation.cli.damaged import add_allow_damaged, say_damage
 from hilstation.cli.outputs import write_text
 from hilstation.cli.progress_line import StepLine
 
@@ -29,6 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--root", type=Path, help="where snapshots/<uid>/push-log.jsonl is [the record's folder]")
     parser.add_argument("--up", default="+z", help="the axis that pointed up in the capture [+z]")
     parser.add_argument("--figures", type=Path, help="also keep the figures (PNG and SVG) in this folder")
+    add_allow_damaged(parser)
     parser.add_argument("--progress", action="store_true", help="progress on stderr even when it is not a terminal")
     parser.set_defaults(run=run)
 
@@ -40,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
 
     line = StepLine("report", always=args.progress)
     try:
-        data = gather(ReportRequest(args.record, args.capture, args.root, args.up), dense_frequencies_hz(), line)
+        request = ReportRequest(args.record, args.capture, args.root, args.up, allow_damaged=args.allow_damaged)
+        data = gather(request, dense_frequencies_hz(), line)
         with tempfile.TemporaryDirectory(prefix="hilstation-report-") as tmp:
             folder = Path(tmp) if args.figures is None else args.figures
             figures = render(data, folder)
@@ -50,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         line.done()
     write_text(args.out, text)
+    if data.run is not None:
+        say_damage(args.capture, data.run.damage)
     if str(args.out) != "-":
         kept = f"; figures in {args.figures}" if args.figures is not None else ""
         print(

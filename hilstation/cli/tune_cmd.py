@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from hilstation.bench.tune import TuneRequest, crossover_of, fusion_grid_path, response_of, tune
+from hilstation.cli.damaged import add_allow_damaged, say_damage
 from hilstation.cli.outputs import require_file
 from hilstation.cli.progress_line import StepLine
 
@@ -58,6 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     parser.add_argument("--plot", type=Path, metavar="PNG", help="draw the trade-off and the Pareto front to this PNG")
     parser.add_argument("--progress", action="store_true", help="progress on stderr even when it is not a terminal")
+    add_allow_damaged(parser)
     parser.set_defaults(run=run)
 
 
@@ -75,12 +77,14 @@ def run(args: argparse.Namespace) -> int:
         max_sigma_deg=args.max_sigma,
         max_gyro_delay_ms=args.max_gyro_delay,
         max_accel_delay_ms=args.max_accel_delay,
+        allow_damaged=args.allow_damaged,
     )
     line = StepLine("tune", always=args.progress)
     try:
         done = tune(request, line)
     finally:
         line.done()
+    say_damage(args.capture, done.damage)
     response_plot = None if args.plot is None else args.plot.with_name(f"{args.plot.stem}-response.png")
     result = {
         **done.summary,

@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 
 from hilstation.bench.view import load_view
+from hilstation.cli.damaged import add_allow_damaged
 from hilstation.durations import parse_duration_s
 
 
@@ -31,6 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--select", type=_span, help="the span selected at the start, START:END in s")
     parser.add_argument("--duration", type=parse_duration_s, help="close the window after this long")
     parser.add_argument("--picture", type=Path, help="save the window as PNG when it closes")
+    add_allow_damaged(parser)
     parser.set_defaults(run=run)
 
 
@@ -38,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from hilstation.plots.display import require_display  # noqa: PLC0415 (no Qt before it is needed)
 
     require_display("the viewer")
-    view = load_view(args.capture)
+    view = load_view(args.capture, allow_damaged=args.allow_damaged)
     from hilstation.plots.viewer import run_viewer  # noqa: PLC0415
 
     run_viewer(view, duration_s=args.duration, picture=args.picture, select_s=args.select)

@@ -10,13 +10,13 @@ memory an hour needs.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
-from hilstation.log.reader import CaptureFormatError, CaptureStream, Described, lost_steps
+from hilstation.log.reader import CaptureFormatError, CaptureStream, Damage, Described, lost_steps
 from hilstation.tune.record import F64, Counts, rounded_mean_of_sums
 
 
@@ -32,11 +32,13 @@ class CaptureScan(Described):
     gyro_sum_lsb: npt.NDArray[np.int64]
     accel_sum_lsb: npt.NDArray[np.int64]
     truncated: str | None
+    damage: Damage = field(default_factory=Damage)  # what the pass skipped, counted
 
 
 def scan_capture(path: Path | str) -> CaptureScan:
-    """One pass over a capture (load_capture's checks, CaptureFormatError as it raises them)."""
-    stream = CaptureStream(path)
+    """One pass over a capture (load_capture's checks, the data section's CRC among them, CaptureFormatError as
+    it raises them); what it skipped is in damage."""
+    stream = CaptureStream(path, data_crc=True)
     gyro_sum = np.zeros(3, dtype=np.int64)
     accel_sum = np.zeros(3, dtype=np.int64)
     lost = 0
@@ -49,7 +51,9 @@ def scan_capture(path: Path | str) -> CaptureScan:
         here = slice(1, None) if last_seq is None else slice(None)
         lost += int(lost_steps(before, seq[here], rows["host_flags"][here]).sum())
         last_seq = seq[-1:]
-    return CaptureScan(stream.path, stream.metadata, stream.samples, lost, gyro_sum, accel_sum, stream.truncated)
+    return CaptureScan(
+        stream.path, stream.metadata, stream.samples, lost, gyro_sum, accel_sum, stream.truncated, stream.damage
+    )
 
 
 class CaptureCounts:

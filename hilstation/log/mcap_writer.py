@@ -116,8 +116,11 @@ class McapWriter:
     closes it at any time (the capture does so every second, for durability).
     """
 
-    def __init__(self, stream: IO[bytes], *, chunk_size: int = 1 << 20) -> None:
+    def __init__(self, stream: IO[bytes], *, chunk_size: int = 1 << 20, data_crc: bool = True) -> None:
+        """data_crc: write the data section's CRC-32 in the data end record (MCAP's data_section_crc: what tells
+        a damaged metadata record, which no chunk CRC covers); False writes 0 (none), as files before it did."""
         self._stream = stream
+        self._data_crc: int | None = 0 if data_crc else None
         self._chunk_size = chunk_size
         self._chunk = _Chunk()
         self._schemas: list[bytes] = []  # their records, for the summary
@@ -131,6 +134,8 @@ class McapWriter:
     def _write(self, data: bytes | bytearray) -> None:
         self._stream.write(data)
         self._offset += len(data)
+        if self._data_crc is not None:
+            self._data_crc = zlib.crc32(data, self._data_crc)  # the data section, magic included, to the data end
 
     def start(self, profile: str, library: str) -> None:
         self._write(MAGIC + record(Op.HEADER, _string(profile) + _string(library)))
@@ -253,7 +258,9 @@ class McapWriter:
     def finish(self) -> None:
         """Close the open chunk and write the data end, the summary and the footer. The stream stays open."""
         self._close_chunk()
-        self._write(record(Op.DATA_END, _U32.pack(0)))
+        crc = self._data_crc or 0
+        self._data_crc = None  # the data section ends here
+        self._write(record(Op.DATA_END, _U32.pack(crc)))
         summary_start = self._offset
         summary = bytearray()
         offsets = bytearray()

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import stat
 import struct
 import zlib
 from collections import deque
@@ -52,6 +53,89 @@ class CaptureFormatError(HilstationError):
     """
 
     exit_code = 2
+
+
+class DamagedCaptureError(HilstationError):
+    """A capture some of whose data could not be read (a damaged chunk, a malformed record, a record cut by the
+    file's end), read by a command the user did not allow to go on without it (--allow-damaged).
+
+    Example: `hilstation convert run.mcap ...` on a file with one flipped bit in a chunk.
+    """
+
+    exit_code = 3
+
+
+# records the writer puts after a chunk that hold no sample: a file cut in one of them lost nothing of the data
+_INDEX_OPS = frozenset((0x02, 0x07, 0x08, 0x0A, 0x0B, 0x0D, 0x0E, 0x0F))
+
+
+@dataclass(frozen=True)
+class Damage:
+    """What a pass over a capture could not read, counted: damaged_chunks (a CRC or decompression failed, or a
+    header no writer makes), malformed_records (inner lengths that do not fit), torn_tail_bytes (a record cut by
+    the end of the file that may have held data: a write failed or the disk filled; 0 when the file ends on a
+    record boundary or in an index record), and what was read: samples_read in chunks_read chunks. finished:
+    the data end record was met (False: the capture did not finish, killed or cut)."""
+
+    damaged_chunks: int = 0
+    malformed_records: int = 0
+    torn_tail_bytes: int = 0
+    samples_read: int = 0
+    chunks_read: int = 0
+    finished: bool = True
+    data_crc_failed: bool = False  # the data section fails its CRC (checked by verify_capture only)
+
+    @property
+    def skipped(self) -> bool:
+        """Some of the file's data was not read, or cannot be trusted: what a command must say, and refuse
+        unless allowed."""
+        return bool(self.damaged_chunks or self.malformed_records or self.torn_tail_bytes or self.data_crc_failed)
+
+    def describe(self) -> str:
+        """One phrase: what was skipped and what was read ('' when nothing was skipped)."""
+        if not self.skipped:
+            return ""
+        parts = []
+        if self.damaged_chunks:
+            parts.append(f"{self.damaged_chunks} damaged chunk(s)")
+        if self.malformed_records:
+            parts.append(f"{self.malformed_records} malformed record(s)")
+        if self.torn_tail_bytes:
+            parts.append(f"the file's last {self.torn_tail_bytes} bytes (a record cut short or its length damaged)")
+        read = f"{self.samples_read} samples read from {self.chunks_read} chunk(s)"
+        crc = (
+            "the data section fails its CRC outside the chunks (a metadata, schema or channel record: what the "
+            "file says of the device and its scales cannot be trusted)"
+        )
+        if not parts:
+            return f"{crc}; {read}"
+        return f"{' and '.join(parts)} skipped; {read}" + (f"; {crc}" if self.data_crc_failed else "")
+
+
+def accept_damage(path: Path | str, damage: Damage | None, *, allow_damaged: bool) -> None:
+    """DamagedCaptureError when the pass skipped data (damage.skipped) and the user did not allow it; the one
+    check every command that reads samples makes before it uses them."""
+    if damage is not None and damage.skipped and not allow_damaged:
+        raise DamagedCaptureError(f"{path}: {damage.describe()}; pass --allow-damaged to go on with what was read")
+
+
+def open_capture(path: Path) -> BinaryIO:
+    """The file at path opened for reading, or CaptureFormatError for a path that is not a regular file (a FIFO,
+    a directory, a device: reading one would block or mean nothing). Opened without blocking, so that a FIFO
+    with no writer is refused at once rather than waited on."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    except OSError as exc:
+        raise CaptureFormatError(f"cannot read {path}: {exc.strerror}") from exc
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        if stat.S_ISDIR(mode) and (path / "metadata.yaml").exists():
+            raise CaptureFormatError(f"{path} is a directory, not a capture file: a ROS 2 bag; {_IMPORT_HINT}")
+        kind = "a FIFO" if stat.S_ISFIFO(mode) else "a directory" if stat.S_ISDIR(mode) else "not a regular file"
+        raise CaptureFormatError(f"{path} is {kind}, not a capture file: give the capture's own file")
+    os.set_blocking(fd, True)
+    return os.fdopen(fd, "rb")
 
 
 class Described:
@@ -105,6 +189,7 @@ class Capture(Described):
     logs: list[dict[str, Any]] = field(default_factory=list)
     channels: dict[str, int] = field(default_factory=dict)  # topic -> message count
     truncated: str | None = None  # what was cut, for a file that did not end properly
+    damage: Damage = field(default_factory=Damage)  # what was skipped, counted
 
     # -- arrays in units ----------------------------------------------------------------------------
 
@@ -197,7 +282,7 @@ def decode_meta(values: dict[str, str]) -> dict[str, Any]:
     for key, value in values.items():
         try:
             out[key] = json.loads(value)
-        except ValueError:
+        except (ValueError, RecursionError):  # nested past the parser's depth: a damaged or hostile record
             out[key] = value
     return out
 
@@ -233,7 +318,7 @@ class JsonRecords(Sequence[dict[str, Any]]):
             for payload, log_time in self._raw:
                 try:
                     record = json.loads(payload)
-                except ValueError:
+                except (ValueError, RecursionError):
                     continue
                 if isinstance(record, dict):
                     record.setdefault("host_time_ns", log_time)
@@ -268,6 +353,7 @@ class _State:
     bad_chunks: int = 0
     bad_records: int = 0  # records whose inner lengths do not fit them (damaged bytes): skipped
     odd_samples: dict[int, int] = field(default_factory=dict)  # payload length -> sample messages not of the layout
+    data_crc: int = 0  # the data end record's CRC of the data section (0: none written)
 
 
 def _channel(state: _State, body: memoryview) -> None:
@@ -298,7 +384,7 @@ def _message(state: _State, body: memoryview) -> None:
     if topic in (layout.EVENT_TOPIC, layout.LOG_TOPIC):
         try:
             record = json.loads(bytes(body[_MSG_HEAD.size :]))
-        except ValueError:
+        except (ValueError, RecursionError):
             return
         if isinstance(record, dict):
             record.setdefault("host_time_ns", log_time)  # files written before every JSON message carried it
@@ -466,7 +552,10 @@ def _record(state: _State, op: int, body: memoryview, *, in_chunk: bool) -> bool
         state.metadata[name] = values
     elif op == OP_CHUNK and not in_chunk:
         _chunk(state, body)
-    return op == OP_DATA_END and not in_chunk
+    if op == OP_DATA_END and not in_chunk:
+        state.data_crc = struct.unpack_from("<I", body)[0] if len(body) >= 4 else 0
+        return True
+    return False
 
 
 class _ChunkBody(NamedTuple):
@@ -533,21 +622,23 @@ _HEAD_BYTES = 4096  # enough for the magic and the header record (profile and li
 _MAX_CHUNK_RATIO = 64  # a bound on a chunk's compression ratio, for a damaged header's uncompressed size
 
 
-def load_capture(path: Path | str) -> Capture:
-    """Load a hilstation capture. Raises CaptureFormatError for anything else.
+def load_capture(path: Path | str, *, data_crc: bool = False) -> Capture:
+    """Load a hilstation capture. Raises CaptureFormatError for anything else. Every chunk is checked against
+    its CRC; with data_crc the data section against the data end record's too (its metadata: a few ms an hour),
+    what the commands ask for before they use the file's scales. What was skipped is in damage.
 
     The file is read record by record and each chunk's samples are copied out as it is decompressed: memory
     holds the samples (52 bytes each with their receive time) and the few groups of chunks being decompressed
     (_Unpacker), not the file or its decompressed chunks."""
     path = Path(path)
     try:
-        with path.open("rb") as f:
-            return _load(path, f, os.fstat(f.fileno()).st_size)
+        with open_capture(path) as f:
+            return _load(path, f, os.fstat(f.fileno()).st_size, data_crc=data_crc)
     except OSError as exc:
         raise CaptureFormatError(f"cannot read {path}: {exc.strerror}") from exc
 
 
-def _load(path: Path, f: BinaryIO, size: int) -> Capture:
+def _load(path: Path, f: BinaryIO, size: int, *, data_crc: bool) -> Capture:
     pos = _data_start(path, f)
     counted = _summary_message_count(f, size)
     rows = _Rows(_sample_bound(f, pos, size) if counted is None else counted)
@@ -565,12 +656,15 @@ def _load(path: Path, f: BinaryIO, size: int) -> Capture:
         logs=state.json.get(layout.LOG_TOPIC, []),
         channels={**state.counts, layout.SAMPLE_TOPIC: int(samples.size)},
         truncated=truncated,
+        damage=_damage(state, f, size, (end, ended), int(samples.size), data_crc=data_crc),
     )
 
 
 def _data_start(path: Path, f: BinaryIO) -> int:
     """Where the data records start, after the magic and a hilstation header; CaptureFormatError if not."""
     head = f.read(_HEAD_BYTES)
+    if head.startswith(_ROSBAG1_MAGIC):
+        raise CaptureFormatError(f"{path} is a ROS 1 bag, not a capture: {_IMPORT_HINT}")
     if not head.startswith(MAGIC):
         raise CaptureFormatError(f"{path} is not an MCAP file (it does not start with the MCAP magic)")
     pos = len(MAGIC)
@@ -581,8 +675,13 @@ def _data_start(path: Path, f: BinaryIO) -> int:
     except (struct.error, ValueError):
         raise CaptureFormatError(f"{path} is an MCAP file with a damaged header record") from None
     if profile != layout.PROFILE:
-        raise CaptureFormatError(f"{path} is an MCAP file but not a hilstation capture (profile {profile!r})")
+        hint = f": a ROS 2 bag; {_IMPORT_HINT}" if profile == "ros2" else ""
+        raise CaptureFormatError(f"{path} is an MCAP file but not a hilstation capture (profile {profile!r}){hint}")
     return pos
+
+
+_ROSBAG1_MAGIC = b"#ROSBAG V2.0"
+_IMPORT_HINT = "`hilstation import FILE --preset ... --out capture.mcap` converts a bag's sensor_msgs/Imu into one"
 
 
 def _check_samples(path: Path, state: _State) -> None:
@@ -596,6 +695,22 @@ def _check_samples(path: Path, state: _State) -> None:
             f"{path}: {sum(state.odd_samples.values())} {layout.SAMPLE_TOPIC} messages are not the layout's "
             f"{layout.SAMPLE_BYTES}-byte sample ({sizes}): not a capture this hilstation can read"
         )
+
+
+def _damage(state: _State, f: BinaryIO, size: int, walked: tuple[int, bool], samples: int, *, data_crc: bool) -> Damage:
+    """The walk's skips, counted (where it stopped, whether it met the data end); with data_crc the data
+    section is checked against the data end record's CRC too, when it has one (a read of the file again:
+    about 5 ms an hour, which the loader itself does not spend; the commands do)."""
+    end, ended = walked
+    torn = 0
+    if not ended and end < size:
+        f.seek(end)
+        op = f.read(1)
+        torn = 0 if op and op[0] in _INDEX_OPS else size - end
+    failed = False
+    if data_crc and ended and state.data_crc and not (state.bad_chunks or state.bad_records):  # else it fails anyway
+        failed = _crc_of(f, end - _REC.size - 4) != state.data_crc  # up to the data end record (opcode, length, CRC)
+    return Damage(state.bad_chunks, state.bad_records, torn, samples, state.chunks, ended, failed)
 
 
 def _verdict(path: Path, state: _State, f: BinaryIO, size: int, walked: tuple[int, bool], samples: int) -> str | None:  # noqa: PLR0917
@@ -632,11 +747,13 @@ class CaptureStream(Described):
     Iterate chunks() once. The metadata fills in as its records are read (a capture writes them first);
     after the pass, samples is the number of samples read and truncated says what load_capture would."""
 
-    def __init__(self, path: Path | str) -> None:
+    def __init__(self, path: Path | str, *, data_crc: bool = False) -> None:
         self.path = Path(path)
+        self.data_crc = data_crc  # check the data section's CRC at the end of the pass (load_capture's data_crc)
         self.metadata: dict[str, dict[str, str]] = {}
         self.samples = 0
         self.truncated: str | None = None
+        self.damage = Damage()
 
     def chunks(self) -> Iterator[tuple[npt.NDArray[Any], npt.NDArray[np.int64]]]:
         """Each complete chunk's samples (SAMPLE_DTYPE rows) and receive times (ns), in file order. Raises
@@ -644,7 +761,7 @@ class CaptureStream(Described):
         at the end for a missing capture record or for sample messages not of the layout (no chunk is handed
         on after the first of those is met)."""
         try:
-            with self.path.open("rb") as f:
+            with open_capture(self.path) as f:
                 yield from self._chunks(f, os.fstat(f.fileno()).st_size)
         except OSError as exc:
             raise CaptureFormatError(f"cannot read {self.path}: {exc.strerror}") from exc
@@ -671,7 +788,48 @@ class CaptureStream(Described):
                 yield samples, host_ns
             if done is not None:
                 self.truncated = _verdict(self.path, state, f, size, done, self.samples)
+                self.damage = _damage(state, f, size, done, self.samples, data_crc=self.data_crc)
                 return
+
+
+class _Counted:
+    """A sink that only counts the samples handed to it (verify_capture: every chunk read, nothing kept)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+
+    def add(self, records: npt.NDArray[np.uint8], *, receive_time_in_publish: bool = False) -> None:
+        self.n += records.shape[0]
+
+    def add_at(self, data: bytes, at: npt.NDArray[np.int64], *, receive_time_in_publish: bool = False) -> None:
+        self.n += at.size
+
+
+def _crc_of(f: BinaryIO, stop: int, block: int = 64 << 10) -> int:
+    """The CRC-32 of the file's bytes [0, stop), read a block at a time (memory: a block, not the file)."""
+    f.seek(0)
+    crc, pos = 0, 0
+    while pos < stop:
+        data = f.read(min(block, stop - pos))
+        if not data:
+            break
+        crc, pos = zlib.crc32(data, crc), pos + len(data)
+    return crc
+
+
+def verify_capture(path: Path | str) -> Damage:
+    """Every chunk of the capture decompressed and checked against its CRC, every record walked, as load_capture
+    does, without keeping a sample (memory: the groups of chunks in flight). What `info` checks a file with."""
+    path = Path(path)
+    try:
+        with open_capture(path) as f:
+            size = os.fstat(f.fileno()).st_size
+            sink = _Counted()
+            state = _State(rows=sink)
+            end, ended = _walk(state, f, _data_start(path, f), size)
+            return _damage(state, f, size, (end, ended), sink.n, data_crc=True)
+    except OSError as exc:
+        raise CaptureFormatError(f"cannot read {path}: {exc.strerror}") from exc
 
 
 def _summary_message_count(f: BinaryIO, size: int) -> int | None:

@@ -4,11 +4,17 @@ A capture that finished has an MCAP summary section (channels, message counts, w
 hilstation.summary record (its end, loss, device time): those, the metadata and the few event messages are
 all that is read, so a day-long file answers in milliseconds without loading 8.6 million samples. A file
 without them (killed, imported) is loaded (load_capture) and its figures are computed from the samples.
+
+Every chunk is read and checked against its CRC first (verify_capture: 35 ms an hour, docs/log-format.md), and
+the summary section against the footer's CRC: a file damaged since it was written is loaded and its figures
+counted from what can be read, with what was skipped ("skipped", "damage"), never the summary's "complete".
 """
 
 from __future__ import annotations
 
-import json
+import dataclasses
+import struct
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +22,8 @@ import numpy as np
 from mcap.reader import make_reader
 
 from hilstation.log import layout
-from hilstation.log.reader import Capture, decode_meta, load_capture
+from hilstation.log.reader import Capture, decode_meta, load_capture, open_capture, verify_capture
+from hilstation.user_files import try_json
 
 _DEVICE_KEYS = (
     "board_name",
@@ -36,9 +43,79 @@ _DEVICE_KEYS = (
 
 
 def capture_info(path: Path) -> dict[str, Any]:
-    """Everything `info` prints, as plain data; from the summary when the capture finished."""
-    fast = _from_summary(path)
-    return fast if fast is not None else summarise(load_capture(path))
+    """Everything `info` prints, as plain data; from the summary when the capture finished and every chunk and
+    the summary pass their CRCs. "skipped": what could not be read (None: nothing); "damage": the counts."""
+    damage = verify_capture(path)
+    notes = []
+    fast = None
+    if not damage.skipped:
+        if _summary_intact(path):
+            fast = _from_summary(path)
+        else:
+            notes.append("the summary section fails its CRC: the figures are counted from the samples")
+    if fast is not None and fast["samples"] != damage.samples_read:
+        notes.append(f"the summary counts {fast['samples']} samples, the chunks hold {damage.samples_read}")
+        fast = None
+    info = fast if fast is not None else summarise(load_capture(path))
+    if notes:
+        info["truncated"] = "; ".join([*([info["truncated"]] if info["truncated"] else []), *notes])
+    return info | {"skipped": damage.describe() or None, "damage": dataclasses.asdict(damage)}
+
+
+def outages_of(events: list[dict[str, Any]], period_s: float) -> list[dict[str, Any]]:
+    """Each outage (an outage_end event): outage_s in the host's wall time, as the recorder measured it, and
+    device_s in the board's own time, as every other figure is: the samples it did not send meanwhile (the gap
+    that follows the outage, lost x period), None when the board restarted meanwhile (a new clock) or no gap
+    follows. An accelerated capture's 5 s unplug is 5 s of device time and a fraction of a second of wall time."""
+    out = []
+    last_seq = None  # the last sample before the outage (its outage_start)
+    for i, e in enumerate(events):
+        if e.get("kind") == "outage_start":
+            last_seq = e.get("last_seq")
+        if e.get("kind") != "outage_end":
+            continue
+        device_s = None
+        for after in events[i + 1 :]:
+            kind = after.get("kind")
+            if kind == "gap" and not after.get("at_end"):
+                device_s = _outage_gap_s(after, last_seq, period_s)
+                break
+            if kind in ("device_restart", "outage_start", "outage_end", "capture_stop"):
+                break
+        out.append({"outage_s": e.get("outage_s"), "device_s": device_s, "port": e.get("port")})
+    return out
+
+
+def _outage_gap_s(gap: dict[str, Any], last_seq: object, period_s: float) -> float | None:
+    """The samples a gap event lost, in seconds, when it is the gap of the first sample after an outage (it
+    follows last_seq, the outage's last sample; any gap when that is unknown); else None."""
+    lost, seq = gap.get("lost"), gap.get("before_seq")
+    if not isinstance(lost, int) or not isinstance(seq, int) or isinstance(lost, bool) or lost < 0:
+        return None
+    if isinstance(last_seq, int) and (seq - lost - 1) % (1 << 32) != last_seq:
+        return None
+    return lost * period_s
+
+
+def _summary_intact(path: Path) -> bool:
+    """Whether the footer's summary CRC (MCAP: the summary section and the footer's fields before it) holds; True
+    for a file without a footer or a CRC (0), which the summary reader then judges."""
+    with open_capture(path) as f:
+        f.seek(0, 2)
+        size = f.tell()
+        footer = size - 8 - 9 - 20  # magic, the footer's opcode and length, its fields
+        if footer <= 0:
+            return True
+        f.seek(footer)
+        tail = f.read(9 + 20)
+        if len(tail) != 29 or tail[0] != 0x02:
+            return True
+        summary_start, _offsets, crc = struct.unpack_from("<QQI", tail, 9)
+        if crc == 0 or summary_start == 0 or summary_start > footer:
+            return True
+        f.seek(summary_start)
+        summary = f.read(footer - summary_start)
+    return bool(zlib.crc32(tail[:-4], zlib.crc32(summary)) == crc)
 
 
 def summarise(c: Capture) -> dict[str, Any]:
@@ -48,7 +125,6 @@ def summarise(c: Capture) -> dict[str, Any]:
     span_s = c.device_span_s
     lost = c.lost_before
     period = c.sample_period_s
-    outages = [e for e in c.events if e.get("kind") == "outage_end"]
     params = {k: v for k, v in c.parameters.items() if not k.startswith("_")}
     return {
         "file": str(c.path),
@@ -61,7 +137,7 @@ def summarise(c: Capture) -> dict[str, Any]:
         "lost_samples": int(lost.sum()),
         "gaps": int(np.count_nonzero(lost)),
         "largest_gap": int(lost.max()) if n else 0,
-        "outages": [{"outage_s": e.get("outage_s"), "port": e.get("port")} for e in outages],
+        "outages": outages_of(c.events, period),
         "restarts": sum(1 for e in c.events if e.get("kind") == "device_restart"),
         "parameters": params,
         "channels": c.channels,
@@ -83,7 +159,9 @@ def _from_summary(path: Path) -> dict[str, Any] | None:
             end = meta.get(layout.META_SUMMARY)
             if not isinstance(end, dict) or layout.META_DEVICE not in meta:
                 return None
-            events = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=[layout.EVENT_TOPIC])]
+            # file order: each event where the recorder wrote it (a gap after the outage it follows)
+            messages = reader.iter_messages(topics=[layout.EVENT_TOPIC], log_time_order=False)
+            events = [try_json(m.data) for _, _, m in messages]
     except Exception:
         return None
     stats = summary.statistics.channel_message_counts
@@ -114,11 +192,7 @@ def _from_summary(path: Path) -> dict[str, Any] | None:
         "lost_samples": lost,
         "gaps": len(gaps),
         "largest_gap": max((int(e.get("lost", 0)) for e in gaps), default=0),
-        "outages": [
-            {"outage_s": e.get("outage_s"), "port": e.get("port")}
-            for e in events
-            if isinstance(e, dict) and e.get("kind") == "outage_end"
-        ],
+        "outages": outages_of([e for e in events if isinstance(e, dict)], period_s),
         "restarts": sum(1 for e in events if isinstance(e, dict) and e.get("kind") == "device_restart"),
         "parameters": params,
         "channels": counts,

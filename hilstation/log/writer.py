@@ -55,9 +55,12 @@ class CaptureWriter:
         raw_frames: bool = False,
         overwrite: bool = False,
         flush_interval_s: float | None = FLUSH_INTERVAL_S,
+        data_crc: bool = True,
     ) -> None:
         """flush_interval_s: close the open chunk at least this often (wall time); None flushes by volume only,
-        which makes the file's bytes depend on its content alone (a conversion, whose source still exists)."""
+        which makes the file's bytes depend on its content alone (a conversion, whose source still exists).
+        data_crc: the data section's CRC in the data end record (what `info` checks the metadata with); an
+        import writes none, so that the committed conversions keep their bytes (their sources' sha256 is kept)."""
         self.path = path
         self._flush_interval_s = flush_interval_s
         self.samples_written = 0
@@ -71,7 +74,7 @@ class CaptureWriter:
             raise CaptureIOError(f"{path} exists; choose another name or pass --force to replace it") from None
         except OSError as exc:
             raise CaptureIOError(f"cannot create {path}: {exc.strerror}") from exc
-        self._writer = McapWriter(self._file, chunk_size=64 << 20)
+        self._writer = McapWriter(self._file, chunk_size=64 << 20, data_crc=data_crc)
         try:
             self._guard(self._start, raw_frames)
         except CaptureIOError:

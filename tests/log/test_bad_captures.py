@@ -129,7 +129,8 @@ def test_damaged_captures_through_every_command_give_one_line_or_a_result(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     # every command that reads a capture, on the damage above: it works on what is left, or says why not in
-    # one line with exit 2 and writes nothing (a 6 s capture is too short to calibrate or tune: refused)
+    # one line with exit 2 (not a capture) or 3 (damaged: what was skipped) and writes nothing (a 6 s capture
+    # is too short to calibrate or tune: refused)
     raw = _damaged(data, small_capture)
     tmp = tmp_path_factory.mktemp("fuzz")
     path = tmp / "c.mcap"
@@ -140,7 +141,8 @@ def test_damaged_captures_through_every_command_give_one_line_or_a_result(
     assert "Traceback" not in err, err
     if code == 0:
         return
-    assert code == 2 and err.count("\n") == 1 and err.startswith("hilstation: error:"), (code, err)
+    assert code in (2, 3) and err.count("\n") == 1 and err.startswith("hilstation: error:"), (code, err)
+    assert code == 2 or (("skipped" in err or "fails its CRC" in err) and "--allow-damaged" in err), err  # 3: damaged
     assert sorted(p.name for p in tmp.iterdir()) == ["c.mcap"] and path.read_bytes() == raw
 
 

@@ -39,7 +39,11 @@ def convert(tmp: Path, to: str, *extra: str) -> Path:
     out = tmp / f"out.{to}"
     proc = hilstation("convert", str(PAPER_10MIN), "--to", to, "-o", str(out), *extra)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stderr.count("\n") == 1 and "messages" in proc.stderr  # no progress when not a terminal
+    assert proc.stderr.count("\n") == 1  # no progress when not a terminal
+    # a bag holds two messages a sample (IMU and temperature), a table one row a sample: each said as it is
+    n = load_capture(PAPER_10MIN).samples.size
+    said = f"{2 * n} messages ({n} samples on " if to in ("ros1", "ros2") else f"{n} rows,"
+    assert f"{out}: {said}" in proc.stderr, proc.stderr
     return out
 
 

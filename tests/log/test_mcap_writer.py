@@ -40,7 +40,7 @@ def _write(calls: list[tuple[Any, ...]], *, ours: bool, batched: bool, chunk_siz
     w: Any = (
         McapWriter(out, chunk_size=chunk_size)
         if ours
-        else Writer(out, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        else Writer(out, chunk_size=chunk_size, compression=CompressionType.ZSTD, enable_data_crcs=True)
     )
     w.start(profile="hilstation", library="hilstation test")
     for k in range(3):

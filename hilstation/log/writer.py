@@ -4,6 +4,12 @@ A killed process or a power cut loses at most the last second: every second the 
 written and fsynced, and a reader recovers every complete chunk of a file that was cut. A write error
 (disk full, file-size limit, unplugged drive) raises CaptureIOError; what was flushed before stays
 readable.
+
+The file is written under its own name from the start (a killed capture leaves a readable file there), so
+each flush and the close also check that the path still names the open file: a file deleted with its folder
+would otherwise take the samples with it when the process exits while the capture said "complete". A deleted
+file stops the capture at the next flush (CaptureIOError); a file moved or renamed (it still has a name) is
+finished and then reported with its new name (CaptureIOError at close, exit 5 either way).
 """
 
 from __future__ import annotations
@@ -74,6 +80,9 @@ class CaptureWriter:
             raise CaptureIOError(f"{path} exists; choose another name or pass --force to replace it") from None
         except OSError as exc:
             raise CaptureIOError(f"cannot create {path}: {exc.strerror}") from exc
+        opened = os.fstat(self._file.fileno())
+        self._identity = (opened.st_dev, opened.st_ino)  # what self.path must go on naming (_check_path)
+        self._moved_to: str | None = None
         self._writer = McapWriter(self._file, chunk_size=64 << 20, data_crc=data_crc)
         try:
             self._guard(self._start, raw_frames)
@@ -191,6 +200,36 @@ class CaptureWriter:
         self._flushed_samples = self.samples_written
         self._unflushed = 0
         self._last_flush = time.monotonic()
+        self._check_path()
+
+    def _check_path(self) -> None:
+        """CaptureIOError when the path no longer names the open file and the file has no name left (deleted,
+        or its folder removed): its samples go when the process ends. A file moved or renamed is noted
+        (moved_to) and finished: close() reports it."""
+        if self._path_names_the_file():
+            return
+        if os.fstat(self._file.fileno()).st_nlink > 0:  # still named somewhere: moved, renamed or hard-linked
+            self._moved_to = self._current_name()
+            return
+        self._failed = FileNotFoundError(2, "deleted")
+        raise CaptureIOError(
+            f"{self.path} was deleted while recording (the file or its folder was removed) after "
+            f"{self.samples_written} samples: they are in no file now; the capture stopped"
+        )
+
+    def _path_names_the_file(self) -> bool:
+        try:
+            st = os.stat(self.path)
+        except OSError:
+            return False
+        return (st.st_dev, st.st_ino) == self._identity
+
+    def _current_name(self) -> str:
+        """The open file's name now (Linux: /proc/self/fd), or 'another name' where it cannot be told."""
+        try:
+            return os.readlink(f"/proc/self/fd/{self._file.fileno()}")
+        except OSError:
+            return "another name"
 
     def close(self) -> None:
         """Write the index and summary and close the file (after an I/O error: just close it)."""
@@ -198,10 +237,16 @@ class CaptureWriter:
             if self._failed is None:
                 self._guard(self._writer.finish)
                 self._guard(os.fsync, self._file.fileno())
+                self._check_path()
+                if self._moved_to is not None and not self._path_names_the_file():
+                    raise CaptureIOError(
+                        f"{self.path} no longer names the capture: the file was moved to {self._moved_to} while "
+                        f"recording; it is complete there ({self.samples_written} samples)"
+                    )
         finally:
             with contextlib.suppress(OSError):  # the error that matters was raised by the write that failed
                 self._file.close()
-            if self._failed is not None and self._flushed_samples == 0:
+            if self._failed is not None and self._flushed_samples == 0 and self._path_names_the_file():
                 with contextlib.suppress(OSError):  # a file with no sample on disk is no capture: not left behind
                     self.path.unlink()
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hilstation.transport.usb import serial_ports
+from hilstation.user_files import try_json
 
 RECENT_KEPT = 8
 
@@ -46,8 +47,8 @@ def recent_path() -> Path:
 def recent_ports(path: Path | None = None) -> list[str]:
     """The ports connected to before, newest first (empty when none or the file is unreadable)."""
     try:
-        data = json.loads((path or recent_path()).read_text())
-    except (OSError, ValueError):
+        data = try_json((path or recent_path()).read_bytes())
+    except OSError:
         return []
     return [p for p in data if isinstance(p, str)][:RECENT_KEPT] if isinstance(data, list) else []
 

@@ -15,6 +15,7 @@ from typing import Any
 from hilstation.errors import UsageError
 from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, SCHEMA_HASH, from_bits
 from hilstation.records.store import write_record
+from hilstation.user_files import parse_json
 
 SNAPSHOT_FORMAT = "hilstation.snapshot"
 
@@ -64,9 +65,10 @@ def latest_snapshot(root: Path, device_uid: str, *, kind: str = "before-push") -
 def read_snapshot(path: Path) -> tuple[str, dict[str, int], int | None]:
     """(device uid, parameter name -> value bits, schema hash) of a snapshot file."""
     try:
-        doc = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise UsageError(f"cannot read the snapshot {path}: {exc}") from None
+        data = path.read_bytes()
+    except OSError as exc:
+        raise UsageError(f"cannot read the snapshot {path}: {exc.strerror or exc}") from None
+    doc = parse_json(data, source=str(path), what="a hilstation snapshot")
     if not isinstance(doc, dict) or doc.get("format") != SNAPSHOT_FORMAT:
         raise UsageError(f"{path} is not a hilstation snapshot")
     try:

@@ -14,6 +14,7 @@ from typing import Any
 
 from hilstation.calib.record_check import check_record
 from hilstation.errors import UsageError
+from hilstation.user_files import parse_json
 
 
 def _umask() -> int:
@@ -36,12 +37,7 @@ def read_record(path: Path, *, missing_ok: bool = False) -> dict[str, Any]:
         raise UsageError(f"no calibration record at {path}") from None
     except OSError as exc:
         raise UsageError(f"cannot read {path}: {exc.strerror or exc}") from None
-    try:
-        record = json.loads(data.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise UsageError(f"{path} is not a calibration record (not UTF-8 text: byte {exc.start})") from None
-    except ValueError as exc:
-        raise UsageError(f"{path} is not a calibration record (not JSON: {exc})") from None
+    record = parse_json(data, source=str(path), what="a calibration record")
     return check_record(record, source=str(path))
 
 

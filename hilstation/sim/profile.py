@@ -12,12 +12,12 @@ Search order for a bare name: hilstation/sim/profiles/<name>.toml (an installed 
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from hilstation.errors import UsageError
+from hilstation.user_files import parse_toml
 
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
@@ -128,9 +128,10 @@ def load_profile(name_or_path: str) -> SensorProfile:
             raise UsageError(f"unknown sensor profile {name_or_path!r} (available: {available})")
         path = found[0]
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
         raise UsageError(f"sensor profile {path}: {exc}") from exc
+    data = parse_toml(text, source=f"sensor profile {path}", what="a sensor profile")
     return _parse(data, path)
 
 

@@ -10,7 +10,8 @@ serial number where the OS gives one, else by path), records the outage and goes
 exit codes: 0 complete; 130 stopped by Ctrl-C or SIGTERM (file complete); 2 bad arguments;
 3 the port cannot be opened; 4 the board failed or did not come back within --reconnect-timeout
 (file complete up to then); 5 the file cannot be written (disk full: the file holds all but the last
-second)
+second), or the path stopped naming it while recording (deleted with its folder: stopped at once; moved:
+finished where it went, and named)
 """
 
 from __future__ import annotations

@@ -72,6 +72,9 @@ def test_info_tells_a_flipped_bit_in_a_chunk_and_exits_3_unless_allowed(original
     assert allowed.returncode == 0 and json.loads(allowed.stdout)["damage"]["damaged_chunks"] == 1
     intact = hilstation("info", str(original))
     assert intact.returncode == 0 and "DAMAGED" not in intact.stdout and f"{N} samples" in intact.stdout
+    out = tmp_path / "out.csv"
+    converted = hilstation("convert", str(path), "--to", "csv", "-o", str(out))  # before: 3,500 rows, exit 0
+    assert converted.returncode == 3 and "1 damaged chunk(s) skipped" in converted.stderr and not out.exists()
 
 
 def test_info_tells_a_metadata_record_damaged_outside_every_chunk(original: Path, tmp_path: Path) -> None:

@@ -9,6 +9,7 @@ refused with the reason.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -65,10 +66,6 @@ class DamagedCaptureError(HilstationError):
     exit_code = 3
 
 
-# records the writer puts after a chunk that hold no sample: a file cut in one of them lost nothing of the data
-_INDEX_OPS = frozenset((0x02, 0x07, 0x08, 0x0A, 0x0B, 0x0D, 0x0E, 0x0F))
-
-
 @dataclass(frozen=True)
 class Damage:
     """What a pass over a capture could not read, counted: damaged_chunks (a CRC or decompression failed, or a
@@ -83,13 +80,20 @@ class Damage:
     samples_read: int = 0
     chunks_read: int = 0
     finished: bool = True
-    data_crc_failed: bool = False  # the data section fails its CRC (checked by verify_capture only)
+    data_crc_failed: bool = False  # the data section fails its CRC (checked when asked: data_crc=True)
+    messages_unread: int = 0  # the summary's message count less the messages read (load_capture of a whole file)
 
     @property
     def skipped(self) -> bool:
         """Some of the file's data was not read, or cannot be trusted: what a command must say, and refuse
         unless allowed."""
-        return bool(self.damaged_chunks or self.malformed_records or self.torn_tail_bytes or self.data_crc_failed)
+        return bool(
+            self.damaged_chunks
+            or self.malformed_records
+            or self.torn_tail_bytes
+            or self.data_crc_failed
+            or self.messages_unread
+        )
 
     def describe(self) -> str:
         """One phrase: what was skipped and what was read ('' when nothing was skipped)."""
@@ -102,6 +106,8 @@ class Damage:
             parts.append(f"{self.malformed_records} malformed record(s)")
         if self.torn_tail_bytes:
             parts.append(f"the file's last {self.torn_tail_bytes} bytes (a record cut short or its length damaged)")
+        if self.messages_unread and not parts:  # a record read as another kind: its messages are what is missing
+            parts.append(f"{self.messages_unread} of the messages the summary counts (a record's opcode damaged)")
         read = f"{self.samples_read} samples read from {self.chunks_read} chunk(s)"
         crc = (
             "the data section fails its CRC outside the chunks (a metadata, schema or channel record: what the "
@@ -354,6 +360,7 @@ class _State:
     bad_records: int = 0  # records whose inner lengths do not fit them (damaged bytes): skipped
     odd_samples: dict[int, int] = field(default_factory=dict)  # payload length -> sample messages not of the layout
     data_crc: int = 0  # the data end record's CRC of the data section (0: none written)
+    last_chunk_bytes: int = 0  # the last chunk's uncompressed size: what bounds the message index after it
 
 
 def _channel(state: _State, body: memoryview) -> None:
@@ -370,7 +377,10 @@ def _message(state: _State, body: memoryview) -> None:
         state.odd_samples[-1] = state.odd_samples.get(-1, 0) + 1  # not even a message header
         return
     channel_id, _seq, log_time, _pub = _MSG_HEAD.unpack_from(body)
-    topic = state.channels.get(channel_id, "?")
+    topic = state.channels.get(channel_id)
+    if topic is None:  # a channel no record defined: the chunk that defined it was lost (damage), counted so
+        state.bad_records += 1
+        return
     state.counts[topic] = state.counts.get(topic, 0) + 1
     if channel_id == state.sample_channel:
         # a sample of another length is not this layout: reading 44 bytes from it would take the next record's
@@ -553,8 +563,12 @@ def _record(state: _State, op: int, body: memoryview, *, in_chunk: bool) -> bool
     elif op == OP_CHUNK and not in_chunk:
         _chunk(state, body)
     if op == OP_DATA_END and not in_chunk:
-        state.data_crc = struct.unpack_from("<I", body)[0] if len(body) >= 4 else 0
+        if len(body) != 4:  # its CRC alone: a record of another length is another record's damaged opcode
+            raise ValueError(f"a data end record of {len(body)} bytes")
+        (state.data_crc,) = struct.unpack_from("<I", body)
         return True
+    if not in_chunk and op not in _READ_OPS:
+        raise ValueError(f"a record of opcode {op:#04x} in the data section")
     return False
 
 
@@ -591,6 +605,7 @@ def _chunk(state: _State, body: memoryview) -> None:
     if chunk is None:
         state.bad_chunks += 1
         return
+    state.last_chunk_bytes = chunk.size
     try:
         raw = _decompress(chunk.kind, chunk.data, chunk.size)
     except (zstandard.ZstdError, RuntimeError, ValueError, MemoryError):
@@ -646,6 +661,10 @@ def _load(path: Path, f: BinaryIO, size: int, *, data_crc: bool) -> Capture:
     end, ended = _walk(state, f, pos, size)
     samples, host_ns = rows.result()
     truncated = _verdict(path, state, f, size, (end, ended), samples.size)
+    damage = _damage(state, f, size, (end, ended), int(samples.size), data_crc=data_crc)
+    if counted is not None and ended:  # the summary's count against what was read: a chunk read as another record
+        unread = counted - int(samples.size) - sum(state.counts.values())
+        damage = dataclasses.replace(damage, messages_unread=abs(unread))
     return Capture(
         path=path,
         samples=samples,
@@ -656,7 +675,7 @@ def _load(path: Path, f: BinaryIO, size: int, *, data_crc: bool) -> Capture:
         logs=state.json.get(layout.LOG_TOPIC, []),
         channels={**state.counts, layout.SAMPLE_TOPIC: int(samples.size)},
         truncated=truncated,
-        damage=_damage(state, f, size, (end, ended), int(samples.size), data_crc=data_crc),
+        damage=damage,
     )
 
 
@@ -702,15 +721,26 @@ def _damage(state: _State, f: BinaryIO, size: int, walked: tuple[int, bool], sam
     section is checked against the data end record's CRC too, when it has one (a read of the file again:
     about 5 ms an hour, which the loader itself does not spend; the commands do)."""
     end, ended = walked
-    torn = 0
-    if not ended and end < size:
-        f.seek(end)
-        op = f.read(1)
-        torn = 0 if op and op[0] in _INDEX_OPS else size - end
+    torn = size - end if not ended and end < size and not _cut_index(f, end, size, state.last_chunk_bytes) else 0
     failed = False
     if data_crc and ended and state.data_crc and not (state.bad_chunks or state.bad_records):  # else it fails anyway
         failed = _crc_of(f, end - _REC.size - 4) != state.data_crc  # up to the data end record (opcode, length, CRC)
     return Damage(state.bad_chunks, state.bad_records, torn, samples, state.chunks, ended, failed)
+
+
+def _cut_index(f: BinaryIO, end: int, size: int, chunk_bytes: int) -> bool:
+    """Whether the record the walk stopped at (at end, cut by the end of the file) is one that holds no sample:
+    a message index the writer puts after each chunk (a write that failed between the two), of a length the
+    index of the chunk before it can have (16 bytes a message, a message at least 31 bytes of the chunk), or the
+    data end record itself. Any other record, or a length no such index has (a chunk whose opcode and length
+    were damaged), lost what it held."""
+    f.seek(end)
+    head = f.read(9)
+    if len(head) < 9:
+        return False  # not even the record's length: what it was cannot be told
+    op, length = _REC.unpack(head)
+    index_bound = 6 + 16 * (chunk_bytes // (_REC.size + _MSG_HEAD.size) + 1)
+    return (op == 0x07 and length <= index_bound) or (op == OP_DATA_END and size - end < 9 + 4)
 
 
 def _verdict(path: Path, state: _State, f: BinaryIO, size: int, walked: tuple[int, bool], samples: int) -> str | None:  # noqa: PLR0917
@@ -789,6 +819,10 @@ class CaptureStream(Described):
             if done is not None:
                 self.truncated = _verdict(self.path, state, f, size, done, self.samples)
                 self.damage = _damage(state, f, size, done, self.samples, data_crc=self.data_crc)
+                counted = _summary_message_count(f, size) if done[1] else None
+                if counted is not None:  # as load_capture checks it: a chunk read as another record
+                    unread = counted - self.samples - sum(state.counts.values())
+                    self.damage = dataclasses.replace(self.damage, messages_unread=abs(unread))
                 return
 
 
@@ -891,6 +925,9 @@ def _sample_bound(f: BinaryIO, pos: int, size: int) -> int:
 
 
 _READ_OPS = frozenset((OP_CHANNEL, OP_MESSAGE, OP_METADATA, OP_CHUNK, OP_DATA_END))  # other records are skipped
+# what else a data section holds (schemas, message indexes, attachments): skipped unread. A record of any other
+# opcode here is damage (a chunk whose opcode byte flipped): handed on so that the walk counts it malformed
+_SKIPPED_OPS = frozenset((OP_HEADER, OP_SCHEMA, 0x07, 0x09))  # the walk starts at the header
 
 
 def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
@@ -909,6 +946,8 @@ def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
                 except (struct.error, ValueError, IndexError):
                     state.bad_records += 1
                     continue
+                if chunk is not None:
+                    state.last_chunk_bytes = chunk.size
                 unpacker.add(chunk)
                 continue
             unpacker.finish()  # a record between chunks is read after the chunks before it
@@ -924,7 +963,8 @@ def _walk(state: _State, f: BinaryIO, pos: int, size: int) -> tuple[int, bool]:
 
 
 class _DataRecords:
-    """The data section's records from pos on that the reader reads (_READ_OPS), as (opcode, body): the body a
+    """The data section's records from pos on that the reader reads (_READ_OPS, and any of an opcode a data section
+    never holds, for the walk to count), as (opcode, body): the body a
     view of a block of the file (a chunk of a real-time capture is ~4 KiB: a read and
     a seek a record cost more than the record). The others are skipped unread. Iteration ends at the first
     record cut by the end of the file (a crash leaves the file so); pos is then where reading stopped, and
@@ -943,7 +983,7 @@ class _DataRecords:
             end = self.pos + 9 + length
             if end > self.size:
                 return
-            if op not in _READ_OPS:
+            if op not in _READ_OPS and op in _SKIPPED_OPS:
                 self.pos = end
                 continue
             if not self._have(9 + length):

@@ -53,13 +53,19 @@ def capture_info(path: Path) -> dict[str, Any]:
             fast = _from_summary(path)
         else:
             notes.append("the summary section fails its CRC: the figures are counted from the samples")
+    skipped = damage.describe() or None
     if fast is not None and fast["samples"] != damage.samples_read:
-        notes.append(f"the summary counts {fast['samples']} samples, the chunks hold {damage.samples_read}")
+        # an intact summary counting other samples than the chunks hold: a record the walk passed over as
+        # another kind (a chunk whose opcode was damaged in a file without a data section CRC)
+        skipped = (
+            f"the summary counts {fast['samples']} samples, the chunks hold {damage.samples_read}: "
+            f"{fast['samples'] - damage.samples_read} samples skipped (in records that cannot be read)"
+        )
         fast = None
     info = fast if fast is not None else summarise(load_capture(path))
     if notes:
         info["truncated"] = "; ".join([*([info["truncated"]] if info["truncated"] else []), *notes])
-    return info | {"skipped": damage.describe() or None, "damage": dataclasses.asdict(damage)}
+    return info | {"skipped": skipped, "damage": dataclasses.asdict(damage)}
 
 
 def outages_of(events: list[dict[str, Any]], period_s: float) -> list[dict[str, Any]]:

@@ -13,12 +13,13 @@ from tests.sample_logs import PAPER_10MIN
 CHUNK_SAMPLES = 500  # a chunk every 5 s of samples
 
 
-def small_capture(path: Path, n: int = 4000) -> Path:
+def small_capture(path: Path, n: int = 4000, *, data_crc: bool = True) -> Path:
     """The first n samples of sample_logs/paper-10min.mcap (still, +z up: calibrate takes 40 s of it) as a
-    capture writes them: its metadata, a STATUS a second, a chunk every CHUNK_SAMPLES samples, the summary."""
+    capture writes them: its metadata, a STATUS a second, a chunk every CHUNK_SAMPLES samples, the summary;
+    without data_crc as files before the data section's CRC (and imports) are."""
     src = load_capture(PAPER_10MIN)
     rows, host_ns = src.samples[:n], src.host_time_ns[:n]
-    with CaptureWriter(path, flush_interval_s=None) as w:
+    with CaptureWriter(path, flush_interval_s=None, data_crc=data_crc) as w:
         for name in (layout.META_CAPTURE, layout.META_DEVICE, layout.META_PARAMETERS):
             w.metadata(name, src.meta(name))
         payloads = rows.view("u1").reshape(n, layout.SAMPLE_BYTES)

@@ -305,34 +305,45 @@ def _outcomes(capture: Path, tmp: Path, record: Path) -> dict[str, tuple[int, An
     return out
 
 
-@pytest.fixture(scope="module")
-def expected(original: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], Path]:
+@pytest.fixture(scope="module", params=[True, False], ids=["with the data CRC", "without (before it, imports)"])
+def expected(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[dict[str, Any], Path, Path]:
     tmp = tmp_path_factory.mktemp("expected")
+    source = small_capture(tmp / "c.mcap", N, data_crc=request.param)
     record = tmp / "record.json"
-    assert run("calibrate", str(original), "--out", str(record))[0] == 0
-    outcomes = _outcomes(original, tmp, record)
+    assert run("calibrate", str(source), "--out", str(record))[0] == 0
+    outcomes = _outcomes(source, tmp, record)
     assert all(code == 0 for name, (code, _, _) in outcomes.items() if name != "tune"), outcomes
-    return {name: gave for name, (_, gave, _) in outcomes.items()}, record
+    return {name: gave for name, (_, gave, _) in outcomes.items()}, record, source
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_bit_flips_give_the_same_samples_or_a_non_zero_exit_saying_what_was_skipped(
     data: st.DataObject,
-    original: Path,
-    expected: tuple[dict[str, Any], Path],
+    expected: tuple[dict[str, Any], Path, Path],
     tmp_path_factory: pytest.TempPathFactory,
 ) -> None:
+    gave, record, original = expected
     raw = bytearray(original.read_bytes())
-    # one to four flips anywhere, or all in the data section's records (where the samples are)
-    data_end = records(bytes(raw))[-1][1]
-    top = data.draw(st.sampled_from([len(raw), data_end]))
+    # one to four flips, each in a record drawn first (the header, a metadata record, a chunk, a message index,
+    # the data end) or in the summary and footer, then anywhere in it: hypothesis draws small integers more
+    # often, and a position drawn over the whole file would mostly hit the magic and the header
+    walked = records(bytes(raw))
+    data_end = walked[-1][1]
+    has_crc = raw[data_end + 9 : data_end + 13] != b"\0\0\0\0"
+    # without the data section's CRC nothing can tell a flipped digit in a metadata record (the device's
+    # scales): the limit of a file written before it, or by an import (docs/log-format.md, Damaged files)
+    regions = [(pos, 9 + length) for op, pos, length in walked if has_crc or op != 0x0C]
+    end = data_end + 13
+    regions += [(0, 8), (end, len(raw) - end)]  # the magic; the summary section and the footer
     for _ in range(data.draw(st.integers(1, 4))):
-        raw[data.draw(st.integers(0, top - 1))] ^= 1 << data.draw(st.integers(0, 7))
+        start, size = data.draw(st.sampled_from(regions))
+        raw[start + data.draw(st.integers(0, size - 1))] ^= 1 << data.draw(st.integers(0, 7))
     tmp = tmp_path_factory.mktemp("flip")
     capture = tmp / "c.mcap"
     capture.write_bytes(bytes(raw))
-    gave, record = expected
     for name, (code, samples, err) in _outcomes(capture, tmp, record).items():
         if code == 0 or (name == "tune" and samples is not None):
             assert samples == gave[name], (name, err)  # the same samples as the original

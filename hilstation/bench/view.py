@@ -3,7 +3,7 @@ any span of it (no drawing here: hilstation/plots/viewer.py draws)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +12,7 @@ import numpy.typing as npt
 from hilstation.calib.allan import AllanCurve, allan_curves
 from hilstation.errors import UsageError
 from hilstation.log.events import EventMark, event_marks, sample_clock_s
-from hilstation.log.reader import accept_damage, load_capture
+from hilstation.log.reader import Damage, accept_damage, load_capture
 
 F64 = npt.NDArray[np.float64]
 MIN_ALLAN_SAMPLES = 20  # a span shorter than this has no Allan deviation worth drawing
@@ -35,6 +35,7 @@ class CaptureView:
     marks: tuple[EventMark, ...]
     lost_samples: int
     truncated: str | None
+    damage: Damage = field(default_factory=Damage)  # what reading the capture skipped (allowed by the caller)
 
     @property
     def samples(self) -> int:
@@ -76,4 +77,5 @@ def load_view(path: Path, *, allow_damaged: bool = False) -> CaptureView:
         tuple(event_marks(c, clock)),
         c.lost_samples,
         c.truncated,
+        c.damage,
     )

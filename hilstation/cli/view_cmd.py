@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 
 from hilstation.bench.view import load_view
-from hilstation.cli.damaged import add_allow_damaged
+from hilstation.cli.damaged import add_allow_damaged, say_damage
 from hilstation.durations import parse_duration_s
 
 
@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
 
     require_display("the viewer")
     view = load_view(args.capture, allow_damaged=args.allow_damaged)
+    say_damage(args.capture, view.damage)
     from hilstation.plots.viewer import run_viewer  # noqa: PLC0415
 
     run_viewer(view, duration_s=args.duration, picture=args.picture, select_s=args.select)

@@ -175,6 +175,7 @@ def test_the_viewer_refuses_a_damaged_capture_unless_allowed(original: Path, tmp
         load_view(path)
     view = load_view(path, allow_damaged=True)
     assert view.samples == N - CHUNK_SAMPLES and view.truncated and "1 damaged chunk" in view.truncated
+    assert view.damage.damaged_chunks == 1  # what view_cmd says on stderr before the window opens
 
 
 # -- point 3: a path that is not a regular file ----------------------------------------------------------

@@ -3,8 +3,9 @@
 hilstation info run.mcap
 hilstation info run.mcap --json
 
-Every chunk is checked against its CRC (an hour in about 35 ms). A file some of whose data cannot be read is
-described (what was skipped, what was read) and exits 3 (--allow-damaged: 0).
+Every chunk is checked against its CRC (an hour in about 35 ms), and the data and summary sections against
+theirs. A file some of whose data cannot be read is described from what was read ("DAMAGED: ..." first; in
+--json "skipped" says it and "damage" counts it) and exits 3 (--allow-damaged: 0).
 """
 
 from __future__ import annotations

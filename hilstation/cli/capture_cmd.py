@@ -11,7 +11,8 @@ exit codes: 0 complete; 130 stopped by Ctrl-C or SIGTERM (file complete); 2 bad 
 3 the port cannot be opened; 4 the board failed or did not come back within --reconnect-timeout
 (file complete up to then), or claimed or streamed what it cannot mean (a sample_seq ahead of its clock:
 the file holds the run up to it); 5 the file cannot be written (disk full: the file holds all but the last
-second)
+second), or the path stopped naming it while recording (deleted with its folder: stopped at once; moved:
+finished where it went, and named)
 """
 
 from __future__ import annotations

@@ -4,6 +4,10 @@ Python's parsers recurse once a nesting level: a file nested a thousand deep rai
 `except ValueError` catches and which came out as a traceback (issue 31). Every reader of a user's JSON or
 TOML goes through here and gets one UsageError naming the file and what is wrong with it. NaN and Infinity
 literals and huge numbers parse as Python's json does (the checks of each file's content judge their values).
+
+A value that parses is also held to MAX_DEPTH levels of nesting: what reads it next (a record's checks, the
+report's text) recurses too, and a file nested 900 deep that the parser took still overflowed the stack there.
+No file hilstation writes comes near (a record is six levels deep).
 """
 
 from __future__ import annotations
@@ -14,14 +18,41 @@ from typing import Any
 
 from hilstation.errors import UsageError
 
-_TOO_DEEP = "nested too deeply (Python's parser stops near 1,000 levels)"
+MAX_DEPTH = 64  # levels of nesting (arrays and objects) a user's file may have
+_TOO_DEEP = f"nested more than {MAX_DEPTH} levels deep"
+
+
+def nesting_depth(value: Any, limit: int = MAX_DEPTH) -> int:
+    """Levels of lists and dicts in value (a scalar: 0), counted without recursion; the count stops at
+    limit + 1 (all a caller refusing past limit needs)."""
+    depth = 0
+    level: list[Any] = [value]
+    while level and depth <= limit:
+        children: list[Any] = []
+        for item in level:
+            if isinstance(item, dict):
+                children.extend(item.values())
+            elif isinstance(item, list):
+                children.extend(item)
+        if not children and not any(isinstance(item, dict | list) for item in level):
+            break
+        depth += 1
+        level = children
+    return depth
+
+
+def _shallow(value: Any) -> Any:
+    """value, or RecursionError when it is nested past MAX_DEPTH (handled as the parser's own)."""
+    if nesting_depth(value) > MAX_DEPTH:
+        raise RecursionError
+    return value
 
 
 def parse_json(data: bytes | str, *, source: str, what: str) -> Any:
     """The JSON value of data, or UsageError: "<source> is not <what> (...)"."""
     try:
         text = data.decode("utf-8") if isinstance(data, bytes) else data
-        return json.loads(text)
+        return _shallow(json.loads(text))
     except UnicodeDecodeError as exc:
         raise UsageError(f"{source} is not {what} (not UTF-8 text: byte {exc.start})") from None
     except RecursionError:
@@ -34,7 +65,7 @@ def try_json(data: bytes | str) -> Any:
     """The JSON value of data, or None for anything that is not (a log line, a damaged record: left out or
     shown as text by the caller)."""
     try:
-        return json.loads(data)
+        return _shallow(json.loads(data))
     except (ValueError, RecursionError):
         return None
 
@@ -42,7 +73,7 @@ def try_json(data: bytes | str) -> Any:
 def parse_toml(text: str, *, source: str, what: str) -> dict[str, Any]:
     """The TOML document text, or UsageError: "<source> is not <what> (...)"."""
     try:
-        return tomllib.loads(text)
+        return dict(_shallow(tomllib.loads(text)))
     except RecursionError:
         raise UsageError(f"{source} is not {what} (TOML {_TOO_DEEP})") from None
     except (tomllib.TOMLDecodeError, ValueError) as exc:

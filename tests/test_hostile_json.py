@@ -36,7 +36,9 @@ def hostile_json(draw: st.DrawFn) -> str:
     check to judge."""
     part = draw(
         st.one_of(
-            st.builds(deep, st.sampled_from([998, 1_000, 5_000, 100_000]), st.sampled_from(["list", "object"])),
+            st.builds(
+                deep, st.sampled_from([65, 900, 998, 1_000, 5_000, 100_000]), st.sampled_from(["list", "object"])
+            ),
             st.sampled_from(["1e999", "-1e999", "9" * 5_000, "-" + "9" * 4_301, "1" + "0" * 400, "NaN", "Infinity"]),
             st.sampled_from(["[]", '"record"', "5", "null", "true", '[{"format": "hilstation.calibration"}]']),
         )
@@ -52,7 +54,7 @@ def hostile_json(draw: st.DrawFn) -> str:
 
 @st.composite
 def hostile_toml(draw: st.DrawFn) -> str:
-    depth = draw(st.sampled_from([998, 1_000, 5_000, 100_000]))
+    depth = draw(st.sampled_from([65, 900, 998, 1_000, 5_000, 100_000]))
     return draw(
         st.sampled_from(
             [
@@ -142,7 +144,27 @@ def test_a_record_nested_too_deeply_says_so(tmp_path: Path, capsys: pytest.Captu
     record.write_text(GOOD_TEXT[:-1] + f', "notes": {deep(100_000, "list")}}}')
     code, err = _run(["export", str(record), "--format", "json"], capsys)
     assert code == 2 and err == (
-        f"hilstation: error: {record} is not a calibration record (JSON nested too deeply (Python's parser stops "
-        "near 1,000 levels))\n"
+        f"hilstation: error: {record} is not a calibration record (JSON nested more than 64 levels deep)\n"
     )
     assert f"0x{SCHEMA_HASH:08X}" in GOOD_TEXT
+
+
+def test_nesting_is_counted_to_its_deepest_branch_without_recursion() -> None:
+    """The depth check itself: the deepest branch counts, however wide the shallow ones, and a value nested far
+    past the interpreter's recursion limit is counted (to just past the limit) without a RecursionError."""
+    from hilstation.user_files import MAX_DEPTH, nesting_depth
+
+    assert [nesting_depth(v) for v in (1, "x", [], {}, [1, 2], {"a": [{"b": [3]}]}, [[], [[[]]]])] == [
+        0,
+        0,
+        1,
+        1,
+        1,
+        4,
+        4,
+    ]
+    very_deep: list[object] = []
+    for _ in range(50_000):
+        very_deep = [very_deep]
+    assert nesting_depth(very_deep) == MAX_DEPTH + 1
+    assert nesting_depth(json.loads(deep(MAX_DEPTH, "object"))) == MAX_DEPTH

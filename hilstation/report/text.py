@@ -48,9 +48,11 @@ def param_value(name: str, value: Any) -> str:
     """A parameter's value as the board holds it (its schema type: an f32 to its shortest round-trip digits);
     a name the schema does not know, or a value its type cannot hold, as plain() prints it."""
     spec = PARAMS_BY_NAME.get(name)
-    if spec is None or isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if spec is None or isinstance(value, bool) or not isinstance(value, (int, float)):
         return plain(value)
     try:
+        if not math.isfinite(value):  # an int past a float's range raises OverflowError here
+            return plain(value)
         return format_bits(spec.type, to_bits(spec.type, value))
     except (SchemaError, OverflowError, ValueError):
         return plain(value)

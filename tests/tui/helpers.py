@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import re
 import time
 import unicodedata
 from collections.abc import Callable
@@ -10,7 +11,7 @@ from collections.abc import Callable
 from textual import events
 from textual.keys import REPLACED_KEYS, _character_to_key, _get_unicode_name_from_key
 from textual.pilot import Pilot
-from textual.widgets import DataTable, Static
+from textual.widgets import DataTable, RichLog, Static
 
 from hilstation.tui.app import BenchApp
 from hilstation.tui.panes.confirm import Confirm
@@ -64,6 +65,15 @@ async def confirm(app: BenchApp, pilot: object) -> None:
 def text(app: BenchApp, selector: str) -> str:
     """What a Static shows, as plain text."""
     return str(app.query_one(selector, Static).render())
+
+
+def log_text(app: BenchApp, selector: str) -> str:
+    """What a RichLog holds, as plain text with its wrapping undone (no whitespace at all): a line is wrapped at
+    the log's width when it is written (narrower once the log has a scroll bar), so where a wrap falls depends on
+    the text's length (a temporary path's, say) and must not decide a test. Strip.text, never str(strip): that
+    is its repr."""
+    lines = app.query_one(selector, RichLog).lines
+    return re.sub(r"\s+", "", "".join(line.text for line in lines))
 
 
 def message(app: BenchApp) -> str:

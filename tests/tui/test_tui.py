@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from textual.widgets import Checkbox, DataTable, Input
+from textual.widgets import Checkbox, DataTable, Input, RichLog
 
 from hilstation.bench.ports import PortChoice, port_choices, recent_ports, remember_port
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
@@ -30,7 +30,7 @@ from hilstation.tui.panes.tune import TunePane
 from hilstation.tui.plot import Plot
 from tests.conftest import SUMMARY
 from tests.device.test_session import fake_board
-from tests.tui.helpers import confirm, connected, idle, message, press, rows, text, until
+from tests.tui.helpers import confirm, connected, idle, log_text, message, press, rows, text, until
 
 ROOT = Path(__file__).resolve().parents[2]
 RECORD = {"format": RECORD_FORMAT, "version": RECORD_VERSION, "parameter_schema_hash": f"0x{SCHEMA_HASH:08X}"}
@@ -373,8 +373,10 @@ def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() 
             await until(lambda: pane.staged == {"cf_b": "0.99", "gyro_median_len": "7"}, what="both staged", app=app)
             await press(pilot, "c")
             await confirm(app, pilot)
-            await until(lambda: "committed 2 change(s)" in message(app), what="the commit", app=app)
             await until(lambda: pane.params is not None and pane.params.generation == generation + 1, app=app)
+            # the table read again after the commit leaves the commit's line on the message bar (it said "16
+            # parameters read" over it once the read was in, and a test on a busy machine could miss the line)
+            assert "committed 2 change(s)" in message(app) and "saved" in message(app)
             values = {r.name: r for r in pane.params.rows}
             assert values["cf_b"].value == "0.99" and values["gyro_median_len"].value == "7"
             assert not values["cf_b"].unsaved  # saved on commit
@@ -411,10 +413,7 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             expected = ("2 of 2 differ", "read back bit for bit", "saved to flash slot", "rebooted: the board")
 
             def push_log() -> str:
-                """The log's text with its wrapping undone: a line is wrapped at the log's width when written,
-                which is narrower once the log has a scroll bar."""
-                lines = app.query_one("#push-log").lines  # type: ignore[attr-defined]
-                return re.sub(r"\s+", "", "".join(str(line) for line in lines))
+                return log_text(app, "#push-log")
 
             # the steps reach the log through the UI's queue, which may still hold some when the outcome is in
             try:
@@ -432,6 +431,29 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             assert pane.outcome is not None and pane.outcome.plan.rollback
             values = {c.spec.name: c.new for c in pane.outcome.plan.changes}
             assert values == {"cf_b": pytest.approx(0.985), "accel_avg_len": 5}
+            await press(pilot, "q")
+
+    asyncio.run(scenario())
+
+
+def test_the_log_text_is_the_same_wherever_a_wrap_falls() -> None:
+    """A line the log wraps (where depends on the line's length: a temporary folder's path, the log's width) reads
+    back whole: log_text undoes the wrap, whatever the length of the text before the words that must be found."""
+
+    async def scenario() -> None:
+        app = BenchApp(None)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await press(pilot, "7")
+            log = app.query_one("#push-log", RichLog)
+            await until(lambda: log.size.width > 0, what="the log's size", app=app)
+            width = log.scrollable_content_region.width
+            lines = [f"push /{'p' * n}/record.json: 2 of 2 differ" for n in range(width - 30, width + 5)]
+            for line in lines:
+                log.write(line)
+            await until(lambda: len(log.lines) > len(lines), what="the lines, wrapped", app=app)
+            shown = log_text(app, "#push-log")
+            for line in lines:
+                assert re.sub(r"\s+", "", line) in shown
             await press(pilot, "q")
 
     asyncio.run(scenario())

@@ -172,7 +172,7 @@ class ParamsPane(Pane):
         self.bench.say(
             f"committed {n} change(s): generation {outcome.generation}" + (", saved" if outcome.saved else "")
         )
-        self.action_reload()
+        self.reload(quiet=True)  # the table follows; the commit's line stays on the message bar
 
     def _failed(self, exc: HilstationError) -> None:
         self.bench.say(f"commit failed: {exc}", error=True)

@@ -31,7 +31,7 @@ from hilstation.bench.progress import Cancel
 from hilstation.bench.scope import scope_process
 from hilstation.errors import HilstationError
 from hilstation.protocol.messages import DeviceInfo
-from hilstation.tui.panes.base import Pane
+from hilstation.tui.panes.base import Made, Pane
 from hilstation.tui.panes.calibrate import CalibratePane
 from hilstation.tui.panes.capture import CapturePane
 from hilstation.tui.panes.connect import ConnectPane
@@ -95,8 +95,7 @@ class BenchApp(App[int]):
         self.link: BoardLink | None = None
         self.job: str | None = None  # the workflow that holds the port or the CPU now
         self.job_cancel = Cancel()
-        self.last_capture: Path | None = None
-        self.last_record: Path | None = None
+        self._last: dict[Made, Path | None] = {"capture": None, "record": None}
         self._device_lock = threading.Lock()  # one device request sequence at a time from the workers
 
     # -- layout ---------------------------------------------------------------------------------------
@@ -114,6 +113,33 @@ class BenchApp(App[int]):
         self.set_interval(self.live_tick_s, self._tick)
         if self.port:
             self.connect(self.port)
+
+    @property
+    def last_capture(self) -> Path | None:
+        """The newest capture recorded here (3 Capture, 5 Tumble); setting it fills the fields that take one."""
+        return self._last["capture"]
+
+    @last_capture.setter
+    def last_capture(self, path: Path | None) -> None:
+        self._made("capture", path)
+
+    @property
+    def last_record(self) -> Path | None:
+        """The newest calibration record written here (4 Calibrate, 6 Tune); setting it fills 7 Push's field."""
+        return self._last["record"]
+
+    @last_record.setter
+    def last_record(self, path: Path | None) -> None:
+        self._made("record", path)
+
+    def made(self, kind: Made) -> Path | None:
+        return self._last[kind]
+
+    def _made(self, kind: Made, path: Path | None) -> None:
+        self._last[kind] = path
+        if self.is_running:  # before the panes exist, each fills its empty field when first shown
+            for pane in self.query(Pane):
+                pane.follow(kind, path)
 
     def pane(self, kind: type[P]) -> P:
         return self.query_one(kind)

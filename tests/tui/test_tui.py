@@ -235,6 +235,45 @@ def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
     asyncio.run(scenario())
 
 
+def test_calibrate_and_tune_follow_the_newest_capture_unless_the_user_typed_a_path_since(tmp_path: Path) -> None:
+    """The message line says "4 Calibrate and 6 Tune use it": after every capture they do, whatever either held
+    (the first capture, or a path typed before this capture); a path typed after it stays until the next one."""
+
+    async def record(app: BenchApp, pilot: object) -> Path:
+        pane = app.query_one(CapturePane)
+        pane.result = None
+        await press(pilot, "3", "r")  # type: ignore[arg-type]
+        await until(lambda: pane.result is not None and connected(app), 60, "the recording", app=app)
+        assert pane.result is not None and "4 Calibrate and 6 Tune use it" in message(app)
+        return pane.result.path
+
+    def fields(app: BenchApp) -> tuple[str, str]:
+        return app.query_one("#cal-file", Input).value, app.query_one("#tune-file", Input).value
+
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-follow", speed="10"), captures=tmp_path / "captures")
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app), app=app)
+            await press(pilot, "3")
+            app.query_one("#cap-duration", Input).value = "1s"
+            first = await record(app, pilot)
+            await press(pilot, "4")
+            await until(lambda: fields(app) == (str(first), str(first)), 10, "the first capture in both", app=app)
+            app.query_one("#tune-file", Input).value = "typed-before.mcap"  # typed before the next capture
+            second = await record(app, pilot)
+            assert second != first
+            await press(pilot, "4")
+            assert fields(app) == (str(second), str(second))
+            app.query_one("#cal-file", Input).value = "typed-after.mcap"  # typed after it: the user's choice
+            await press(pilot, "6", "4")
+            assert fields(app) == ("typed-after.mcap", str(second))
+            third = await record(app, pilot)
+            assert fields(app) == (str(third), str(third))
+            await press(pilot, "q")
+
+    asyncio.run(scenario())
+
+
 def test_calibrate_shows_the_report_as_tables_with_units_and_the_allan_deviation(tmp_path: Path) -> None:
     async def scenario() -> None:
         app = BenchApp(None)

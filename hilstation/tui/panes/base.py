@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, ClassVar
+from pathlib import Path
+from typing import TYPE_CHECKING, ClassVar, Literal
 
 from textual.binding import Binding
 from textual.containers import Vertical
+from textual.widgets import Input
 
 if TYPE_CHECKING:
     from hilstation.tui.app import BenchApp
+
+Made = Literal["capture", "record"]  # what the bench makes that other tabs take: a capture file, a record file
 
 
 class Pane(Vertical):
@@ -18,6 +22,8 @@ class Pane(Vertical):
     TITLE: ClassVar[str] = ""
     PANE_ID: ClassVar[str] = ""
     HELP: ClassVar[str] = ""
+    # the fields that follow the bench's newest capture or record: selector of the Input, by what it holds
+    FOLLOWS: ClassVar[dict[Made, str]] = {}
     can_focus = True
 
     @property
@@ -35,8 +41,19 @@ class Pane(Vertical):
         """Focus the pane itself: its keys are live at once (tab moves into its fields)."""
         self.focus()
 
+    def follow(self, kind: Made, path: Path | None) -> None:
+        """A new capture or record was made here: a field that takes one shows it. The field holds the newest
+        of what the bench made and what the user typed or picked: typing after a capture keeps what was typed
+        until the next capture (the message line says which tab uses a new one)."""
+        selector = self.FOLLOWS.get(kind)
+        if selector is not None and path is not None:
+            self.query_one(selector, Input).value = str(path)
+
     def shown(self) -> None:
-        """The tab was just shown."""
+        """The tab was just shown: an empty field that takes a capture or a record gets the newest one."""
+        for kind, selector in self.FOLLOWS.items():
+            if not self.query_one(selector, Input).value:
+                self.follow(kind, self.bench.made(kind))
 
     def tick(self) -> None:
         """Called ten times a second while the tab is shown."""

@@ -13,7 +13,7 @@ from textual.widgets import Checkbox, ContentSwitcher, DataTable, Input, Label, 
 from hilstation.bench.calibrate import CalibrateRequest, CalibrationRun, calibrate
 from hilstation.bench.progress import Cancel, Step
 from hilstation.errors import HilstationError
-from hilstation.tui.panes.base import Pane
+from hilstation.tui.panes.base import Made, Pane
 from hilstation.tui.panes.files import FilePicker, capture_files
 from hilstation.tui.panes.live import AXIS_COLORS, XYZ
 from hilstation.tui.plot import Plot, Series
@@ -28,6 +28,7 @@ class CalibratePane(Pane):
     TITLE = "Calibrate"
     PANE_ID = "calibrate"
     HELP = "bias, noise, drift, Allan terms and offsets of a capture, into the board's calibration record"
+    FOLLOWS: ClassVar[dict[Made, str]] = {"capture": "#cal-file"}
     DEFAULT_CSS = """
     CalibratePane #cal-row { height: 3; }
     CalibratePane #cal-row Label { width: auto; padding: 1 1 0 1; }
@@ -84,11 +85,6 @@ class CalibratePane(Pane):
         accel = self.query_one("#cal-accel", DataTable)
         accel.header_height = 2
         accel.add_columns("accel", "sigma\ng", "VRW\nm/s/rt(h)", "offset\ng", "scale\nerror", "misalign\ndeg")
-
-    def shown(self) -> None:
-        file_input = self.query_one("#cal-file", Input)
-        if not file_input.value and self.bench.last_capture is not None:
-            file_input.value = str(self.bench.last_capture)
 
     def action_pick(self) -> None:
         folders = [self.bench.captures, Path("sample_logs"), Path()]

@@ -61,7 +61,12 @@ class CapturePane(Pane):
         link = self.bench.link
         uid = link.info.device_uid.hex()[:8] if link is not None and link.info is not None else "board"
         stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        return self.bench.captures / f"{uid}-{stamp}.mcap"
+        out = self.bench.captures / f"{uid}-{stamp}.mcap"
+        n = 2
+        while out.exists():  # a second recording within the same second: never the last one's name
+            out = self.bench.captures / f"{uid}-{stamp}-{n}.mcap"
+            n += 1
+        return out
 
     def action_toggle_record(self) -> None:
         if self.recording is not None:
@@ -122,7 +127,7 @@ class CapturePane(Pane):
             f"{format_duration_s(result.wall_s)}; {result.lost} lost in {result.gaps} gaps, {result.link_errors} "
             f"link errors, {outages} outage{'s' * (outages != 1)}; {result.reason}"
         )
-        self.bench.say(f"saved {result.path} ({result.reason}); 4 Calibrate uses it")
+        self.bench.say(f"saved {result.path} ({result.reason}); 4 Calibrate and 6 Tune use it")
 
     def _failed(self, exc: HilstationError) -> None:
         self.recording = None

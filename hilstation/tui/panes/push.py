@@ -16,7 +16,7 @@ from hilstation.bench.push import LATEST, PushOutcome, PushRequest, diff_rows, p
 from hilstation.bench.verify import Verification, VerifyRequest, verify
 from hilstation.durations import parse_duration_s
 from hilstation.errors import HilstationError, UsageError
-from hilstation.tui.panes.base import Pane
+from hilstation.tui.panes.base import Made, Pane
 from hilstation.tui.panes.confirm import Confirm
 
 
@@ -24,6 +24,7 @@ class PushPane(Pane):
     TITLE = "Push"
     PANE_ID = "push"
     HELP = "push the record's parameters to the board (diff, confirm, transaction, read-back, save, reboot)"
+    FOLLOWS: ClassVar[dict[Made, str]] = {"record": "#push-record"}
     DEFAULT_CSS = """
     PushPane .row { height: 3; }
     PushPane .row Label { width: auto; padding: 1 1 0 1; }
@@ -61,11 +62,6 @@ class PushPane(Pane):
     def on_mount(self) -> None:
         self.query_one("#push-diff", DataTable).add_columns("parameter", "unit", "board", "->", "record")
         self.query_one("#push-log", RichLog).border_title = "push log"
-
-    def shown(self) -> None:
-        record = self.query_one("#push-record", Input)
-        if not record.value and self.bench.last_record is not None:
-            record.value = str(self.bench.last_record)
 
     def _request(self, **kw: object) -> PushRequest:
         text = self.query_one("#push-record", Input).value.strip()

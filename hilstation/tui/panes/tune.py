@@ -16,7 +16,7 @@ from textual.widgets import Checkbox, ContentSwitcher, DataTable, Input, Label, 
 from hilstation.bench.progress import Cancel, Step
 from hilstation.bench.tune import TuneRequest, TuneRun, adopt, fusion_grid_path, tune
 from hilstation.errors import HilstationError
-from hilstation.tui.panes.base import Pane
+from hilstation.tui.panes.base import Made, Pane
 from hilstation.tui.plot import Plot, Series
 
 if TYPE_CHECKING:
@@ -56,6 +56,7 @@ class TunePane(Pane):
     TITLE = "Tune"
     PANE_ID = "tune"
     HELP = "grid search of the filter chain against the stated objective, within editable budgets"
+    FOLLOWS: ClassVar[dict[Made, str]] = {"capture": "#tune-file"}
     DEFAULT_CSS = """
     TunePane .row { height: 3; }
     TunePane .row Label { width: auto; padding: 1 1 0 1; }
@@ -111,11 +112,6 @@ class TunePane(Pane):
     def action_toggle_front(self) -> None:
         view = self.query_one("#tune-view", ContentSwitcher)
         view.current = "tune-plot" if view.current == "tune-front" else "tune-front"
-
-    def shown(self) -> None:
-        file_input = self.query_one("#tune-file", Input)
-        if not file_input.value and self.bench.last_capture is not None:
-            file_input.value = str(self.bench.last_capture)
 
     def action_tune(self) -> None:
         text = self.query_one("#tune-file", Input).value.strip()

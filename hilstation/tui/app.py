@@ -61,6 +61,9 @@ class BenchApp(App[int]):
     """The bench: one board, its live stream, and the workflows of the job."""
 
     TITLE = "hilstation"
+    # the tab shown, not the tab bar: its keys work at once (the port list, on a pane that does not take the focus
+    # itself, takes the arrows and enter too)
+    AUTO_FOCUS = "Pane, #ports"
     CSS = """
     Screen { layout: vertical; }
     #device { height: auto; max-height: 2; padding: 0 1; background: $boost; }
@@ -164,7 +167,8 @@ class BenchApp(App[int]):
         pane = self.active_pane
         if pane is not None:
             pane.focus_first()
-            self.call_after_refresh(pane.focus_first)  # a pane that was hidden takes focus once it is shown
+            # a pane that was hidden takes focus once it is shown: the one shown then (another key may have come)
+            self.call_after_refresh(self._focus_active)
 
     def on_key(self, event: events.Key) -> None:
         """A tab's key works whatever has the focus on that tab's screen (the tab bar, a pane that was just
@@ -188,11 +192,19 @@ class BenchApp(App[int]):
         if pane is not None:
             pane.focus_first()
 
+    def _focus_active(self) -> None:
+        pane = self.active_pane
+        focused = self.focused
+        # the user's own choice of a field in the pane since (a click, tab) stays
+        if pane is not None and (focused is None or focused is pane or pane not in focused.ancestors_with_self):
+            pane.focus_first()
+
     def on_tabbed_content_tab_activated(self, event: TabbedContent.TabActivated) -> None:
         self.refresh_bindings()
         pane = self.active_pane
         if pane is not None:
             pane.shown()
+            self.call_after_refresh(self._focus_active)  # shown now (a number key, a click on the tab)
 
     # -- messages -------------------------------------------------------------------------------------
 
@@ -230,20 +242,30 @@ class BenchApp(App[int]):
         self.run_worker(lambda: self._connect(url), thread=True, group="device", exclusive=True)
 
     def _connect(self, url: str) -> None:
+        """The new board first, then the old one goes: a port that does not answer leaves the board shown
+        connected (the same port again, once it is gone, is closed before it is opened anew)."""
         with self._device_lock:
-            if self.link is not None:
-                self.link.close()
+            old = self.link
+            if old is not None and url == self.port:
+                if old.alive:
+                    self.say(f"already connected to {url}")
+                    return
+                old.close()
             link = BoardLink(url)
             try:
                 info = link.open()
                 link.set_stream(True)
             except HilstationError as exc:
                 link.close()
-                self.link = None
-                self.ui(self._set_device, f"not connected ({url})")
-                self.say(f"cannot connect: {exc}", error=True)
+                kept = old is not None and old.alive
+                if not kept:
+                    self.link = None
+                    self.ui(self._set_device, f"not connected ({url})")
+                self.say(f"cannot connect: {exc}" + (f" (still connected to {self.port})" if kept else ""), error=True)
                 return
             self.ui(self._connected, link, url, info)
+            if old is not None:
+                old.close()
 
     def _connected(self, link: BoardLink, url: str, info: DeviceInfo) -> None:
         self.link, self.port = link, url

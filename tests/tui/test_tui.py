@@ -23,6 +23,7 @@ from hilstation.transport.usb import SerialPortInfo
 from hilstation.tui.app import BenchApp
 from hilstation.tui.panes.calibrate import CalibratePane
 from hilstation.tui.panes.capture import CapturePane
+from hilstation.tui.panes.connect import ConnectPane
 from hilstation.tui.panes.params import ParamsPane
 from hilstation.tui.panes.push import PushPane
 from hilstation.tui.panes.tumble import TumblePane
@@ -69,6 +70,60 @@ def test_connect_lists_ports_presets_and_recent_ones_and_connects(tmp_path: Path
             assert app.query_one("TabbedContent").active == "live"  # type: ignore[attr-defined]
             await press(pilot, "q")
         assert recent_ports()[0] == sim("tui-connect")
+
+    asyncio.run(scenario())
+
+
+def test_connect_keys_work_at_once_and_a_port_that_fails_keeps_the_board_connected() -> None:
+    """The list takes the arrows and enter as soon as the tab is shown (no tab to focus it first); its cursor is on
+    the board in use; a port that does not answer leaves that board connected, streaming."""
+    missing = PortChoice("/dev/hilstation-no-such-tty", "serial", "a serial port that is gone", None, None, None)
+    ideal = "sim://?profile=ideal"
+
+    async def scenario() -> None:
+        app = BenchApp(None, ports=lambda: [missing, *port_choices()])
+        async with app.run_test(size=(80, 24)) as pilot:
+            table = app.query_one("#ports", DataTable)
+            await until(lambda: table.has_focus, what="the list's focus at start", app=app)
+            await press(pilot, "down", "down")  # at start, on the port list
+            await until(lambda: table.cursor_row == 2, 10, "the cursor two rows down", app=app)
+            await press(pilot, "up", "up")
+            await until(lambda: table.cursor_row == 0, 10, "the cursor back up", app=app)
+            await press(pilot, "enter")
+            await until(lambda: "cannot connect" in message(app), what="the refusal of the missing port", app=app)
+            assert "/dev/hilstation-no-such-tty" in message(app) and app.link is None
+            url = app.query_one("#url", Input)
+            url.value = sim("tui-keys")
+            url.focus()
+            await press(pilot, "enter")
+            await until(lambda: connected(app), what="the simulated board", app=app)
+            device = text(app, "#device")
+            await press(pilot, "1")
+            connect = app.query_one(ConnectPane)
+            await until(lambda: table.has_focus, what="the list's focus", app=app)
+            # the board in use is highlighted (listed as a recent port once connected), not the first row
+            current = sim("tui-keys")
+            await until(lambda: getattr(connect.highlighted(), "url", None) == current, 10, "its row", app=app)
+            rows_now = [c.url for c in connect.choices]
+            await press(pilot, "c")
+            await until(lambda: "already connected" in message(app), app=app)
+            for row in range(table.cursor_row - 1, -1, -1):
+                await press(pilot, "up")
+                await until(lambda r=row: table.cursor_row == r, 10, f"the cursor on row {row}", app=app)  # type: ignore[misc]
+            await press(pilot, "c")
+            await until(lambda: "cannot connect" in message(app) and idle(app), app=app)
+            assert f"still connected to {sim('tui-keys')}" in message(app).replace("\n", " ")
+            await until(lambda: connected(app), what="the board still streaming", app=app)
+            assert text(app, "#device") == device and app.port == sim("tui-keys")
+            samples = app.live.samples if app.live is not None else 0
+            await until(lambda: app.live is not None and app.live.samples > samples + 20, app=app)
+            target = rows_now.index(ideal)
+            for row in range(1, target + 1):
+                await press(pilot, "down")
+                await until(lambda r=row: table.cursor_row == r, 10, f"the cursor on row {row}", app=app)  # type: ignore[misc]
+            await press(pilot, "enter")
+            await until(lambda: connected(app) and app.port == ideal, what="the ideal board", app=app)
+            await press(pilot, "q")
 
     asyncio.run(scenario())
 

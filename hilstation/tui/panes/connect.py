@@ -22,6 +22,7 @@ class ConnectPane(Pane):
     ConnectPane #url { margin: 0 0; }
     ConnectPane #connect-help { height: auto; color: $text-muted; padding: 0 1; }
     """
+    can_focus = False  # the list takes the focus: its arrows and enter, and the pane's keys, work at once
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("c", "connect", "connect"),
         Binding("l", "rescan", "rescan"),
@@ -46,6 +47,9 @@ class ConnectPane(Pane):
         self.action_rescan()
 
     def action_rescan(self) -> None:
+        self.rescan()
+
+    def rescan(self, *, quiet: bool = False) -> None:
         self.choices = self.bench.list_ports()
         table = self.query_one("#ports", DataTable)
         table.clear()
@@ -54,8 +58,28 @@ class ConnectPane(Pane):
             port = Text(c.url, style="bold")
             port.append(f"\n{c.label}", style="dim")
             table.add_row(port, c.vid_pid or "-", c.serial_number or "-", key=str(i), height=2)
+        self._highlight_current()
+        if quiet:
+            return
         serial = sum(c.kind == "serial" for c in self.choices)
         self.bench.say(f"{serial} serial port{'s' * (serial != 1)} found; {len(self.choices) - serial} other choices")
+
+    def focus_first(self) -> None:
+        """The list: its arrows and enter work as soon as the tab is shown (the tab's letter keys too)."""
+        self.query_one("#ports", DataTable).focus()
+
+    def shown(self) -> None:
+        if self.bench.port is not None and all(c.url != self.bench.port for c in self.choices):
+            self.rescan(quiet=True)  # connected since the list was made: the port is a recent one now
+        self._highlight_current()
+
+    def _highlight_current(self) -> None:
+        """The cursor on the port the bench is connected to, when it is listed: c on a tab just shown does not
+        connect to another port than the one in use."""
+        port = self.bench.port
+        row = next((i for i, c in enumerate(self.choices) if c.url == port), None)
+        if row is not None:
+            self.query_one("#ports", DataTable).move_cursor(row=row)
 
     def highlighted(self) -> PortChoice | None:
         table = self.query_one("#ports", DataTable)

@@ -115,7 +115,7 @@ class BoardLink:
 
     def open(self) -> DeviceInfo:
         """Connect and handshake (raises PortError, DeviceError, ProtocolMismatchError with both sides named)."""
-        self.session = DeviceSession(self.port, on_stream=self.live)
+        self.session = DeviceSession(self.port, on_read=self.live.take)  # a read's samples in one copy
         info = self.info = self.session.info
         self.live.set_scales(info.gyro_lsb_per_dps, info.accel_lsb_per_g)
         remember_port(self.port)

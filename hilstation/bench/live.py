@@ -3,6 +3,12 @@
 The last WINDOW_S of device time of samples (for the plots and the means), exact loss from sample_seq
 while the stream runs (a stream stopped on purpose and started again is a pause, not loss), the board's
 last STATUS, its LOG lines, and the link's error count.
+
+The samples are kept as rows of one preallocated numpy ring, never as a Python object each: 10 s at 10x real
+time is 10,000 samples, and as objects they made every full garbage collection of the process walk them
+(100-150 ms with the TUI's own objects: every thread stops, the reader too, and a board at 10x dropped what it
+could not send meanwhile). A read's run of samples (a SampleBlock) goes in with one copy (`take`, the session's
+read sink); a single Sample (a workflow's tap) as one row.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import numpy.typing as npt
 from hilstation.capture.loss import SequenceTracker
 from hilstation.protocol import Received
 from hilstation.protocol.messages import Log, Sample, Status
+from hilstation.protocol.sample_block import SAMPLE_ROW, SampleBlock
 
 WINDOW_S = 10.0  # device time kept for the plots and the means
 MAX_KEPT = 20_000  # samples, whatever the rate (2 kHz for 10 s)
@@ -72,13 +79,15 @@ def _mean3(a: F64) -> tuple[float, float, float] | None:
 
 
 class LiveStream:
-    """A stream sink (call it with every Received): counts samples and gaps, keeps the last WINDOW_S."""
+    """A stream sink (call it with every Received, or `take` a read's items): counts samples and gaps, keeps the
+    last WINDOW_S."""
 
     def __init__(self, gyro_lsb_per_dps: float = 14.375, accel_lsb_per_g: float = 256.0) -> None:
         self._lock = threading.Lock()
         self._gyro_scale = gyro_lsb_per_dps
         self._accel_scale = accel_lsb_per_g
-        self._recent: deque[Sample] = deque(maxlen=MAX_KEPT)
+        self._ring = np.zeros(MAX_KEPT, dtype=SAMPLE_ROW)  # the newest MAX_KEPT samples, in arrival order
+        self._written = 0  # rows ever written: the next goes at _written % MAX_KEPT
         self._seq = SequenceTracker()  # the capture's own loss accounting (wraps, restarts, duplicates)
         self._status: Status | None = None
         self._logs: deque[LogLine] = deque(maxlen=LOG_LINES)
@@ -101,15 +110,43 @@ class LiveStream:
         with self._lock:
             if isinstance(msg, Sample):
                 self._seq.add(msg.sample_seq)
-                self._recent.append(msg)
-                oldest_us = msg.device_time_us - int(WINDOW_S * 1e6)
-                while self._recent and self._recent[0].device_time_us < oldest_us:
-                    self._recent.popleft()
+                row = np.zeros(1, dtype=SAMPLE_ROW)[0]
+                row["sample_seq"], row["device_time_us"] = msg.sample_seq, msg.device_time_us
+                row["gyro_raw_lsb"], row["accel_raw_lsb"] = msg.gyro_raw_lsb, msg.accel_raw_lsb
+                row["temp_raw_lsb"], row["sample_flags"] = msg.temp_raw_lsb, msg.sample_flags
+                row["param_generation"], row["pitch_deg"], row["roll_deg"] = (
+                    msg.param_generation,
+                    msg.pitch_deg,
+                    msg.roll_deg,
+                )
+                self._ring[self._written % MAX_KEPT] = row
+                self._written += 1
             elif isinstance(msg, Status):
                 self._status = msg
             elif isinstance(msg, Log):
                 self._logs.append(LogLine(msg.level, msg.device_time_ms, msg.text))
                 self._log_total += 1
+
+    def take(self, items: list[Received | SampleBlock]) -> None:
+        """A read's stream items (DeviceSession's on_read): a run of samples goes into the ring in one copy."""
+        for item in items:
+            if isinstance(item, SampleBlock):
+                self._take_rows(item.rows)
+            else:
+                self(item)
+
+    def _take_rows(self, rows: npt.NDArray[np.void]) -> None:
+        with self._lock:
+            seqs = rows["sample_seq"]
+            if not self._seq.add_run(seqs):
+                for seq in seqs.tolist():
+                    self._seq.add(seq)
+            rows = rows[-MAX_KEPT:]
+            at = self._written % MAX_KEPT
+            first = min(len(rows), MAX_KEPT - at)
+            self._ring[at : at + first] = rows[:first]
+            self._ring[: len(rows) - first] = rows[first:]
+            self._written += len(rows)
 
     @property
     def samples(self) -> int:
@@ -118,20 +155,27 @@ class LiveStream:
 
     def view(self) -> LiveView:
         with self._lock:
-            recent = list(self._recent)
+            n = min(self._written, MAX_KEPT)
+            at = self._written % MAX_KEPT
+            recent = np.concatenate((self._ring[at:], self._ring[:at])) if self._written > MAX_KEPT else self._ring[:n]
+            recent = recent.copy()
             t = self._seq
             counts = (t.received, t.lost, t.gaps, t.restarts)
             status, logs, log_total = self._status, tuple(self._logs), self._log_total
             gyro_scale, accel_scale = self._gyro_scale, self._accel_scale
+        if n:  # the last WINDOW_S of device time (a board that rebooted starts its clock again: only the new run)
+            time_all = recent["device_time_us"].astype(np.int64)
+            newest = int(time_all[-1])
+            recent = recent[(time_all >= newest - int(WINDOW_S * 1e6)) & (time_all <= newest)]
         n = len(recent)
-        time_us = np.fromiter((s.device_time_us for s in recent), dtype=np.int64, count=n)
-        gyro = np.array([s.gyro_raw_lsb for s in recent], dtype=np.float64).reshape(n, 3) / gyro_scale
-        accel = np.array([s.accel_raw_lsb for s in recent], dtype=np.float64).reshape(n, 3) / accel_scale
-        pitch = np.fromiter((s.pitch_deg for s in recent), dtype=np.float64, count=n)
-        roll = np.fromiter((s.roll_deg for s in recent), dtype=np.float64, count=n)
+        time_us = recent["device_time_us"].astype(np.int64)
+        gyro = recent["gyro_raw_lsb"].astype(np.float64).reshape(n, 3) / gyro_scale
+        accel = recent["accel_raw_lsb"].astype(np.float64).reshape(n, 3) / accel_scale
+        pitch = recent["pitch_deg"].astype(np.float64)
+        roll = recent["roll_deg"].astype(np.float64)
         span_us = int(time_us[-1] - time_us[0]) if n > 1 else 0
         rate = (n - 1) / (span_us / 1e6) if span_us > 0 else 0.0
         t_s = (time_us - time_us[-1]) / 1e6 if n else np.zeros(0)
-        generation = recent[-1].param_generation if recent else None
+        generation = int(recent["param_generation"][-1]) if n else None
         newest_s = float(time_us[-1]) / 1e6 if n else 0.0
         return LiveView(*counts, rate, t_s, gyro, accel, pitch, roll, generation, newest_s, status, logs, log_total)

@@ -11,6 +11,7 @@ stream meanwhile.
 from __future__ import annotations
 
 import contextlib
+import gc
 import threading
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -55,6 +56,26 @@ PANES: tuple[type[Pane], ...] = (
     ParamsPane,
 )
 TICK_S = 1 / 15  # the live view redraws 15 times a second (at least 10 on a busy machine)
+
+
+FULL_GC_EVERY = 100  # middle-generation passes between two full ones (Python's default: 10)
+
+
+def _settle_heap(collect: bool) -> None:
+    """Leave the objects the screen is made of out of the garbage collector's full passes. A full pass walks
+    every object the process holds (some 200,000 once the tabs are up) and stops every thread for 100-150 ms:
+    the session's reader too, and a board streaming at 10x real time drops what it cannot send meanwhile (a
+    capture in the CLI, without the screen's objects, never sees such a pause). Frozen, they are never walked
+    again; a pass takes what was made since. `collect` first (only before a board streams: it is one such pass)
+    so no garbage is frozen."""
+    if collect:
+        gc.collect()
+    gc.freeze()
+    # with the screen frozen, the objects left for a full pass are few, and a full pass would come when those
+    # grew by a quarter: every few seconds. Once every 100 middle passes instead (tens of seconds at the live
+    # view's rate), each one short.
+    young, middle, _old = gc.get_threshold()
+    gc.set_threshold(young, middle, FULL_GC_EVERY)
 
 
 class BenchApp(App[int]):
@@ -254,6 +275,7 @@ class BenchApp(App[int]):
             link = BoardLink(url)
             try:
                 info = link.open()
+                _settle_heap(True)  # the one full pass, before the board streams
                 link.set_stream(True)
             except HilstationError as exc:
                 link.close()
@@ -273,6 +295,7 @@ class BenchApp(App[int]):
         self.say(f"connected: {info.board_name}, streaming (space stops)")
         self.action_show_tab(LivePane.PANE_ID)
         self.pane_params_reload()
+        self.call_after_refresh(_settle_heap, False)  # the tabs' tables and plots are filled by now
 
     def pane_params_reload(self) -> None:
         self.pane(ParamsPane).reload(quiet=True)

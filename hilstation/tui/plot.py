@@ -13,7 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from rich.segment import Segment
+from rich.style import Style
 from rich.text import Text
+from textual.strip import Strip
 from textual.widget import Widget
 
 F64 = npt.NDArray[np.float64]
@@ -92,7 +95,10 @@ def _dots(s_x: F64, s_y: F64, dot_w: int, dot_h: int, points: bool) -> npt.NDArr
     return grid
 
 
-def render_plot(
+Runs = list[list[tuple[str, str]]]  # per line, (text, style) runs: a style once for each stretch of one colour
+
+
+def plot_runs(
     series: Sequence[Series],
     width: int,
     height: int,
@@ -102,8 +108,9 @@ def render_plot(
     log_x: bool = False,
     log_y: bool = False,
     x_unit: str = "",
-) -> Text:
-    """The plot as `height` lines of `width` cells: y labels on the left, x labels on the last line."""
+) -> Runs:
+    """The plot as `height` lines of `width` cells (y labels on the left, x labels on the last line), each line
+    as runs of text in one style: a redraw styles a few dozen runs, not every cell."""
     plot_w, plot_h = max(2, width - Y_LABEL_W), max(1, height - 1)
     dot_w, dot_h = plot_w * 2, plot_h * 4
 
@@ -148,19 +155,44 @@ def render_plot(
         plot_h // 2: _fmt((y0 + y1) / 2, log_y, y_span),
         plot_h - 1: _fmt(y0, log_y, y_span),
     }
-    text = Text(no_wrap=True, overflow="crop")
+    lines: Runs = []
     for r in range(plot_h):
-        text.append(f"{labels.get(r, ''):>{Y_LABEL_W - 1}}", style="dim")
-        text.append("┤" if r in labels else "│", style="dim")
-        for c in range(plot_w):
-            b = int(cell_bits[r, c])
-            text.append(chr(0x2800 + b) if b else " ", style=cell_color[r][c] or "")
-        text.append("\n")
+        line = [(f"{labels.get(r, ''):>{Y_LABEL_W - 1}}" + ("┤" if r in labels else "│"), "dim")]
+        chars = [chr(0x2800 + int(b)) if b else " " for b in cell_bits[r]]
+        colors = [c or "" for c in cell_color[r]]
+        start = 0
+        for c in range(1, plot_w + 1):
+            if c == plot_w or colors[c] != colors[start]:
+                line.append(("".join(chars[start:c]), colors[start]))
+                start = c
+        lines.append(line)
     left, right = _fmt(x0, log_x, x_span), f"{_fmt(x1, log_x, x_span)} {x_unit}".rstrip()
     mid = _fmt((x0 + x1) / 2, log_x, x_span) if plot_w > len(left) + len(right) + 12 else ""
     gap = plot_w - len(left) - len(right) - len(mid)
     axis = left + " " * (gap // 2) + mid + " " * (gap - gap // 2) + right
-    text.append(" " * Y_LABEL_W + axis[: max(0, width - Y_LABEL_W)], style="dim")
+    lines.append([(" " * Y_LABEL_W + axis[: max(0, width - Y_LABEL_W)], "dim")])
+    return lines
+
+
+def render_plot(
+    series: Sequence[Series],
+    width: int,
+    height: int,
+    *,
+    x_range: tuple[float, float] | None = None,
+    y_range: tuple[float, float] | None = None,
+    log_x: bool = False,
+    log_y: bool = False,
+    x_unit: str = "",
+) -> Text:
+    """The plot as Rich Text: `height` lines of `width` cells (plot_runs, joined)."""
+    runs = plot_runs(series, width, height, x_range=x_range, y_range=y_range, log_x=log_x, log_y=log_y, x_unit=x_unit)
+    text = Text(no_wrap=True, overflow="crop")
+    for i, line in enumerate(runs):
+        for chunk, style in line:
+            text.append(chunk, style=style)
+        if i < len(runs) - 1:
+            text.append("\n")
     return text
 
 
@@ -181,6 +213,10 @@ class Plot(Widget):
         self.log_y = False
         self.x_unit = x_unit
         self.draws = 0  # how many times the plot was drawn (the live view's update rate is measured on it)
+        self._version = 0  # set_data() counts up: the strips are made again for new data or a new size
+        self._drawn: tuple[int, int, int] | None = None
+        self._strips: list[Strip] = []
+        self._styles: dict[tuple[Style, str], Style] = {}
 
     def set_data(
         self,
@@ -195,6 +231,7 @@ class Plot(Widget):
         self.series = tuple(series)
         self.x_range, self.y_range, self.log_x, self.log_y = x_range, y_range, log_x, log_y
         self.border_subtitle = subtitle
+        self._version += 1
         self.refresh()
 
     def legend(self) -> Text:
@@ -204,16 +241,37 @@ class Plot(Widget):
                 text.append(f" {s.label} ", style=f"bold {s.color}")
         return text
 
-    def render(self) -> Text:
-        self.draws += 1
+    def render_line(self, y: int) -> Strip:
+        """One line of the plot, from strips made once a redraw (a style per run, looked up once): the
+        compositor's share of a redraw stays small at the live view's rate."""
         size = self.content_size
-        return render_plot(
-            self.series,
-            size.width,
-            size.height,
-            x_range=self.x_range,
-            y_range=self.y_range,
-            log_x=self.log_x,
-            log_y=self.log_y,
-            x_unit=self.x_unit,
-        )
+        key = (size.width, size.height, self._version)
+        if key != self._drawn:
+            self._drawn = key
+            self.draws += 1
+            runs = plot_runs(
+                self.series,
+                size.width,
+                size.height,
+                x_range=self.x_range,
+                y_range=self.y_range,
+                log_x=self.log_x,
+                log_y=self.log_y,
+                x_unit=self.x_unit,
+            )
+            base = self.rich_style
+            self._strips = [
+                Strip([Segment(chunk, self._style(base, style)) for chunk, style in line]).crop_extend(
+                    0, size.width, base
+                )
+                for line in runs
+            ]
+        if 0 <= y < len(self._strips):
+            return self._strips[y]
+        return Strip.blank(size.width, self.rich_style)
+
+    def _style(self, base: Style, name: str) -> Style:
+        cached = self._styles.get((base, name))
+        if cached is None:
+            cached = self._styles[(base, name)] = base + Style.parse(name) if name else base
+        return cached

@@ -234,6 +234,36 @@ def test_live_view_at_100_hz_loses_nothing_counts_a_stopped_stream_as_no_loss_an
     asyncio.run(scenario())
 
 
+def test_live_view_at_10x_real_time_keeps_every_sample_a_capture_keeps() -> None:
+    """The "10x real time" preset (1,000 samples a second): the live view keeps up as a capture does on this
+    machine, the plots redrawing meanwhile: nothing lost by the host, nothing dropped by the board over a minute
+    of device time (the garbage collector's full passes over the screen's objects used to stop the reader for
+    100-150 ms, and the board dropped what it could not send)."""
+    device_s = 60
+
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-live10", speed="10"))
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app) and app.live is not None and app.live.samples > 0, app=app)
+            live = app.live
+            assert live is not None
+            plot = app.query_one("#gyro-plot", Plot)
+            start, draws = live.samples, plot.draws
+            await until(lambda: live.samples >= start + device_s * 100, 60, f"{device_s} s of device time", app=app)
+            view = live.view()
+            assert plot.draws - draws >= 10  # the view was drawn all along, not starved to keep up
+            assert (view.lost, view.gaps) == (0, 0)
+            await until(lambda: live.view().status is not None, what="a STATUS", app=app)
+            status = live.view().status
+            assert status is not None and status.samples_dropped == 0
+            SUMMARY.append(
+                f"TUI live view at 10x: {view.samples:,} samples, 0 lost, 0 dropped, {plot.draws - draws} redraws"
+            )
+            await press(pilot, "q")
+
+    asyncio.run(scenario())
+
+
 def test_capture_records_a_complete_file_while_the_live_view_keeps_running(tmp_path: Path) -> None:
     async def scenario() -> None:
         app = BenchApp(sim("tui-capture", speed="10"), captures=tmp_path / "captures")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import time
 from typing import ClassVar
 
 import numpy as np
@@ -14,6 +16,7 @@ from hilstation.bench.live import WINDOW_S, LiveView
 from hilstation.tui.panes.base import Pane
 from hilstation.tui.plot import Plot, Series
 
+FIGURES_EVERY_S = 0.2  # the figures table is brought up to date 5 times a second, the plots at every tick
 AXIS_COLORS = ("red", "green", "dodger_blue1")
 XYZ = " ".join(f"[{color}]{axis}[/]" for axis, color in zip("xyz", AXIS_COLORS, strict=True))  # the legend
 FIGURES = (
@@ -50,6 +53,8 @@ class LivePane(Pane):
         self.frozen = False
         self._logs_shown = 0
         self._live_id = 0
+        self._figures: dict[str, str] = {}
+        self._figures_at = -math.inf
 
     def compose(self) -> ComposeResult:
         with Horizontal():
@@ -108,9 +113,16 @@ class LivePane(Pane):
             x_range=x,
             subtitle=last,
         )
-        table = self.query_one("#figures", DataTable)
-        for name, text in figure_texts(v, link_errors).items():
-            table.update_cell(name, "value", text)
+        now = time.monotonic()
+        if now - self._figures_at >= FIGURES_EVERY_S:
+            # a changed cell has the table drawn again, every line of it: the figures a few times a second
+            # (they are read, not watched) and only the ones that changed leave the redraws to the plots
+            self._figures_at = now
+            table = self.query_one("#figures", DataTable)
+            for name, text in figure_texts(v, link_errors).items():
+                if self._figures.get(name) != text:
+                    self._figures[name] = text
+                    table.update_cell(name, "value", text)
         logs = self.query_one("#logs", RichLog)
         new = min(v.log_total - self._logs_shown, len(v.logs))
         for line in v.logs[len(v.logs) - new :] if new > 0 else ():

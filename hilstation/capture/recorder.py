@@ -256,6 +256,9 @@ class Recorder:
             reason = self._loop(writer, uid, identity, started)
         except KeyboardInterrupt:
             reason = CaptureEnd.INTERRUPTED
+        except BaseException:
+            reason = CaptureEnd.INTERRUPTED  # stopped by an error (a caller's callback, the disk): never "complete"
+            raise
         finally:
             with contextlib.suppress(DeviceError, PortError):  # the board may be gone; the file matters now
                 self.session.request(StreamStop(streams=3), retries=1)

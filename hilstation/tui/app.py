@@ -10,6 +10,7 @@ stream meanwhile.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import gc
 import threading
@@ -24,6 +25,7 @@ from textual.css.query import NoMatches
 from textual.screen import Screen
 from textual.widget import Widget
 from textual.widgets import Footer, Static, TabbedContent, TabPane
+from textual.worker import Worker
 
 from hilstation.bench.board import BoardLink, describe
 from hilstation.bench.live import LiveStream
@@ -118,6 +120,7 @@ class BenchApp(App[int]):
         self.live_tick_s = live_tick_s
         self.link: BoardLink | None = None
         self.job: str | None = None  # the workflow that holds the port or the CPU now
+        self._job_worker: Worker[None] | None = None
         self.job_cancel = Cancel()
         self._last: dict[Made, Path | None] = {"capture": None, "record": None}
         self._device_lock = threading.Lock()  # one device request sequence at a time from the workers
@@ -250,7 +253,9 @@ class BenchApp(App[int]):
         if threading.get_ident() == self._thread_id:
             show()
         elif self._loop is not None and self._loop.is_running() and not (self._closing or self._closed):
-            with contextlib.suppress(RuntimeError):  # the loop ended between the check and the call
+            # the loop ended between the check and the call (its future cancelled, or the loop closed): the
+            # workflow must not fail on it, a recording least of all (its file would end early and mislabelled)
+            with contextlib.suppress(Exception, asyncio.CancelledError):
                 self.call_from_thread(show)
 
     # -- the board ------------------------------------------------------------------------------------
@@ -416,7 +421,7 @@ class BenchApp(App[int]):
             elif failed is not None:
                 self.ui(failed, value)
 
-        self.run_worker(run, thread=True, group="job")
+        self._job_worker = self.run_worker(run, thread=True, group="job")
         return True
 
     def _take_back(self, link: BoardLink, streaming: bool) -> None:
@@ -425,6 +430,16 @@ class BenchApp(App[int]):
                 link.reopen(stream=streaming)
         except HilstationError as exc:
             self.say(f"the board did not answer after the job: {exc} (1 Connect to try again)", error=True)
+
+    async def action_quit(self) -> None:
+        """Quit; a workflow running is stopped first and its end waited for, as Ctrl-C stops the CLI's: a
+        recording's file ends "interrupted", complete up to then."""
+        worker = self._job_worker
+        if self.job is not None and worker is not None:
+            self.cancel_job()
+            with contextlib.suppress(Exception):  # its failure is on the message line already
+                await worker.wait()
+        self.exit()
 
     def cancel_job(self) -> None:
         if self.job is not None:

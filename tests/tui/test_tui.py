@@ -359,6 +359,50 @@ def test_calibrate_and_tune_follow_the_newest_capture_unless_the_user_typed_a_pa
     asyncio.run(scenario())
 
 
+def test_q_during_a_recording_ends_it_interrupted_as_ctrl_c_ends_the_cli_capture(tmp_path: Path) -> None:
+    """q while recording: the recording is stopped and its end waited for before the app exits, and the file says
+    "interrupted" (what `hilstation capture` says after Ctrl-C), complete up to then. It used to say "complete":
+    the worker's progress reached a closing app, the error ended the recorder's loop, and an error-ended
+    capture was labelled as if its duration had run out."""
+
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-quit", speed="4"), captures=tmp_path / "captures")
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app), app=app)
+            await press(pilot, "3", "r")
+            await until(lambda: app.job == "capture" and app.live is not None and app.live.samples > 200, app=app)
+            pane = app.query_one(CapturePane)
+            await press(pilot, "q")
+            # the quit waited for the recording's end: its result reached the screen before the app closed
+            assert pane.result is not None and pane.result.reason == "interrupted"
+
+    asyncio.run(scenario())
+    (path,) = (tmp_path / "captures").iterdir()  # written and closed by the time the app has exited
+    c = load_capture(path)
+    assert c.meta("hilstation.summary")["reason"] == "interrupted" and not c.truncated
+    assert c.samples.size > 100
+
+
+def test_an_error_that_ends_a_capture_early_is_never_labelled_complete(tmp_path: Path) -> None:
+    """The recorder's loop ended by an error (here the caller's progress callback raising, as a UI's does when its
+    event loop is gone): the file is complete up to then and says "interrupted", whichever UI ran it."""
+    from hilstation.bench.capture import CaptureRequest, capture
+
+    out = tmp_path / "c.mcap"
+    calls = []
+
+    def progress(step: object) -> None:
+        calls.append(step)
+        if len(calls) >= 3:
+            raise RuntimeError("the screen is gone")
+
+    request = CaptureRequest(port=sim("tui-err", speed="4"), out=out, duration_s=3600)
+    with pytest.raises(RuntimeError, match="the screen is gone"):
+        capture(request, progress)  # type: ignore[arg-type]
+    c = load_capture(out)
+    assert c.meta("hilstation.summary")["reason"] == "interrupted" and c.samples.size > 0
+
+
 def test_calibrate_shows_the_report_as_tables_with_units_and_the_allan_deviation(tmp_path: Path) -> None:
     async def scenario() -> None:
         app = BenchApp(None)

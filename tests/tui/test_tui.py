@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from textual.widgets import Checkbox, DataTable, Input, RichLog
+from textual.widgets import Checkbox, DataTable, Input, ProgressBar, RichLog
 
 from hilstation.bench.ports import PortChoice, port_choices, recent_ports, remember_port
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
@@ -578,6 +578,10 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             await until(lambda: pane.outcome is not None and connected(app), 60, "the push", app=app)
             outcome = pane.outcome
             assert outcome.saved is not None and outcome.reboot_s is not None and outcome.snapshot is not None
+            # the tab is not left showing the diff it pushed, nor a bar short of its end
+            assert rows(app, "#push-diff") == [["(nothing differs: pushed, generation 1; d diffs again)", *[""] * 4]]
+            assert app.query_one("#push-bar", ProgressBar).progress == 1.0
+            assert "pushed 2 parameters: generation 1, saved to flash slot" in message(app)
             expected = ("2 of 2 differ", "read back bit for bit", "saved to flash slot", "rebooted: the board")
 
             def push_log() -> str:
@@ -593,9 +597,9 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             assert pane.verification.passed and "PASS" in message(app)
             await press(pilot, "b")
             await confirm(app, pilot)
-            await until(
-                lambda: "pushed" in message(app) and connected(app) and pane.outcome is not outcome, 60, app=app
-            )
+            await until(lambda: connected(app) and pane.outcome is not outcome, 60, "the rollback", app=app)
+            assert re.match(r"rolled back 2 parameters: generation \d+, saved to flash slot", message(app))
+            assert rows(app, "#push-diff")[0][0].startswith("(nothing differs: rolled back, generation")
             assert pane.outcome is not None and pane.outcome.plan.rollback
             values = {c.spec.name: c.new for c in pane.outcome.plan.changes}
             assert values == {"cf_b": pytest.approx(0.985), "accel_avg_len": 5}

@@ -128,9 +128,24 @@ class PushPane(Pane):
         self.app.push_screen(Confirm(question), answered)
 
     def _pushed(self, outcome: PushOutcome) -> None:
+        """The tab shows what the board runs now: nothing left to push (read back bit for bit), the bar full."""
         self.outcome = outcome
         self.plan = None
-        self.bench.say(f"pushed: generation {outcome.generation}; v verifies the board against the host chain")
+        self.query_one("#push-bar", ProgressBar).update(progress=1.0)
+        n = len(outcome.plan.changes)
+        what = "rolled back" if outcome.plan.rollback else "pushed"
+        flash = (
+            f"saved to flash slot {'AB'[outcome.saved.slot] if outcome.saved.slot < 2 else outcome.saved.slot}"
+            if outcome.saved is not None
+            else "not saved: a power cycle brings back what flash holds"
+        )
+        table = self.query_one("#push-diff", DataTable)
+        table.clear()
+        table.add_row(f"(nothing differs: {what}, generation {outcome.generation}; d diffs again)", "", "", "", "")
+        self.bench.say(
+            f"{what} {n} parameter{'s' * (n != 1)}: generation {outcome.generation}, {flash}; "
+            "v verifies the board against the host chain"
+        )
         self.bench.pane_params_reload()
 
     def action_rollback(self) -> None:
@@ -152,6 +167,7 @@ class PushPane(Pane):
             return push(request, self._log, cancel, tap=tap)
 
         self.query_one("#push-log", RichLog).write(f"--- {name} ---")
+        self.query_one("#push-bar", ProgressBar).update(progress=0.0)  # this run's steps, not the last one's
         self.bench.start_job(name, work, done, needs_port=True, failed=self._failed)  # type: ignore[arg-type]
 
     def _failed(self, exc: HilstationError) -> None:

@@ -459,7 +459,7 @@ class BenchApp(App[int]):
             for binding in pane_widget.pane_bindings():
                 yield SystemCommand(
                     f"{pane_widget.TITLE}: {binding.description} ({binding.key})",
-                    binding.tooltip or f"on the {pane_widget.TITLE} tab: {pane_widget.HELP}",
+                    binding.tooltip,  # each action's own help (the tab's is on "Show ...")
                     lambda p=pane_widget, a=binding.action: self._palette_run(p, a),
                 )
 

@@ -682,6 +682,13 @@ def test_every_action_is_in_the_command_palette() -> None:
                 for binding in pane.pane_bindings():  # type: ignore[attr-defined]
                     assert f"{pane.TITLE}: {binding.description} ({binding.key})" in titles  # type: ignore[attr-defined]
             assert "Show Calibrate (4)" in titles and "Stream on/off (space)" in titles
+            # each action its own help, not its tab's description repeated
+            helps = {c.title: c.help for c in app.get_system_commands(app.screen)}
+            actions = {t: h for t, h in helps.items() if ": " in t and t.endswith(")")}
+            assert len(actions) >= 20 and all(actions.values())
+            assert len(set(actions.values())) == len(actions)
+            tab_helps = {p.HELP for p in app.query("Pane")}  # type: ignore[attr-defined]
+            assert not tab_helps & set(actions.values())
             await press(pilot, "q")
 
     asyncio.run(scenario())

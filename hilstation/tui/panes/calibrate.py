@@ -43,9 +43,24 @@ class CalibratePane(Pane):
     CalibratePane #cal-allan { height: 1fr; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("c", "calibrate", "calibrate"),
-        Binding("o", "pick", "pick file"),
-        Binding("a", "toggle_allan", "tables/Allan"),
+        Binding(
+            "c",
+            "calibrate",
+            "calibrate",
+            tooltip="run the calibration of the capture in the field; the record goes to calibration/<uid>.json",
+        ),
+        Binding(
+            "o",
+            "pick",
+            "pick file",
+            tooltip="pick a capture from the captures folder, sample_logs/ or the working folder",
+        ),
+        Binding(
+            "a",
+            "toggle_allan",
+            "tables/Allan",
+            tooltip="switch between the report's tables and the gyro Allan deviation plot",
+        ),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:

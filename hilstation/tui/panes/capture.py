@@ -30,7 +30,12 @@ class CapturePane(Pane):
     CapturePane #cap-figures { height: auto; padding: 0 1; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("r", "toggle_record", "record/stop"),
+        Binding(
+            "r",
+            "toggle_record",
+            "record/stop",
+            tooltip="record the stream for the duration given; pressed again, stop (the file says interrupted)",
+        ),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:

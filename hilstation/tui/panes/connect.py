@@ -24,10 +24,14 @@ class ConnectPane(Pane):
     """
     can_focus = False  # the list takes the focus: its arrows and enter, and the pane's keys, work at once
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("c", "connect", "connect"),
-        Binding("l", "rescan", "rescan"),
-        Binding("u", "edit_url", "type port"),
-        Binding("x", "disconnect", "disconnect"),
+        Binding("c", "connect", "connect", tooltip="connect to the highlighted port, or to the one typed in the field"),
+        Binding("l", "rescan", "rescan", tooltip="list the serial ports, simulated boards and recent ports again"),
+        Binding(
+            "u", "edit_url", "type port", tooltip="type a port: /dev/ttyACM0, socket://HOST:PORT or sim://?OPTIONS"
+        ),
+        Binding(
+            "x", "disconnect", "disconnect", tooltip="close the board's port (a running workflow must be stopped first)"
+        ),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:

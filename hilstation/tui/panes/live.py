@@ -44,8 +44,13 @@ class LivePane(Pane):
     LivePane #logs { height: 1fr; min-height: 3; border: round $surface-lighten-2; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("f", "freeze", "freeze/follow"),
-        Binding("k", "clear_logs", "clear log"),
+        Binding(
+            "f",
+            "freeze",
+            "freeze/follow",
+            tooltip="freeze the plots and figures where they are, or follow the stream again",
+        ),
+        Binding("k", "clear_logs", "clear log", tooltip="clear the board's LOG lines shown"),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:

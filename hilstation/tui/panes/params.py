@@ -32,10 +32,20 @@ class ParamsPane(Pane):
     ParamsPane #edit-value { width: 1fr; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("e", "edit", "edit"),
-        Binding("c", "commit", "commit"),
-        Binding("x", "discard", "discard"),
-        Binding("r", "reload", "reread"),
+        Binding(
+            "e",
+            "edit",
+            "edit",
+            tooltip="edit the highlighted parameter's value (checked against the schema as it is staged)",
+        ),
+        Binding(
+            "c",
+            "commit",
+            "commit",
+            tooltip="send every staged edit in one transaction (and save them to flash, unless unticked)",
+        ),
+        Binding("x", "discard", "discard", tooltip="drop the staged edits: nothing is sent"),
+        Binding("r", "reload", "reread", tooltip="read every parameter from the board again"),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:

@@ -35,10 +35,22 @@ class PushPane(Pane):
     PushPane #push-log { height: 1fr; min-height: 3; border: round $surface-lighten-2; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("d", "diff", "diff"),
-        Binding("a", "apply", "push"),
-        Binding("v", "verify", "verify"),
-        Binding("b", "rollback", "rollback"),
+        Binding("d", "diff", "diff", tooltip="the diff board vs record, a dry run: nothing is written"),
+        Binding(
+            "a", "apply", "push", tooltip="push what the diff lists, after a y/n confirmation (a rollback point first)"
+        ),
+        Binding(
+            "v",
+            "verify",
+            "verify",
+            tooltip="compare the board's filtered pitch/roll with the host chain on its raw samples",
+        ),
+        Binding(
+            "b",
+            "rollback",
+            "rollback",
+            tooltip="restore the values from before the last push, and save them to flash (confirmed)",
+        ),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:

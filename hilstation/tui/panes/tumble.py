@@ -30,7 +30,12 @@ class TumblePane(Pane):
     TumblePane #tumble-result { height: auto; padding: 1 2; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("g", "guide", "guide on/off"),
+        Binding(
+            "g",
+            "guide",
+            "guide on/off",
+            tooltip="start the guided six-face tumble (one capture, then the fit), or stop it",
+        ),
     ]
 
     def __init__(self, *, id: str | None = None, dwell_s: float = 5.0) -> None:

@@ -71,9 +71,14 @@ class TunePane(Pane):
     TunePane #tune-why { height: auto; max-height: 4; padding: 0 1; color: $text-muted; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("t", "tune", "tune"),
-        Binding("u", "use_candidate", "use row"),
-        Binding("f", "toggle_front", "table/plot"),
+        Binding("t", "tune", "tune", tooltip="search the grid on the capture in the field, within the budgets given"),
+        Binding(
+            "u",
+            "use_candidate",
+            "use row",
+            tooltip="make the highlighted front row the record's parameters (marked as chosen by hand)",
+        ),
+        Binding("f", "toggle_front", "table/plot", tooltip="switch the Pareto front between its table and its plot"),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:

@@ -294,6 +294,33 @@ def test_capture_records_a_complete_file_while_the_live_view_keeps_running(tmp_p
     asyncio.run(scenario())
 
 
+def test_the_capture_tab_says_up_front_how_long_calibrate_and_tune_want_a_capture(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Said before recording, from the limits the workflows check (changed here: the tab follows, it holds no
+    copy), and again when a recording shorter than them starts."""
+    from hilstation.bench import tune as tune_workflow
+    from hilstation.calib import calibrate as calibration
+
+    monkeypatch.setattr(calibration, "MIN_STATIONARY_S", 31.0)
+    monkeypatch.setattr(tune_workflow, "MIN_DEVICE_S", 61.0)
+
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-needs", speed="10"))
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app), app=app)
+            await press(pilot, "3")
+            shown = text(app, "#cap-figures").replace("\n", " ")
+            assert "4 Calibrate wants at least 31 s of device time" in shown and "6 Tune at least 61 s" in shown
+            app.query_one("#cap-duration", Input).value = "45s"
+            await press(pilot, "r")
+            await until(lambda: "recording into" in message(app), app=app)
+            assert "too short for them" in message(app) and "6 Tune at least 61 s" in message(app).replace("\n", " ")
+            await press(pilot, "q")
+
+    asyncio.run(scenario())
+
+
 def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
     async def scenario() -> None:
         app = BenchApp(sim("tui-stop", speed="4"), captures=tmp_path / "captures")

@@ -11,11 +11,21 @@ from textual.binding import Binding, BindingType
 from textual.containers import Horizontal
 from textual.widgets import Input, Label, ProgressBar, Static
 
+from hilstation.bench import tune as tune_workflow
 from hilstation.bench.capture import CaptureRequest, CaptureResult, capture
 from hilstation.bench.progress import Cancel, Step
+from hilstation.calib import calibrate as calibration
 from hilstation.durations import format_duration_s, parse_duration_s
 from hilstation.errors import HilstationError, UsageError
 from hilstation.tui.panes.base import Pane
+
+
+def needs() -> str:
+    """What the next tabs want of a capture, from the very limits their workflows check (no copy of a number)."""
+    return (
+        f"4 Calibrate wants at least {calibration.MIN_STATIONARY_S:g} s of device time (an hour for bias "
+        f"instability and rate random walk), 6 Tune at least {tune_workflow.MIN_DEVICE_S:g} s"
+    )
 
 
 class CapturePane(Pane):
@@ -58,7 +68,7 @@ class CapturePane(Pane):
             yield Input("", id="cap-out", placeholder="captures/<uid>-<UTC>.mcap")
         yield ProgressBar(total=1.0, id="cap-progress", show_eta=False)
         yield Static(
-            "r starts a recording (the duration is device time); r again stops it with a complete file",
+            f"r starts a recording (the duration is device time); r again stops it with a complete file\n{needs()}",
             id="cap-figures",
         )
 
@@ -104,7 +114,8 @@ class CapturePane(Pane):
         if self.bench.start_job("capture", work, self._done, needs_port=True, failed=self._failed):
             self.recording = out
             self._started = time.monotonic()
-            self.bench.say(f"recording into {out} (r stops)")
+            short = duration_s < max(calibration.MIN_STATIONARY_S, tune_workflow.MIN_DEVICE_S)
+            self.bench.say(f"recording into {out} (r stops)" + (f"; too short for them: {needs()}" if short else ""))
 
     def _progress(self, step: Step) -> None:
         self.bench.ui(self._show_progress, step)

@@ -89,7 +89,7 @@ class BenchApp(App[int]):
     AUTO_FOCUS = "Pane, #ports"
     CSS = """
     Screen { layout: vertical; }
-    #device { height: auto; max-height: 2; padding: 0 1; background: $boost; }
+    #device { height: auto; max-height: 3; padding: 0 1; background: $boost; }
     #message { height: auto; max-height: 3; padding: 0 1; color: $warning; }
     #message.error { color: $error; text-style: bold; }
     TabbedContent { height: 1fr; }
@@ -98,7 +98,7 @@ class BenchApp(App[int]):
     BINDINGS: ClassVar[list[BindingType]] = [
         *(Binding(str(i + 1), f"show_tab('{p.PANE_ID}')", p.TITLE, show=False) for i, p in enumerate(PANES)),
         Binding("space", "toggle_stream", "stream"),
-        Binding("w", "scope", "scope window"),
+        Binding("w", "scope", "scope"),
         Binding("escape", "leave_field", "leave field", show=False),
         Binding("q", "quit", "quit"),
     ]

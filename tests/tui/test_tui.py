@@ -532,6 +532,22 @@ def test_tune_shows_paper_and_winner_draws_the_front_and_the_user_can_choose_ano
     asyncio.run(scenario())
 
 
+def test_a_tune_failure_keeps_its_whole_reason_on_the_tab_across_tab_switches() -> None:
+    async def scenario() -> None:
+        app = BenchApp(None)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await press(pilot, "6")
+            app.query_one("#tune-file", Input).value = "no-such-capture-with-a-long-name-to-see-it-whole.mcap"
+            await press(pilot, "t")
+            await until(lambda: "tune failed" in message(app) and idle(app), app=app)
+            await press(pilot, "1", "4", "7", "6")
+            why = text(app, "#tune-why")
+            assert why.startswith("tune failed: ") and "no-such-capture-with-a-long-name-to-see-it-whole.mcap" in why
+            await press(pilot, "q")
+
+    asyncio.run(scenario())
+
+
 def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() -> None:
     async def scenario() -> None:
         app = BenchApp(sim("tui-params"))

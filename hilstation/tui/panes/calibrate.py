@@ -52,13 +52,13 @@ class CalibratePane(Pane):
         Binding(
             "o",
             "pick",
-            "pick file",
+            "pick",
             tooltip="pick a capture from the captures folder, sample_logs/ or the working folder",
         ),
         Binding(
             "a",
             "toggle_allan",
-            "tables/Allan",
+            "Allan",
             tooltip="switch between the report's tables and the gyro Allan deviation plot",
         ),
     ]
@@ -196,4 +196,6 @@ class CalibratePane(Pane):
         self.bench.say(f"calibrated: record written to {run.record_path} (6 Tune, 7 Push)")
 
     def _failed(self, exc: HilstationError) -> None:
-        self.query_one("#cal-stage", Static).update(f"failed: {exc}")
+        """The reason where it has room (the notes, under the tables), kept there until the next run."""
+        self.query_one("#cal-stage", Static).update("failed")
+        self.query_one("#cal-notes", Static).update(f"calibrate failed: {exc}")

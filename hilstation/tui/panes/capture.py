@@ -34,7 +34,7 @@ class CapturePane(Pane):
     HELP = "record a stretch of device time to an MCAP capture (the live view keeps running)"
     DEFAULT_CSS = """
     CapturePane Horizontal { height: 3; }
-    CapturePane Label { width: 12; padding: 1 0 0 1; }
+    CapturePane Horizontal > Label { width: 12; padding: 1 0 0 1; }  /* not the progress bar's percentage */
     CapturePane Input { width: 1fr; }
     CapturePane #cap-progress { margin: 1 1 0 1; }
     CapturePane #cap-figures { height: auto; padding: 0 1; }
@@ -59,7 +59,7 @@ class CapturePane(Pane):
             yield Label("duration")
             yield Input("1h", id="cap-duration", placeholder="device time: 90s, 10m, 1h")
             yield Label("label")
-            yield Input("", id="cap-label", placeholder="a short name for the run")
+            yield Input("", id="cap-label", placeholder="a short name")
         with Horizontal():
             yield Label("notes")
             yield Input("", id="cap-notes", placeholder="setup, temperature, ...")

@@ -26,11 +26,9 @@ class ConnectPane(Pane):
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("c", "connect", "connect", tooltip="connect to the highlighted port, or to the one typed in the field"),
         Binding("l", "rescan", "rescan", tooltip="list the serial ports, simulated boards and recent ports again"),
+        Binding("u", "edit_url", "type", tooltip="type a port: /dev/ttyACM0, socket://HOST:PORT or sim://?OPTIONS"),
         Binding(
-            "u", "edit_url", "type port", tooltip="type a port: /dev/ttyACM0, socket://HOST:PORT or sim://?OPTIONS"
-        ),
-        Binding(
-            "x", "disconnect", "disconnect", tooltip="close the board's port (a running workflow must be stopped first)"
+            "x", "disconnect", "close", tooltip="close the board's port (a running workflow must be stopped first)"
         ),
     ]
 

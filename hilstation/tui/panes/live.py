@@ -69,7 +69,9 @@ class LivePane(Pane):
                 yield Plot("board [yellow]pitch[/] [magenta]roll[/] deg", id="angle-plot", x_unit="s")
             with Vertical(id="side"):
                 yield DataTable(id="figures", show_cursor=False)
-                yield RichLog(id="logs", max_lines=200, wrap=True, markup=False)
+                # min_width: a line written before the log has its width wraps at its own width (default 78: wider than
+                # the log at 80 columns, and cut off)
+                yield RichLog(id="logs", max_lines=200, wrap=True, markup=False, min_width=20)
 
     def on_mount(self) -> None:
         table = self.query_one("#figures", DataTable)

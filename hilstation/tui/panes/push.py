@@ -69,7 +69,7 @@ class PushPane(Pane):
             yield Input("10s", id="push-verify-s")
         yield DataTable(id="push-diff", show_cursor=False)
         yield ProgressBar(total=1.0, id="push-bar", show_eta=False)
-        yield RichLog(id="push-log", wrap=True, markup=False, max_lines=500)
+        yield RichLog(id="push-log", wrap=True, markup=False, max_lines=500, min_width=20)  # as the live log
 
     def on_mount(self) -> None:
         self.query_one("#push-diff", DataTable).add_columns("parameter", "unit", "board", "->", "record")

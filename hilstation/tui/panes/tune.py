@@ -61,14 +61,15 @@ class TunePane(Pane):
     TunePane .row { height: 3; }
     TunePane .row Label { width: auto; padding: 1 1 0 1; }
     TunePane #tune-file { width: 1fr; }
-    TunePane #tune-settle, TunePane #tune-delay { width: 9; }
+    TunePane #tune-settle, TunePane #tune-delay { width: 12; }  /* "paper" and the cursor inside border and padding */
     TunePane #tune-progress { height: 1; padding: 0 1; }
     TunePane #tune-stage { width: 1fr; padding: 0 1; }
     TunePane #tune-bar { width: auto; }
     TunePane #tune-summary { height: auto; max-height: 7; }
     TunePane #tune-fusion { width: auto; height: 1; border: none; padding: 0 1 0 0; margin: 0 2 0 0; }
     TunePane #tune-view { height: 1fr; }
-    TunePane #tune-why { height: auto; max-height: 4; padding: 0 1; color: $text-muted; }
+    TunePane #tune-why { height: auto; max-height: 6; padding: 0 1; color: $text-muted; }
+    TunePane #tune-why.failed { color: $error; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("t", "tune", "tune", tooltip="search the grid on the capture in the field, within the budgets given"),
@@ -168,6 +169,7 @@ class TunePane(Pane):
                 none = (label, "none", "within", "the", "budgets", *[""] * (len(COLUMNS) - 5))
                 summary.add_row(*(cells(label, best) if best else none))
         margin = run.summary["margin_sigma_pitch_percent"]
+        self.query_one("#tune-why", Static).remove_class("failed")
         self.query_one("#tune-why", Static).update(
             f"{run.summary['combinations']} combinations in {run.summary['seconds']:.1f} s: sigma "
             f"{abs(margin):.1f}% {'lower' if margin >= 0 else 'higher'} than the paper's; {run.choice.why}"
@@ -227,4 +229,9 @@ class TunePane(Pane):
         )
 
     def _failed(self, exc: HilstationError) -> None:
-        self.query_one("#tune-stage", Static).update(f"failed: {exc}")
+        """The reason where it has room (the lines under the summary), kept there until the next search: the
+        stage's one line would cut it, and the message line is the next message's."""
+        self.query_one("#tune-stage", Static).update("failed")
+        why = self.query_one("#tune-why", Static)
+        why.update(f"tune failed: {exc}")
+        why.add_class("failed")

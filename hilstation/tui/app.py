@@ -84,8 +84,8 @@ class BenchApp(App[int]):
     """The bench: one board, its live stream, and the workflows of the job."""
 
     TITLE = "hilstation"
-    # the tab shown, not the tab bar: its keys work at once (the port list, on a pane that does not take the focus
-    # itself, takes the arrows and enter too)
+    # the tab shown, not the tab bar: its keys (the port list's arrows and enter too) work at once; each app sets
+    # its own from its first tab (__init__)
     AUTO_FOCUS = "Pane, #ports"
     CSS = """
     Screen { layout: vertical; }
@@ -118,6 +118,9 @@ class BenchApp(App[int]):
         self.root = root
         self.list_ports = ports
         self.live_tick_s = live_tick_s
+        # Textual focuses the first focusable widget the selector finds: the first tab's own (a pane of a hidden tab
+        # would show that tab, as the Live pane did on a terminal when the list was not focusable yet)
+        self.AUTO_FOCUS = "#live-pane" if port else "#ports"  # type: ignore[misc]
         self.link: BoardLink | None = None
         self.job: str | None = None  # the workflow that holds the port or the CPU now
         self._job_worker: Worker[None] | None = None

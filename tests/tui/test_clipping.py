@@ -103,8 +103,21 @@ def _connected(app: BenchApp) -> None:
     )
 
 
+def _many_ports(app: BenchApp) -> None:
+    """More ports than the list shows at 80x24: a scroll bar takes its columns."""
+    from hilstation.bench.ports import PortChoice
+    from hilstation.tui.panes.connect import ConnectPane
+
+    more = [PortChoice(f"/dev/ttyUSB{i}", "serial", "CP2102 USB to UART", "10c4:ea60", "0001", "") for i in range(4)]
+    long_url = "sim://a-bench-board-used-before?profile=paper&seed=2&speed=10&flash=none&motion=tumble:dwell=12"
+    more.append(PortChoice(long_url, "recent", "used before"))
+    app.list_ports = lambda: [*more, *PORTS]
+    app.query_one(ConnectPane).rescan()
+
+
 STATES = {
     **SCREENS,
+    "connect-many-ports": ("connect", _many_ports),
     "tune-failed": ("tune", _tune_failed),
     "calibrate-failed": ("calibrate", _calibrate_failed),
     "recording": ("capture", _recording),

@@ -608,7 +608,7 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             app.query_one("#push-record", Input).value = str(record)
             app.query_one("#push-reboot").value = True  # type: ignore[attr-defined]
             await press(pilot, "a")
-            assert "d shows the diff first" in message(app)
+            await until(lambda: "d shows the diff first" in message(app), 10, "the refusal without a diff", app=app)
             await press(pilot, "d")
             pane = app.query_one(PushPane)
             await until(lambda: pane.plan is not None and idle(app), what="the diff", app=app)

@@ -24,7 +24,7 @@ def needs() -> str:
     """What the next tabs want of a capture, from the very limits their workflows check (no copy of a number)."""
     return (
         f"4 Calibrate wants at least {calibration.MIN_STATIONARY_S:g} s of device time (an hour for bias "
-        f"instability and rate random walk), 6 Tune at least {tune_workflow.MIN_DEVICE_S:g} s"
+        f"instability and rate random walk);\n6 Tune at least {tune_workflow.MIN_DEVICE_S:g} s"
     )
 
 

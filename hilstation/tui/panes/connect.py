@@ -12,6 +12,8 @@ from textual.widgets import DataTable, Input, Static
 from hilstation.bench.ports import PortChoice
 from hilstation.tui.panes.base import Pane
 
+PORT_COLUMN_OTHERS = 34  # VID:PID and serial number columns, every column's padding, a scroll bar, the margins
+
 
 class ConnectPane(Pane):
     TITLE = "Connect"
@@ -45,7 +47,7 @@ class ConnectPane(Pane):
         table = self.query_one("#ports", DataTable)
         table.add_column("port", key="port")
         table.add_column("VID:PID", key="vid")
-        table.add_column("serial number", key="serial")
+        table.add_column("serial", key="serial")  # "serial number" did not fit beside a scroll bar at 80
         self.action_rescan()
 
     def action_rescan(self) -> None:
@@ -55,11 +57,16 @@ class ConnectPane(Pane):
         self.choices = self.bench.list_ports()
         table = self.query_one("#ports", DataTable)
         table.clear()
+        # the port column's room: the screen less the other two columns, the cells' padding and a scroll bar
+        room = max(20, self.app.size.width - PORT_COLUMN_OTHERS)
         for i, c in enumerate(self.choices):
-            # two lines a port: its path or URL, and what it is (an mbed says so) - nothing clipped at 80 columns
-            port = Text(c.url, style="bold")
-            port.append(f"\n{c.label}", style="dim")
-            table.add_row(port, c.vid_pid or "-", c.serial_number or "-", key=str(i), height=2)
+            # a port's path or URL (folded where it is longer than the column's room), then what it is (an mbed
+            # says so): nothing clipped at 80 columns, nothing widens the table past the screen
+            lines = [c.url[j : j + room] for j in range(0, len(c.url), room)] or [""]
+            label = c.label[:room]
+            port = Text("\n".join(lines), style="bold")
+            port.append(f"\n{label}", style="dim")
+            table.add_row(port, c.vid_pid or "-", c.serial_number or "-", key=str(i), height=len(lines) + 1)
         self._highlight_current()
         if quiet:
             return

@@ -229,3 +229,15 @@ def test_snapshots_are_deterministic() -> None:
     _run(scenario)
     assert out[0] == out[1]
     assert np.char.count(out[0], "terminal").item() > 0
+
+
+@pytest.mark.parametrize("columns", ["40", "300"])
+def test_a_screen_does_not_depend_on_the_terminal_the_tests_run_in(
+    columns: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The same state gives the same screen whatever COLUMNS says (a log wrapped at the console's width, 80 or the
+    terminal's, instead of its own): a snapshot must not pass in one shell and fail in another."""
+    monkeypatch.setenv("COLUMNS", columns)
+    for size in SIZES:
+        test_screen_snapshot("push", size)
+        test_screen_snapshot("live", size)

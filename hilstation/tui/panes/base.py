@@ -7,12 +7,20 @@ from typing import TYPE_CHECKING, ClassVar, Literal
 
 from textual.binding import Binding
 from textual.containers import Vertical
-from textual.widgets import Input
+from textual.widgets import Input, RichLog
 
 if TYPE_CHECKING:
     from hilstation.tui.app import BenchApp
 
 Made = Literal["capture", "record"]  # what the bench makes that other tabs take: a capture file, a record file
+
+
+def write_log(log: RichLog, text: str) -> None:
+    """A line into a log, wrapped at the log's own width: without a width RichLog wraps at the narrower of its
+    width and the console's (the COLUMNS of the environment, or 80 where that is not a terminal), so the same
+    screen wrapped its log differently by where it was started."""
+    width = log.scrollable_content_region.width
+    log.write(text, width=width if width > 0 else None)
 
 
 class Pane(Vertical):

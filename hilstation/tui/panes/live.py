@@ -13,7 +13,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import DataTable, RichLog
 
 from hilstation.bench.live import WINDOW_S, LiveView
-from hilstation.tui.panes.base import Pane
+from hilstation.tui.panes.base import Pane, write_log
 from hilstation.tui.plot import Plot, Series
 
 FIGURES_EVERY_S = 0.2  # the figures table is brought up to date 5 times a second, the plots at every tick
@@ -133,7 +133,7 @@ class LivePane(Pane):
         logs = self.query_one("#logs", RichLog)
         new = min(v.log_total - self._logs_shown, len(v.logs))
         for line in v.logs[len(v.logs) - new :] if new > 0 else ():
-            logs.write(f"{line.device_time_ms / 1000:9.3f} [{line.level}] {line.text}")
+            write_log(logs, f"{line.device_time_ms / 1000:9.3f} [{line.level}] {line.text}")
         self._logs_shown = v.log_total
 
 

@@ -16,7 +16,7 @@ from hilstation.bench.push import LATEST, PushOutcome, PushRequest, diff_rows, p
 from hilstation.bench.verify import Verification, VerifyRequest, verify
 from hilstation.durations import parse_duration_s
 from hilstation.errors import HilstationError, UsageError
-from hilstation.tui.panes.base import Made, Pane
+from hilstation.tui.panes.base import Made, Pane, write_log
 from hilstation.tui.panes.confirm import Confirm
 
 
@@ -96,7 +96,7 @@ class PushPane(Pane):
         if step.fraction is not None:
             self.query_one("#push-bar", ProgressBar).update(progress=step.fraction)
         if step.lasting:
-            self.query_one("#push-log", RichLog).write(step.message)
+            write_log(self.query_one("#push-log", RichLog), step.message)
 
     def _show_diff(self, outcome: PushOutcome) -> None:
         table = self.query_one("#push-diff", DataTable)
@@ -178,12 +178,12 @@ class PushPane(Pane):
         def work(cancel: Cancel) -> PushOutcome:
             return push(request, self._log, cancel, tap=tap)
 
-        self.query_one("#push-log", RichLog).write(f"--- {name} ---")
+        write_log(self.query_one("#push-log", RichLog), f"--- {name} ---")
         self.query_one("#push-bar", ProgressBar).update(progress=0.0)  # this run's steps, not the last one's
         self.bench.start_job(name, work, done, needs_port=True, failed=self._failed)  # type: ignore[arg-type]
 
     def _failed(self, exc: HilstationError) -> None:
-        self.query_one("#push-log", RichLog).write(f"error: {exc}")
+        write_log(self.query_one("#push-log", RichLog), f"error: {exc}")
 
     def action_verify(self) -> None:
         try:
@@ -198,7 +198,7 @@ class PushPane(Pane):
         def work(cancel: Cancel) -> Verification:
             return verify(request, self._log, cancel, tap=tap)
 
-        self.query_one("#push-log", RichLog).write("--- verify ---")
+        write_log(self.query_one("#push-log", RichLog), "--- verify ---")
         self.bench.start_job("verify", work, self._verified, needs_port=True, failed=self._failed)
 
     def _verified(self, v: Verification) -> None:
@@ -209,5 +209,5 @@ class PushPane(Pane):
             f"{verdict}: {s['compared']} samples compared, largest difference pitch {s['max_pitch_err_deg']:.2e} / "
             f"roll {s['max_roll_err_deg']:.2e} deg (tolerance {s['tolerance_deg']:g}), generation {s['generation']}"
         )
-        self.query_one("#push-log", RichLog).write(line)
+        write_log(self.query_one("#push-log", RichLog), line)
         self.bench.say(line, error=not v.passed)

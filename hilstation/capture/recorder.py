@@ -259,6 +259,9 @@ class Recorder:
             reason = CaptureEnd.INTERRUPTED
         except DeviceClaimError as exc:
             reason, self._fault = CaptureEnd.DEVICE_FAULT, exc
+        except BaseException:
+            reason = CaptureEnd.INTERRUPTED  # stopped by an error (a caller's callback, the disk): never "complete"
+            raise
         finally:
             with contextlib.suppress(DeviceError, PortError):  # the board may be gone; the file matters now
                 self.session.request(StreamStop(streams=3), retries=1)

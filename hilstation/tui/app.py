@@ -10,7 +10,9 @@ stream meanwhile.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
+import gc
 import threading
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -23,6 +25,7 @@ from textual.css.query import NoMatches
 from textual.screen import Screen
 from textual.widget import Widget
 from textual.widgets import Footer, Static, TabbedContent, TabPane
+from textual.worker import Worker
 
 from hilstation.bench.board import BoardLink, describe
 from hilstation.bench.live import LiveStream
@@ -31,7 +34,7 @@ from hilstation.bench.progress import Cancel
 from hilstation.bench.scope import scope_process
 from hilstation.errors import HilstationError
 from hilstation.protocol.messages import DeviceInfo
-from hilstation.tui.panes.base import Pane
+from hilstation.tui.panes.base import Made, Pane
 from hilstation.tui.panes.calibrate import CalibratePane
 from hilstation.tui.panes.capture import CapturePane
 from hilstation.tui.panes.connect import ConnectPane
@@ -57,13 +60,36 @@ PANES: tuple[type[Pane], ...] = (
 TICK_S = 1 / 15  # the live view redraws 15 times a second (at least 10 on a busy machine)
 
 
+FULL_GC_EVERY = 100  # middle-generation passes between two full ones (Python's default: 10)
+
+
+def _settle_heap(collect: bool) -> None:
+    """Leave the objects the screen is made of out of the garbage collector's full passes. A full pass walks
+    every object the process holds (some 200,000 once the tabs are up) and stops every thread for 100-150 ms:
+    the session's reader too, and a board streaming at 10x real time drops what it cannot send meanwhile (a
+    capture in the CLI, without the screen's objects, never sees such a pause). Frozen, they are never walked
+    again; a pass takes what was made since. `collect` first (only before a board streams: it is one such pass)
+    so no garbage is frozen."""
+    if collect:
+        gc.collect()
+    gc.freeze()
+    # with the screen frozen, the objects left for a full pass are few, and a full pass would come when those
+    # grew by a quarter: every few seconds. Once every 100 middle passes instead (tens of seconds at the live
+    # view's rate), each one short.
+    young, middle, _old = gc.get_threshold()
+    gc.set_threshold(young, middle, FULL_GC_EVERY)
+
+
 class BenchApp(App[int]):
     """The bench: one board, its live stream, and the workflows of the job."""
 
     TITLE = "hilstation"
+    # the tab shown, not the tab bar: its keys (the port list's arrows and enter too) work at once; each app sets
+    # its own from its first tab (__init__)
+    AUTO_FOCUS = "Pane, #ports"
     CSS = """
     Screen { layout: vertical; }
-    #device { height: auto; max-height: 2; padding: 0 1; background: $boost; }
+    #device { height: auto; max-height: 3; padding: 0 1; background: $boost; }
     #message { height: auto; max-height: 3; padding: 0 1; color: $warning; }
     #message.error { color: $error; text-style: bold; }
     TabbedContent { height: 1fr; }
@@ -72,7 +98,7 @@ class BenchApp(App[int]):
     BINDINGS: ClassVar[list[BindingType]] = [
         *(Binding(str(i + 1), f"show_tab('{p.PANE_ID}')", p.TITLE, show=False) for i, p in enumerate(PANES)),
         Binding("space", "toggle_stream", "stream"),
-        Binding("w", "scope", "scope window"),
+        Binding("w", "scope", "scope"),
         Binding("escape", "leave_field", "leave field", show=False),
         Binding("q", "quit", "quit"),
     ]
@@ -92,11 +118,14 @@ class BenchApp(App[int]):
         self.root = root
         self.list_ports = ports
         self.live_tick_s = live_tick_s
+        # Textual focuses the first focusable widget the selector finds: the first tab's own (a pane of a hidden tab
+        # would show that tab, as the Live pane did on a terminal when the list was not focusable yet)
+        self.AUTO_FOCUS = "#live-pane" if port else "#ports"  # type: ignore[misc]
         self.link: BoardLink | None = None
         self.job: str | None = None  # the workflow that holds the port or the CPU now
+        self._job_worker: Worker[None] | None = None
         self.job_cancel = Cancel()
-        self.last_capture: Path | None = None
-        self.last_record: Path | None = None
+        self._last: dict[Made, Path | None] = {"capture": None, "record": None}
         self._device_lock = threading.Lock()  # one device request sequence at a time from the workers
 
     # -- layout ---------------------------------------------------------------------------------------
@@ -114,6 +143,33 @@ class BenchApp(App[int]):
         self.set_interval(self.live_tick_s, self._tick)
         if self.port:
             self.connect(self.port)
+
+    @property
+    def last_capture(self) -> Path | None:
+        """The newest capture recorded here (3 Capture, 5 Tumble); setting it fills the fields that take one."""
+        return self._last["capture"]
+
+    @last_capture.setter
+    def last_capture(self, path: Path | None) -> None:
+        self._made("capture", path)
+
+    @property
+    def last_record(self) -> Path | None:
+        """The newest calibration record written here (4 Calibrate, 6 Tune); setting it fills 7 Push's field."""
+        return self._last["record"]
+
+    @last_record.setter
+    def last_record(self, path: Path | None) -> None:
+        self._made("record", path)
+
+    def made(self, kind: Made) -> Path | None:
+        return self._last[kind]
+
+    def _made(self, kind: Made, path: Path | None) -> None:
+        self._last[kind] = path
+        if self.is_running:  # before the panes exist, each fills its empty field when first shown
+            for pane in self.query(Pane):
+                pane.follow(kind, path)
 
     def pane(self, kind: type[P]) -> P:
         return self.query_one(kind)
@@ -138,7 +194,8 @@ class BenchApp(App[int]):
         pane = self.active_pane
         if pane is not None:
             pane.focus_first()
-            self.call_after_refresh(pane.focus_first)  # a pane that was hidden takes focus once it is shown
+            # a pane that was hidden takes focus once it is shown: the one shown then (another key may have come)
+            self.call_after_refresh(self._focus_active)
 
     def on_key(self, event: events.Key) -> None:
         """A tab's key works whatever has the focus on that tab's screen (the tab bar, a pane that was just
@@ -162,11 +219,19 @@ class BenchApp(App[int]):
         if pane is not None:
             pane.focus_first()
 
+    def _focus_active(self) -> None:
+        pane = self.active_pane
+        focused = self.focused
+        # the user's own choice of a field in the pane since (a click, tab) stays
+        if pane is not None and (focused is None or focused is pane or pane not in focused.ancestors_with_self):
+            pane.focus_first()
+
     def on_tabbed_content_tab_activated(self, event: TabbedContent.TabActivated) -> None:
         self.refresh_bindings()
         pane = self.active_pane
         if pane is not None:
             pane.shown()
+            self.call_after_refresh(self._focus_active)  # shown now (a number key, a click on the tab)
 
     # -- messages -------------------------------------------------------------------------------------
 
@@ -191,7 +256,9 @@ class BenchApp(App[int]):
         if threading.get_ident() == self._thread_id:
             show()
         elif self._loop is not None and self._loop.is_running() and not (self._closing or self._closed):
-            with contextlib.suppress(RuntimeError):  # the loop ended between the check and the call
+            # the loop ended between the check and the call (its future cancelled, or the loop closed): the
+            # workflow must not fail on it, a recording least of all (its file would end early and mislabelled)
+            with contextlib.suppress(Exception, asyncio.CancelledError):
                 self.call_from_thread(show)
 
     # -- the board ------------------------------------------------------------------------------------
@@ -204,20 +271,31 @@ class BenchApp(App[int]):
         self.run_worker(lambda: self._connect(url), thread=True, group="device", exclusive=True)
 
     def _connect(self, url: str) -> None:
+        """The new board first, then the old one goes: a port that does not answer leaves the board shown
+        connected (the same port again, once it is gone, is closed before it is opened anew)."""
         with self._device_lock:
-            if self.link is not None:
-                self.link.close()
+            old = self.link
+            if old is not None and url == self.port:
+                if old.alive:
+                    self.say(f"already connected to {url}")
+                    return
+                old.close()
             link = BoardLink(url)
             try:
                 info = link.open()
+                _settle_heap(True)  # the one full pass, before the board streams
                 link.set_stream(True)
             except HilstationError as exc:
                 link.close()
-                self.link = None
-                self.ui(self._set_device, f"not connected ({url})")
-                self.say(f"cannot connect: {exc}", error=True)
+                kept = old is not None and old.alive
+                if not kept:
+                    self.link = None
+                    self.ui(self._set_device, f"not connected ({url})")
+                self.say(f"cannot connect: {exc}" + (f" (still connected to {self.port})" if kept else ""), error=True)
                 return
             self.ui(self._connected, link, url, info)
+            if old is not None:
+                old.close()
 
     def _connected(self, link: BoardLink, url: str, info: DeviceInfo) -> None:
         self.link, self.port = link, url
@@ -225,6 +303,7 @@ class BenchApp(App[int]):
         self.say(f"connected: {info.board_name}, streaming (space stops)")
         self.action_show_tab(LivePane.PANE_ID)
         self.pane_params_reload()
+        self.call_after_refresh(_settle_heap, False)  # the tabs' tables and plots are filled by now
 
     def pane_params_reload(self) -> None:
         self.pane(ParamsPane).reload(quiet=True)
@@ -345,7 +424,7 @@ class BenchApp(App[int]):
             elif failed is not None:
                 self.ui(failed, value)
 
-        self.run_worker(run, thread=True, group="job")
+        self._job_worker = self.run_worker(run, thread=True, group="job")
         return True
 
     def _take_back(self, link: BoardLink, streaming: bool) -> None:
@@ -354,6 +433,16 @@ class BenchApp(App[int]):
                 link.reopen(stream=streaming)
         except HilstationError as exc:
             self.say(f"the board did not answer after the job: {exc} (1 Connect to try again)", error=True)
+
+    async def action_quit(self) -> None:
+        """Quit; a workflow running is stopped first and its end waited for, as Ctrl-C stops the CLI's: a
+        recording's file ends "interrupted", complete up to then."""
+        worker = self._job_worker
+        if self.job is not None and worker is not None:
+            self.cancel_job()
+            with contextlib.suppress(Exception):  # its failure is on the message line already
+                await worker.wait()
+        self.exit()
 
     def cancel_job(self) -> None:
         if self.job is not None:
@@ -373,7 +462,7 @@ class BenchApp(App[int]):
             for binding in pane_widget.pane_bindings():
                 yield SystemCommand(
                     f"{pane_widget.TITLE}: {binding.description} ({binding.key})",
-                    binding.tooltip or f"on the {pane_widget.TITLE} tab: {pane_widget.HELP}",
+                    binding.tooltip,  # each action's own help (the tab's is on "Show ...")
                     lambda p=pane_widget, a=binding.action: self._palette_run(p, a),
                 )
 

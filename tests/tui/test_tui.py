@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from textual.widgets import Checkbox, DataTable, Input
+from textual.widgets import Checkbox, DataTable, Input, ProgressBar, RichLog
 
 from hilstation.bench.ports import PortChoice, port_choices, recent_ports, remember_port
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
@@ -23,6 +23,7 @@ from hilstation.transport.usb import SerialPortInfo
 from hilstation.tui.app import BenchApp
 from hilstation.tui.panes.calibrate import CalibratePane
 from hilstation.tui.panes.capture import CapturePane
+from hilstation.tui.panes.connect import ConnectPane
 from hilstation.tui.panes.params import ParamsPane
 from hilstation.tui.panes.push import PushPane
 from hilstation.tui.panes.tumble import TumblePane
@@ -30,7 +31,7 @@ from hilstation.tui.panes.tune import TunePane
 from hilstation.tui.plot import Plot
 from tests.conftest import SUMMARY
 from tests.device.test_session import fake_board
-from tests.tui.helpers import confirm, connected, idle, message, press, rows, text, until
+from tests.tui.helpers import confirm, connected, idle, log_text, message, press, rows, text, until
 
 ROOT = Path(__file__).resolve().parents[2]
 RECORD = {"format": RECORD_FORMAT, "version": RECORD_VERSION, "parameter_schema_hash": f"0x{SCHEMA_HASH:08X}"}
@@ -69,6 +70,60 @@ def test_connect_lists_ports_presets_and_recent_ones_and_connects(tmp_path: Path
             assert app.query_one("TabbedContent").active == "live"  # type: ignore[attr-defined]
             await press(pilot, "q")
         assert recent_ports()[0] == sim("tui-connect")
+
+    asyncio.run(scenario())
+
+
+def test_connect_keys_work_at_once_and_a_port_that_fails_keeps_the_board_connected() -> None:
+    """The list takes the arrows and enter as soon as the tab is shown (no tab to focus it first); its cursor is on
+    the board in use; a port that does not answer leaves that board connected, streaming."""
+    missing = PortChoice("/dev/hilstation-no-such-tty", "serial", "a serial port that is gone", None, None, None)
+    ideal = "sim://?profile=ideal"
+
+    async def scenario() -> None:
+        app = BenchApp(None, ports=lambda: [missing, *port_choices()])
+        async with app.run_test(size=(80, 24)) as pilot:
+            table = app.query_one("#ports", DataTable)
+            await until(lambda: table.has_focus, what="the list's focus at start", app=app)
+            await press(pilot, "down", "down")  # at start, on the port list
+            await until(lambda: table.cursor_row == 2, 10, "the cursor two rows down", app=app)
+            await press(pilot, "up", "up")
+            await until(lambda: table.cursor_row == 0, 10, "the cursor back up", app=app)
+            await press(pilot, "enter")
+            await until(lambda: "cannot connect" in message(app), what="the refusal of the missing port", app=app)
+            assert "/dev/hilstation-no-such-tty" in message(app) and app.link is None
+            url = app.query_one("#url", Input)
+            url.value = sim("tui-keys")
+            url.focus()
+            await press(pilot, "enter")
+            await until(lambda: connected(app), what="the simulated board", app=app)
+            device = text(app, "#device")
+            await press(pilot, "1")
+            connect = app.query_one(ConnectPane)
+            await until(lambda: table.has_focus, what="the list's focus", app=app)
+            # the board in use is highlighted (listed as a recent port once connected), not the first row
+            current = sim("tui-keys")
+            await until(lambda: getattr(connect.highlighted(), "url", None) == current, 10, "its row", app=app)
+            rows_now = [c.url for c in connect.choices]
+            await press(pilot, "c")
+            await until(lambda: "already connected" in message(app), app=app)
+            for row in range(table.cursor_row - 1, -1, -1):
+                await press(pilot, "up")
+                await until(lambda r=row: table.cursor_row == r, 10, f"the cursor on row {row}", app=app)  # type: ignore[misc]
+            await press(pilot, "c")
+            await until(lambda: "cannot connect" in message(app) and idle(app), app=app)
+            assert f"still connected to {sim('tui-keys')}" in message(app).replace("\n", " ")
+            await until(lambda: connected(app), what="the board still streaming", app=app)
+            assert text(app, "#device") == device and app.port == sim("tui-keys")
+            samples = app.live.samples if app.live is not None else 0
+            await until(lambda: app.live is not None and app.live.samples > samples + 20, app=app)
+            target = rows_now.index(ideal)
+            for row in range(1, target + 1):
+                await press(pilot, "down")
+                await until(lambda r=row: table.cursor_row == r, 10, f"the cursor on row {row}", app=app)  # type: ignore[misc]
+            await press(pilot, "enter")
+            await until(lambda: connected(app) and app.port == ideal, what="the ideal board", app=app)
+            await press(pilot, "q")
 
     asyncio.run(scenario())
 
@@ -179,6 +234,36 @@ def test_live_view_at_100_hz_loses_nothing_counts_a_stopped_stream_as_no_loss_an
     asyncio.run(scenario())
 
 
+def test_live_view_at_10x_real_time_keeps_every_sample_a_capture_keeps() -> None:
+    """The "10x real time" preset (1,000 samples a second): the live view keeps up as a capture does on this
+    machine, the plots redrawing meanwhile: nothing lost by the host, nothing dropped by the board over a minute
+    of device time (the garbage collector's full passes over the screen's objects used to stop the reader for
+    100-150 ms, and the board dropped what it could not send)."""
+    device_s = 60
+
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-live10", speed="10"))
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app) and app.live is not None and app.live.samples > 0, app=app)
+            live = app.live
+            assert live is not None
+            plot = app.query_one("#gyro-plot", Plot)
+            start, draws = live.samples, plot.draws
+            await until(lambda: live.samples >= start + device_s * 100, 60, f"{device_s} s of device time", app=app)
+            view = live.view()
+            assert plot.draws - draws >= 10  # the view was drawn all along, not starved to keep up
+            assert (view.lost, view.gaps) == (0, 0)
+            await until(lambda: live.view().status is not None, what="a STATUS", app=app)
+            status = live.view().status
+            assert status is not None and status.samples_dropped == 0
+            SUMMARY.append(
+                f"TUI live view at 10x: {view.samples:,} samples, 0 lost, 0 dropped, {plot.draws - draws} redraws"
+            )
+            await press(pilot, "q")
+
+    asyncio.run(scenario())
+
+
 def test_capture_records_a_complete_file_while_the_live_view_keeps_running(tmp_path: Path) -> None:
     async def scenario() -> None:
         app = BenchApp(sim("tui-capture", speed="10"), captures=tmp_path / "captures")
@@ -209,6 +294,33 @@ def test_capture_records_a_complete_file_while_the_live_view_keeps_running(tmp_p
     asyncio.run(scenario())
 
 
+def test_the_capture_tab_says_up_front_how_long_calibrate_and_tune_want_a_capture(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Said before recording, from the limits the workflows check (changed here: the tab follows, it holds no
+    copy), and again when a recording shorter than them starts."""
+    from hilstation.bench import tune as tune_workflow
+    from hilstation.calib import calibrate as calibration
+
+    monkeypatch.setattr(calibration, "MIN_STATIONARY_S", 31.0)
+    monkeypatch.setattr(tune_workflow, "MIN_DEVICE_S", 61.0)
+
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-needs", speed="10"))
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app), app=app)
+            await press(pilot, "3")
+            shown = text(app, "#cap-figures").replace("\n", " ")
+            assert "4 Calibrate wants at least 31 s of device time" in shown and "6 Tune at least 61 s" in shown
+            app.query_one("#cap-duration", Input).value = "45s"
+            await press(pilot, "r")
+            await until(lambda: "recording into" in message(app), app=app)
+            assert "too short for them" in message(app) and "6 Tune at least 61 s" in message(app).replace("\n", " ")
+            await press(pilot, "q")
+
+    asyncio.run(scenario())
+
+
 def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
     async def scenario() -> None:
         app = BenchApp(sim("tui-stop", speed="4"), captures=tmp_path / "captures")
@@ -233,6 +345,89 @@ def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
         assert result.lost <= (result.device_dropped or 0)  # only what the board itself dropped
 
     asyncio.run(scenario())
+
+
+def test_calibrate_and_tune_follow_the_newest_capture_unless_the_user_typed_a_path_since(tmp_path: Path) -> None:
+    """The message line says "4 Calibrate and 6 Tune use it": after every capture they do, whatever either held
+    (the first capture, or a path typed before this capture); a path typed after it stays until the next one."""
+
+    async def record(app: BenchApp, pilot: object) -> Path:
+        pane = app.query_one(CapturePane)
+        pane.result = None
+        await press(pilot, "3", "r")  # type: ignore[arg-type]
+        await until(lambda: pane.result is not None and connected(app), 60, "the recording", app=app)
+        assert pane.result is not None and "4 Calibrate and 6 Tune use it" in message(app)
+        return pane.result.path
+
+    def fields(app: BenchApp) -> tuple[str, str]:
+        return app.query_one("#cal-file", Input).value, app.query_one("#tune-file", Input).value
+
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-follow", speed="10"), captures=tmp_path / "captures")
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app), app=app)
+            await press(pilot, "3")
+            app.query_one("#cap-duration", Input).value = "1s"
+            first = await record(app, pilot)
+            await press(pilot, "4")
+            await until(lambda: fields(app) == (str(first), str(first)), 10, "the first capture in both", app=app)
+            app.query_one("#tune-file", Input).value = "typed-before.mcap"  # typed before the next capture
+            second = await record(app, pilot)
+            assert second != first
+            await press(pilot, "4")
+            assert fields(app) == (str(second), str(second))
+            app.query_one("#cal-file", Input).value = "typed-after.mcap"  # typed after it: the user's choice
+            await press(pilot, "6", "4")
+            assert fields(app) == ("typed-after.mcap", str(second))
+            third = await record(app, pilot)
+            assert fields(app) == (str(third), str(third))
+            await press(pilot, "q")
+
+    asyncio.run(scenario())
+
+
+def test_q_during_a_recording_ends_it_interrupted_as_ctrl_c_ends_the_cli_capture(tmp_path: Path) -> None:
+    """q while recording: the recording is stopped and its end waited for before the app exits, and the file says
+    "interrupted" (what `hilstation capture` says after Ctrl-C), complete up to then. It used to say "complete":
+    the worker's progress reached a closing app, the error ended the recorder's loop, and an error-ended
+    capture was labelled as if its duration had run out."""
+
+    async def scenario() -> None:
+        app = BenchApp(sim("tui-quit", speed="4"), captures=tmp_path / "captures")
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: connected(app), app=app)
+            await press(pilot, "3", "r")
+            await until(lambda: app.job == "capture" and app.live is not None and app.live.samples > 200, app=app)
+            pane = app.query_one(CapturePane)
+            await press(pilot, "q")
+            # the quit waited for the recording's end: its result reached the screen before the app closed
+            assert pane.result is not None and pane.result.reason == "interrupted"
+
+    asyncio.run(scenario())
+    (path,) = (tmp_path / "captures").iterdir()  # written and closed by the time the app has exited
+    c = load_capture(path)
+    assert c.meta("hilstation.summary")["reason"] == "interrupted" and not c.truncated
+    assert c.samples.size > 100
+
+
+def test_an_error_that_ends_a_capture_early_is_never_labelled_complete(tmp_path: Path) -> None:
+    """The recorder's loop ended by an error (here the caller's progress callback raising, as a UI's does when its
+    event loop is gone): the file is complete up to then and says "interrupted", whichever UI ran it."""
+    from hilstation.bench.capture import CaptureRequest, capture
+
+    out = tmp_path / "c.mcap"
+    calls = []
+
+    def progress(step: object) -> None:
+        calls.append(step)
+        if len(calls) >= 3:
+            raise RuntimeError("the screen is gone")
+
+    request = CaptureRequest(port=sim("tui-err", speed="4"), out=out, duration_s=3600)
+    with pytest.raises(RuntimeError, match="the screen is gone"):
+        capture(request, progress)  # type: ignore[arg-type]
+    c = load_capture(out)
+    assert c.meta("hilstation.summary")["reason"] == "interrupted" and c.samples.size > 0
 
 
 def test_calibrate_shows_the_report_as_tables_with_units_and_the_allan_deviation(tmp_path: Path) -> None:
@@ -337,6 +532,22 @@ def test_tune_shows_paper_and_winner_draws_the_front_and_the_user_can_choose_ano
     asyncio.run(scenario())
 
 
+def test_a_tune_failure_keeps_its_whole_reason_on_the_tab_across_tab_switches() -> None:
+    async def scenario() -> None:
+        app = BenchApp(None)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await press(pilot, "6")
+            app.query_one("#tune-file", Input).value = "no-such-capture-with-a-long-name-to-see-it-whole.mcap"
+            await press(pilot, "t")
+            await until(lambda: "tune failed" in message(app) and idle(app), app=app)
+            await press(pilot, "1", "4", "7", "6")
+            why = text(app, "#tune-why")
+            assert why.startswith("tune failed: ") and "no-such-capture-with-a-long-name-to-see-it-whole.mcap" in why
+            await press(pilot, "q")
+
+    asyncio.run(scenario())
+
+
 def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() -> None:
     async def scenario() -> None:
         app = BenchApp(sim("tui-params"))
@@ -373,8 +584,10 @@ def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() 
             await until(lambda: pane.staged == {"cf_b": "0.99", "gyro_median_len": "7"}, what="both staged", app=app)
             await press(pilot, "c")
             await confirm(app, pilot)
-            await until(lambda: "committed 2 change(s)" in message(app), what="the commit", app=app)
             await until(lambda: pane.params is not None and pane.params.generation == generation + 1, app=app)
+            # the table read again after the commit leaves the commit's line on the message bar (it said "16
+            # parameters read" over it once the read was in, and a test on a busy machine could miss the line)
+            assert "committed 2 change(s)" in message(app) and "saved" in message(app)
             values = {r.name: r for r in pane.params.rows}
             assert values["cf_b"].value == "0.99" and values["gyro_median_len"].value == "7"
             assert not values["cf_b"].unsaved  # saved on commit
@@ -395,7 +608,7 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             app.query_one("#push-record", Input).value = str(record)
             app.query_one("#push-reboot").value = True  # type: ignore[attr-defined]
             await press(pilot, "a")
-            assert "d shows the diff first" in message(app)
+            await until(lambda: "d shows the diff first" in message(app), 10, "the refusal without a diff", app=app)
             await press(pilot, "d")
             pane = app.query_one(PushPane)
             await until(lambda: pane.plan is not None and idle(app), what="the diff", app=app)
@@ -408,13 +621,14 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             await until(lambda: pane.outcome is not None and connected(app), 60, "the push", app=app)
             outcome = pane.outcome
             assert outcome.saved is not None and outcome.reboot_s is not None and outcome.snapshot is not None
+            # the tab is not left showing the diff it pushed, nor a bar short of its end
+            assert rows(app, "#push-diff") == [["(nothing differs: pushed, generation 1; d diffs again)", *[""] * 4]]
+            assert app.query_one("#push-bar", ProgressBar).progress == 1.0
+            assert "pushed 2 parameters: generation 1, saved to flash slot" in message(app)
             expected = ("2 of 2 differ", "read back bit for bit", "saved to flash slot", "rebooted: the board")
 
             def push_log() -> str:
-                """The log's text with its wrapping undone: a line is wrapped at the log's width when written,
-                which is narrower once the log has a scroll bar."""
-                lines = app.query_one("#push-log").lines  # type: ignore[attr-defined]
-                return re.sub(r"\s+", "", "".join(str(line) for line in lines))
+                return log_text(app, "#push-log")
 
             # the steps reach the log through the UI's queue, which may still hold some when the outcome is in
             try:
@@ -426,12 +640,35 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             assert pane.verification.passed and "PASS" in message(app)
             await press(pilot, "b")
             await confirm(app, pilot)
-            await until(
-                lambda: "pushed" in message(app) and connected(app) and pane.outcome is not outcome, 60, app=app
-            )
+            await until(lambda: connected(app) and pane.outcome is not outcome, 60, "the rollback", app=app)
+            assert re.match(r"rolled back 2 parameters: generation \d+, saved to flash slot", message(app))
+            assert rows(app, "#push-diff")[0][0].startswith("(nothing differs: rolled back, generation")
             assert pane.outcome is not None and pane.outcome.plan.rollback
             values = {c.spec.name: c.new for c in pane.outcome.plan.changes}
             assert values == {"cf_b": pytest.approx(0.985), "accel_avg_len": 5}
+            await press(pilot, "q")
+
+    asyncio.run(scenario())
+
+
+def test_the_log_text_is_the_same_wherever_a_wrap_falls() -> None:
+    """A line the log wraps (where depends on the line's length: a temporary folder's path, the log's width) reads
+    back whole: log_text undoes the wrap, whatever the length of the text before the words that must be found."""
+
+    async def scenario() -> None:
+        app = BenchApp(None)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await press(pilot, "7")
+            log = app.query_one("#push-log", RichLog)
+            await until(lambda: log.size.width > 0, what="the log's size", app=app)
+            width = log.scrollable_content_region.width
+            lines = [f"push /{'p' * n}/record.json: 2 of 2 differ" for n in range(width - 30, width + 5)]
+            for line in lines:
+                log.write(line)
+            await until(lambda: len(log.lines) > len(lines), what="the lines, wrapped", app=app)
+            shown = log_text(app, "#push-log")
+            for line in lines:
+                assert re.sub(r"\s+", "", line) in shown
             await press(pilot, "q")
 
     asyncio.run(scenario())
@@ -488,6 +725,13 @@ def test_every_action_is_in_the_command_palette() -> None:
                 for binding in pane.pane_bindings():  # type: ignore[attr-defined]
                     assert f"{pane.TITLE}: {binding.description} ({binding.key})" in titles  # type: ignore[attr-defined]
             assert "Show Calibrate (4)" in titles and "Stream on/off (space)" in titles
+            # each action its own help, not its tab's description repeated
+            helps = {c.title: c.help for c in app.get_system_commands(app.screen)}
+            actions = {t: h for t, h in helps.items() if ": " in t and t.endswith(")")}
+            assert len(actions) >= 20 and all(actions.values())
+            assert len(set(actions.values())) == len(actions)
+            tab_helps = {p.HELP for p in app.query("Pane")}  # type: ignore[attr-defined]
+            assert not tab_helps & set(actions.values())
             await press(pilot, "q")
 
     asyncio.run(scenario())

@@ -11,11 +11,21 @@ from textual.binding import Binding, BindingType
 from textual.containers import Horizontal
 from textual.widgets import Input, Label, ProgressBar, Static
 
+from hilstation.bench import tune as tune_workflow
 from hilstation.bench.capture import CaptureRequest, CaptureResult, capture
 from hilstation.bench.progress import Cancel, Step
+from hilstation.calib import calibrate as calibration
 from hilstation.durations import format_duration_s, parse_duration_s
 from hilstation.errors import HilstationError, UsageError
 from hilstation.tui.panes.base import Pane
+
+
+def needs() -> str:
+    """What the next tabs want of a capture, from the very limits their workflows check (no copy of a number)."""
+    return (
+        f"4 Calibrate wants at least {calibration.MIN_STATIONARY_S:g} s of device time (an hour for bias "
+        f"instability and rate random walk);\n6 Tune at least {tune_workflow.MIN_DEVICE_S:g} s"
+    )
 
 
 class CapturePane(Pane):
@@ -24,13 +34,18 @@ class CapturePane(Pane):
     HELP = "record a stretch of device time to an MCAP capture (the live view keeps running)"
     DEFAULT_CSS = """
     CapturePane Horizontal { height: 3; }
-    CapturePane Label { width: 12; padding: 1 0 0 1; }
+    CapturePane Horizontal > Label { width: 12; padding: 1 0 0 1; }  /* not the progress bar's percentage */
     CapturePane Input { width: 1fr; }
     CapturePane #cap-progress { margin: 1 1 0 1; }
     CapturePane #cap-figures { height: auto; padding: 0 1; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("r", "toggle_record", "record/stop"),
+        Binding(
+            "r",
+            "toggle_record",
+            "record/stop",
+            tooltip="record the stream for the duration given; pressed again, stop (the file says interrupted)",
+        ),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:
@@ -44,7 +59,7 @@ class CapturePane(Pane):
             yield Label("duration")
             yield Input("1h", id="cap-duration", placeholder="device time: 90s, 10m, 1h")
             yield Label("label")
-            yield Input("", id="cap-label", placeholder="a short name for the run")
+            yield Input("", id="cap-label", placeholder="a short name")
         with Horizontal():
             yield Label("notes")
             yield Input("", id="cap-notes", placeholder="setup, temperature, ...")
@@ -53,7 +68,7 @@ class CapturePane(Pane):
             yield Input("", id="cap-out", placeholder="captures/<uid>-<UTC>.mcap")
         yield ProgressBar(total=1.0, id="cap-progress", show_eta=False)
         yield Static(
-            "r starts a recording (the duration is device time); r again stops it with a complete file",
+            f"r starts a recording (the duration is device time); r again stops it with a complete file\n{needs()}",
             id="cap-figures",
         )
 
@@ -61,7 +76,12 @@ class CapturePane(Pane):
         link = self.bench.link
         uid = link.info.device_uid.hex()[:8] if link is not None and link.info is not None else "board"
         stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        return self.bench.captures / f"{uid}-{stamp}.mcap"
+        out = self.bench.captures / f"{uid}-{stamp}.mcap"
+        n = 2
+        while out.exists():  # a second recording within the same second: never the last one's name
+            out = self.bench.captures / f"{uid}-{stamp}-{n}.mcap"
+            n += 1
+        return out
 
     def action_toggle_record(self) -> None:
         if self.recording is not None:
@@ -94,7 +114,8 @@ class CapturePane(Pane):
         if self.bench.start_job("capture", work, self._done, needs_port=True, failed=self._failed):
             self.recording = out
             self._started = time.monotonic()
-            self.bench.say(f"recording into {out} (r stops)")
+            short = duration_s < max(calibration.MIN_STATIONARY_S, tune_workflow.MIN_DEVICE_S)
+            self.bench.say(f"recording into {out} (r stops)" + (f"; too short for them: {needs()}" if short else ""))
 
     def _progress(self, step: Step) -> None:
         self.bench.ui(self._show_progress, step)
@@ -122,7 +143,7 @@ class CapturePane(Pane):
             f"{format_duration_s(result.wall_s)}; {result.lost} lost in {result.gaps} gaps, {result.link_errors} "
             f"link errors, {outages} outage{'s' * (outages != 1)}; {result.reason}"
         )
-        self.bench.say(f"saved {result.path} ({result.reason}); 4 Calibrate uses it")
+        self.bench.say(f"saved {result.path} ({result.reason}); 4 Calibrate and 6 Tune use it")
 
     def _failed(self, exc: HilstationError) -> None:
         self.recording = None

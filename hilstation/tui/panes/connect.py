@@ -12,6 +12,8 @@ from textual.widgets import DataTable, Input, Static
 from hilstation.bench.ports import PortChoice
 from hilstation.tui.panes.base import Pane
 
+PORT_COLUMN_OTHERS = 34  # VID:PID and serial number columns, every column's padding, a scroll bar, the margins
+
 
 class ConnectPane(Pane):
     TITLE = "Connect"
@@ -22,11 +24,14 @@ class ConnectPane(Pane):
     ConnectPane #url { margin: 0 0; }
     ConnectPane #connect-help { height: auto; color: $text-muted; padding: 0 1; }
     """
+    can_focus = False  # the list takes the focus: its arrows and enter, and the pane's keys, work at once
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("c", "connect", "connect"),
-        Binding("l", "rescan", "rescan"),
-        Binding("u", "edit_url", "type port"),
-        Binding("x", "disconnect", "disconnect"),
+        Binding("c", "connect", "connect", tooltip="connect to the highlighted port, or to the one typed in the field"),
+        Binding("l", "rescan", "rescan", tooltip="list the serial ports, simulated boards and recent ports again"),
+        Binding("u", "edit_url", "type", tooltip="type a port: /dev/ttyACM0, socket://HOST:PORT or sim://?OPTIONS"),
+        Binding(
+            "x", "disconnect", "close", tooltip="close the board's port (a running workflow must be stopped first)"
+        ),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:
@@ -42,20 +47,48 @@ class ConnectPane(Pane):
         table = self.query_one("#ports", DataTable)
         table.add_column("port", key="port")
         table.add_column("VID:PID", key="vid")
-        table.add_column("serial number", key="serial")
+        table.add_column("serial", key="serial")  # "serial number" did not fit beside a scroll bar at 80
         self.action_rescan()
 
     def action_rescan(self) -> None:
+        self.rescan()
+
+    def rescan(self, *, quiet: bool = False) -> None:
         self.choices = self.bench.list_ports()
         table = self.query_one("#ports", DataTable)
         table.clear()
+        # the port column's room: the screen less the other two columns, the cells' padding and a scroll bar
+        room = max(20, self.app.size.width - PORT_COLUMN_OTHERS)
         for i, c in enumerate(self.choices):
-            # two lines a port: its path or URL, and what it is (an mbed says so) - nothing clipped at 80 columns
-            port = Text(c.url, style="bold")
-            port.append(f"\n{c.label}", style="dim")
-            table.add_row(port, c.vid_pid or "-", c.serial_number or "-", key=str(i), height=2)
+            # a port's path or URL (folded where it is longer than the column's room), then what it is (an mbed
+            # says so): nothing clipped at 80 columns, nothing widens the table past the screen
+            lines = [c.url[j : j + room] for j in range(0, len(c.url), room)] or [""]
+            label = c.label[:room]
+            port = Text("\n".join(lines), style="bold")
+            port.append(f"\n{label}", style="dim")
+            table.add_row(port, c.vid_pid or "-", c.serial_number or "-", key=str(i), height=len(lines) + 1)
+        self._highlight_current()
+        if quiet:
+            return
         serial = sum(c.kind == "serial" for c in self.choices)
         self.bench.say(f"{serial} serial port{'s' * (serial != 1)} found; {len(self.choices) - serial} other choices")
+
+    def focus_first(self) -> None:
+        """The list: its arrows and enter work as soon as the tab is shown (the tab's letter keys too)."""
+        self.query_one("#ports", DataTable).focus()
+
+    def shown(self) -> None:
+        if self.bench.port is not None and all(c.url != self.bench.port for c in self.choices):
+            self.rescan(quiet=True)  # connected since the list was made: the port is a recent one now
+        self._highlight_current()
+
+    def _highlight_current(self) -> None:
+        """The cursor on the port the bench is connected to, when it is listed: c on a tab just shown does not
+        connect to another port than the one in use."""
+        port = self.bench.port
+        row = next((i for i, c in enumerate(self.choices) if c.url == port), None)
+        if row is not None:
+            self.query_one("#ports", DataTable).move_cursor(row=row)
 
     def highlighted(self) -> PortChoice | None:
         table = self.query_one("#ports", DataTable)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import time
 from typing import ClassVar
 
 import numpy as np
@@ -11,9 +13,10 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import DataTable, RichLog
 
 from hilstation.bench.live import WINDOW_S, LiveView
-from hilstation.tui.panes.base import Pane
+from hilstation.tui.panes.base import Pane, write_log
 from hilstation.tui.plot import Plot, Series
 
+FIGURES_EVERY_S = 0.2  # the figures table is brought up to date 5 times a second, the plots at every tick
 AXIS_COLORS = ("red", "green", "dodger_blue1")
 XYZ = " ".join(f"[{color}]{axis}[/]" for axis, color in zip("xyz", AXIS_COLORS, strict=True))  # the legend
 FIGURES = (
@@ -41,8 +44,13 @@ class LivePane(Pane):
     LivePane #logs { height: 1fr; min-height: 3; border: round $surface-lighten-2; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("f", "freeze", "freeze/follow"),
-        Binding("k", "clear_logs", "clear log"),
+        Binding(
+            "f",
+            "freeze",
+            "freeze/follow",
+            tooltip="freeze the plots and figures where they are, or follow the stream again",
+        ),
+        Binding("k", "clear_logs", "clear log", tooltip="clear the board's LOG lines shown"),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:
@@ -50,6 +58,8 @@ class LivePane(Pane):
         self.frozen = False
         self._logs_shown = 0
         self._live_id = 0
+        self._figures: dict[str, str] = {}
+        self._figures_at = -math.inf
 
     def compose(self) -> ComposeResult:
         with Horizontal():
@@ -59,7 +69,9 @@ class LivePane(Pane):
                 yield Plot("board [yellow]pitch[/] [magenta]roll[/] deg", id="angle-plot", x_unit="s")
             with Vertical(id="side"):
                 yield DataTable(id="figures", show_cursor=False)
-                yield RichLog(id="logs", max_lines=200, wrap=True, markup=False)
+                # min_width: a line written before the log has its width wraps at its own width (default 78: wider than
+                # the log at 80 columns, and cut off)
+                yield RichLog(id="logs", max_lines=200, wrap=True, markup=False, min_width=20)
 
     def on_mount(self) -> None:
         table = self.query_one("#figures", DataTable)
@@ -108,13 +120,20 @@ class LivePane(Pane):
             x_range=x,
             subtitle=last,
         )
-        table = self.query_one("#figures", DataTable)
-        for name, text in figure_texts(v, link_errors).items():
-            table.update_cell(name, "value", text)
+        now = time.monotonic()
+        if now - self._figures_at >= FIGURES_EVERY_S:
+            # a changed cell has the table drawn again, every line of it: the figures a few times a second
+            # (they are read, not watched) and only the ones that changed leave the redraws to the plots
+            self._figures_at = now
+            table = self.query_one("#figures", DataTable)
+            for name, text in figure_texts(v, link_errors).items():
+                if self._figures.get(name) != text:
+                    self._figures[name] = text
+                    table.update_cell(name, "value", text)
         logs = self.query_one("#logs", RichLog)
         new = min(v.log_total - self._logs_shown, len(v.logs))
         for line in v.logs[len(v.logs) - new :] if new > 0 else ():
-            logs.write(f"{line.device_time_ms / 1000:9.3f} [{line.level}] {line.text}")
+            write_log(logs, f"{line.device_time_ms / 1000:9.3f} [{line.level}] {line.text}")
         self._logs_shown = v.log_total
 
 

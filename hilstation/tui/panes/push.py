@@ -16,7 +16,7 @@ from hilstation.bench.push import LATEST, PushOutcome, PushRequest, diff_rows, p
 from hilstation.bench.verify import Verification, VerifyRequest, verify
 from hilstation.durations import parse_duration_s
 from hilstation.errors import HilstationError, UsageError
-from hilstation.tui.panes.base import Pane
+from hilstation.tui.panes.base import Made, Pane, write_log
 from hilstation.tui.panes.confirm import Confirm
 
 
@@ -24,6 +24,7 @@ class PushPane(Pane):
     TITLE = "Push"
     PANE_ID = "push"
     HELP = "push the record's parameters to the board (diff, confirm, transaction, read-back, save, reboot)"
+    FOLLOWS: ClassVar[dict[Made, str]] = {"record": "#push-record"}
     DEFAULT_CSS = """
     PushPane .row { height: 3; }
     PushPane .row Label { width: auto; padding: 1 1 0 1; }
@@ -34,10 +35,22 @@ class PushPane(Pane):
     PushPane #push-log { height: 1fr; min-height: 3; border: round $surface-lighten-2; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("d", "diff", "diff"),
-        Binding("a", "apply", "push"),
-        Binding("v", "verify", "verify"),
-        Binding("b", "rollback", "rollback"),
+        Binding("d", "diff", "diff", tooltip="the diff board vs record, a dry run: nothing is written"),
+        Binding(
+            "a", "apply", "push", tooltip="push what the diff lists, after a y/n confirmation (a rollback point first)"
+        ),
+        Binding(
+            "v",
+            "verify",
+            "verify",
+            tooltip="compare the board's filtered pitch/roll with the host chain on its raw samples",
+        ),
+        Binding(
+            "b",
+            "rollback",
+            "rollback",
+            tooltip="restore the values from before the last push, and save them to flash (confirmed)",
+        ),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:
@@ -56,16 +69,11 @@ class PushPane(Pane):
             yield Input("10s", id="push-verify-s")
         yield DataTable(id="push-diff", show_cursor=False)
         yield ProgressBar(total=1.0, id="push-bar", show_eta=False)
-        yield RichLog(id="push-log", wrap=True, markup=False, max_lines=500)
+        yield RichLog(id="push-log", wrap=True, markup=False, max_lines=500, min_width=20)  # as the live log
 
     def on_mount(self) -> None:
         self.query_one("#push-diff", DataTable).add_columns("parameter", "unit", "board", "->", "record")
         self.query_one("#push-log", RichLog).border_title = "push log"
-
-    def shown(self) -> None:
-        record = self.query_one("#push-record", Input)
-        if not record.value and self.bench.last_record is not None:
-            record.value = str(self.bench.last_record)
 
     def _request(self, **kw: object) -> PushRequest:
         text = self.query_one("#push-record", Input).value.strip()
@@ -88,7 +96,7 @@ class PushPane(Pane):
         if step.fraction is not None:
             self.query_one("#push-bar", ProgressBar).update(progress=step.fraction)
         if step.lasting:
-            self.query_one("#push-log", RichLog).write(step.message)
+            write_log(self.query_one("#push-log", RichLog), step.message)
 
     def _show_diff(self, outcome: PushOutcome) -> None:
         table = self.query_one("#push-diff", DataTable)
@@ -132,9 +140,24 @@ class PushPane(Pane):
         self.app.push_screen(Confirm(question), answered)
 
     def _pushed(self, outcome: PushOutcome) -> None:
+        """The tab shows what the board runs now: nothing left to push (read back bit for bit), the bar full."""
         self.outcome = outcome
         self.plan = None
-        self.bench.say(f"pushed: generation {outcome.generation}; v verifies the board against the host chain")
+        self.query_one("#push-bar", ProgressBar).update(progress=1.0)
+        n = len(outcome.plan.changes)
+        what = "rolled back" if outcome.plan.rollback else "pushed"
+        flash = (
+            f"saved to flash slot {'AB'[outcome.saved.slot] if outcome.saved.slot < 2 else outcome.saved.slot}"
+            if outcome.saved is not None
+            else "not saved: a power cycle brings back what flash holds"
+        )
+        table = self.query_one("#push-diff", DataTable)
+        table.clear()
+        table.add_row(f"(nothing differs: {what}, generation {outcome.generation}; d diffs again)", "", "", "", "")
+        self.bench.say(
+            f"{what} {n} parameter{'s' * (n != 1)}: generation {outcome.generation}, {flash}; "
+            "v verifies the board against the host chain"
+        )
         self.bench.pane_params_reload()
 
     def action_rollback(self) -> None:
@@ -155,11 +178,12 @@ class PushPane(Pane):
         def work(cancel: Cancel) -> PushOutcome:
             return push(request, self._log, cancel, tap=tap)
 
-        self.query_one("#push-log", RichLog).write(f"--- {name} ---")
+        write_log(self.query_one("#push-log", RichLog), f"--- {name} ---")
+        self.query_one("#push-bar", ProgressBar).update(progress=0.0)  # this run's steps, not the last one's
         self.bench.start_job(name, work, done, needs_port=True, failed=self._failed)  # type: ignore[arg-type]
 
     def _failed(self, exc: HilstationError) -> None:
-        self.query_one("#push-log", RichLog).write(f"error: {exc}")
+        write_log(self.query_one("#push-log", RichLog), f"error: {exc}")
 
     def action_verify(self) -> None:
         try:
@@ -174,7 +198,7 @@ class PushPane(Pane):
         def work(cancel: Cancel) -> Verification:
             return verify(request, self._log, cancel, tap=tap)
 
-        self.query_one("#push-log", RichLog).write("--- verify ---")
+        write_log(self.query_one("#push-log", RichLog), "--- verify ---")
         self.bench.start_job("verify", work, self._verified, needs_port=True, failed=self._failed)
 
     def _verified(self, v: Verification) -> None:
@@ -185,5 +209,5 @@ class PushPane(Pane):
             f"{verdict}: {s['compared']} samples compared, largest difference pitch {s['max_pitch_err_deg']:.2e} / "
             f"roll {s['max_roll_err_deg']:.2e} deg (tolerance {s['tolerance_deg']:g}), generation {s['generation']}"
         )
-        self.query_one("#push-log", RichLog).write(line)
+        write_log(self.query_one("#push-log", RichLog), line)
         self.bench.say(line, error=not v.passed)

@@ -16,7 +16,7 @@ from textual.widgets import Checkbox, ContentSwitcher, DataTable, Input, Label, 
 from hilstation.bench.progress import Cancel, Step
 from hilstation.bench.tune import TuneRequest, TuneRun, adopt, fusion_grid_path, tune
 from hilstation.errors import HilstationError
-from hilstation.tui.panes.base import Pane
+from hilstation.tui.panes.base import Made, Pane
 from hilstation.tui.plot import Plot, Series
 
 if TYPE_CHECKING:
@@ -56,11 +56,12 @@ class TunePane(Pane):
     TITLE = "Tune"
     PANE_ID = "tune"
     HELP = "grid search of the filter chain against the stated objective, within editable budgets"
+    FOLLOWS: ClassVar[dict[Made, str]] = {"capture": "#tune-file"}
     DEFAULT_CSS = """
     TunePane .row { height: 3; }
     TunePane .row Label { width: auto; padding: 1 1 0 1; }
     TunePane #tune-file { width: 1fr; }
-    TunePane #tune-settle, TunePane #tune-delay { width: 9; }
+    TunePane #tune-settle, TunePane #tune-delay { width: 12; }  /* "paper" and the cursor inside border and padding */
     TunePane #tune-progress { height: 1; padding: 0 1; }
     TunePane #tune-stage { width: 1fr; padding: 0 1; }
     TunePane #tune-bar { width: auto; }
@@ -68,11 +69,17 @@ class TunePane(Pane):
     TunePane #tune-fusion { width: auto; height: 1; border: none; padding: 0 1 0 0; margin: 0 2 0 0; }
     TunePane #tune-view { height: 1fr; }
     TunePane #tune-why { height: auto; max-height: 6; padding: 0 1; color: $text-muted; }
+    TunePane #tune-why.failed { color: $error; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("t", "tune", "tune"),
-        Binding("u", "use_candidate", "use row"),
-        Binding("f", "toggle_front", "table/plot"),
+        Binding("t", "tune", "tune", tooltip="search the grid on the capture in the field, within the budgets given"),
+        Binding(
+            "u",
+            "use_candidate",
+            "use row",
+            tooltip="make the highlighted front row the record's parameters (marked as chosen by hand)",
+        ),
+        Binding("f", "toggle_front", "table/plot", tooltip="switch the Pareto front between its table and its plot"),
     ]
 
     def __init__(self, *, id: str | None = None) -> None:
@@ -111,11 +118,6 @@ class TunePane(Pane):
     def action_toggle_front(self) -> None:
         view = self.query_one("#tune-view", ContentSwitcher)
         view.current = "tune-plot" if view.current == "tune-front" else "tune-front"
-
-    def shown(self) -> None:
-        file_input = self.query_one("#tune-file", Input)
-        if not file_input.value and self.bench.last_capture is not None:
-            file_input.value = str(self.bench.last_capture)
 
     def action_tune(self) -> None:
         text = self.query_one("#tune-file", Input).value.strip()
@@ -167,6 +169,7 @@ class TunePane(Pane):
                 none = (label, "none", "within", "the", "budgets", *[""] * (len(COLUMNS) - 5))
                 summary.add_row(*(cells(label, best) if best else none))
         # the workflow's verdict (the CLI prints its full form): the gains and what the winner gives up for them
+        self.query_one("#tune-why", Static).remove_class("failed")
         self.query_one("#tune-why", Static).update(
             f"{run.summary['combinations']} combinations in {run.summary['seconds']:.1f} s: "
             f"{run.summary['verdict_brief']}; {run.choice.why}"
@@ -226,4 +229,9 @@ class TunePane(Pane):
         )
 
     def _failed(self, exc: HilstationError) -> None:
-        self.query_one("#tune-stage", Static).update(f"failed: {exc}")
+        """The reason where it has room (the lines under the summary), kept there until the next search: the
+        stage's one line would cut it, and the message line is the next message's."""
+        self.query_one("#tune-stage", Static).update("failed")
+        why = self.query_one("#tune-why", Static)
+        why.update(f"tune failed: {exc}")
+        why.add_class("failed")

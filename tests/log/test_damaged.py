@@ -227,7 +227,9 @@ def test_info_gives_an_accelerated_captures_outage_in_device_time() -> None:
     assert outage["device_s"] == pytest.approx(5.01) and outage["outage_s"] < 1.0
     assert summarise(load_capture(PAPER_FAULTS))["outages"] == [outage]  # the samples' path agrees
     proc = hilstation("info", str(PAPER_FAULTS))
-    assert proc.returncode == 0 and "outage 5.01 s of device time (0.27 s of host wall time)" in proc.stdout
+    # the wall time is the host's when the file was made (the machine's load then), so only its form is checked
+    wall = f"{outage['outage_s']:.2f}"
+    assert proc.returncode == 0 and f"outage 5.01 s of device time ({wall} s of host wall time)" in proc.stdout
 
 
 def test_an_outage_the_board_restarted_in_has_no_device_time() -> None:

@@ -82,6 +82,7 @@ def test_capture_ends_at_a_stream_fault_keeping_what_came_before(tmp_path: Path,
     assert len(faults) == 1 and says in faults[0]["message"], c.events
     info = hilstation("info", str(out))
     assert info.returncode == 0 and "ended: device fault" in info.stdout, info.stderr
+    assert f"    {summary['fault']}\n" in info.stdout  # info says what the fault was, under the reason
 
 
 def test_an_honest_board_still_probes_and_captures(tmp_path: Path) -> None:

@@ -84,6 +84,8 @@ def _print(info: dict[str, Any]) -> None:
     since = " (when it was recorded; the file was damaged since)" if info["skipped"] else ""
     unknown = "  ended: unknown (no summary: it did not finish)"
     print(f"  ended: {reason}{since}" if isinstance(reason, str) else unknown)
+    if isinstance(summary.get("fault"), str):  # a stream fault: what the board sent that ended the capture
+        print(f"    {summary['fault']}")
     for o in info["outages"]:
         print(f"    outage {_outage(o)} (back on {o['port']})")
     print("  parameters at start:")

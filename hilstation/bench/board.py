@@ -126,6 +126,12 @@ class BoardLink:
         return self.session is not None and self.session.alive
 
     @property
+    def lost_reason(self) -> str | None:
+        """Why an open link died (a stream fault, a port that failed), in one line; None while alive or closed."""
+        lost = None if self.session is None else self.session.lost
+        return None if lost is None else str(lost) or type(lost).__name__
+
+    @property
     def link_errors(self) -> int:
         return 0 if self.session is None else self.session.stats.errors
 

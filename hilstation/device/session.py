@@ -158,6 +158,12 @@ class DeviceSession:
         return self._lost is None and not self._stop.is_set()
 
     @property
+    def lost(self) -> BaseException | None:
+        """Why the session stopped being usable while open (the port failed, the board's stream was refused as
+        a fault), or None: what a UI says when the next action finds it dead."""
+        return self._lost
+
+    @property
     def stats(self) -> DecoderStats:
         return self.decoder.stats
 

@@ -312,10 +312,17 @@ class BenchApp(App[int]):
         self.query_one("#device", Static).update(text)
         self.sub_title = text
 
+    def not_connected(self) -> str:
+        """The line for an action that needs the board when there is none, with why the link died if it did
+        (a stream fault the session refused: the board's words, not only 'not connected')."""
+        reason = None if self.link is None else self.link.lost_reason
+        lost = f" (the link to {self.link.port} was lost: {reason})" if self.link is not None and reason else ""
+        return f"not connected{lost}: pick a port on 1 Connect"
+
     def need_link(self) -> BoardLink | None:
         """The board link, or None with the reason on the message line."""
         if self.link is None or not self.link.alive:
-            self.say("not connected: pick a port on 1 Connect", error=True)
+            self.say(self.not_connected(), error=True)
             return None
         if self.job is not None:
             self.say(f"{self.job} holds the port: wait for it or stop it", error=True)
@@ -364,7 +371,7 @@ class BenchApp(App[int]):
             return
         link = self.link
         if link is None or not link.alive:
-            self.say("not connected: pick a port on 1 Connect", error=True)
+            self.say(self.not_connected(), error=True)
             return
         port = link.port
         if self.start_job(SCOPE_JOB, lambda cancel: scope_process(port, cancel), self.say, needs_port=True):
@@ -392,7 +399,7 @@ class BenchApp(App[int]):
             return False
         link = self.link
         if needs_port and (link is None or not link.alive):
-            self.say("not connected: pick a port on 1 Connect", error=True)
+            self.say(self.not_connected(), error=True)
             return False
         self.job = name
         self.job_cancel = Cancel()

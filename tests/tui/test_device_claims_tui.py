@@ -28,3 +28,20 @@ def test_a_board_that_claims_what_it_cannot_mean_is_refused_on_screen(lie: str, 
             await press(pilot, "q")
 
     asyncio.run(scenario())
+
+
+def test_a_stream_fault_is_said_when_the_next_action_finds_the_link_dead() -> None:
+    """A board whose sample_seq jumps past what its clock allows: the session refuses the stream; the next
+    action that needs the board says why the link died (the fault, with the field), not only 'not connected'."""
+
+    async def scenario() -> None:
+        app = BenchApp("sim://?speed=4&flash=none&seq_jump=1:1000000")
+        async with app.run_test(size=(120, 40)) as pilot:
+            await until(lambda: app.link is not None and not app.link.alive, 60, "the stream fault", app=app)
+            await press(pilot, "3", "r")  # Capture: record
+            await until(lambda: "link to" in message(app), what="the refusal", app=app)
+            said = message(app).replace("\n", " ")
+            assert "not connected (the link to sim://" in said and "sample_seq" in said and "stream fault" in said
+            await press(pilot, "q")
+
+    asyncio.run(scenario())

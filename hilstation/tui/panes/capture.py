@@ -104,7 +104,7 @@ class CapturePane(Pane):
         )
         make_parent = not text  # the default folder is created; a folder the user typed must exist
         if link is None:
-            self.bench.say("not connected: pick a port on 1 Connect", error=True)
+            self.bench.say(self.bench.not_connected(), error=True)
             return
         live = link.live
 

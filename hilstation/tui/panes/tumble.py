@@ -69,7 +69,7 @@ class TumblePane(Pane):
             return
         link = self.bench.link
         if link is None or link.info is None:
-            self.bench.say("not connected: pick a port on 1 Connect", error=True)
+            self.bench.say(self.bench.not_connected(), error=True)
             return
         stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
         out = self.bench.captures / f"{link.info.device_uid.hex()[:8]}-tumble-{stamp}.mcap"

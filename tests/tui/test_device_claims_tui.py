@@ -35,7 +35,9 @@ def test_a_stream_fault_is_said_when_the_next_action_finds_the_link_dead() -> No
     action that needs the board says why the link died (the fault, with the field), not only 'not connected'."""
 
     async def scenario() -> None:
-        app = BenchApp("sim://?speed=4&flash=none&seq_jump=1:1000000")
+        # speed=max: the board's time runs as the host reads, so the jump comes at 2 s of a stream that has begun
+        # (in real time a slow start-up could begin streaming after it, and a first sample cannot be judged)
+        app = BenchApp("sim://?speed=max&flash=none&seq_jump=2:1000000")
         async with app.run_test(size=(120, 40)) as pilot:
             await until(lambda: app.link is not None and not app.link.alive, 60, "the stream fault", app=app)
             await press(pilot, "3", "r")  # Capture: record

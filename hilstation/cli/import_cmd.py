@@ -157,7 +157,7 @@ def write_import(
     n = int(data.gyro_raw_lsb.shape[0])
     uid = hashlib.sha256("".join(f["sha256"] for f in data.source["files"]).encode()).digest()[:16]
     # flushed by volume only: the file depends on its input alone (the source stays where it was)
-    with CaptureWriter(out, overwrite=overwrite, flush_interval_s=None, data_crc=False) as w:
+    with CaptureWriter(out, overwrite=overwrite, flush_interval_s=None) as w:
         w.metadata(
             layout.META_CAPTURE,
             {

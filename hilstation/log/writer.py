@@ -65,8 +65,9 @@ class CaptureWriter:
     ) -> None:
         """flush_interval_s: close the open chunk at least this often (wall time); None flushes by volume only,
         which makes the file's bytes depend on its content alone (a conversion, whose source still exists).
-        data_crc: the data section's CRC in the data end record (what `info` checks the metadata with); an
-        import writes none, so that the committed conversions keep their bytes (their sources' sha256 is kept)."""
+        data_crc: the data section's CRC in the data end record (what `info` checks the metadata with; a
+        function of the bytes, so a conversion's bytes still depend on its content alone); False writes 0, as
+        files made before it did (the tests make such files to check how they are read)."""
         self.path = path
         self._flush_interval_s = flush_interval_s
         self.samples_written = 0

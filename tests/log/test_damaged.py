@@ -92,6 +92,24 @@ def test_info_tells_a_metadata_record_damaged_outside_every_chunk(original: Path
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.mcap"]
 
 
+@pytest.mark.parametrize("name", ["mpu6050-rotate-x-up.mcap", "xsens-multipos.mcap"])
+def test_an_imported_captures_metadata_is_covered_by_the_data_crc_too(name: str, tmp_path: Path) -> None:
+    """Imports carry the data section's CRC as captures do: a digit of an imported board's scale changed in the
+    file (no chunk CRC covers the metadata) is told, not converted into values off by the change."""
+    from tests.sample_logs import SAMPLE_LOGS
+
+    raw = bytearray((SAMPLE_LOGS / name).read_bytes())
+    at = raw.index(b'"accel_lsb_per_g"') if b'"accel_lsb_per_g"' in raw else raw.index(b"accel_lsb_per_g")
+    digit = next(i for i in range(at, at + 64) if chr(raw[i]).isdigit())
+    raw[digit] = ord("9") if raw[digit] != ord("9") else ord("8")
+    path = tmp_path / name
+    path.write_bytes(bytes(raw))
+    assert verify_capture(path).data_crc_failed
+    code, _out, err = run("convert", str(path), "--to", "csv", "-o", str(tmp_path / "o.csv"))
+    assert code == 3 and "fails its CRC outside the chunks" in err, err
+    assert not (tmp_path / "o.csv").exists()
+
+
 def _statistics_offset(data: bytes) -> int:
     """Where the summary's Statistics record starts (the footer's summary offsets lead to it)."""
     footer = len(data) - 8 - 29

@@ -37,14 +37,9 @@ if ! command -v qemu-system-arm >/dev/null; then
   APT_EXTRA=--no-install-recommends apt_install "QEMU (qemu-system-arm) is missing" qemu-system-arm
 fi
 
-# the report page is rendered in a real browser (tests/report/test_browser.py: it skips without chromium,
-# except in CI, where it fails)
+# the report page is rendered in a real browser (tests/report/test_browser.py)
 if ! command -v chromium >/dev/null && ! command -v chromium-browser >/dev/null; then
-  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-    apt_install "chromium (the report's browser test) is missing" chromium
-  else
-    echo "tools/test.sh: chromium is missing: the report's browser test will be skipped (install chromium)" >&2
-  fi
+  apt_install "chromium (the report's browser test) is missing" chromium
 fi
 
 PY=${PYTHON:-python3}

@@ -270,7 +270,6 @@ def test_an_outage_the_board_restarted_in_has_no_device_time() -> None:
 
 
 def test_info_on_a_ros_bag_points_to_import(original: Path, tmp_path: Path) -> None:
-    pytest.importorskip("rosbags")
     assert run("convert", str(original), "--to", "ros1", "-o", str(tmp_path / "run.bag"))[0] == 0
     assert run("convert", str(original), "--to", "ros2", "-o", str(tmp_path / "run_bag"))[0] == 0
     (inner,) = (tmp_path / "run_bag").glob("*.mcap")

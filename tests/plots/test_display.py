@@ -25,8 +25,7 @@ def _plugin_needing_an_absent_library(folder: Path, platform: str) -> Path:
     """A real shared object named as Qt's plugin for `platform`, linked against libhs-absent.so.1, which is
     then removed: the dynamic loader cannot find it, as it cannot find libxcb-cursor.so.0 on a bare machine."""
     gcc = shutil.which("gcc")
-    if gcc is None:
-        pytest.skip("gcc is needed to build the stand-in plugin (tools/test.sh installs it)")
+    assert gcc is not None, "gcc builds the stand-in plugin: tools/test.sh installs it (apt-get install gcc)"
     folder.mkdir(parents=True)
     (folder / "absent.c").write_text("int hs_absent(void) { return 1; }\n")
     (folder / "plugin.c").write_text("int hs_absent(void);\nint hs_plugin(void) { return hs_absent(); }\n")
@@ -92,8 +91,7 @@ def _needed(library: Path) -> list[str]:
 
 
 def test_the_package_table_covers_every_system_library_of_the_wheels_platform_plugins() -> None:
-    if shutil.which("readelf") is None:
-        pytest.skip("readelf (binutils) reads the plugins' needs")
+    assert shutil.which("readelf"), "readelf reads the plugins' needs: it comes with gcc (apt-get install binutils)"
     (platforms,) = display.plugin_dirs({})
     qt_lib = platforms.parent.parent / "lib"
     libraries = [platforms / f"libq{p}.so" for p in ("xcb", "offscreen", "wayland")]

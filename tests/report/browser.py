@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import html
 import json
-import os
 import re
 import shutil
 import subprocess
@@ -81,13 +80,12 @@ _FACTS = re.compile(r'<pre id="hs-layout-facts">(.*?)</pre>', re.S)
 
 
 def chromium() -> str:
-    """The Chromium binary; skips the test where there is none, unless in CI, where it fails."""
+    """The Chromium binary, which tools/test.sh installs with the other system packages; the test fails without
+    it (a browser test that skips where the browser is missing proves nothing there)."""
     found = shutil.which("chromium") or shutil.which("chromium-browser")
-    if found:
-        return found
-    if os.environ.get("CI", "").lower() not in ("", "0", "false", "no"):
-        pytest.fail("CI is set and chromium is missing: tools/test.sh installs it as root (apt-get install chromium)")
-    pytest.skip("chromium is not installed (apt-get install chromium; tools/test.sh installs it as root)")
+    if found is None:
+        pytest.fail("chromium is missing: tools/test.sh installs it as root (apt-get install chromium)")
+    return found
 
 
 def _run(browser: str, profile: Path, *args: str) -> str:

@@ -36,19 +36,12 @@ from hilstation.protocol.messages import CRC_SIZE, HEADER_SIZE, MAX_PAYLOAD, Fra
 from hilstation.protocol.stream import each_received
 from tests.conftest import PROTO, SUMMARY
 from tests.protocol.strategies import any_message
+from tests.test_c_codec import make  # the C build, as the codec tests run it
 
 CORPUS = PROTO / "fuzz" / "corpus"
 FUZZ_RUNS = 2000
 TARGETS = ("fuzz_frame", "fuzz_fw_rx")
 STAT_NAMES = ("frames_ok", "framing", "crc", "oversize", "bad_version", "unknown_type", "malformed")
-
-
-def make(build: Path, *targets: str, **env: str) -> str:
-    args = ["make", "-s", "-C", str(PROTO), f"BUILD={build}", f"PYTHON={sys.executable}", *targets]
-    args += [f"{k}={v}" for k, v in env.items()]
-    proc = subprocess.run(args, capture_output=True, text=True, timeout=600, check=False)
-    assert proc.returncode == 0, f"make {' '.join(targets)} failed:\n{proc.stdout}\n{proc.stderr}"
-    return proc.stdout
 
 
 @pytest.fixture(scope="module")

@@ -17,8 +17,3 @@ def encode_records(gyro_raw: npt.ArrayLike, accel_raw: npt.ArrayLike, temp_raw: 
     rows = np.empty(gyro.shape[0], dtype=RECORD)
     rows["gyro"], rows["accel"], rows["temp"] = gyro, np.asarray(accel_raw).reshape(-1, 3), temp_raw
     return rows.tobytes()
-
-
-def decode_records(data: bytes) -> npt.NDArray[np.void]:
-    """The records of a sensor file as a structured array (fields gyro (N, 3), accel (N, 3), temp (N,))."""
-    return np.frombuffer(data, dtype=RECORD)

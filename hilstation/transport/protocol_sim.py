@@ -17,7 +17,7 @@ import time
 from serial.serialutil import PortNotOpenError, SerialBase, SerialException, Timeout
 
 from hilstation.errors import UsageError
-from hilstation.sim import bench
+from hilstation.sim import plugged
 from hilstation.sim.device import SimDevice
 from hilstation.sim.options import parse_sim_url
 
@@ -39,7 +39,7 @@ class Serial(SerialBase):
             options = parse_sim_url(self.portstr)
         except UsageError as exc:
             raise SerialException(str(exc)) from exc
-        device = bench.board(options, self.portstr)
+        device = plugged.board(options, self.portstr)
         if device.is_down():
             device.skip_outage()  # at speed=max the outage passes while the host waits to retry
             raise SerialException(f"could not open port {self.portstr}: the board is disconnected")

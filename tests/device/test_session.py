@@ -42,14 +42,14 @@ from hilstation.protocol.messages import (
     StatusRequest,
     StreamStart,
 )
-from hilstation.sim import bench
 from tests.conftest import SimProcess, poll_until
+from tests.helpers import unplug_all
 
 
 @pytest.fixture(autouse=True)
 def _fresh_bench() -> Iterator[None]:
     yield
-    bench.unplug_all()
+    unplug_all()
 
 
 def test_handshake_and_requests() -> None:

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from hilstation.log.reader import load_capture
-from hilstation.sim.feed import decode_records
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
 from tests.conftest import hilstation
+from tests.helpers import decode_records
 from tests.sample_logs import MPU_10MIN
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from hilstation.protocol.messages import Hello, StreamStart
-from hilstation.sim import bench
+from tests.helpers import unplug_all
 from tests.sim.client import Client
 
 _names = itertools.count()
@@ -46,4 +46,4 @@ def streaming(client: Client) -> Client:
 @pytest.fixture(autouse=True)
 def _fresh_bench() -> Iterator[None]:
     yield
-    bench.unplug_all()
+    unplug_all()

@@ -11,7 +11,7 @@ import pytest
 import serial
 
 from hilstation.protocol.messages import DeviceInfo, Hello, NackReason, Status, StatusRequest, StreamStart
-from hilstation.sim import bench
+from tests.helpers import unplug_all
 from tests.sim.client import Client
 from tests.sim.conftest import sim_url
 
@@ -132,7 +132,7 @@ def test_realtime_is_the_default(tmp_path: Path) -> None:
 
 def test_same_seed_same_bytes(tmp_path: Path) -> None:
     def run() -> bytes:
-        bench.unplug_all()  # a new board with the same name, seed and options
+        unplug_all()  # a new board with the same name, seed and options
         c = Client(sim_url(tmp_path, name="det", flash="none", corrupt="1e-4", seed=7))
         c.keep_raw = True
         c.request(Hello(proto_major=1))

@@ -1,4 +1,4 @@
-"""The bench: the simulated boards plugged into this process, by name.
+"""The simulated boards plugged into this process, by name.
 
 A board outlives the port that talks to it (closing a port does not power a board off), so reopening
 the same sim:// URL after a disconnect reaches the same board, as reopening /dev/ttyACM0 reaches the same
@@ -24,9 +24,3 @@ def board(options: SimOptions, url: str) -> SimDevice:
         if existing is None or existing.options != options:
             existing = _boards[key] = SimDevice(options)
         return existing
-
-
-def unplug_all() -> None:
-    """Forget every named board (their flash files stay)."""
-    with _lock:
-        _boards.clear()

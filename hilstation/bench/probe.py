@@ -22,10 +22,13 @@ from hilstation.protocol import PARAMS_BY_ID, from_bits
 from hilstation.protocol.messages import (
     Capability,
     SensorPart,
+    StreamMask,
     StreamStart,
     StreamStop,
 )
 from hilstation.transport import PortError
+
+STREAMS = int(StreamMask.SAMPLE | StreamMask.STATUS)  # what a probe watches: the samples and the 1 Hz status
 
 
 @dataclass(frozen=True)
@@ -125,7 +128,7 @@ def probe(req: ProbeRequest, progress: ProgressFn = ignore_progress, cancel: Can
     progress(Step("connect", f"connecting to {req.port}", 0.0))
     with DeviceSession(req.port, on_stream=collector) as session:
         params = describe_parameters(session)
-        session.request(StreamStart(streams=3))
+        session.request(StreamStart(streams=STREAMS))
 
         def tick(span_s: float) -> None:
             cancel.check("the stream was stopped")
@@ -137,9 +140,9 @@ def probe(req: ProbeRequest, progress: ProgressFn = ignore_progress, cancel: Can
         except BaseException:
             with contextlib.suppress(DeviceError, PortError):  # the first error is the one to report
                 if session.alive:
-                    session.request(StreamStop(streams=3), retries=0)
+                    session.request(StreamStop(streams=STREAMS), retries=0)
             raise
-        session.request(StreamStop(streams=3))
+        session.request(StreamStop(streams=STREAMS))
         summary = stream_summary(session, collector)
         device = device_summary(session.info)
     return ProbeResult(device, params, summary, time.monotonic() - started)

@@ -69,28 +69,12 @@ def overlapping_avar(rate: npt.ArrayLike, ts_s: float, m: npt.ArrayLike) -> F64:
     return np.asarray(out, dtype=np.float64).reshape((ms.size, *y.shape[1:]))
 
 
-def edf_simple(n_phase: int, m: int, alpha: int) -> float:
-    """Equivalent degrees of freedom of an overlapping Allan variance (NIST SP 1065, Table 5).
-
-    alpha is the frequency-noise power-law exponent: +2 white PM, +1 flicker PM, 0 white FM,
-    -1 flicker FM, -2 random-walk FM. n_phase is the number of phase points.
-    """
-    n, mf = float(n_phase), float(m)
-    if alpha == 2:
-        edf = (n + 1) * (n - 2 * mf) / (2 * (n - mf))
-    elif alpha == 1:
-        edf = math.exp(math.sqrt(math.log((n - 1) / (2 * mf)) * math.log((2 * mf + 1) * (n - 1) / 4)))
-    elif alpha == 0:
-        edf = (3 * (n - 1) / (2 * mf) - 2 * (n - 2) / n) * 4 * mf * mf / (4 * mf * mf + 5)
-    elif alpha == -1:
-        edf = 2 * (n - 2) / (2.3 * n - 4.9) if m == 1 else 5 * n * n / (4 * mf * (n + 3 * mf))
-    else:
-        edf = (n - 2) / (mf * (n - 3) ** 2) * ((n - 1) ** 2 - 3 * mf * (n - 1) + 4 * mf * mf)
-    return max(edf, 1.0)
-
-
 def edf_overlapping(n_phase: int, m: npt.ArrayLike, alpha: npt.ArrayLike) -> F64:
-    """edf_simple for arrays of m and alpha (same shapes, or alpha a scalar): the same formulas, elementwise."""
+    """Equivalent degrees of freedom of an overlapping Allan variance (NIST SP 1065, Table 5), elementwise over
+    arrays of m (averaging factors) and alpha (same shape, or a scalar); at least 1 each.
+
+    alpha is the frequency-noise power-law exponent: +2 white PM, +1 flicker PM, 0 white FM, -1 flicker FM,
+    -2 random-walk FM. n_phase is the number of phase points."""
     n = float(n_phase)
     mf = np.asarray(m, dtype=np.float64)
     al = np.broadcast_to(np.asarray(alpha, dtype=np.int64), mf.shape)

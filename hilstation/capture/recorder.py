@@ -45,6 +45,7 @@ from hilstation.protocol.messages import (
     Status,
     StatusFlag,
     StatusRequest,
+    StreamMask,
     StreamStart,
     StreamStop,
 )
@@ -56,6 +57,7 @@ from hilstation.transport.usb import UsbIdentity, find_again, identity_of
 
 RECONNECT_POLL_S = 0.25
 LOOP_WAIT_S = 0.1  # the loop looks at the clock (flush, progress, a stop asked for) at least this often
+STREAMS = int(StreamMask.SAMPLE | StreamMask.STATUS)  # what a capture records: the samples and the 1 Hz status
 
 
 class CaptureEnd(StrEnum):
@@ -253,7 +255,7 @@ class Recorder:
         self.session = session
         try:
             self._write_header(writer, session, identity)
-            session.request(StreamStart(streams=3))
+            session.request(StreamStart(streams=STREAMS))
             reason = self._loop(writer, uid, identity, started)
         except KeyboardInterrupt:
             reason = CaptureEnd.INTERRUPTED
@@ -264,7 +266,7 @@ class Recorder:
             raise
         finally:
             with contextlib.suppress(DeviceError, PortError):  # the board may be gone; the file matters now
-                self.session.request(StreamStop(streams=3), retries=1)
+                self.session.request(StreamStop(streams=STREAMS), retries=1)
             self.session.close()
             if not writer.failed:
                 self._drain(writer)  # what came before the fault is kept
@@ -541,7 +543,7 @@ class Recorder:
                         f"{session.port_name}: another board ({info.device_uid.hex()}) answered"
                     ) from exc
                 why = "the board reset (its MCU restarted and wanted a new HELLO)"
-            session.request(StreamStart(streams=3))
+            session.request(StreamStart(streams=STREAMS))
         except (DeviceError, PortError) as exc:
             session.mark_lost(exc)  # no answer: the reconnect path waits for the board
             return
@@ -587,7 +589,7 @@ class Recorder:
                 time.sleep(RECONNECT_POLL_S)
                 continue
             try:
-                session.request(StreamStart(streams=3))
+                session.request(StreamStart(streams=STREAMS))
             except DeviceClaimError:
                 # its stream's first samples did not follow the last ones: waiting longer would only let the
                 # device time grow until the jump fits in it

@@ -23,6 +23,14 @@ class UsageError(HilstationError):
     exit_code = 2
 
 
+class InternalError(HilstationError):
+    """A state the code rules out was reached: a bug in hilstation, not in what it was given.
+
+    Raised where an `assert` would guard library state (asserts vanish under `python -O`); the message names
+    the state, for the report.
+    """
+
+
 class ProtocolError(HilstationError):
     """Something on the wire or in a message cannot be encoded or decoded."""
 

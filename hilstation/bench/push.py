@@ -14,34 +14,24 @@ step (the log says how far it got).
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress, say
+from hilstation.bench.push_recovery import PushLink, param_names, put_back, restore
 from hilstation.calib.record_check import record_parameters
-from hilstation.device import DeviceError, DeviceSession, DeviceTimeoutError, LinkLostError, PushError
-from hilstation.device.boot import BootMark, is_new_boot
+from hilstation.device import DeviceError, DeviceSession, PushError
 from hilstation.device.errors import DeviceNackError
 from hilstation.device.params import BoardValues, GenerationWatch, confirm_generation, read_values
-from hilstation.device.push import CommitUnknownError, abort, apply_changes, new_txn_id, save
+from hilstation.device.push import CommitUnknownError, apply_changes, new_txn_id, save
+from hilstation.device.reboot import reboot
 from hilstation.device.session import StreamSink
-from hilstation.errors import UsageError
-from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, Message, Received, from_bits
-from hilstation.protocol.messages import (
-    REBOOT_MAGIC,
-    Ack,
-    DeviceInfo,
-    NackReason,
-    Reboot,
-    ResultCode,
-    Status,
-    StatusRequest,
-)
+from hilstation.errors import InternalError, UsageError
+from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, Received, from_bits
+from hilstation.protocol.messages import DeviceInfo, NackReason
 from hilstation.push.plan import (
     Change,
     diff_table,
@@ -56,9 +46,6 @@ from hilstation.records.snapshots import append_log, latest_snapshot, read_snaps
 from hilstation.transport import PortError
 
 GENERATION_TIMEOUT_S = 3.0
-REBOOT_TIMEOUT_S = 10.0
-REBOOT_ACK_S = 1.0  # the ACK to REBOOT, sent once
-RECONNECT_TIMEOUT_S = 10.0
 LATEST = "latest"
 
 
@@ -184,10 +171,6 @@ def flash_line(saved: SaveOutcome | None, unsaved: tuple[str, ...], *, rollback:
     )
 
 
-def _ro(pid: int) -> bool:
-    return PARAMS_BY_ID[pid].read_only
-
-
 def _log_changes(changes: tuple[Change, ...]) -> list[dict[str, Any]]:
     return [
         {
@@ -201,130 +184,316 @@ def _log_changes(changes: tuple[Change, ...]) -> list[dict[str, Any]]:
     ]
 
 
+class Stage(StrEnum):
+    """The push's steps, in order; its progress reports carry their names."""
+
+    CONNECT = "connect"
+    PLAN = "plan"
+    SNAPSHOT = "snapshot"
+    APPLY = "apply"
+    READ_BACK = "read-back"
+    GENERATION = "generation"
+    SAVE = "save"
+    REBOOT = "reboot"
+    FLASH = "flash"
+    DONE = "done"
+
+
+# From SAVE on, a failure may have left the new set in the board's flash: the way back puts the flash back too.
+_FLASH_AT_STAKE = frozenset({Stage.SAVE, Stage.REBOOT})
+
+
+@dataclass(frozen=True)
+class _Target:
+    """The values to push: parameter id -> value bits, the board they are for (None: any) and their source."""
+
+    bits: dict[int, int]
+    device_uid: str | None
+    source: str
+
+
+@dataclass(frozen=True)
+class _Proven:
+    """What the apply, read-back and generation steps proved. unsaved: the parameters whose value in the board's
+    flash differs from the one it runs, as read back."""
+
+    generation: int
+    read_back: dict[int, int]
+    unsaved: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class _Rebooted:
+    """How long the board took to answer again after REBOOT (s), and its values as the new run read them."""
+
+    reboot_s: float
+    read_back: dict[int, int]
+
+
 class _Push:
-    """One push: the session, the values before it, and what to do when it fails."""
+    """One push as a state machine: each public method is a step (Stage), run in order by push(); fail() is the
+    one way out of a step that fails once the board has been read (the board put back, PushError raised)."""
 
     def __init__(self, req: PushRequest, progress: ProgressFn, cancel: Cancel, tap: StreamSink | None) -> None:
         self.req = req
         self.tap = tap
         self.progress = progress
         self.cancel = cancel
+        self.stage = Stage.CONNECT
         self.watch = GenerationWatch()
-        self.session: DeviceSession | None = None
-        self.before: BoardValues | None = None
+        self.link = PushLink(req.port, self._on_stream)
+        self._before: BoardValues | None = None
         self.expected: dict[int, int] = {}
         self.log: dict[str, Any] = {"port": req.port}
-        self.reboot_s = 0.0
         self.txn_id = new_txn_id()
         self.saved = False  # the new values are in the board's flash (a SAVE succeeded and was not put back)
 
-    def say(self, stage: str, line: str) -> None:
-        say(self.progress, stage, line)
+    @property
+    def session(self) -> DeviceSession:
+        return self.link.session
 
-    def open(self) -> DeviceSession:
-        self.session = DeviceSession(self.req.port, on_stream=self._on_stream)
-        return self.session
+    @property
+    def before(self) -> BoardValues:
+        if self._before is None:
+            raise InternalError("the push has no rollback point before it reads the board")
+        return self._before
+
+    def at(self, stage: Stage, line: str = "", fraction: float | None = None) -> None:
+        """Enter a step; with a line, report it (a transient status, with the job's fraction done)."""
+        self.stage = stage
+        if line:
+            self.progress(Step(stage, line, fraction))
+
+    def say(self, line: str) -> None:
+        """A lasting line of the current step (what the CLI prints)."""
+        say(self.progress, self.stage, line)
+
+    def fail(self, why: str, cause: BaseException | None = None) -> NoReturn:
+        """The one way out of a failed step once the board has been read: the board back on its previous
+        parameters (from SAVE on, its flash too: put_back), then PushError saying what the board runs now."""
+        if self.stage in _FLASH_AT_STAKE:
+            self.saved = False
+            told = put_back(self.link, self.before, self.txn_id, why)
+        else:
+            told = restore(self.link, self.before, self.txn_id, why)
+        raise PushError(told) from cause
 
     def _on_stream(self, item: Received) -> None:
         self.watch(item)
         if self.tap is not None:
             self.tap(item)
 
-    def close(self) -> None:
-        if self.session is not None:
-            self.session.close()
+    # the steps, in order
 
-    def reconnect(self) -> DeviceSession:
-        """A new session on the same port (the old one's link is gone), waiting for the board to come back."""
-        if self.session is not None:
-            self.session.close()
-        deadline = time.monotonic() + RECONNECT_TIMEOUT_S
-        while True:
-            try:
-                return self.open()
-            except (DeviceError, PortError):
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.3)
+    def connect(self) -> None:
+        self.at(Stage.CONNECT, f"connecting to {self.req.port}", 0.0)
+        self.link.open()
 
-    def restore(self, why: str, *, flash_note: str = "; its flash was not written (no SAVE was sent)") -> str:
-        """Put the board back on the values it had before the push; returns what happened, for the message.
+    def plan(self, known: _Target | None) -> PushPlan:
+        """The target checked against this board, the board's values read (the rollback point) and the diff."""
+        self.at(Stage.PLAN)
+        req, session = self.req, self.session
+        uid = session.info.device_uid.hex()
+        target = known or _board_target(req, uid)
+        if target.device_uid and target.device_uid != uid and not req.any_board:
+            raise UsageError(
+                f"{target.source} is for board {target.device_uid}, this is board {uid} (--any-board to push anyway)"
+            )
+        before = self._before = read_values(session)
+        self.say(board_line(req.port, session.info, before))
+        changes = plan_changes(before.bits, target.bits)
+        self.expected = expected_values(before.bits, changes)
+        rollback = req.rollback is not None
+        self.say(
+            f"{'rollback to' if rollback else 'push'} {target.source}: {len(changes)} of {len(target.bits)} differ"
+        )
+        for line in diff_table(changes):
+            self.say(line)
+        return PushPlan(target.source, session.info, before, target.bits, changes, self.expected, rollback)
 
-        Tries the open session first; if it fails (a link that died without the reader noticing yet),
-        reconnects and tries once more."""
-        assert self.before is not None
-        last: Exception | None = None
-        for attempt in range(2):
-            try:
-                usable = attempt == 0 and self.session is not None and self.session.alive
-                session = self.session if usable and self.session is not None else self.reconnect()
-                return self._restore_on(session, why, reconnected=not usable) + flash_note
-            except (DeviceError, PortError) as exc:
-                last = exc
-        return (
-            f"{why}; the previous parameters could not be confirmed ({last}): "
-            f"run `hilstation push --port {self.req.port} --rollback` when the board is back"
+    def carry_out(self, plan: PushPlan) -> PushOutcome:
+        """From the rollback point to the log: apply and prove, then save and reboot as asked."""
+        req, uid = self.req, plan.info.device_uid.hex()
+        if req.expected_changes is not None and req.expected_changes != plan.changes:
+            raise PushError("the board's values changed since the diff was shown; nothing was written (look again)")
+        self.cancel.check("before the push: nothing was written")
+        snapshot = self.write_rollback_point(plan)
+        self.log.update(
+            {
+                "source": plan.source,
+                "snapshot": None if snapshot is None else str(snapshot),
+                "changes": _log_changes(plan.changes),
+                "rollback": plan.rollback,
+            }
+        )
+        saved: SaveOutcome | None = None
+        rebooted: _Rebooted | None = None
+        try:
+            proven = self.apply(plan.changes)
+            if req.save:
+                self.cancel.check(f"after the push, before saving: the board runs the new values, unsaved ({snapshot})")
+                saved = self.save_flash()
+                if req.reboot:
+                    self.cancel.check("after saving, before the reboot: the board runs the new values, saved")
+                    rebooted = self.reboot_and_read_back()
+        except (PushError, DeviceError) as exc:
+            self._append_log(uid, f"failed: {exc}")
+            if isinstance(exc, PushError):
+                raise
+            raise PushError(str(exc)) from exc
+        except BaseException as exc:  # cancelled or interrupted between proven steps: say how far it got
+            self._append_log(uid, f"stopped: {exc}")
+            raise
+        unsaved = proven.unsaved if saved is None else ()
+        flash = flash_line(saved, unsaved, rollback=plan.rollback)
+        self.at(Stage.FLASH)
+        self.say(flash)
+        log_path = self._append_log(uid, "ok", **_flash_log(saved, unsaved))
+        self.at(Stage.DONE)
+        self.say(f"logged to {log_path}")
+        return PushOutcome(
+            plan,
+            dry_run=False,
+            snapshot=snapshot,
+            generation=proven.generation,
+            saved=saved,
+            reboot_s=None if rebooted is None else rebooted.reboot_s,
+            log_path=log_path,
+            read_back=proven.read_back if rebooted is None else rebooted.read_back,
+            unsaved=unsaved,
+            flash=flash,
         )
 
-    def put_back(self, why: str) -> str:
-        """After a failure from SAVE on: the board's parameters back to what they were (restore), then its flash
-        too, read back: a SAVE whose answer was lost may have written the new set. Flash is put back when it
-        held the board's values before the push (nothing was unsaved then); the message says what the board
-        runs and what its flash holds, as read back."""
-        assert self.before is not None
-        self.saved = False
-        line = self.restore(why, flash_note="")
-        try:
-            session = self.session if self.session is not None and self.session.alive else self.reconnect()
-            now = read_values(session)
-            if mismatches(self.before.bits, now.bits):
-                return line  # the parameters are not back: restore's message says so and what to do
-            if not now.unsaved:
-                return f"{line}, and its flash holds them (read back)"
-            if self.before.unsaved:
-                return f"{line}; its flash differs from them ({_names(now.unsaved)}), as it did before the push"
-            save(session)
-            again = read_values(session)
-        except (DeviceError, PortError) as exc:
-            return (
-                f"{line}; what its flash holds could not be read ({exc}): run `hilstation probe --port {self.req.port}`"
+    def write_rollback_point(self, plan: PushPlan) -> Path | None:
+        """The board's values before the push, as a snapshot; none for a push that changes nothing (rolling back
+        to it would do nothing)."""
+        self.at(Stage.SNAPSHOT)
+        if not plan.changes:
+            return None
+        before = plan.before
+        kind = "before-rollback" if plan.rollback else "before-push"
+        uid = plan.info.device_uid.hex()
+        path = write_snapshot(
+            self.req.root, uid, before.bits, generation=before.generation, port=self.req.port, kind=kind
+        )
+        self.say(f"rollback point: {path} (generation {before.generation}): {values_line(before.bits)}")
+        return path
+
+    def apply(self, changes: tuple[Change, ...]) -> _Proven:
+        """The changes in one transaction, every value read back, then samples of the new generation seen."""
+        session, before = self.session, self.before
+        self.at(Stage.APPLY, f"sending {len(changes)} parameters in one transaction" if changes else "", 0.2)
+        generation = before.generation
+        if changes:
+            try:
+                applied = apply_changes(session, changes, self.say, txn_id=self.txn_id)
+            except CommitUnknownError as exc:
+                self.fail(str(exc), exc)
+            except PushError as exc:
+                if not isinstance(exc.__cause__, DeviceError):
+                    raise
+                self.fail(str(exc), exc)  # the link or the board stopped answering: check it
+            except (DeviceError, PortError) as exc:  # a reply lost before the commit: reconnect, abort, read back
+                self.fail(f"the push failed before its commit ({exc})", exc)
+            generation = applied.generation
+            self.say(
+                f"committed {applied.applied} parameters in one step: generation {before.generation} -> {generation}"
             )
-        if again.unsaved:
-            return f"{line}; its flash still differs from them ({_names(again.unsaved)}): run --rollback --save"
-        return f"{line}; its flash had been written with the new set and was saved back to them (read back)"
-
-    def _restore_on(self, session: DeviceSession, why: str, *, reconnected: bool) -> str:
-        assert self.before is not None
-        abort(session, self.txn_id)  # what the failed push staged, if the board still holds it
-        now = read_values(session)
-        where = "after reconnecting: " if reconnected else ""
-        back = plan_changes(now.bits, {pid: b for pid, b in self.before.bits.items() if not _ro(pid)})
-        if not back:
-            return f"{why}; {where}the board runs its previous parameters (all {len(now.bits)} read back)"
-        apply_changes(session, back, lambda _line: None)
-        again = read_values(session)
-        bad = mismatches(self.before.bits, again.bits)
+        self.at(Stage.READ_BACK, "reading every parameter back", 0.5)
+        try:
+            after = read_values(session)
+        except DeviceError as exc:
+            self.fail(f"reading back failed ({exc})", exc)
+        bad = mismatches(self.expected, after.bits)
         if bad:
-            return f"{why}; restoring the previous parameters left {'; '.join(bad)}: run --rollback"
-        return f"{why}; {where}the previous parameters were restored (all {len(again.bits)} read back)"
+            self.fail(f"read-back differs: {'; '.join(bad)}")
+        self.say(f"read back bit for bit: all {len(after.bits)} parameters as expected")
+        if changes:
+            self.watch_generation(generation)
+        return _Proven(generation, dict(after.bits), tuple(PARAMS_BY_ID[pid].name for pid in after.unsaved))
+
+    def watch_generation(self, generation: int) -> None:
+        self.at(Stage.GENERATION, f"waiting for samples of generation {generation}", 0.6)
+        try:
+            seen = confirm_generation(self.session, self.watch, generation, GENERATION_TIMEOUT_S)
+        except DeviceError as exc:
+            self.fail(f"watching the stream failed ({exc})", exc)
+        if not seen:
+            self.fail(f"no sample carried generation {generation} within {GENERATION_TIMEOUT_S:g} s")
+        self.say(f"samples carry generation {generation}: the board computes with the new parameters")
+
+    def save_flash(self) -> SaveOutcome:
+        """SAVE, then nothing may differ from flash (read back)."""
+        self.at(Stage.SAVE, "writing the board's flash", 0.75)
+        session = self.session
+        try:
+            result = save(session)
+            after = read_values(session)
+        except DeviceNackError as exc:
+            # a board that wants a new HELLO has restarted: a power cut or a reset while it wrote its flash
+            restarted = exc.reason == NackReason.WRONG_STATE
+            self.fail(f"the board restarted during SAVE ({exc})" if restarted else f"SAVE failed ({exc})", exc)
+        except (PushError, DeviceError, PortError) as exc:  # refused, or the answer lost: flash may hold either set
+            self.fail(f"SAVE failed ({exc})", exc)
+        if after.unsaved:
+            self.fail(f"after SAVE the board still reports unsaved values: {param_names(after.unsaved)}")
+        slot = "AB"[result.slot] if result.slot < 2 else result.slot
+        self.say(
+            f"saved to flash slot {slot} (save #{result.save_counter}, image CRC 0x{result.image_crc:08X}); "
+            "nothing differs from flash",
+        )
+        self.saved = True
+        return SaveOutcome(result.slot, result.save_counter, result.image_crc)
+
+    def reboot_and_read_back(self) -> _Rebooted:
+        """REBOOT, a new run of the board waited for, and every value read back as that run loaded it."""
+        self.at(Stage.REBOOT, "rebooting the board", 0.85)
+        try:
+            took = reboot(self.session, self.link.reconnect).after_s
+            rebooted = read_values(self.session)
+        except (PushError, DeviceError, PortError) as exc:
+            self.fail(f"the reboot failed ({exc})", exc)
+        bad = mismatches(self.expected, rebooted.bits)
+        if bad:
+            self.fail(f"after the reboot the board ran different values: {'; '.join(bad)}")
+        if rebooted.unsaved:
+            self.fail("after the reboot the board reported values that differ from its flash")
+        self.say(
+            f"rebooted: the board answered again after {took:.1f} s; read back after reboot: all "
+            f"{len(rebooted.bits)} parameters as expected, loaded from flash",
+        )
+        return _Rebooted(took, dict(rebooted.bits))
+
+    def _append_log(self, uid: str, outcome: str, **fields: Any) -> Path:
+        return append_log(self.req.root, uid, {**self.log, "outcome": outcome, "saved": self.saved, **fields})
 
 
-def _names(ids: tuple[int, ...]) -> str:
-    return ", ".join(PARAMS_BY_ID[pid].name for pid in ids)
+def _flash_log(saved: SaveOutcome | None, unsaved: tuple[str, ...]) -> dict[str, Any]:
+    """What the push log says of the flash after a push that did not fail."""
+    if saved is None:
+        return {"unsaved": list(unsaved)}
+    return {"flash_slot": "AB"[saved.slot] if saved.slot < 2 else saved.slot, "save_counter": saved.save_counter}
 
 
-def _pre_target(req: PushRequest) -> tuple[dict[int, int] | None, str | None, str | None]:
-    """The target known before the port is opened: (bits, its board uid, its source name), else Nones."""
+def _pre_target(req: PushRequest) -> _Target | None:
+    """The target known before the port is opened (None: the board's own record or latest snapshot)."""
     if req.values is not None:
-        return target_bits(dict(req.values), source="the staged edits"), None, "the staged edits"
+        return _Target(target_bits(dict(req.values), source="the staged edits"), None, "the staged edits")
     if req.rollback is None and req.record is not None:
         bits, uid = record_target(req.record)  # refused here, before the port is opened
-        return bits, uid, str(req.record)
+        return _Target(bits, uid, str(req.record))
     if req.rollback not in (None, LATEST):
         path = Path(str(req.rollback))
         bits, snap_uid = snapshot_target(path)
-        return bits, snap_uid, str(path)
-    return None, None, None
+        return _Target(bits, snap_uid, str(path))
+    return None
+
+
+def _board_target(req: PushRequest, uid: str) -> _Target:
+    """The board's own record, or its latest rollback point."""
+    path = latest_snapshot(req.root, uid) if req.rollback == LATEST else default_record_path(uid)
+    bits, target_uid = snapshot_target(path) if req.rollback else record_target(path)
+    return _Target(bits, target_uid, str(path))
 
 
 def push(
@@ -340,230 +509,15 @@ def push(
     the board runs now), DeviceError/PortError (the board or port failed before anything was written) or
     CancelledError. tap: a watcher of the stream (a live view), called on the session's reader thread."""
     check_request(req)
-    cancel = cancel or Cancel()
-    target, target_uid, source = _pre_target(req)
-    job = _Push(req, progress, cancel, tap)
-    with contextlib.ExitStack() as stack:
-        progress(Step("connect", f"connecting to {req.port}", 0.0))
-        session = job.open()
-        stack.callback(job.close)
-        uid = session.info.device_uid.hex()
-        if target is None:
-            path = latest_snapshot(req.root, uid) if req.rollback == LATEST else default_record_path(uid)
-            target, target_uid = snapshot_target(path) if req.rollback else record_target(path)
-            source = str(path)
-        assert source is not None
-        if target_uid and target_uid != uid and not req.any_board:
-            raise UsageError(f"{source} is for board {target_uid}, this is board {uid} (--any-board to push anyway)")
-        before = job.before = read_values(session)
-        job.say("plan", board_line(req.port, session.info, before))
-        changes = plan_changes(before.bits, target)
-        job.expected = expected_values(before.bits, changes)
-        plan = PushPlan(source, session.info, before, target, changes, job.expected, req.rollback is not None)
-        job.say("plan", f"{'rollback to' if req.rollback else 'push'} {source}: {len(changes)} of {len(target)} differ")
-        for line in diff_table(changes):
-            job.say("plan", line)
+    known = _pre_target(req)
+    job = _Push(req, progress, cancel or Cancel(), tap)
+    try:
+        job.connect()
+        plan = job.plan(known)
         if req.dry_run:
-            job.say("done", "dry run: nothing was written")
+            job.at(Stage.DONE)
+            job.say("dry run: nothing was written")
             return PushOutcome(plan, dry_run=True)
-        if req.expected_changes is not None and req.expected_changes != changes:
-            raise PushError("the board's values changed since the diff was shown; nothing was written (look again)")
-        cancel.check("before the push: nothing was written")
-        snapshot: Path | None = None
-        if changes:  # a push that changes nothing leaves no rollback point (rolling back to it would do nothing)
-            snapshot = write_snapshot(
-                req.root,
-                uid,
-                before.bits,
-                generation=before.generation,
-                port=req.port,
-                kind="before-rollback" if req.rollback else "before-push",
-            )
-            job.say(
-                "snapshot", f"rollback point: {snapshot} (generation {before.generation}): {values_line(before.bits)}"
-            )
-        job.log.update(
-            {
-                "source": source,
-                "snapshot": None if snapshot is None else str(snapshot),
-                "changes": _log_changes(changes),
-                "rollback": bool(req.rollback),
-            }
-        )
-        outcome: dict[str, Any] = {}
-        try:
-            outcome = _apply(job, changes)
-            if req.save:
-                cancel.check(f"after the push, before saving: the board runs the new values, unsaved ({snapshot})")
-                outcome.update(_save(job))
-        except (PushError, DeviceError) as exc:
-            job.log.update({"outcome": f"failed: {exc}", "saved": job.saved})
-            append_log(req.root, uid, job.log)
-            if isinstance(exc, PushError):
-                raise
-            raise PushError(str(exc)) from exc
-        except BaseException as exc:  # cancelled or interrupted between proven steps: say how far it got
-            job.log.update({"outcome": f"stopped: {exc}", "saved": job.saved})
-            append_log(req.root, uid, job.log)
-            raise
-        saved: SaveOutcome | None = outcome.get("saved")
-        unsaved: tuple[str, ...] = outcome.get("unsaved", ())
-        flash = flash_line(saved, unsaved, rollback=req.rollback is not None)
-        job.say("flash", flash)
-        job.log.update({"outcome": "ok", "saved": saved is not None})
-        if saved is not None:
-            job.log.update({"flash_slot": "AB"[saved.slot] if saved.slot < 2 else saved.slot})
-            job.log.update({"save_counter": saved.save_counter})
-        else:
-            job.log["unsaved"] = list(unsaved)
-        log_path = append_log(req.root, uid, job.log)
-        job.say("done", f"logged to {log_path}")
-    return PushOutcome(plan, dry_run=False, snapshot=snapshot, log_path=log_path, flash=flash, **outcome)
-
-
-def _apply(job: _Push, changes: tuple[Change, ...]) -> dict[str, Any]:
-    session = job.session
-    assert session is not None and job.before is not None
-    if changes:
-        job.progress(Step("apply", f"sending {len(changes)} parameters in one transaction", 0.2))
-        try:
-            applied = apply_changes(session, changes, lambda line: job.say("apply", line), txn_id=job.txn_id)
-        except CommitUnknownError as exc:
-            raise PushError(job.restore(str(exc))) from exc
-        except PushError as exc:
-            if isinstance(exc.__cause__, DeviceError):  # the link or the board stopped answering: check it
-                raise PushError(job.restore(str(exc))) from exc
-            raise
-        except (DeviceError, PortError) as exc:  # a reply lost before the commit: reconnect, abort, read back
-            raise PushError(job.restore(f"the push failed before its commit ({exc})")) from exc
-        generation = applied.generation
-        job.say(
-            "apply",
-            f"committed {applied.applied} parameters in one step: generation {job.before.generation} -> {generation}",
-        )
-    else:
-        generation = job.before.generation
-    job.progress(Step("read-back", "reading every parameter back", 0.5))
-    try:
-        after = read_values(session)
-    except DeviceError as exc:
-        raise PushError(job.restore(f"reading back failed ({exc})")) from exc
-    bad = mismatches(job.expected, after.bits)
-    if bad:
-        raise PushError(job.restore(f"read-back differs: {'; '.join(bad)}"))
-    job.say("read-back", f"read back bit for bit: all {len(after.bits)} parameters as expected")
-    if changes:
-        job.progress(Step("generation", f"waiting for samples of generation {generation}", 0.6))
-        try:
-            seen = confirm_generation(session, job.watch, generation, GENERATION_TIMEOUT_S)
-        except DeviceError as exc:
-            raise PushError(job.restore(f"watching the stream failed ({exc})")) from exc
-        if not seen:
-            raise PushError(job.restore(f"no sample carried generation {generation} within {GENERATION_TIMEOUT_S:g} s"))
-        job.say("generation", f"samples carry generation {generation}: the board computes with the new parameters")
-    return {"generation": generation, "read_back": dict(after.bits), "unsaved": _unsaved(after)}
-
-
-def _unsaved(values: BoardValues) -> tuple[str, ...]:
-    return tuple(PARAMS_BY_ID[pid].name for pid in values.unsaved)
-
-
-def _uptime_ms(session: DeviceSession) -> int:
-    status = session.request(StatusRequest())
-    if not isinstance(status, Status):
-        raise PushError(f"STATUS_REQUEST answered {type(status).__name__}")
-    return status.uptime_ms
-
-
-def _mark(session: DeviceSession) -> BootMark:
-    """The run of the board that answered the session's last handshake (a 1.0 board: its uptime asked for)."""
-    info = session.info
-    assert info is not None
-    if info.boot_id:
-        return BootMark.of(info, session.last_reply_seq)
-    seq = session.last_reply_seq
-    return BootMark.of(info, seq, uptime_ms=_uptime_ms(session))
-
-
-def _reboot(job: _Push, session: DeviceSession) -> DeviceSession:
-    """REBOOT, then handshake until a new boot of the board answers (PROTOCOL.md 6.4): a 1.1 board names its
-    boot in DEVICE_INFO, so a reply of the old boot (a 1.0 board answers for a few ms after its ACK) is never
-    taken for the new one; a 1.0 board is judged by its frame counter and uptime (device/boot.py)."""
-    before = _mark(session)
-    # Never retried: a retry reaching the new run would reboot it again. An ACK that is late or lost (a busy
-    # host, a noisy link, a USB port that re-enumerates at reset) does not mean the board ignored REBOOT: look
-    # for a new run either way.
-    try:
-        ack: Message | None = session.request(Reboot(magic=REBOOT_MAGIC), retries=0, timeout_s=REBOOT_ACK_S)
-    except (DeviceTimeoutError, LinkLostError):
-        ack = None
-    if ack is not None and (not isinstance(ack, Ack) or ack.result != ResultCode.OK):
-        raise PushError(f"the board refused REBOOT ({ack!r}); the new values are active and saved")
-    if ack is not None:
-        before = dataclasses.replace(before, reply_seq=session.last_reply_seq)
-    started = time.monotonic()
-    deadline = started + REBOOT_TIMEOUT_S
-    while True:
-        time.sleep(0.05)
-        try:
-            session.rehandshake(1.0)
-            if is_new_boot(before, _mark(session)):
-                job.reboot_s = time.monotonic() - started
-                return session
-        except LinkLostError:
-            session = job.reconnect()  # a board whose USB re-enumerates at reset: open the port again
-        except DeviceError:
-            pass  # still booting, or answered by the old run
-        if time.monotonic() > deadline:
-            if ack is None:
-                raise PushError(
-                    f"the board did not answer REBOOT and did not restart within {REBOOT_TIMEOUT_S:g} s; "
-                    "the new values are active and saved"
-                )
-            raise PushError(f"the board did not come back within {REBOOT_TIMEOUT_S:g} s of REBOOT")
-
-
-def _save(job: _Push) -> dict[str, Any]:
-    session = job.session
-    assert session is not None
-    job.progress(Step("save", "writing the board's flash", 0.75))
-    try:
-        result = save(session)
-        after = read_values(session)
-    except DeviceNackError as exc:
-        if exc.reason != NackReason.WRONG_STATE:
-            raise PushError(job.put_back(f"SAVE failed ({exc})")) from exc
-        # a board that wants a new HELLO has restarted: a power cut or a reset while it wrote its flash
-        raise PushError(job.put_back(f"the board restarted during SAVE ({exc})")) from exc
-    except (PushError, DeviceError, PortError) as exc:  # refused, or the answer lost: flash may hold either set
-        raise PushError(job.put_back(f"SAVE failed ({exc})")) from exc
-    if after.unsaved:
-        raise PushError(job.put_back(f"after SAVE the board still reports unsaved values: {_names(after.unsaved)}"))
-    job.say(
-        "save",
-        f"saved to flash slot {'AB'[result.slot] if result.slot < 2 else result.slot} (save #{result.save_counter}, "
-        f"image CRC 0x{result.image_crc:08X}); nothing differs from flash",
-    )
-    saved = SaveOutcome(result.slot, result.save_counter, result.image_crc)
-    job.saved = True
-    if not job.req.reboot:
-        return {"saved": saved, "unsaved": ()}
-    job.cancel.check("after saving, before the reboot: the board runs the new values, saved")
-    job.progress(Step("reboot", "rebooting the board", 0.85))
-    try:
-        session = _reboot(job, session)
-        rebooted = read_values(session)
-    except (PushError, DeviceError, PortError) as exc:
-        raise PushError(job.put_back(f"the reboot failed ({exc})")) from exc
-    took = job.reboot_s
-    bad = mismatches(job.expected, rebooted.bits)
-    if bad:
-        raise PushError(job.put_back(f"after the reboot the board ran different values: {'; '.join(bad)}"))
-    if rebooted.unsaved:
-        raise PushError(job.put_back("after the reboot the board reported values that differ from its flash"))
-    job.say(
-        "reboot",
-        f"rebooted: the board answered again after {took:.1f} s; read back after reboot: all "
-        f"{len(rebooted.bits)} parameters as expected, loaded from flash",
-    )
-    return {"saved": saved, "reboot_s": took, "read_back": dict(rebooted.bits), "unsaved": ()}
+        return job.carry_out(plan)
+    finally:
+        job.link.close()

@@ -36,8 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.baseline import search_v0
-from hilstation.bench import tune as bench_tune
 from hilstation.bench.progress import Cancel, ignore_progress
+from hilstation.bench.tune_pool import measure_grid
 from hilstation.filters import FilterParams, run_chain
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
@@ -65,7 +65,7 @@ def record(hours: float) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
 
 def _streamed(gyro: Any, accel: Any, grid: Grid) -> int:
     inp = TuneInputs(CountsRecord(gyro, accel), 0.01, 14.375, 256.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-    results, variants = bench_tune._run_grid(settings_of(grid), inp, grid, 2, ignore_progress, Cancel())
+    results, variants = measure_grid(settings_of(grid), inp, grid, 2, ignore_progress, Cancel())
     return len(candidates(results, variants))
 
 

@@ -20,6 +20,8 @@ CORE = [
     "hilstation.calib.record",
     "hilstation.tune.grid",
     "hilstation.tune.search",
+    "hilstation.tune.manoeuvres",
+    "hilstation.tune.choice",
     "hilstation.tune.record",
     "hilstation.tune.stationary",
     "hilstation.filters.recursive",

@@ -30,7 +30,8 @@ from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import write_record
-from hilstation.tune.search import Candidate, choose_tracking
+from hilstation.tune.choice import choose_tracking
+from hilstation.tune.search import Candidate
 
 
 def stale_record(capture: Path, path: Path, error_dps: float) -> Path:

@@ -4,30 +4,22 @@ Objective (default "tracking"): the lowest tracking error on the manoeuvre set a
 stationary sigma and per-path delays are no worse than the paper's configuration (b 0.985, median 5 and
 average 5 on both sensors), or than the budgets given; "stationary": the lowest stationary sigma within
 settling and delay budgets. With jobs > 1 two workers stream the record (one per axis) while the manoeuvres
-are measured meanwhile (see _in_workers).
+are measured meanwhile (bench/tune_pool.py).
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import multiprocessing
-import os
-import signal
-import sys
-import threading
 import time
-from collections.abc import Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from threadpoolctl import threadpool_limits
 
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
+from hilstation.bench.tune_pool import measure_grid
 from hilstation.calib.record_check import record_parameters
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.errors import UsageError
@@ -35,31 +27,12 @@ from hilstation.log.counts import CaptureCounts, CaptureScan, scan_capture
 from hilstation.log.reader import Damage, accept_damage
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
-from hilstation.tune.fusion import Fusion
+from hilstation.tune.choice import PARETO_AXES, Choice, candidate_at, choose_stationary, choose_tracking, pareto
 from hilstation.tune.grid import PAPER_B, PAPER_WINDOWS, Grid, parse_grid
+from hilstation.tune.manoeuvres import MANOEUVRES
 from hilstation.tune.response import Response, crossover_hz, response, response_record
-from hilstation.tune.search import (
-    MANOEUVRES,
-    PARETO_AXES,
-    BResult,
-    Candidate,
-    Choice,
-    Motion,
-    TuneInputs,
-    Variants,
-    candidates,
-    choose,
-    choose_tracking,
-    combine,
-    find,
-    keys_of,
-    motion,
-    pareto,
-    prepare,
-    settings_of,
-    stationary_of,
-)
-from hilstation.tune.stationary import AXES, compile_kernels
+from hilstation.tune.search import Candidate, TuneInputs, candidates, settings_of
+from hilstation.tune.stationary import AXES
 from hilstation.tune.verdict import verdict
 from hilstation.user_files import parse_toml
 
@@ -136,40 +109,6 @@ def load_grid(path: Path | None) -> Grid:
     return parse_grid(data, str(path))
 
 
-@dataclass(frozen=True)
-class _Job:
-    """What a worker needs: the record (a capture's is read from its file), the variants' keys, the settings."""
-
-    inputs: TuneInputs
-    keys: tuple[list[tuple[int, int]], list[tuple[int, int]]]
-    settings: list[Fusion]
-
-
-_FORKED: dict[str, _Job] = {}  # the job a forked worker inherits (a record in memory is not copied to it)
-
-
-def _init_worker() -> None:
-    """A terminal's Ctrl-C reaches the whole process group: the parent answers it, the workers ignore it
-    (else each would print a KeyboardInterrupt traceback of its own). Each worker's BLAS runs one thread:
-    there is one worker per core, and OpenBLAS threads that outnumber the cores spin against each other
-    (the search took twice as long)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threadpool_limits(1)
-    compile_kernels()  # a forked worker has them already; one from the fork server loads them
-
-
-def work(axes: tuple[str, ...], job: _Job | None = None) -> dict[str, list[npt.NDArray[np.float64]]]:
-    """A worker's share: the stationary sigmas on these axes for every setting (each pass over the record
-    costs its pre-filters, so the work is split by axis). job None: the one this forked worker inherited."""
-    j = job or _FORKED["job"]
-    return stationary_of(j.inputs, *j.keys, j.settings, axes).sigma
-
-
-def manoeuvres_work(job: _Job, grid: Grid) -> tuple[Variants, list[Motion]]:
-    """The manoeuvres, in a worker of their own when the caller has threads (see _in_workers)."""
-    return _manoeuvres(job.inputs, grid, job.settings, ignore_progress, Cancel())
-
-
 def _vec3(values: Any) -> Vec3:
     a, b, c = (float(v) for v in values)
     return (a, b, c)
@@ -208,118 +147,6 @@ def _calibration(record_path: Path, c: CaptureScan) -> tuple[Vec3, Vec3, str]:
     return _vec3(bias), _vec3(offset), source
 
 
-def _run_grid(  # noqa: PLR0917
-    settings: list[Fusion], inputs: TuneInputs, grid: Grid, jobs: int, progress: ProgressFn, cancel: Cancel
-) -> tuple[list[BResult], Variants]:
-    """Every setting's results, and the pre-filtered manoeuvres they were measured on. With jobs > 1 two
-    forked workers stream the record (pitch, roll) while this process pre-filters the manoeuvres and
-    measures every setting on them."""
-    gyro_keys, accel_keys = keys_of(grid)
-    n = inputs.samples
-    if jobs <= 1:
-
-        def on_block(done: int) -> None:
-            cancel.check("nothing was written")
-            progress(Step("search", f"{done} of {n} samples", 0.1 + 0.7 * done / max(n, 1), {"done": done, "of": n}))
-
-        sigma = stationary_of(inputs, gyro_keys, accel_keys, settings, AXES, on_block).sigma
-        variants, moves = _manoeuvres(inputs, grid, settings, progress, cancel)
-    else:
-        job = _Job(inputs, (gyro_keys, accel_keys), settings)
-        sigma, (variants, moves) = _in_workers(job, grid, progress, cancel)
-    return [combine(s, sigma["pitch"][i], sigma["roll"][i], moves[i]) for i, s in enumerate(settings)], variants
-
-
-def _manoeuvres(
-    inputs: TuneInputs, grid: Grid, settings: list[Fusion], progress: ProgressFn, cancel: Cancel
-) -> tuple[Variants, list[Motion]]:
-    progress(Step("prepare", "pre-filtering every window of the grid on the manoeuvres", 0.8))
-    variants = prepare(inputs, grid)
-    moves = []
-    for i, s in enumerate(settings):
-        cancel.check("nothing was written")
-        moves.append(motion(variants, s))
-        progress(Step("manoeuvres", f"{s.label}", 0.8 + 0.15 * (i + 1) / len(settings)))
-    return variants, moves
-
-
-def _in_workers(
-    job: _Job, grid: Grid, progress: ProgressFn, cancel: Cancel
-) -> tuple[dict[str, list[npt.NDArray[np.float64]]], tuple[Variants, list[Motion]]]:
-    """The record's passes (pitch, roll) in two workers; the manoeuvres meanwhile; both results.
-
-    A caller without other threads forks its workers, which inherit the job, and measures the manoeuvres
-    itself. Forking a process whose other threads run (a UI, a device session's reader) can copy a lock
-    one of them holds into the child, so such a caller's workers come from a fork server (a clean process
-    started for them) with the job sent to them, and the manoeuvres run in a third: in the caller's thread
-    they would wait on its other threads for the interpreter lock at every step (an hour took 73 s in the
-    TUI beside a simulated board at full speed, instead of 4)."""
-    threaded = threading.active_count() > 1
-    parts = [("pitch",), ("roll",)]
-    ctx: multiprocessing.context.BaseContext
-    if threaded:
-        server = multiprocessing.get_context("forkserver")
-        server.set_forkserver_preload([__name__])
-        ctx = server
-    else:
-        ctx = multiprocessing.get_context("fork")
-        _FORKED["job"] = job
-        compile_kernels()  # once, here: the forked workers inherit them instead of each loading them
-    with _quiet_stderr(threaded):
-        pool = ProcessPoolExecutor(len(parts) + threaded, mp_context=ctx, initializer=_init_worker)
-        if threaded:
-            pool.submit(int).result()  # a no-op: the fork server and the resource tracker exist once it returns
-    try:
-        # The workers start at the first submit. A Ctrl-C during a fork would be dropped by the fork's own
-        # hooks in this process, or reach a child before it ignores it: hold it until they exist.
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        try:
-            sent = job if threaded else None
-            futures: list[Future[Any]] = [pool.submit(work, axes, sent) for axes in parts]
-            if threaded:
-                futures.append(pool.submit(manoeuvres_work, job, grid))
-        finally:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-        here = None
-        if not threaded:
-            with threadpool_limits(1):  # two workers already hold the cores' BLAS
-                here = _manoeuvres(job.inputs, grid, job.settings, progress, cancel)
-        pending = set(futures)
-        while pending:
-            cancel.check("nothing was written")
-            _done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
-            finished = len(futures) - len(pending)
-            base = 0.1 if threaded else 0.95  # a forked search has measured the manoeuvres here meanwhile (to 0.95)
-            fraction = base + (0.98 - base) * finished / len(futures)
-            progress(
-                Step("search", f"{finished} of {len(futures)} parts", fraction, {"done": finished, "of": len(futures)})
-            )
-        sigma: dict[str, list[npt.NDArray[np.float64]]] = {}
-        for f in futures[: len(parts)]:
-            sigma.update(f.result())
-        return sigma, here if here is not None else futures[-1].result()
-    finally:  # cancelled or Ctrl-C: nothing more is started; what runs finishes in a moment, silently
-        _FORKED.clear()
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-@contextlib.contextmanager
-def _quiet_stderr(quiet: bool) -> Iterator[None]:
-    """With quiet, sys.stderr on /dev/null meanwhile: multiprocessing's fork server and resource tracker,
-    started now, inherit it, and a UI may have put an object without a file behind it (Textual does); what
-    they might print would land on the UI's screen."""
-    if not quiet:
-        yield
-        return
-    saved = sys.stderr
-    with open(os.devnull, "w", encoding="utf-8") as null:
-        sys.stderr = null
-        try:
-            yield
-        finally:
-            sys.stderr = saved
-
-
 OBJECTIVES = {
     "stationary": "lowest stationary pitch sigma within the settling and delay budgets",
     "tracking": "lowest tracking error on the manoeuvre set within the stationary sigma and per-path delay budgets",
@@ -330,7 +157,7 @@ def _ms(value: float | None) -> float | None:
     return None if value is None else value / 1000
 
 
-def _choose(req: TuneRequest, cands: list[Candidate], paper: Candidate) -> Choice:
+def _choose_by_objective(req: TuneRequest, cands: list[Candidate], paper: Candidate) -> Choice:
     if req.objective == "tracking":
         return choose_tracking(
             cands,
@@ -342,7 +169,7 @@ def _choose(req: TuneRequest, cands: list[Candidate], paper: Candidate) -> Choic
         )
     if req.objective != "stationary":
         raise UsageError(f"objective must be tracking or stationary, got {req.objective!r}")
-    return choose(cands, paper, max_settling_s=req.max_settling_s, max_delay_s=_ms(req.max_delay_ms))
+    return choose_stationary(cands, paper, max_settling_s=req.max_settling_s, max_delay_s=_ms(req.max_delay_ms))
 
 
 FUSION_NAMES = {0: "complementary", 1: "bias_integrator"}  # params.toml fusion 0 and 1
@@ -355,7 +182,7 @@ def _by_fusion(req: TuneRequest, cands: list[Candidate], paper: Candidate) -> di
     for fusion, name in FUSION_NAMES.items():
         own = [c for c in cands if c.fusion == fusion]
         try:
-            out[name] = _choose(req, own, paper).winner if own else None
+            out[name] = _choose_by_objective(req, own, paper).winner if own else None
         except ValueError:
             out[name] = None
     return out
@@ -449,12 +276,12 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         bias,
         offset,
     )
-    jobs = max(1, min(req.jobs, len(AXES)))  # the record's work splits by axis (see work)
-    results, variants = _run_grid(settings_of(grid), inputs, grid, jobs, progress, cancel)
+    jobs = max(1, min(req.jobs, len(AXES)))  # the record's work splits by axis (tune_pool.stationary_work)
+    results, variants = measure_grid(settings_of(grid), inputs, grid, jobs, progress, cancel)
     cands = candidates(results, variants)
-    paper = find(cands, PAPER_B, *PAPER_WINDOWS)
+    paper = candidate_at(cands, PAPER_B, *PAPER_WINDOWS)
     try:
-        choice = _choose(req, cands, paper)
+        choice = _choose_by_objective(req, cands, paper)
     except ValueError:
         raise UsageError(
             f"no combination of the grid meets the {req.objective} objective's budgets; relax them"

@@ -6,6 +6,8 @@ setting the gyro and accelerometer variants are filtered once (G + A passes inst
 sum's variance comes from sums of products. On the stationary record those sums are streamed chunk by chunk
 (tune/stationary.py): memory does not grow with the record. The metrics:
 
+The known motions are in tune/manoeuvres.py, the choice among the candidates in tune/choice.py.
+
 - stationary pitch/roll sigma over the whole record (noise and drift together), degrees;
 - tracking error: RMS of (filtered - true) angle on tilt steps and ramps built from ideal sensor counts
   plus the record's own noise (truth known, noise real), degrees;
@@ -17,7 +19,6 @@ from __future__ import annotations
 
 import gc
 import itertools
-import math
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ import numpy.typing as npt
 from hilstation.filters import CausalAverage, CausalMedian, accel_pitch_roll_deg
 from hilstation.tune.fusion import Fusion, PathFilter
 from hilstation.tune.grid import Grid
+from hilstation.tune.manoeuvres import ManoeuvreSet, ideal_counts, manoeuvre, manoeuvre_set
 from hilstation.tune.record import Counts, Record
 from hilstation.tune.stationary import AXES, CHUNK_SAMPLES, Scales, StationarySigmas, stationary_sigmas
 
@@ -53,116 +55,6 @@ class TuneInputs:
     @property
     def samples(self) -> int:
         return self.record.samples
-
-
-def manoeuvre(n: int, ts_s: float) -> tuple[F64, F64]:
-    """True pitch and roll (deg) for n samples: 10 deg tilt steps with 0.2 s rises, then 5 deg/s ramps."""
-    t = np.asarray(np.arange(n) * ts_s, dtype=np.float64)
-    half = t[-1] / 2 if n else 0.0
-
-    def steps(tt: F64) -> F64:
-        return _steps(tt, dwell_s=4.0)
-
-    def ramps(tt: F64) -> F64:
-        return _ramps(np.asarray(np.mod(tt, RAMP_PERIOD_S), dtype=np.float64))
-
-    shifted = np.asarray(t - half, dtype=np.float64)
-    pitch = np.where(t < half, steps(t), ramps(shifted))
-    roll = np.where(t < half, ramps(t), steps(shifted))
-    return pitch, roll
-
-
-@dataclass(frozen=True, slots=True)
-class Segment:
-    """One manoeuvre inside the set: which angle moves ("pitch" or "roll") over samples [start, stop)."""
-
-    name: str
-    axis: str
-    start: int
-    stop: int
-
-
-@dataclass(frozen=True)
-class ManoeuvreSet:
-    """The tracking objective's motions, pitch then roll, at rest between them; truth in deg per sample."""
-
-    pitch_deg: F64
-    roll_deg: F64
-    segments: tuple[Segment, ...]
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(dict.fromkeys(seg.name for seg in self.segments))
-
-
-def _steps(t: F64, dwell_s: float = 3.0) -> F64:
-    """10 deg tilt steps with 0.2 s raised-cosine rises, dwell_s apart: 0, +10, 0, -10."""
-    levels = np.array([0.0, 10.0, 0.0, -10.0])
-    k = np.floor(t / dwell_s).astype(int)
-    frac = np.clip((t - dwell_s * k) / 0.2, 0, 1)
-    rise = 0.5 - 0.5 * np.cos(np.pi * frac)
-    prev, cur = levels[(k - 1) % 4], levels[k % 4]
-    return np.asarray(np.where(k == 0, 0.0, prev + (cur - prev) * rise), dtype=np.float64)
-
-
-RAMP_PERIOD_S = 10.0  # up and down at 5 deg/s between +-10 deg, 1 s holds at each end
-
-
-def _ramps(t: F64) -> F64:
-    """5 deg/s ramps between +-10 deg with 1 s holds (one RAMP_PERIOD_S period, t in [0, RAMP_PERIOD_S])."""
-    return np.asarray(np.interp(t, [0, 2, 3, 7, 8, 10], [0, 10, 10, -10, -10, 0]), dtype=np.float64)
-
-
-def _sine(f_hz: float, amplitude_deg: float) -> Callable[[F64], F64]:
-    def shape(t: F64) -> F64:
-        return np.asarray(amplitude_deg * np.sin(2 * np.pi * f_hz * t), dtype=np.float64)
-
-    return shape
-
-
-# (name, duration s, shape): steps and ramps, and sines below, at and above the crossover (0.24 Hz at b 0.985).
-# The sines' amplitudes keep the rate under 60 deg/s; each lasts whole periods, so each ends where it began.
-MANOEUVRES: tuple[tuple[str, float, Callable[[F64], F64]], ...] = (
-    ("steps", 12.0, _steps),
-    ("ramps", 10.0, _ramps),
-    ("sine 0.05 Hz", 20.0, _sine(0.05, 10.0)),
-    ("sine 0.25 Hz", 8.0, _sine(0.25, 10.0)),
-    ("sine 1 Hz", 4.0, _sine(1.0, 5.0)),
-    ("sine 3 Hz", 2.0, _sine(3.0, 2.0)),
-)
-REST_S = 1.5  # still between two manoeuvres, and before the first
-
-
-def manoeuvre_set(ts_s: float) -> ManoeuvreSet:
-    """Every manoeuvre on pitch (roll still), then every one on roll (pitch still), REST_S apart."""
-    rest = round(REST_S / ts_s)
-    pitch: list[F64] = []
-    roll: list[F64] = []
-    segments: list[Segment] = []
-    at = 0
-    for axis in ("pitch", "roll"):
-        for name, duration_s, shape in MANOEUVRES:
-            n = round(duration_s / ts_s)
-            moving = shape(np.asarray(np.arange(n) * ts_s, dtype=np.float64))
-            still = np.zeros(rest + n)
-            motion = np.concatenate([np.zeros(rest), moving])
-            pitch.append(motion if axis == "pitch" else still)
-            roll.append(motion if axis == "roll" else still)
-            segments.append(Segment(name, axis, at + rest, at + rest + n))
-            at += rest + n
-    return ManoeuvreSet(np.concatenate(pitch), np.concatenate(roll), tuple(segments))
-
-
-def ideal_counts(
-    pitch_deg: F64, roll_deg: F64, ts_s: float, gyro_lsb_per_dps: float, accel_lsb_per_g: float
-) -> tuple[F64, F64]:
-    """Gyro and accelerometer counts (float) of an ideal board following these angles (no noise, no bias)."""
-    th, ph = np.radians(pitch_deg), np.radians(roll_deg)
-    accel = np.column_stack([-np.sin(th), np.cos(th) * np.sin(ph), np.cos(th) * np.cos(ph)]) * accel_lsb_per_g
-    rate = np.zeros((pitch_deg.size, 3))
-    rate[1:, 1] = np.diff(pitch_deg) / ts_s  # the mean rate over each interval: integrates to the angle exactly
-    rate[1:, 0] = np.diff(roll_deg) / ts_s
-    return rate * gyro_lsb_per_dps, accel
 
 
 def delay_s(median_len: int, avg_len: int, ts_s: float) -> float:
@@ -237,7 +129,7 @@ def keys_of(grid: Grid) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
     )
 
 
-def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Variants:
+def prefilter_manoeuvres(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Variants:
     """Pre-filter every gyro and accelerometer variant on the stationary objective's manoeuvre and on the
     tracking objective's manoeuvre set (one per noise realisation); the record itself is streamed later."""
     n_m = min(inp.samples, int(manoeuvre_s / inp.ts_s))
@@ -362,11 +254,9 @@ class BResult:
     ki: float = 0.0  # the gyro-bias integrator's gain, 1/s^2 (0: the paper's filter)
 
 
-def _set_errors(variants: Variants, path: PathFilter) -> tuple[F64, F64]:
-    """The tracking error on the manoeuvre set: RMS over its manoeuvres (each weighs the same) per noise
-    realisation, (K, G, A), and per manoeuvre over realisations and axes, (names, G, A); deg."""
-    mset = variants.mset
-    assert mset is not None
+def _set_errors(variants: Variants, mset: ManoeuvreSet, path: PathFilter) -> tuple[F64, F64]:
+    """The tracking error on the manoeuvre set (variants.mset): RMS over its manoeuvres (each weighs the same)
+    per noise realisation, (K, G, A), and per manoeuvre over realisations and axes, (names, G, A); deg."""
     names = mset.names
     per_k = []
     per_name = np.zeros((len(names), variants.t_rate_pitch.shape[1], variants.t_acc_pitch.shape[1]))
@@ -408,7 +298,7 @@ def motion(variants: Variants, setting: Fusion) -> Motion:
     settle = settling_times_s(setting, variants.accel_keys, ts)
     if variants.mset is None:
         return Motion(track, settle, np.zeros((0, 0, 0)), np.zeros((0, 0, 0)))
-    tracking_k, by_name = _set_errors(variants, path)
+    tracking_k, by_name = _set_errors(variants, variants.mset, path)
     return Motion(track, settle, tracking_k, by_name)
 
 
@@ -433,7 +323,8 @@ def stationary_of(  # noqa: PLR0917
     )
 
 
-def combine(setting: Fusion, sigma_pitch: F64, sigma_roll: F64, m: Motion) -> BResult:
+def setting_result(setting: Fusion, sigma_pitch: F64, sigma_roll: F64, m: Motion) -> BResult:
+    """One setting's results: its stationary sigmas (G, A) deg, and its errors on the manoeuvres."""
     return BResult(
         setting.b,
         sigma_pitch,
@@ -454,12 +345,10 @@ def settings_of(grid: Grid) -> list[Fusion]:
 def evaluate(variants: Variants, settings: Sequence[Fusion]) -> list[BResult]:
     """Every (gyro variant, accelerometer variant) pair at every setting, in this process."""
     st = stationary_of(variants.record, variants.gyro_keys, variants.accel_keys, settings)
-    return [combine(s, st.sigma["pitch"][i], st.sigma["roll"][i], motion(variants, s)) for i, s in enumerate(settings)]
-
-
-def evaluate_b(variants: Variants, b: float) -> BResult:
-    """Every pair at one b of the complementary filter."""
-    return evaluate(variants, [Fusion(b)])[0]
+    return [
+        setting_result(s, st.sigma["pitch"][i], st.sigma["roll"][i], motion(variants, s))
+        for i, s in enumerate(settings)
+    ]
 
 
 @dataclass(frozen=True)
@@ -576,176 +465,3 @@ def _candidates(results: list[BResult], variants: Variants) -> list[Candidate]:
                     )
                 )
     return out
-
-
-PARETO_AXES = {
-    "stationary": ("sigma_pitch_deg", "settling_s", "delay_s"),
-    "tracking": ("tracking_deg", "sigma_pitch_deg", "settling_s"),  # the delays are budgeted, not traded
-}
-
-
-def pareto(cands: list[Candidate], objective: str = "stationary") -> list[Candidate]:
-    """The non-dominated candidates, lower being better in each of the objective's three PARETO_AXES: the
-    stationary objective's (stationary pitch sigma, settling time, delay), sorted by sigma; the tracking
-    objective's (tracking error, stationary pitch sigma, drift recovery), sorted by tracking error: what a
-    higher b buys (tracking, sigma) against what it costs (drift recovery)."""
-    axes = PARETO_AXES[objective]
-    pts = np.array([[getattr(c, name) for name in axes] for c in cands])
-    keep = non_dominated(pts)
-    return sorted((cands[i] for i in keep), key=lambda c: getattr(c, axes[0]))
-
-
-def non_dominated(pts: F64) -> list[int]:
-    """Indices of the rows of pts (N, 3) that no other row dominates (<= in every column, < in one).
-
-    A sweep in lexicographic order: every row that could dominate a row comes before it, so a row is
-    dominated when an earlier distinct row has a second value <= its and a third value <= its; the third
-    column is ranked and the least second value per rank kept (O(N x ranks); the delays have few values)."""
-    if pts.shape[0] == 0:
-        return []
-    unique, inverse = np.unique(pts, axis=0, return_inverse=True)
-    _, rank = np.unique(unique[:, 2], return_inverse=True)
-    best = np.full(int(rank.max()) + 1, np.inf)  # least second value seen per third-column rank
-    dominated = np.zeros(unique.shape[0], dtype=bool)
-    for i in range(unique.shape[0]):  # np.unique sorts the rows lexicographically
-        r = rank[i]
-        if best[: r + 1].min() <= unique[i, 1]:
-            dominated[i] = True
-        best[r] = min(best[r], unique[i, 1])
-    inverse = np.asarray(inverse).reshape(-1)
-    return [k for k in range(pts.shape[0]) if not dominated[inverse[k]]]
-
-
-@dataclass(frozen=True)
-class Choice:
-    winner: Candidate
-    paper: Candidate
-    max_settling_s: float
-    max_delay_s: float
-    eligible: int
-    why: str
-    objective: str = "stationary"
-    budgets: tuple[tuple[str, float | None], ...] = ()  # name (units in it) -> budget, None = not budgeted
-    ties: int = 1  # candidates within the statistical uncertainty of the best tracking error
-
-
-TIE_SIGMAS = 2.0  # a tracking error within this many standard errors of the best one's is a tie
-
-
-def tied_with(best: Candidate, other: Candidate) -> bool:
-    """other's tracking error is within TIE_SIGMAS standard errors of best's: paired over the noise
-    realisations (both saw the same noise), so the noise they share does not count against the difference."""
-    d = np.asarray(other.tracking_by_noise_deg) - np.asarray(best.tracking_by_noise_deg)
-    if d.size < 2:
-        return bool(np.all(np.abs(d) <= 1e-12))
-    return float(d.mean()) <= TIE_SIGMAS * float(d.std(ddof=1)) / math.sqrt(d.size) + 1e-15
-
-
-def choose_tracking(
-    cands: list[Candidate],
-    paper: Candidate,
-    *,
-    max_sigma_deg: float | None = None,
-    max_gyro_delay_s: float | None = None,
-    max_accel_delay_s: float | None = None,
-    max_settling_s: float | None = None,
-) -> Choice:
-    """The lowest tracking error on the manoeuvre set among the combinations whose stationary pitch and roll
-    sigma are within max_sigma_deg (default: the paper configuration's, each axis) and whose gyro and
-    accelerometer delays are within their budgets (default: the paper's, per path); settling only when
-    budgeted. Tracking errors within their statistical uncertainty of the best are ties, broken by the
-    lower gyro delay, then the shorter windows."""
-    sigma_p = paper.sigma_pitch_deg if max_sigma_deg is None else max_sigma_deg
-    sigma_r = paper.sigma_roll_deg if max_sigma_deg is None else max_sigma_deg
-    gyro_budget = paper.gyro_delay_s if max_gyro_delay_s is None else max_gyro_delay_s
-    accel_budget = paper.accel_delay_s if max_accel_delay_s is None else max_accel_delay_s
-    eps = 1e-12
-    eligible = [
-        c
-        for c in cands
-        if c.sigma_pitch_deg <= sigma_p + eps
-        and c.sigma_roll_deg <= sigma_r + eps
-        and c.gyro_delay_s <= gyro_budget + eps
-        and c.accel_delay_s <= accel_budget + eps
-        and (max_settling_s is None or c.settling_s <= max_settling_s + eps)
-    ]
-    if not eligible:
-        raise ValueError("no combination meets the budgets")
-    best = min(eligible, key=lambda c: c.tracking_deg)
-    ties = [c for c in eligible if tied_with(best, c)]
-    # ties: the lower gyro delay, the shorter windows, then no integrator (the paper's simpler filter)
-    winner = min(ties, key=lambda c: (round(c.gyro_delay_s, 9), sum(c.windows), c.ki, c.tracking_deg))
-    why = (
-        f"lowest tracking error of {len(eligible)} combinations within stationary sigma <= {sigma_p:.4f} deg "
-        f"(pitch) / {sigma_r:.4f} deg (roll) and delay <= {1000 * gyro_budget:.0f} ms (gyro) / "
-        f"{1000 * accel_budget:.0f} ms (accelerometer)"
-    )
-    if max_settling_s is not None:
-        why += f" and settling <= {max_settling_s:.2f} s"
-    if len(ties) > 1:
-        why += (
-            f"; {len(ties)} are within {TIE_SIGMAS:g} standard errors of the best ({best.tracking_deg:.4f} deg): "
-            "the lowest gyro delay, then the shortest windows, of those"
-        )
-    budgets: tuple[tuple[str, float | None], ...] = (
-        ("max_sigma_pitch_deg", sigma_p),
-        ("max_sigma_roll_deg", sigma_r),
-        ("max_gyro_delay_s", gyro_budget),
-        ("max_accel_delay_s", accel_budget),
-        ("max_settling_s", max_settling_s),
-    )
-    return Choice(
-        winner,
-        paper,
-        math.inf if max_settling_s is None else max_settling_s,
-        max(gyro_budget, accel_budget),
-        len(eligible),
-        why,
-        "tracking",
-        budgets,
-        len(ties),
-    )
-
-
-def choose(
-    cands: list[Candidate], paper: Candidate, *, max_settling_s: float | None = None, max_delay_s: float | None = None
-) -> Choice:
-    """The lowest stationary pitch sigma within the budgets (default: no worse than the paper's config)."""
-    settle_budget = paper.settling_s if max_settling_s is None else max_settling_s
-    delay_budget = paper.delay_s if max_delay_s is None else max_delay_s
-    eligible = [c for c in cands if c.settling_s <= settle_budget + 1e-12 and c.delay_s <= delay_budget + 1e-12]
-    if not eligible:
-        raise ValueError("no combination meets the budgets")
-    winner = min(eligible, key=lambda c: (c.sigma_pitch_deg, c.track_rms_deg))
-    runner = sorted(eligible, key=lambda c: c.sigma_pitch_deg)[1:2]
-    binding = []
-    lower = [c for c in cands if c.sigma_pitch_deg < winner.sigma_pitch_deg]
-    if any(c.settling_s > settle_budget for c in lower):
-        binding.append(f"settling time {settle_budget:.2f} s")
-    if any(c.delay_s > delay_budget for c in lower):
-        binding.append(f"delay {1000 * delay_budget:.0f} ms")
-    why = (
-        f"lowest stationary pitch sigma of {len(eligible)} combinations within settling <= {settle_budget:.2f} s "
-        f"and delay <= {1000 * delay_budget:.0f} ms"
-    )
-    if binding:
-        why += f"; lower sigmas exist only beyond the {' and '.join(binding)} budget"
-    if runner:
-        r = runner[0]
-        why += (
-            f"; runner-up b {r.b:g}, windows {r.gyro_median_len}/{r.gyro_avg_len}/{r.accel_median_len}/"
-            f"{r.accel_avg_len}: {r.sigma_pitch_deg:.4f} deg"
-        )
-    budgets: tuple[tuple[str, float | None], ...] = (("max_settling_s", settle_budget), ("max_delay_s", delay_budget))
-    return Choice(winner, paper, settle_budget, delay_budget, len(eligible), why, "stationary", budgets)
-
-
-def find(cands: list[Candidate], b: float, gm: int, ga: int, am: int, aa: int, ki: float = 0.0) -> Candidate:  # noqa: PLR0917
-    for c in cands:
-        if (
-            math.isclose(c.b, b)
-            and math.isclose(c.ki, ki)
-            and (c.gyro_median_len, c.gyro_avg_len, c.accel_median_len, c.accel_avg_len) == (gm, ga, am, aa)
-        ):
-            return c
-    raise KeyError("combination not in the grid")

@@ -12,10 +12,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hilstation.errors import UsageError
+from hilstation.tune.choice import non_dominated, pareto
 from hilstation.tune.fusion import Fusion
 from hilstation.tune.grid import parse_grid
 from hilstation.tune.response import paths
-from hilstation.tune.search import candidates, evaluate, non_dominated, pareto, prepare, settings_of
+from hilstation.tune.search import candidates, evaluate, prefilter_manoeuvres, settings_of
 from tests.conftest import SUMMARY, hilstation, sim_capture
 from tests.tune.test_tune import white_record
 
@@ -117,7 +118,7 @@ def test_the_tracking_objectives_front_is_what_a_higher_b_buys_against_what_it_c
     sigma and drift recovery and better in one, and every other candidate is beaten by a member."""
     from tests.tune.test_tune import GRID
 
-    v = prepare(white_record(20_000), GRID)
+    v = prefilter_manoeuvres(white_record(20_000), GRID)
     cands = candidates(evaluate(v, settings_of(GRID)), v)
     front = pareto(cands, "tracking")
 

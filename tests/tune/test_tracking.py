@@ -1,4 +1,4 @@
-"""The tracking objective (tune/search.py choose_tracking): what it keeps, how it breaks ties, and that its
+"""The tracking objective (tune/choice.py choose_tracking): what it keeps, how it breaks ties, and that its
 winner follows true motion it never saw better than the paper's configuration."""
 
 from __future__ import annotations
@@ -10,18 +10,11 @@ from hilstation.bench.tune import load_grid
 from hilstation.filters import FilterParams, run_chain
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
+from hilstation.tune.choice import candidate_at, choose_tracking, tied_with
 from hilstation.tune.record import CountsRecord
-from hilstation.tune.search import (
-    Candidate,
-    TuneInputs,
-    candidates,
-    choose_tracking,
-    evaluate_b,
-    find,
-    prepare,
-    tied_with,
-)
+from hilstation.tune.search import Candidate, TuneInputs, candidates, prefilter_manoeuvres
 from tests.conftest import SUMMARY
+from tests.helpers import evaluate_b
 
 TS = 0.01
 MOTION = "sine:axis=pitch,amp=10,freq=0.5;steps:axis=roll,amp=10,dwell=4,rise=0.2;sine:axis=roll,amp=3,freq=2"
@@ -53,9 +46,9 @@ def _inputs(seed: int, n: int) -> tuple[TuneInputs, tuple[float, float, float], 
 def test_the_tracking_winner_follows_true_motion_better_than_the_paper_within_its_sigma() -> None:
     inp, bias, offset = _inputs(seed=11, n=60_000)  # ten stationary minutes to tune on
     grid = load_grid(None)
-    variants = prepare(inp, grid)
+    variants = prefilter_manoeuvres(inp, grid)
     cands = candidates([evaluate_b(variants, b) for b in grid.b], variants)
-    paper = find(cands, 0.985, 5, 5, 5, 5)
+    paper = candidate_at(cands, 0.985, 5, 5, 5, 5)
     choice = choose_tracking(cands, paper)
     w = choice.winner
     assert w.sigma_pitch_deg <= paper.sigma_pitch_deg and w.sigma_roll_deg <= paper.sigma_roll_deg
@@ -89,9 +82,9 @@ def test_the_tracking_winner_follows_true_motion_better_than_the_paper_within_it
 def test_per_path_delay_budgets_bind(budget_ms: float) -> None:
     inp, _, _ = _inputs(seed=3, n=20_000)
     grid = load_grid(None)
-    variants = prepare(inp, grid)
+    variants = prefilter_manoeuvres(inp, grid)
     cands = candidates([evaluate_b(variants, b) for b in grid.b[::3]], variants)
-    paper = find(cands, 0.985, 5, 5, 5, 5) if any(c.b == 0.985 for c in cands) else cands[0]
+    paper = candidate_at(cands, 0.985, 5, 5, 5, 5) if any(c.b == 0.985 for c in cands) else cands[0]
     choice = choose_tracking(cands, paper, max_gyro_delay_s=budget_ms / 1000, max_sigma_deg=10.0)
     assert choice.winner.gyro_delay_s <= budget_ms / 1000 + 1e-12
     assert choice.winner.accel_delay_s <= paper.accel_delay_s + 1e-12

@@ -13,11 +13,13 @@ import pytest
 
 from hilstation.bench.tune import TuneRequest, tune
 from hilstation.filters import FilterParams, run_chain
+from hilstation.tune.choice import candidate_at, choose_stationary, pareto
 from hilstation.tune.grid import Grid
 from hilstation.tune.record import CountsRecord
 from hilstation.tune.response import crossover_hz
-from hilstation.tune.search import TuneInputs, candidates, choose, evaluate_b, find, pareto, prepare, settling_s
+from hilstation.tune.search import TuneInputs, candidates, prefilter_manoeuvres, settling_s
 from tests.conftest import SUMMARY, hilstation
+from tests.helpers import evaluate_b
 from tests.sample_logs import MPU_10MIN, PAPER_10MIN
 
 GRID = Grid(
@@ -38,9 +40,9 @@ def white_record(n: int = 60_000, seed: int = 1) -> TuneInputs:
 
 
 def search(inp: TuneInputs, **budgets: float):  # type: ignore[no-untyped-def]
-    v = prepare(inp, GRID)
+    v = prefilter_manoeuvres(inp, GRID)
     cands = candidates([evaluate_b(v, b) for b in GRID.b], v)
-    return cands, choose(cands, find(cands, 0.985, 5, 5, 5, 5), **budgets)
+    return cands, choose_stationary(cands, candidate_at(cands, 0.985, 5, 5, 5, 5), **budgets)
 
 
 def test_the_metrics_match_the_chain_run_combination_by_combination() -> None:

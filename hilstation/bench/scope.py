@@ -25,7 +25,7 @@ from hilstation.bench.progress import Cancel
 from hilstation.capture.loss import SequenceTracker
 from hilstation.device import DeviceSession
 from hilstation.device.params import read_values
-from hilstation.errors import UsageError
+from hilstation.errors import InternalError, UsageError
 from hilstation.filters import FilterChain, FilterParams
 from hilstation.filters.board import params_from_board
 from hilstation.protocol import Received
@@ -94,15 +94,20 @@ class ScopeFeed:
         session = self._session = DeviceSession(self.port, on_stream=self._sink)
         info = self.info = session.info
         self._max_pending = max(1, round(self._max_pending_s * 1e6 / max(1, info.sample_period_us)))
-        self._chain = FilterChain(self._read_params())
+        self._chain = FilterChain(self._read_params(session, info))
         session.request(StreamStart(streams=LIVE_STREAMS))
         return info
 
-    def _read_params(self) -> FilterParams:
-        assert self._session is not None and self.info is not None
-        values = read_values(self._session)
+    @property
+    def board(self) -> DeviceInfo:
+        """The board's DEVICE_INFO, once the feed is open."""
+        if self.info is None:
+            raise InternalError(f"the scope feed of {self.port} is used before it is opened (ScopeFeed.open)")
+        return self.info
+
+    def _read_params(self, session: DeviceSession, info: DeviceInfo) -> FilterParams:
+        values = read_values(session)
         self._generation = values.generation
-        info = self.info
         return params_from_board(
             values.bits,
             ts_s=info.sample_period_us / 1e6,
@@ -139,20 +144,21 @@ class ScopeFeed:
 
     def _batch(self, rows: list[Sample], restarts: int) -> ScopeBatch:
         n = len(rows)
-        info = self.info
-        assert info is not None and self._chain is not None
+        info, chain = self.board, self._chain
+        if chain is None:
+            raise InternalError(f"the scope feed of {self.port} has no host chain before it is opened")
         if restarts != self._restarts_seen:  # a new boot: the board's chain started again, so does the host's
             self._restarts_seen = restarts
-            self._chain.reset()
+            chain.reset()
         if n and rows[-1].param_generation != self._generation and self._session is not None:
             # the board's parameters changed (a push): follow them, as the firmware does between two samples
-            self._chain.retune(self._read_params())
+            chain.retune(self._read_params(self._session, info))
         gyro = np.array([s.gyro_raw_lsb for s in rows], dtype=np.int64).reshape(n, 3)
         accel = np.array([s.accel_raw_lsb for s in rows], dtype=np.int64).reshape(n, 3)
         if n == 0:
             empty = np.zeros(0)
             return ScopeBatch(empty, np.zeros((0, 3)), np.zeros((0, 3)), empty, empty, empty, empty)
-        out = self._chain.process(gyro, accel)
+        out = chain.process(gyro, accel)
         return ScopeBatch(
             np.fromiter((s.device_time_us for s in rows), dtype=np.float64, count=n) / 1e6,
             gyro / info.gyro_lsb_per_dps,
@@ -202,7 +208,8 @@ def scope_process(port: str, cancel: Cancel, *, extra: Sequence[str] = ()) -> st
             if line.strip() == READY:
                 ready.set()
 
-    assert proc.stdout is not None
+    if proc.stdout is None or proc.stderr is None:
+        raise InternalError("the scope process was started without its pipes")
     reader = threading.Thread(target=watch, args=(proc.stdout,), daemon=True)
     reader.start()
     signalled = False
@@ -215,7 +222,6 @@ def scope_process(port: str, cancel: Cancel, *, extra: Sequence[str] = ()) -> st
                 proc.send_signal(signal.SIGTERM)
                 signalled = True
     reader.join(timeout=5)
-    assert proc.stderr is not None
     lines = [line for line in proc.stderr.read().splitlines() if line.strip()]
     summary = next((line for line in reversed(lines) if line.startswith("scope: ")), None)
     if proc.returncode != 0 or summary is None:

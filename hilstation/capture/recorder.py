@@ -456,8 +456,7 @@ class Recorder:
         self._run_us = int(run_us[-1])
         self.progress.device_s = (self._run_us + self._period_us) / 1e6
         device_ns = None
-        if self.options.device_clock:
-            assert self._clock_anchor_ns is not None  # _plain_run: set by an earlier sample
+        if self.options.device_clock and self._clock_anchor_ns is not None:  # _plain_run: set by an earlier sample
             device_ns = self._clock_anchor_ns + run_us * 1000
             self._last_log_ns = int(device_ns[-1])
         writer.samples(

@@ -89,15 +89,13 @@ def run(args: argparse.Namespace) -> int:
             _report(meta, st, mp, inputs.ts_s)
     if args.json or is_stdout(out):
         print(json.dumps(record, indent=1), flush=True)
-    if args.kalibr is not None:
-        assert st is not None
+    if args.kalibr is not None and st is not None:  # st: None for --tumble, refused with --kalibr above
         write_text(args.kalibr, kalibr_yaml(st, rate_hz=1.0 / inputs.ts_s))
     written = [f"record written to {out}"] if not is_stdout(out) else []
     written += [f"Kalibr noise model to {args.kalibr}"] if args.kalibr and not is_stdout(args.kalibr) else []
     if written and not args.json:
         print("; ".join(written), file=report_to)
-    if args.plot is not None:
-        assert st is not None  # --tumble with --plot is refused above
+    if args.plot is not None and st is not None:  # st: None for --tumble, refused with --plot above
         from hilstation.plots.calibration import calibration_figures  # noqa: PLC0415 (Qt loads only for figures)
 
         params, label = record_chain(record, inputs)

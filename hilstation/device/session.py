@@ -299,7 +299,9 @@ class DeviceSession:
             with self._lock:
                 self._waiters.pop(seq, None)
         reply = waiter.reply
-        assert reply is not None
+        if reply is None:  # woken because the link ended, as the last attempt timed out
+            self.raise_if_lost()
+            raise LinkLostError(f"{self.port_name}: the link ended during {msg.TYPE.name}")
         self.last_reply_seq = waiter.device_seq
         if isinstance(reply, Nack):
             raise DeviceNackError(msg.TYPE.name, NackReason(reply.reason), reply.detail)
@@ -377,7 +379,7 @@ class DeviceSession:
         for item in self.decoder.feed_blocks(data):
             if isinstance(item, FrameError):
                 if item.kind is ErrorKind.BAD_VERSION and item.header is not None:
-                    self._route_version_error(item)
+                    self._route_version_error(item.header.version)
             elif not (isinstance(item, Received) and self._route_reply(item)):
                 stream.append(item)  # a message of the stream, or a SampleBlock
         if not stream:
@@ -429,11 +431,10 @@ class DeviceSession:
             waiter.event.set()
         return True  # a late duplicate reply to a retried request: already answered
 
-    def _route_version_error(self, item: FrameError) -> None:
+    def _route_version_error(self, version: int) -> None:
         # A board of another major version answers in its own version: say so instead of timing out.
-        assert item.header is not None
         self._lost = ProtocolMismatchError(
-            f"{self.port_name} speaks protocol major version {item.header.version}, "
+            f"{self.port_name} speaks protocol major version {version}, "
             f"this hilstation speaks {PROTOCOL_MAJOR}: update one of them"
         )
         self._wake_all()

@@ -71,7 +71,7 @@ class ComplementaryFilter:
         if self._alpha is None:
             self._alpha = float(a[0])
         if self.fusion == 1:
-            return self._process_bias(w, a)
+            return self._process_bias(w, a, self._alpha)
         b = self.b
         drive = b * w * self.ts_s + (1.0 - b) * a
         out, _ = lfilter([1.0], [1.0, -b], drive, zi=[b * self._alpha])
@@ -79,15 +79,14 @@ class ComplementaryFilter:
         result: F32Array = out.astype(np.float32)
         return result
 
-    def _process_bias(self, w: npt.NDArray[np.float64], a: npt.NDArray[np.float64]) -> F32Array:
+    def _process_bias(self, w: npt.NDArray[np.float64], a: npt.NDArray[np.float64], alpha0: float) -> F32Array:
         """fusion 1 over a block: linear in (w, a), so the output is each input through its path from rest
         plus the free response of the state (alpha, beta) it starts from (hilstation/tune/fusion.py has
         the paths); float64, like the plain filter."""
         b, ts = self.b, self.ts_s
         c = self.ki * ts
         den = [1.0, -(1.0 + b - b * ts * c), b]
-        assert self._alpha is not None
-        alpha0, beta0 = self._alpha, self._bias_dps
+        beta0 = self._bias_dps
         out = lfilter([b * ts, -b * ts], den, w) + lfilter([1.0 - b, b * ts * c - (1.0 - b)], den, a)
         free0 = b * alpha0 - b * ts * beta0  # the state's own next output, inputs aside
         free = np.empty(w.shape[0])

@@ -106,17 +106,17 @@ class ScopeWindow(QtWidgets.QMainWindow):  # type: ignore[misc]
 
     def __init__(self, feed: ScopeFeed, *, window_s: float = WINDOW_S, frame_ms: int = FRAME_MS) -> None:
         super().__init__()
-        assert feed.info is not None
         self.feed = feed
         self.window_s = window_s
-        ts_s = feed.info.sample_period_us / 1e6
+        info = feed.board  # an opened feed's
+        ts_s = info.sample_period_us / 1e6
         self.ring = _Ring(max(2000, round(2 * window_s / ts_s)), ts_s)
         self.frames = 0
         self.paused = False
         self._started = time.monotonic()
         self._finished: ScopeResult | None = None
         self.picture: Path | None = None  # where finish() saves the window's picture
-        self.setWindowTitle(f"hilstation scope: {feed.info.board_name} on {feed.port}")
+        self.setWindowTitle(f"hilstation scope: {info.board_name} on {feed.port}")
         self._build()
         self._timer = QtCore.QTimer(self)
         self._timer.timeout.connect(self.tick)

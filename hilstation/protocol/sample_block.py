@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from hilstation.errors import InternalError
 from hilstation.protocol.frame import MIN_BLOCK, SAMPLE_ENCODED_BYTES
 from hilstation.protocol.messages import CRC_SIZE, HEADER_SIZE, PROTOCOL_MAJOR, MsgType, Sample
 
@@ -31,7 +32,8 @@ __all__ = ["MIN_BLOCK", "SAMPLE_ENCODED_BYTES", "SAMPLE_ROW", "SampleBlock", "de
 
 SAMPLE_PAYLOAD_BYTES = 38
 SAMPLE_DECODED_BYTES = HEADER_SIZE + SAMPLE_PAYLOAD_BYTES + CRC_SIZE  # 49
-assert SAMPLE_ENCODED_BYTES == SAMPLE_DECODED_BYTES + 1
+if SAMPLE_ENCODED_BYTES != SAMPLE_DECODED_BYTES + 1:  # COBS adds one byte to a frame this short
+    raise InternalError(f"a SAMPLE frame encodes to {SAMPLE_ENCODED_BYTES} bytes, not {SAMPLE_DECODED_BYTES} + 1")
 
 # Sample's fields in payload order (PROTOCOL.md)
 _PAYLOAD_FIELDS: list[tuple[str, str] | tuple[str, str, tuple[int]]] = [
@@ -47,7 +49,8 @@ _PAYLOAD_FIELDS: list[tuple[str, str] | tuple[str, str, tuple[int]]] = [
 ]
 # one row: the frame's seq (the header's bytes 3-4), then the payload's bytes as they are on the wire
 SAMPLE_ROW = np.dtype([("frame_seq", "<u2"), *_PAYLOAD_FIELDS], align=False)
-assert SAMPLE_ROW.itemsize == 2 + SAMPLE_PAYLOAD_BYTES
+if SAMPLE_ROW.itemsize != 2 + SAMPLE_PAYLOAD_BYTES:
+    raise InternalError(f"SAMPLE_ROW is {SAMPLE_ROW.itemsize} bytes, not the seq's 2 + {SAMPLE_PAYLOAD_BYTES}")
 _SEQ = slice(3, 5)  # in the decoded frame
 _BODY = slice(HEADER_SIZE, HEADER_SIZE + SAMPLE_PAYLOAD_BYTES)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 import time
 
-from hilstation.bench.conform.context import SAVE_REPLY_S, Board, expect
+from hilstation.bench.conform.context import SAVE_REPLY_S, Board, expect, expect_frame
 from hilstation.bench.conform.streams import _samples
 from hilstation.bench.conform.wire import UNKNOWN_TYPE, body, nack_to
 from hilstation.device.raw import Got
@@ -85,9 +85,8 @@ def reboot(b: Board) -> str:
         encode_message(Reboot(magic=REBOOT_MAGIC), seq=reboot_seq)
         + encode_message(Hello(proto_major=1, proto_minor=1), seq=race_seq)
     )
-    ack = b.link.reply_to(reboot_seq, 1.0, since=mark)
-    expect(ack is not None and isinstance(ack.message, Ack), f"REBOOT: {ack!r}")
-    assert ack is not None
+    got = b.link.reply_to(reboot_seq, 1.0, since=mark)
+    ack, _ = expect_frame(got, Ack, f"REBOOT: {got!r}")
     acked_at = ack.at_s
     b.rebooted = True
     late = [b.link.send(StatusRequest()), b.link.send(Hello(proto_major=1, proto_minor=1))]  # right after the ACK
@@ -101,8 +100,9 @@ def reboot(b: Board) -> str:
             0.1,
             since=mark,
         )
-    expect(first_reply is not None, f"the board did not answer within {BOOT_S:g} s of its REBOOT ACK")
-    assert first_reply is not None
+    first_reply, nack = expect_frame(
+        first_reply, Nack, f"the board did not answer within {BOOT_S:g} s of its REBOOT ACK"
+    )
     # the new boot's frames start at seq 0, or at the latest with the WRONG_STATE answer (no HELLO yet)
     new_at = _first_new_boot_index(b.link.frames, ack_index)
     reply_at = b.link.frames.index(first_reply, ack_index)
@@ -116,8 +116,6 @@ def reboot(b: Board) -> str:
     first_seq = b.link.frames[new_at].header.seq
     expect(first_seq == 0, f"the new boot's first whole frame has seq {first_seq}: its first frame was lost or not 0")
     silent_ms = (b.link.frames[new_at].at_s - acked_at) * 1000
-    nack = first_reply.message
-    assert isinstance(nack, Nack)
     expect(nack.reason == NackReason.WRONG_STATE, f"a request before HELLO: {nack!r}, not WRONG_STATE")
     order = _before_hello_order(b)
     info = b.hello()

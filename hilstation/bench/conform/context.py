@@ -38,6 +38,20 @@ def expect(holds: bool, seen: str) -> None:
         raise RuleFailedError(seen)
 
 
+def expect_got(got: Got | None, seen: str) -> Got:
+    """The frame that came; fails the check with `seen` when none did."""
+    if got is None:
+        raise RuleFailedError(seen)
+    return got
+
+
+def expect_frame(got: Got | None, kind: type[M], seen: str) -> tuple[Got, M]:
+    """The frame that came and its message, which must be a `kind`; fails the check with `seen` otherwise."""
+    if got is None or not isinstance(got.message, kind):
+        raise RuleFailedError(seen)
+    return got, got.message
+
+
 @dataclass
 class Board:
     """The board under test and what the checks changed on it (so the run can put it back)."""

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hilstation.bench.conform.context import Board, RuleFailedError, expect
+from hilstation.bench.conform.context import Board, RuleFailedError, expect, expect_frame
 from hilstation.protocol import PARAM_SPECS, PARAMS_BY_NAME, SCHEMA_HASH, schema_hash, staged_crc, to_bits
 from hilstation.protocol.messages import (
     Ack,
@@ -219,10 +219,8 @@ def transaction_timeout(b: Board) -> str:
     deadline_ms = quiet_from + TXN_TIMEOUT_MS + 2000
     while True:
         got = b.link.wait_for(lambda g: isinstance(g.message, Status) and not g.header.is_reply, 10.0, since=mark)
-        expect(got is not None, "the STATUS stream stopped")
-        assert got is not None and isinstance(got.message, Status)
+        got, st = expect_frame(got, Status, "the STATUS stream stopped")
         mark = b.link.frames.index(got) + 1
-        st = got.message
         idle = st.uptime_ms - quiet_from
         is_open = bool(st.status_flags & StatusFlag.TXN_OPEN)
         if idle < TXN_TIMEOUT_MS - 1000:

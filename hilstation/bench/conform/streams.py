@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import itertools
 
-from hilstation.bench.conform.context import Board, expect
+from hilstation.bench.conform.context import Board, expect, expect_frame
 from hilstation.protocol.messages import (
     Ack,
     ResultCode,
@@ -26,9 +26,8 @@ def _samples(b: Board, n: int, *, since: int, timeout_s: float = 10.0) -> list[S
     mark = since
     while len(got) < n:
         frame = b.link.wait_for(lambda g: isinstance(g.message, Sample), timeout_s, since=mark)
-        expect(frame is not None, f"only {len(got)} of {n} SAMPLEs arrived")
-        assert frame is not None and isinstance(frame.message, Sample)
-        got.append(frame.message)
+        frame, sample = expect_frame(frame, Sample, f"only {len(got)} of {n} SAMPLEs arrived")
+        got.append(sample)
         mark = b.link.frames.index(frame, mark) + 1
     return got
 
@@ -70,10 +69,9 @@ def status_stream(b: Board) -> str:
     times: list[int] = []
     while len(times) < 3:
         got = b.link.wait_for(lambda g: isinstance(g.message, Status) and not g.header.is_reply, 5.0, since=mark)
-        expect(got is not None, f"only {len(times)} STATUS frames in the stream")
-        assert got is not None and isinstance(got.message, Status)
-        times.append(got.message.uptime_ms)
-        mark = b.link.frames.index(got, mark) + 1
+        frame, status = expect_frame(got, Status, f"only {len(times)} STATUS frames in the stream")
+        times.append(status.uptime_ms)
+        mark = b.link.frames.index(frame, mark) + 1
     b.ask(StreamStop(streams=int(StreamMask.STATUS)), Ack)
     expect(all(t % 1000 == 0 for t in times), f"STATUS at uptime {times} ms, not at whole seconds")
     expect(all(y - x == 1000 for x, y in itertools.pairwise(times)), f"STATUS at {times} ms, not 1 s apart")
@@ -86,11 +84,10 @@ def _first_of_generation(b: Board, generation: int, since: int) -> tuple[Sample,
     got = b.link.wait_for(
         lambda g: isinstance(g.message, Sample) and g.message.param_generation == generation, 5.0, since=since
     )
-    expect(got is not None, f"no SAMPLE of generation {generation}")
-    assert got is not None and isinstance(got.message, Sample)
-    at = b.link.frames.index(got, since)
+    frame, first = expect_frame(got, Sample, f"no SAMPLE of generation {generation}")
+    at = b.link.frames.index(frame, since)
     before = next((g.message for g in reversed(b.link.frames[since:at]) if isinstance(g.message, Sample)), None)
-    return got.message, before is not None and before.sample_seq + 1 == got.message.sample_seq
+    return first, before is not None and before.sample_seq + 1 == first.sample_seq
 
 
 def filter_reset(b: Board) -> str:

@@ -6,7 +6,7 @@ import statistics
 import struct
 import time
 
-from hilstation.bench.conform.context import REPLY_S, Board, expect
+from hilstation.bench.conform.context import REPLY_S, Board, expect, expect_frame, expect_got
 from hilstation.protocol import PARAM_SPECS, PROTOCOL_MAJOR, SCHEMA_HASH, Message, encode_payload
 from hilstation.protocol.messages import (
     Ack,
@@ -46,12 +46,11 @@ def nack_to(b: Board, frame_body: bytes) -> Nack:
     seq = frame_body[3] | frame_body[4] << 8
     mark = len(b.link.frames)
     b.link.send_body(frame_body)
-    got = b.link.reply_to(seq, REPLY_S, since=mark)
-    expect(got is not None, f"no reply to a frame of type 0x{frame_body[1]:02X} version {frame_body[0]}")
-    assert got is not None
-    expect(isinstance(got.message, Nack), f"a NACK was due, got {got.message!r}")
-    assert isinstance(got.message, Nack)
-    return got.message
+    got = expect_got(
+        b.link.reply_to(seq, REPLY_S, since=mark),
+        f"no reply to a frame of type 0x{frame_body[1]:02X} version {frame_body[0]}",
+    )
+    return expect_frame(got, Nack, f"a NACK was due, got {got.message!r}")[1]
 
 
 def device_info(b: Board) -> str:
@@ -82,9 +81,9 @@ def hello_names_any_version(b: Board) -> str:
 def header_fields_ignored(b: Board) -> str:
     mark = len(b.link.frames)
     seq = b.link.send(ParamGet(param_id=1), flags=0xFF, ack_seq=0xBEEF)
-    got = b.link.reply_to(seq, REPLY_S, since=mark)
-    expect(got is not None, "a request with every flag bit set and ack_seq 0xBEEF got no reply")
-    assert got is not None
+    got = expect_got(
+        b.link.reply_to(seq, REPLY_S, since=mark), "a request with every flag bit set and ack_seq 0xBEEF got no reply"
+    )
     expect(isinstance(got.message, ParamValue), f"answered {got.message!r}")
     expect(got.header.flags == FrameFlag.REPLY, f"the reply's flags are 0x{int(got.header.flags):02X}, not REPLY")
     return "flags 0xFF and ack_seq 0xBEEF on a request: answered as usual, reply flags REPLY only"
@@ -150,25 +149,22 @@ def damaged_frames(b: Board) -> str:
 
 
 def payload_lengths(b: Board) -> str:
-    short = b.ask_got(ParamGet(param_id=1), timeout_s=REPLY_S)  # warm: the reference reply for id 1
-    assert isinstance(short.message, ParamValue)
+    b.ask(ParamGet(param_id=1), ParamValue)  # warm: the reference reply for id 1
     mark = len(b.link.frames)
     seq = b.link.next_seq()
     b.link.send_body(body(ParamGet.TYPE, seq))  # empty payload: id 0
     got = b.link.reply_to(seq, REPLY_S, since=mark)
-    expect(got is not None and isinstance(got.message, ParamValue), f"empty PARAM_GET: {got!r}")
-    assert got is not None and isinstance(got.message, ParamValue)
+    _, value = expect_frame(got, ParamValue, f"empty PARAM_GET: {got!r}")
     expect(
-        got.message.param_id == 0 and got.message.result == ResultCode.UNKNOWN_PARAM,
-        f"empty PARAM_GET read as {got.message!r}, not id 0",
+        value.param_id == 0 and value.result == ResultCode.UNKNOWN_PARAM,
+        f"empty PARAM_GET read as {value!r}, not id 0",
     )
     seq = b.link.next_seq()
     longest = body(ParamGet.TYPE, seq, struct.pack("<H", 1) + b"\xa5" * 241)  # a 254-byte decoded frame
     b.link.send_body(longest)
     got = b.link.reply_to(seq, REPLY_S, since=mark)
-    expect(got is not None and isinstance(got.message, ParamValue), f"254-byte PARAM_GET: {got!r}")
-    assert got is not None and isinstance(got.message, ParamValue)
-    expect(got.message.param_id == 1 and got.message.result == ResultCode.OK, f"read as {got.message!r}")
+    _, value = expect_frame(got, ParamValue, f"254-byte PARAM_GET: {got!r}")
+    expect(value.param_id == 1 and value.result == ResultCode.OK, f"read as {value!r}")
     return "empty PARAM_GET reads as id 0; a 254-byte frame (241 extra payload bytes) is taken, its tail ignored"
 
 

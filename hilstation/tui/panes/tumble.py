@@ -16,7 +16,7 @@ from hilstation.bench.calibrate import CalibrateRequest, CalibrationRun, calibra
 from hilstation.bench.capture import DAY_S, CaptureRequest, CaptureResult, capture
 from hilstation.bench.poses import FACE_NAMES, FACES, PoseGuide, PoseState
 from hilstation.bench.progress import Cancel
-from hilstation.errors import HilstationError
+from hilstation.errors import HilstationError, InternalError
 from hilstation.tui.panes.base import Pane
 
 
@@ -134,7 +134,8 @@ class TumblePane(Pane):
     def _fitted(self, run: CalibrationRun) -> None:
         self.fit = run
         mp = run.multi_position
-        assert mp is not None
+        if mp is None:
+            raise InternalError(f"the tumble fit of {run.meta['capture']} has no multi-position result")
         rows = [
             f"{mp.poses} static poses in {run.meta['capture']}",
             f"residual |a| - 1 g: rms {mp.residual_rms_mg:.3f} mg, max {mp.residual_max_mg:.3f} mg "

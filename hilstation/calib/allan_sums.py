@@ -54,8 +54,8 @@ _FFT_ROUNDING = 64 * _EPS
 
 def _sums(theta: F64, ms: I64, steps: F64, out: F64) -> None:  # pragma: no cover (compiled by numba)
     """out[i] = sum_k (D(ms[i])[k] + steps[i])^2: S(m) of theta plus a quadratic whose second difference at m is
-    steps[i]. Written as three aligned slices and one accumulator so that the compiler vectorises the loop (an
-    unrolled form with four accumulators and indexed loads ran 5x slower: it stayed scalar)."""
+    steps[i]. Written as three aligned slices and one accumulator so that the compiler vectorises the loop (with
+    more accumulators or indexed loads it stays scalar, about 5x slower)."""
     p = theta.shape[0]
     for i in range(ms.shape[0]):
         m = ms[i]

@@ -76,8 +76,8 @@ STALL_PERIODS = 20  # ... or this many sample periods, for a board set to a slow
 
 
 # The reader thread decodes and this loop writes, both mostly in numpy calls, each of which lets go of
-# the GIL and must then wait for it: at Python's 5 ms switch interval the two threads convoy (an hour
-# through a pty took 4.4 s of wall time; at 0.5 ms, 3.0 s). Set for the capture's run, then restored.
+# the GIL and must then wait for it: at Python's 5 ms switch interval the two threads convoy, each waiting
+# out the other's slice (a pty capture's wall time is a third shorter at 0.5 ms). Set for the run, then restored.
 GIL_SWITCH_INTERVAL_S = 0.0005
 
 

@@ -183,6 +183,51 @@ def read_csv(
     a gyro column in deg/s with --scale gx=131 becomes MPU-6050 counts).
     """
     columns = columns or ColumnMap()
+    header, body = _csv_rows(path)
+    cols = _csv_columns(header, columns, path)
+    try:
+        data = np.array([[float(x) for x in row] for row in body], dtype=np.float64)
+    except ValueError as exc:
+        raise UsageError(f"{path}: a row is not numeric ({exc})") from exc
+    for name, factor in columns.counts_per_unit.items():
+        data[:, _column(header, name, path)] *= factor
+    times = data[:, cols.time] if cols.time is not None else None
+    period_us, timing = uniform_period_us(times if times is not None else np.zeros(0), rate_hz)
+    if preset.gyro_lsb_per_dps is None or preset.accel_lsb_per_g is None:
+        raise UsageError(
+            f"preset {preset.name} has no scales for CSV input: give --gyro-lsb-per-dps and --accel-lsb-per-g"
+        )
+    names = [header[i] for i in (*cols.gyro, *cols.accel)]
+    return ImportedData(
+        gyro_raw_lsb=_as_counts(data[:, cols.gyro], "gyro", preset.count_offset),
+        accel_raw_lsb=_as_counts(data[:, cols.accel], "accelerometer", preset.count_offset),
+        temp_raw_lsb=_as_counts(data[:, cols.temp], "temperature", 0) if cols.temp is not None else None,
+        sample_period_us=period_us,
+        gyro_lsb_per_dps=preset.gyro_lsb_per_dps,
+        accel_lsb_per_g=preset.accel_lsb_per_g,
+        temp_lsb_per_degc=preset.temp_lsb_per_degc,
+        temp_offset_degc=preset.temp_offset_degc,
+        source_time_ns=_time_ns(times) if times is not None else None,
+        source={
+            "format": "csv",
+            "header": [h.strip() for h in header],
+            "files": [{"path": str(path), "sha256": _sha256(path), "rows": int(data.shape[0])}],
+            "preset": preset.name,
+            "preset_description": preset.description,
+            "columns": {
+                "gyro": names[:3],
+                "accel": names[3:],
+                "temp": header[cols.temp] if cols.temp is not None else None,
+                "time": header[cols.time] if cols.time is not None else None,
+            },
+            "timing": timing,
+            "counts_per_unit": dict(columns.counts_per_unit),
+        },
+    )
+
+
+def _csv_rows(path: Path) -> tuple[list[str], list[list[str]]]:
+    """The header and the data rows (blank lines dropped) of a CSV, each row as wide as the header."""
     try:
         with path.open(newline="") as f:
             rows = list(csv.reader(f))
@@ -197,6 +242,22 @@ def read_csv(
     for line, row in enumerate(rows[1:], start=2):
         if row and len(row) != len(header):
             raise UsageError(f"{path}: line {line} has {len(row)} columns, the header {len(header)}")
+    return header, body
+
+
+@dataclass(frozen=True)
+class _CsvColumns:
+    """Indices into a CSV's header: the gyro's x, y, z, the accelerometer's, the temperature and the time
+    (None: the file has none)."""
+
+    gyro: list[int]
+    accel: list[int]
+    temp: int | None
+    time: int | None
+
+
+def _csv_columns(header: list[str], columns: ColumnMap, path: Path) -> _CsvColumns:
+    """The columns named by `columns`, else found by their names in the header."""
     gyro_cols = [_column(header, c, path) for c in columns.gyro] if columns.gyro else _find_columns(header, r"gyro?")
     accel_cols = (
         [_column(header, c, path) for c in columns.accel]
@@ -218,45 +279,7 @@ def read_csv(
         if columns.time
         else [i for i, n in enumerate(header) if re.match(r"^(t|time)(_|$)", n.strip(), re.I)]
     )
-    try:
-        data = np.array([[float(x) for x in row] for row in body], dtype=np.float64)
-    except ValueError as exc:
-        raise UsageError(f"{path}: a row is not numeric ({exc})") from exc
-    for name, factor in columns.counts_per_unit.items():
-        data[:, _column(header, name, path)] *= factor
-    period_us, timing = uniform_period_us(data[:, time_cols[0]] if time_cols else np.zeros(0), rate_hz)
-    if preset.gyro_lsb_per_dps is None or preset.accel_lsb_per_g is None:
-        raise UsageError(
-            f"preset {preset.name} has no scales for CSV input: give --gyro-lsb-per-dps and --accel-lsb-per-g"
-        )
-    names = [header[i] for i in (*gyro_cols, *accel_cols)]
-    source_time_ns = _time_ns(data[:, time_cols[0]]) if time_cols else None
-    return ImportedData(
-        gyro_raw_lsb=_as_counts(data[:, gyro_cols], "gyro", preset.count_offset),
-        accel_raw_lsb=_as_counts(data[:, accel_cols], "accelerometer", preset.count_offset),
-        temp_raw_lsb=_as_counts(data[:, temp_cols[0]], "temperature", 0) if temp_cols else None,
-        sample_period_us=period_us,
-        gyro_lsb_per_dps=preset.gyro_lsb_per_dps,
-        accel_lsb_per_g=preset.accel_lsb_per_g,
-        temp_lsb_per_degc=preset.temp_lsb_per_degc,
-        temp_offset_degc=preset.temp_offset_degc,
-        source_time_ns=source_time_ns,
-        source={
-            "format": "csv",
-            "header": [h.strip() for h in header],
-            "files": [{"path": str(path), "sha256": _sha256(path), "rows": int(data.shape[0])}],
-            "preset": preset.name,
-            "preset_description": preset.description,
-            "columns": {
-                "gyro": names[:3],
-                "accel": names[3:],
-                "temp": header[temp_cols[0]] if temp_cols else None,
-                "time": header[time_cols[0]] if time_cols else None,
-            },
-            "timing": timing,
-            "counts_per_unit": dict(columns.counts_per_unit),
-        },
-    )
+    return _CsvColumns(gyro_cols, accel_cols, temp_cols[0] if temp_cols else None, time_cols[0] if time_cols else None)
 
 
 def _read_txyz(path: Path) -> npt.NDArray[np.float64]:

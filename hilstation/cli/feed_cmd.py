@@ -24,7 +24,7 @@ from hilstation.errors import UsageError
 from hilstation.log.reader import accept_damage, load_capture
 from hilstation.records.store import write_bytes_atomic
 from hilstation.sim.feed import encode_records
-from hilstation.sim.firmware import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, TEMP_LSB_PER_DEGC, TEMP_OFFSET_DEGC
+from hilstation.sim.identity import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, TEMP_LSB_PER_DEGC, TEMP_OFFSET_DEGC
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
 

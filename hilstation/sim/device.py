@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hilstation.sim import flash as flashlib
-from hilstation.sim.firmware import Counters, Firmware, device_uid
+from hilstation.sim.firmware import Counters, Firmware
+from hilstation.sim.identity import device_uid
 from hilstation.sim.link import Link, LinkStats
 from hilstation.sim.options import SimOptions
 

@@ -9,13 +9,11 @@ simulated times give the same bytes.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-from hilstation import __version__
 from hilstation.filters import FilterChain, FilterParams
 from hilstation.filters.board import params_from_board
 from hilstation.filters.chain import ChainOutput
@@ -39,8 +37,6 @@ from hilstation.protocol.layout import Direction
 from hilstation.protocol.messages import (
     REBOOT_MAGIC,
     Ack,
-    Capability,
-    DeviceInfo,
     FrameFlag,
     Hello,
     LoadDefaults,
@@ -50,18 +46,15 @@ from hilstation.protocol.messages import (
     Nack,
     NackReason,
     ParamDescribe,
-    ParamDescription,
     ParamGet,
     ParamSet,
     ParamSetResult,
     ParamType,
-    ParamValue,
     Reboot,
     ResultCode,
     SampleFlag,
     Save,
     SaveResult,
-    SensorPart,
     Status,
     StatusFlag,
     StatusRequest,
@@ -75,13 +68,21 @@ from hilstation.protocol.messages import (
 )
 from hilstation.protocol.sample_block import SAMPLE_ROW, encode_sample_frames
 from hilstation.sim import flash as flashlib
+from hilstation.sim.identity import (
+    ACCEL_LSB_PER_G,
+    FW_VERSION,
+    GYRO_LSB_PER_DPS,
+    RawPayload,
+    boot_id,
+    device_info,
+    device_uid,
+)
 from hilstation.sim.options import SimOptions
 from hilstation.sim.param_table import ParamTable
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorBlock, SensorSimulator
 from hilstation.sim.tx_buffer import REPLY_RESERVE, TxBuffer
 
-FW_VERSION = tuple(int(p) for p in __version__.split(".")[:3])
 TX_BUFFER_BYTES = 2048
 REBOOT_DELAY_US = 20_000  # the firmware lets the UART drain the ACK before it resets
 SAVE_STALL_US = 100_000  # an LPC1768 sector erase + program stalls the CPU; no sample is read meanwhile
@@ -93,35 +94,8 @@ SAMPLE_FRAME_BYTES = len(
 )
 STATUS_FRAME_BYTES = len(encode_frame(Header(MsgType.STATUS, 0, 0, FrameFlag(0)), encode_payload(Status())))
 UNSEEN_BLOCK = 60_000  # samples made at once while nobody sees them: ten minutes at 100 Hz, 10 MB of arrays
-GYRO_LSB_PER_DPS = 14.375  # ITG-3200 datasheet, sensitivity scale factor
-ACCEL_LSB_PER_G = 256.0  # ADXL345 datasheet, full resolution 3.9 mg/LSB
-TEMP_LSB_PER_DEGC = 280.0  # ITG-3200 datasheet, temperature sensitivity
-TEMP_OFFSET_DEGC = 35.0 + 13200.0 / 280.0  # ITG-3200: -13200 LSB at 35 degC
-DEVICE_INFO_1_0_BYTES = 80  # DEVICE_INFO as protocol 1.0 laid it out: without boot_id and uptime_ms
 _ID = {name: spec.id for name, spec in PARAMS_BY_NAME.items()}
 _LENGTH_NAMES = ("gyro_median_len", "gyro_avg_len", "accel_median_len", "accel_avg_len")
-
-
-def boot_id(uid: bytes, boot: int) -> int:
-    """DEVICE_INFO.boot_id of a board's boot number `boot` (1, 2, ...): never 0, different for every boot.
-
-    Real firmware derives it from what survives a reset (PROTOCOL.md 6.4); the simulation hashes its own
-    boot count, so the same seed gives the same bytes."""
-    value = int.from_bytes(hashlib.sha256(uid + boot.to_bytes(8, "little")).digest()[:4], "little")
-    return value or 1
-
-
-def device_uid(name: str, seed: int) -> bytes:
-    """A stable 16-byte unique id for a simulated board (the LPC1768's IAP serial number is 4 words)."""
-    return hashlib.sha256(f"hilstation-sim|{name}|{seed}".encode()).digest()[:16]
-
-
-@dataclass(frozen=True, slots=True)
-class _Payload:
-    """A payload sent as given (a 1.0 firmware's shorter DEVICE_INFO), where a Message would encode today's."""
-
-    TYPE: MsgType
-    data: bytes
 
 
 @dataclass
@@ -348,12 +322,12 @@ class Firmware:
 
     # -- sending ------------------------------------------------------------------------------------
 
-    def _frame(self, msg: Message | _Payload, *, ack_seq: int = 0, reply: bool = False) -> bytes:
+    def _frame(self, msg: Message | RawPayload, *, ack_seq: int = 0, reply: bool = False) -> bytes:
         header = Header(msg.TYPE, self.seq, ack_seq, FrameFlag.REPLY if reply else FrameFlag(0))
         self.seq = (self.seq + 1) & 0xFFFF
-        return encode_frame(header, msg.data if isinstance(msg, _Payload) else encode_payload(msg))
+        return encode_frame(header, msg.data if isinstance(msg, RawPayload) else encode_payload(msg))
 
-    def _send(self, msg: Message | _Payload, *, unsolicited: bool, ack_seq: int = 0) -> bool:
+    def _send(self, msg: Message | RawPayload, *, unsolicited: bool, ack_seq: int = 0) -> bool:
         """Queue a frame; unsolicited frames leave room for a reply. False (and counted) when it did not fit."""
         frame = self._frame(msg, ack_seq=ack_seq, reply=not unsolicited)
         if self.tx.offer(frame, reserve=REPLY_RESERVE if unsolicited else 0):
@@ -448,7 +422,16 @@ class Firmware:
         if isinstance(msg, Hello):
             self.hello_seen = True
             self._cache = None
-            self._send(self._device_info(now_us), unsolicited=False, ack_seq=header.seq)
+            info = device_info(
+                self.uid,
+                self.minor,
+                sample_period_us=self.sensors.sample_period_us,
+                tx_buffer_bytes=TX_BUFFER_BYTES,
+                boot_id=self.boot_id,
+                uptime_ms=(now_us - self.boot_us) // 1000,
+                overrides=self.options.info,
+            )
+            self._send(info, unsolicited=False, ack_seq=header.seq)
             return
         if not self.hello_seen:
             self._nack(NackReason.WRONG_STATE, header)
@@ -475,9 +458,9 @@ class Firmware:
         if isinstance(msg, StatusRequest):
             return self._status(now_us)
         if isinstance(msg, ParamDescribe):
-            return self._describe(msg.index)
+            return self.table.describe(msg.index)
         if isinstance(msg, ParamGet):
-            return self._get(msg.param_id)
+            return self.table.value_of(msg.param_id)
         if isinstance(msg, ParamSet):
             outcome = self.table.set(msg.param_id, msg.param_type, msg.value_bits)
             self._params_changed(outcome.changed_ids, now_us)
@@ -518,36 +501,6 @@ class Firmware:
             self._reboot_at = now_us + REBOOT_DELAY_US
             return Ack(request_type=msg.TYPE, result=ResultCode.OK)
         raise AssertionError(f"unhandled request {msg.TYPE.name}")  # every host message is handled above
-
-    def _describe(self, index: int) -> ParamDescription:
-        spec = self.table.spec_at(index)
-        if spec is None:
-            return ParamDescription(index=index, result=ResultCode.UNKNOWN_PARAM)
-        return ParamDescription(
-            index=index,
-            result=ResultCode.OK,
-            param_type=spec.type,
-            param_id=spec.id,
-            param_flags=int(spec.flags),
-            min_bits=spec.min_bits,
-            max_bits=spec.max_bits,
-            default_bits=spec.default_bits,
-            name=spec.name,
-            unit=spec.unit,
-        )
-
-    def _get(self, pid: int) -> ParamValue:
-        spec = next((s for s in PARAM_SPECS if s.id == pid), None)
-        if spec is None:
-            return ParamValue(param_id=pid, result=ResultCode.UNKNOWN_PARAM, generation=self.table.generation)
-        return ParamValue(
-            param_id=pid,
-            result=ResultCode.OK,
-            param_type=spec.type,
-            value_bits=self.table.active[pid],
-            generation=self.table.generation,
-            value_flags=self.table.value_flags(pid),
-        )
 
     def _save(self, now_us: int) -> SaveResult | None:
         if self.table.txn_open:
@@ -606,44 +559,3 @@ class Firmware:
         # PROTOCOL.md 5.1: a window-length change restarts that filter; a new b, bias or rate continues it
         if self.chain.retune(self._filter_params()) or names & set(_LENGTH_NAMES):
             self._filter_reset = True
-
-    def _device_info(self, now_us: int) -> DeviceInfo | _Payload:
-        caps = (
-            Capability.TRANSACTIONS
-            | Capability.FLASH_SAVE
-            | Capability.DEVICE_FILTER
-            | Capability.TEMPERATURE
-            | Capability.LOG_FRAMES
-            | Capability.REBOOT
-            | Capability.SIMULATED
-        )
-        info = DeviceInfo(
-            proto_major=PROTOCOL_MAJOR,
-            proto_minor=self.minor,
-            fw_major=FW_VERSION[0],
-            fw_minor=FW_VERSION[1],
-            fw_patch=FW_VERSION[2],
-            device_uid=self.uid,
-            gyro_part=SensorPart.ITG3200,
-            accel_part=SensorPart.ADXL345,
-            gyro_chip_id=0x69,
-            accel_chip_id=0xE5,
-            sample_period_us=self.sensors.sample_period_us,
-            schema_hash=SCHEMA_HASH,
-            capabilities=int(caps),
-            param_count=len(PARAM_SPECS),
-            tx_buffer_bytes=TX_BUFFER_BYTES,
-            gyro_lsb_per_dps=GYRO_LSB_PER_DPS,
-            accel_lsb_per_g=ACCEL_LSB_PER_G,
-            temp_lsb_per_degc=TEMP_LSB_PER_DEGC,
-            temp_offset_degc=TEMP_OFFSET_DEGC,
-            board_name="mbed-LPC1768-sim",
-            fw_build=int.from_bytes(hashlib.sha256(__version__.encode()).digest()[:4], "little"),
-            boot_id=self.boot_id,
-            uptime_ms=(now_us - self.boot_us) // 1000,
-        )
-        if self.options.info:
-            info = dataclasses.replace(info, **dict(self.options.info))  # type: ignore[arg-type]  # a lie, for hosts
-        if self.minor >= 1:
-            return info
-        return _Payload(MsgType.DEVICE_INFO, encode_payload(info)[:DEVICE_INFO_1_0_BYTES])  # the 1.0 layout

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from hilstation.protocol import PARAM_SPECS, PARAMS_BY_ID, staged_crc
-from hilstation.protocol.messages import ParamFlag, ParamType, ResultCode
+from hilstation.protocol.messages import ParamDescription, ParamFlag, ParamType, ParamValue, ResultCode
 from hilstation.protocol.paramspec import ParamSpec
 
 _BY_INDEX = PARAM_SPECS
@@ -76,6 +76,38 @@ class ParamTable:
         return flags
 
     # -- writing ------------------------------------------------------------------------------------
+
+    def describe(self, index: int) -> ParamDescription:
+        """PARAM_DESCRIBE's answer for the parameter at this index of the schema."""
+        spec = self.spec_at(index)
+        if spec is None:
+            return ParamDescription(index=index, result=ResultCode.UNKNOWN_PARAM)
+        return ParamDescription(
+            index=index,
+            result=ResultCode.OK,
+            param_type=spec.type,
+            param_id=spec.id,
+            param_flags=int(spec.flags),
+            min_bits=spec.min_bits,
+            max_bits=spec.max_bits,
+            default_bits=spec.default_bits,
+            name=spec.name,
+            unit=spec.unit,
+        )
+
+    def value_of(self, pid: int) -> ParamValue:
+        """PARAM_GET's answer: the active value of the parameter with this id."""
+        spec = PARAMS_BY_ID.get(pid)
+        if spec is None:
+            return ParamValue(param_id=pid, result=ResultCode.UNKNOWN_PARAM, generation=self.generation)
+        return ParamValue(
+            param_id=pid,
+            result=ResultCode.OK,
+            param_type=spec.type,
+            value_bits=self.active[pid],
+            generation=self.generation,
+            value_flags=self.value_flags(pid),
+        )
 
     def _apply(self, values: dict[int, int]) -> tuple[int, ...]:
         changed = tuple(pid for pid, bits in sorted(values.items()) if self.active[pid] != bits)

@@ -31,7 +31,7 @@ from hilstation.protocol.messages import (
     StatusRequest,
     StreamStart,
 )
-from hilstation.sim.firmware import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS
+from hilstation.sim.identity import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS
 from tests.conftest import SUMMARY, hilstation
 from tests.fw.device import (
     HANDSHAKE_S,

@@ -10,6 +10,9 @@ with one line on what the board's flash holds, as read back (PushOutcome.flash),
 whether it was saved. On any failure the board is left on (or put back to) its previous parameters and the
 PushError says what happened. Cancelling stops before the transaction (nothing written) or after a proven
 step (the log says how far it got).
+
+The steps are _Push's methods, in the order of Stage; a step that fails once the board has been read leaves
+through _Push.fail, which puts the board back (bench/push_recovery.py) and raises.
 """
 
 from __future__ import annotations

@@ -6,24 +6,28 @@ palette (ctrl+p). The workflows are hilstation.bench's, run in Textual thread wo
 waits on the port. One BoardLink holds the port for the live view; a workflow that needs the port (capture,
 push, verify, parameter commits) gets it handed over and hands it back, and the live view watches its
 stream meanwhile.
+
+The data flows as Textual's guide has it: the app holds the bench's state (the board, the newest capture and
+record, the tab shown) as reactives each tab binds (attributes down); a tab tells the app what it did or wants
+with messages (hilstation.tui.messages: messages up). Styles are in bench.tcss beside this module.
 """
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import gc
 import threading
+import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import ClassVar, TypeVar
+from typing import Any, ClassVar
 
-from textual import events
+from textual import work
 from textual.app import App, ComposeResult, SystemCommand
 from textual.binding import Binding, BindingType
 from textual.css.query import NoMatches
+from textual.reactive import var
 from textual.screen import Screen
-from textual.widget import Widget
 from textual.widgets import Footer, Static, TabbedContent, TabPane
 from textual.worker import Worker
 
@@ -34,7 +38,19 @@ from hilstation.bench.progress import Cancel
 from hilstation.bench.scope import scope_process
 from hilstation.errors import HilstationError
 from hilstation.protocol.messages import DeviceInfo
-from hilstation.tui.panes.base import Made, Pane
+from hilstation.tui.jobs import DeviceRequest, Job, not_connected, on_screen
+from hilstation.tui.messages import (
+    BoardChanged,
+    CallDevice,
+    CaptureFinished,
+    CloseBoard,
+    ConnectTo,
+    RecordWritten,
+    Say,
+    StartJob,
+    StopJob,
+)
+from hilstation.tui.panes.base import Pane
 from hilstation.tui.panes.calibrate import CalibratePane
 from hilstation.tui.panes.capture import CapturePane
 from hilstation.tui.panes.connect import ConnectPane
@@ -44,9 +60,7 @@ from hilstation.tui.panes.push import PushPane
 from hilstation.tui.panes.tumble import TumblePane
 from hilstation.tui.panes.tune import TunePane
 
-T = TypeVar("T")
 SCOPE_JOB = "the scope"
-P = TypeVar("P", bound=Widget)
 PANES: tuple[type[Pane], ...] = (
     ConnectPane,
     LivePane,
@@ -56,6 +70,20 @@ PANES: tuple[type[Pane], ...] = (
     TunePane,
     PushPane,
     ParamsPane,
+)
+# the app's reactives every tab binds to its own of the same name (Pane)
+# (the tab shown last: a tab shown at start sees the rest bound)
+SHARED = (
+    "captures",
+    "root",
+    "list_ports",
+    "port",
+    "link",
+    "last_capture",
+    "last_record",
+    "board_writes",
+    "clock",
+    "tab",
 )
 TICK_S = 1 / 15  # the live view redraws 15 times a second (at least 10 on a busy machine)
 
@@ -80,6 +108,17 @@ def _settle_heap(collect: bool) -> None:
     gc.set_threshold(young, middle, FULL_GC_EVERY)
 
 
+def _tab_keys() -> list[Binding]:
+    """A tab's keys where the focus is not inside it (the tab bar, a tab just shown that has not taken the focus
+    yet): each works for its own tab only (check_action). Inside the tab its own bindings come first, and a text
+    field keeps its letters (Textual leaves out the keys a focused Input takes)."""
+    return [
+        Binding(b.key, f"on_tab('{p.PANE_ID}', '{b.action}')", b.description, show=False)
+        for p in PANES
+        for b in [*p.pane_bindings(), Binding("escape", "leave_field", show=False)]
+    ]
+
+
 class BenchApp(App[int]):
     """The bench: one board, its live stream, and the workflows of the job."""
 
@@ -87,21 +126,27 @@ class BenchApp(App[int]):
     # the tab shown, not the tab bar: its keys (the port list's arrows and enter too) work at once; each app sets
     # its own from its first tab (__init__)
     AUTO_FOCUS = "Pane, #ports"
-    CSS = """
-    Screen { layout: vertical; }
-    #device { height: auto; max-height: 3; padding: 0 1; background: $boost; }
-    #message { height: auto; max-height: 3; padding: 0 1; color: $warning; }
-    #message.error { color: $error; text-style: bold; }
-    TabbedContent { height: 1fr; }
-    TabPane { padding: 0; }
-    """
+    CSS_PATH = "bench.tcss"
     BINDINGS: ClassVar[list[BindingType]] = [
         *(Binding(str(i + 1), f"show_tab('{p.PANE_ID}')", p.TITLE, show=False) for i, p in enumerate(PANES)),
         Binding("space", "toggle_stream", "stream"),
         Binding("w", "scope", "scope"),
-        Binding("escape", "leave_field", "leave field", show=False),
         Binding("q", "quit", "quit"),
+        *_tab_keys(),
     ]
+
+    link: var[BoardLink | None] = var(None)  # the board connected (its live stream), or None
+    port: var[str | None] = var(None)  # the port connected to last (the one given at start before that)
+    job: var[str | None] = var(None)  # the workflow that holds the port or the CPU now
+    tab: var[str] = var("", always_update=True)  # the tab shown (asked for again: it takes the focus again)
+    clock: var[float] = var(0.0)  # the live view's tick (time.monotonic()): the tab shown redraws on it
+    captures: var[Path] = var(Path("captures"))
+    root: var[Path] = var(Path("calibration"))
+    list_ports: var[Callable[[], list[PortChoice]] | None] = var(None)
+    # what the bench made that other tabs take; a second record to the same path fills the fields again
+    last_capture: var[Path | None] = var(None, always_update=True)  # 3 Capture, 5 Tumble
+    last_record: var[Path | None] = var(None, always_update=True)  # 4 Calibrate, 6 Tune; 7 Push's field takes it
+    board_writes: var[int] = var(0)  # pushes and rollbacks done here: 8 Params reads the board again after each
 
     def __init__(
         self,
@@ -118,24 +163,23 @@ class BenchApp(App[int]):
         self.root = root
         self.list_ports = ports
         self.live_tick_s = live_tick_s
+        self.tab = PANES[1].PANE_ID if port else PANES[0].PANE_ID
         # Textual focuses the first focusable widget the selector finds: the first tab's own (a pane of a hidden tab
         # would show that tab, as the Live pane did on a terminal when the list was not focusable yet)
         self.AUTO_FOCUS = "#live-pane" if port else "#ports"  # type: ignore[misc]
-        self.link: BoardLink | None = None
-        self.job: str | None = None  # the workflow that holds the port or the CPU now
         self._job_worker: Worker[None] | None = None
         self.job_cancel = Cancel()
-        self._last: dict[Made, Path | None] = {"capture": None, "record": None}
         self._device_lock = threading.Lock()  # one device request sequence at a time from the workers
 
     # -- layout ---------------------------------------------------------------------------------------
 
     def compose(self) -> ComposeResult:
+        shared = [getattr(BenchApp, name) for name in SHARED]
         yield Static("not connected: pick a port (1 Connect)", id="device")
-        with TabbedContent(initial=PANES[1].PANE_ID if self.port else PANES[0].PANE_ID):
+        with TabbedContent(initial=self.tab):
             for i, pane in enumerate(PANES):
                 with TabPane(f"{i + 1} {pane.TITLE}", id=pane.PANE_ID):
-                    yield pane(id=f"{pane.PANE_ID}-pane")
+                    yield pane(id=f"{pane.PANE_ID}-pane").data_bind(*shared)
         yield Static("", id="message")
         yield Footer(compact=True)
 
@@ -144,96 +188,44 @@ class BenchApp(App[int]):
         if self.port:
             self.connect(self.port)
 
-    @property
-    def last_capture(self) -> Path | None:
-        """The newest capture recorded here (3 Capture, 5 Tumble); setting it fills the fields that take one."""
-        return self._last["capture"]
-
-    @last_capture.setter
-    def last_capture(self, path: Path | None) -> None:
-        self._made("capture", path)
-
-    @property
-    def last_record(self) -> Path | None:
-        """The newest calibration record written here (4 Calibrate, 6 Tune); setting it fills 7 Push's field."""
-        return self._last["record"]
-
-    @last_record.setter
-    def last_record(self, path: Path | None) -> None:
-        self._made("record", path)
-
-    def made(self, kind: Made) -> Path | None:
-        return self._last[kind]
-
-    def _made(self, kind: Made, path: Path | None) -> None:
-        self._last[kind] = path
-        if self.is_running:  # before the panes exist, each fills its empty field when first shown
-            for pane in self.query(Pane):
-                pane.follow(kind, path)
-
-    def pane(self, kind: type[P]) -> P:
-        return self.query_one(kind)
+    def _tick(self) -> None:
+        self.clock = time.monotonic()
 
     @property
     def active_pane(self) -> Pane | None:
         """The pane of the tab shown, or None (before the tabs exist, or while the app closes)."""
         try:
-            active = self.query_one(TabbedContent).active
+            return self.query_one(f"#{self.tab}-pane", Pane)
         except NoMatches:
             return None
-        return next((p for p in self.query(Pane) if active == p.PANE_ID), None)
 
-    def _tick(self) -> None:
-        pane = self.active_pane
-        if pane is not None and pane.is_mounted:
-            with contextlib.suppress(NoMatches):  # the app is closing: its widgets are going away
-                pane.tick()
+    @property
+    def live(self) -> LiveStream | None:
+        return None if self.link is None else self.link.live
+
+    # -- keys -----------------------------------------------------------------------------------------
 
     def action_show_tab(self, pane_id: str) -> None:
         self.query_one(TabbedContent).active = pane_id
-        pane = self.active_pane
-        if pane is not None:
-            pane.focus_first()
-            # a pane that was hidden takes focus once it is shown: the one shown then (another key may have come)
-            self.call_after_refresh(self._focus_active)
-
-    def on_key(self, event: events.Key) -> None:
-        """A tab's key works whatever has the focus on that tab's screen (the tab bar, a pane that was just
-        shown and has not taken the focus yet): a key no focused widget used is the active pane's, if it has it.
-        A text field keeps its letters: it uses them first."""
-        pane = self.active_pane
-        if pane is None or self.screen is not self.screen_stack[0]:
-            return  # a modal (a confirmation, the file list) answers its own keys
-        focused = self.focused
-        if focused is not None and pane in focused.ancestors_with_self:
-            return  # the pane's own bindings see this key
-        for binding in pane.pane_bindings():
-            if event.key in binding.key.split(","):
-                event.stop()
-                pane.invoke(binding.action)
-                return
-
-    def action_leave_field(self) -> None:
-        """Out of a text field, back to the tab's keys."""
-        pane = self.active_pane
-        if pane is not None:
-            pane.focus_first()
-
-    def _focus_active(self) -> None:
-        pane = self.active_pane
-        focused = self.focused
-        # the user's own choice of a field in the pane since (a click, tab) stays
-        if pane is not None and (focused is None or focused is pane or pane not in focused.ancestors_with_self):
-            pane.focus_first()
+        self.tab = pane_id  # the pane takes the focus once drawn (its keys work meanwhile: _tab_keys)
 
     def on_tabbed_content_tab_activated(self, event: TabbedContent.TabActivated) -> None:
-        self.refresh_bindings()
-        pane = self.active_pane
-        if pane is not None:
-            pane.shown()
-            self.call_after_refresh(self._focus_active)  # shown now (a number key, a click on the tab)
+        # shown by a click on the tab bar, or its arrows (not the first tab's activation at start, which may come
+        # after another tab was asked for)
+        if event.pane.id is not None and event.pane.id == event.tabbed_content.active:
+            self.tab = event.pane.id
 
-    # -- messages -------------------------------------------------------------------------------------
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        """A tab's keys forwarded from outside it (_tab_keys) are its own only while it is shown."""
+        if action == "on_tab":
+            return parameters[0] == self.tab
+        return True
+
+    async def action_on_tab(self, pane_id: str, action: str) -> None:
+        """One of a tab's actions, for a key pressed where the focus is not inside the tab."""
+        await self.run_action(action, self.query_one(f"#{pane_id}-pane", Pane))
+
+    # -- what the tabs say and make -------------------------------------------------------------------
 
     def say(self, text: str, *, error: bool = False) -> None:
         """The message line (an error in its own colour); safe from any thread."""
@@ -245,21 +237,42 @@ class BenchApp(App[int]):
         message.set_class(error, "error")
 
     def ui(self, fn: Callable[..., object], *args: object) -> None:
-        """Run fn(*args) on the event loop, from a worker thread (or directly when already there). Once the
-        app is closing there is nothing to show a result on: a worker that finishes while q tears the panes
-        down must not fail on a widget that is gone."""
+        """Run fn(*args) on the event loop, from a worker thread (hilstation.tui.jobs.on_screen)."""
+        on_screen(self, fn, *args)
 
-        def show() -> None:
-            if not (self._closing or self._closed):
-                fn(*args)
+    def on_say(self, message: Say) -> None:
+        self.say(message.text, error=message.error)
 
-        if threading.get_ident() == self._thread_id:
-            show()
-        elif self._loop is not None and self._loop.is_running() and not (self._closing or self._closed):
-            # the loop ended between the check and the call (its future cancelled, or the loop closed): the
-            # workflow must not fail on it, a recording least of all (its file would end early and mislabelled)
-            with contextlib.suppress(Exception, asyncio.CancelledError):
-                self.call_from_thread(show)
+    def on_capture_finished(self, message: CaptureFinished) -> None:
+        self.last_capture = message.path
+
+    def on_record_written(self, message: RecordWritten) -> None:
+        self.last_record = message.path
+
+    def on_board_changed(self, _message: BoardChanged) -> None:
+        self.board_writes += 1
+
+    def on_start_job(self, message: StartJob) -> None:
+        self.start_job(message.job)
+
+    def on_stop_job(self, _message: StopJob) -> None:
+        self.cancel_job()
+
+    def on_call_device(self, message: CallDevice) -> None:
+        self.device_call(message.request)
+
+    def on_connect_to(self, message: ConnectTo) -> None:
+        self.connect(message.url)
+
+    def on_close_board(self, _message: CloseBoard) -> None:
+        if self.job is not None:
+            self.say(f"{self.job} is running: stop it first", error=True)
+            return
+        if self.link is not None:
+            self.link.close()
+            self.link = None
+        self.query_one("#device", Static).update("not connected: pick a port (1 Connect)")
+        self.say("disconnected")
 
     # -- the board ------------------------------------------------------------------------------------
 
@@ -268,8 +281,9 @@ class BenchApp(App[int]):
             self.say(f"{self.job} is running: stop it before connecting elsewhere", error=True)
             return
         self.say(f"connecting to {url} ...")
-        self.run_worker(lambda: self._connect(url), thread=True, group="device", exclusive=True)
+        self._connect(url)
 
+    @work(thread=True, group="device", exclusive=True)
     def _connect(self, url: str) -> None:
         """The new board first, then the old one goes: a port that does not answer leaves the board shown
         connected (the same port again, once it is gone, is closed before it is opened anew)."""
@@ -289,8 +303,7 @@ class BenchApp(App[int]):
                 link.close()
                 kept = old is not None and old.alive
                 if not kept:
-                    self.link = None
-                    self.ui(self._set_device, f"not connected ({url})")
+                    self.ui(self._disconnected, f"not connected ({url})")
                 self.say(f"cannot connect: {exc}" + (f" (still connected to {self.port})" if kept else ""), error=True)
                 return
             self.ui(self._connected, link, url, info)
@@ -298,65 +311,56 @@ class BenchApp(App[int]):
                 old.close()
 
     def _connected(self, link: BoardLink, url: str, info: DeviceInfo) -> None:
-        self.link, self.port = link, url
+        self.link, self.port = link, url  # 8 Params reads the new board's parameters
         self._set_device(describe(info, url))
         self.say(f"connected: {info.board_name}, streaming (space stops)")
         self.action_show_tab(LivePane.PANE_ID)
-        self.pane_params_reload()
         self.call_after_refresh(_settle_heap, False)  # the tabs' tables and plots are filled by now
 
-    def pane_params_reload(self) -> None:
-        self.pane(ParamsPane).reload(quiet=True)
+    def _disconnected(self, device: str) -> None:
+        self.link = None
+        self._set_device(device)
 
     def _set_device(self, text: str) -> None:
         self.query_one("#device", Static).update(text)
         self.sub_title = text
 
-    def not_connected(self) -> str:
-        """The line for an action that needs the board when there is none, with why the link died if it did
-        (a stream fault the session refused: the board's words, not only 'not connected')."""
-        reason = None if self.link is None else self.link.lost_reason
-        lost = f" (the link to {self.link.port} was lost: {reason})" if self.link is not None and reason else ""
-        return f"not connected{lost}: pick a port on 1 Connect"
-
     def need_link(self) -> BoardLink | None:
         """The board link, or None with the reason on the message line."""
         if self.link is None or not self.link.alive:
-            self.say(self.not_connected(), error=True)
+            self.say(not_connected(self.link), error=True)
             return None
         if self.job is not None:
             self.say(f"{self.job} holds the port: wait for it or stop it", error=True)
             return None
         return self.link
 
-    def device_call(self, what: str, fn: Callable[[BoardLink], T], done: Callable[[T], None] | None = None) -> None:
-        """fn(link) in a worker; done(result) on the event loop; errors on the message line."""
+    def device_call(self, request: DeviceRequest[Any]) -> None:
+        """request.fn(link) in a worker; request.done(result) on the event loop; errors on the message line."""
         link = self.need_link()
-        if link is None:
+        if link is not None:
+            self._call_device(request, link)
+
+    @work(thread=True, group="device")
+    def _call_device(self, request: DeviceRequest[Any], link: BoardLink) -> None:
+        try:
+            with self._device_lock:
+                result = request.fn(link)
+        except HilstationError as exc:
+            self.say(f"{request.what} failed: {exc}", error=True)
             return
-
-        def work() -> None:
-            try:
-                with self._device_lock:
-                    result = fn(link)
-            except HilstationError as exc:
-                self.say(f"{what} failed: {exc}", error=True)
-                return
-            if done is not None:
-                self.ui(done, result)
-
-        self.run_worker(work, thread=True, group="device")
+        if request.done is not None:
+            self.ui(request.done, result)
 
     def action_toggle_stream(self) -> None:
         def toggle(link: BoardLink) -> bool:
             link.set_stream(not link.streaming)
             return link.streaming
 
-        self.device_call(
-            "the stream",
-            toggle,
-            lambda on: self.say("streaming (space stops)" if on else "stream stopped (space starts it)"),
-        )
+        def said(on: bool) -> None:
+            self.say("streaming (space stops)" if on else "stream stopped (space starts it)")
+
+        self.device_call(DeviceRequest("the stream", toggle, said))
 
     def action_scope(self) -> None:
         """The live scope in its own window (hilstation scope), on the board's port; w again closes it."""
@@ -371,68 +375,58 @@ class BenchApp(App[int]):
             return
         link = self.link
         if link is None or not link.alive:
-            self.say(self.not_connected(), error=True)
+            self.say(not_connected(link), error=True)
             return
         port = link.port
-        if self.start_job(SCOPE_JOB, lambda cancel: scope_process(port, cancel), self.say, needs_port=True):
+        if self.start_job(Job(SCOPE_JOB, lambda cancel: scope_process(port, cancel), self.say, needs_port=True)):
             self.say(f"the scope window is open on {port}: close it (or w) to come back here")
-
-    @property
-    def live(self) -> LiveStream | None:
-        return None if self.link is None else self.link.live
 
     # -- jobs -----------------------------------------------------------------------------------------
 
-    def start_job(
-        self,
-        name: str,
-        work: Callable[[Cancel], T],
-        done: Callable[[T], None],
-        *,
-        needs_port: bool,
-        failed: Callable[[HilstationError], None] | None = None,
-    ) -> bool:
-        """Run a workflow in a worker: with needs_port, the board link hands the port over and takes it back
-        after (the stream as it was). done(result) or failed(error) run on the event loop."""
+    def start_job(self, job: Job[Any]) -> bool:
+        """Run a workflow in the job worker, if none runs and the board is there for one that needs the port."""
         if self.job is not None:
             self.say(f"{self.job} is running: wait for it or stop it first", error=True)
             return False
         link = self.link
-        if needs_port and (link is None or not link.alive):
-            self.say(self.not_connected(), error=True)
+        if job.needs_port and (link is None or not link.alive):
+            self.say(not_connected(link), error=True)
             return False
-        self.job = name
+        self.job = job.name
         self.job_cancel = Cancel()
-        cancel = self.job_cancel
-        self.refresh_bindings()
-
-        def run() -> None:
-            streaming = False
-            outcome: tuple[bool, object] | None = None
-            try:
-                if needs_port and link is not None:
-                    with self._device_lock:
-                        streaming = link.release()
-                try:
-                    outcome = (True, work(cancel))
-                except HilstationError as exc:
-                    self.say(f"{name} failed: {exc}" if str(exc) else f"{name} failed", error=True)
-                    outcome = (False, exc)
-            finally:
-                if needs_port and link is not None:
-                    self._take_back(link, streaming)
-                self.job = None  # before done() runs: it may start the next job
-                self.ui(self.refresh_bindings)
-            if outcome is None:
-                return
-            ok, value = outcome
-            if ok:
-                self.ui(done, value)
-            elif failed is not None:
-                self.ui(failed, value)
-
-        self._job_worker = self.run_worker(run, thread=True, group="job")
+        if job.started is not None:
+            job.started()
+        self._job_worker = self._run_job(job, link if job.needs_port else None, self.job_cancel)
         return True
+
+    @work(thread=True, group="job")
+    def _run_job(self, job: Job[Any], link: BoardLink | None, cancel: Cancel) -> None:
+        """The job, with the port handed over by the link (when given) and taken back after."""
+        streaming = False
+        outcome: tuple[bool, Any] | None = None
+        try:
+            if link is not None:
+                with self._device_lock:
+                    streaming = link.release()
+            try:
+                outcome = (True, job.work(cancel))
+            except HilstationError as exc:
+                self.say(f"{job.name} failed: {exc}" if str(exc) else f"{job.name} failed", error=True)
+                outcome = (False, exc)
+        finally:
+            if link is not None:
+                self._take_back(link, streaming)
+            self.ui(self._job_ended, job, outcome)
+
+    def _job_ended(self, job: Job[Any], outcome: tuple[bool, Any] | None) -> None:
+        self.job = None  # before done() runs: it may start the next job
+        if outcome is None:
+            return
+        ok, value = outcome
+        if ok:
+            job.done(value)
+        elif job.failed is not None:
+            job.failed(value)
 
     def _take_back(self, link: BoardLink, streaming: bool) -> None:
         try:
@@ -456,7 +450,7 @@ class BenchApp(App[int]):
             self.job_cancel.cancel()
             self.say(f"stopping {self.job} ...")
 
-    # -- bindings and the command palette -------------------------------------------------------------
+    # -- the command palette --------------------------------------------------------------------------
 
     def get_system_commands(self, screen: Screen[object]) -> Iterable[SystemCommand]:
         yield from super().get_system_commands(screen)
@@ -475,7 +469,7 @@ class BenchApp(App[int]):
 
     def _palette_run(self, pane: Pane, action: str) -> None:
         self.action_show_tab(pane.PANE_ID)
-        self.call_later(pane.invoke, action)
+        self.call_later(self.run_action, action, pane)
 
     def on_unmount(self) -> None:
         self.job_cancel.cancel()  # a recording finishes its file; its worker ends with the app

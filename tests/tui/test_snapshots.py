@@ -188,6 +188,7 @@ def test_screen_snapshot(screen: str, size: tuple[int, int]) -> None:
             await pilot.pause()
             if setup is not None:
                 setup(app)
+            await pilot.pause()  # what the tab said of it (a message to the app) is in: the line is cleared after
             app.say("")
             await pilot.pause()
             await pilot.pause()

@@ -181,7 +181,7 @@ def test_a_worker_that_finishes_after_q_does_not_fail_the_app() -> None:
         app = BenchApp(None)
         async with app.run_test(size=(120, 40)) as pilot:
             app.ui(shown.append, "while running")
-            pane = app.pane(ParamsPane)
+            pane = app.query_one(ParamsPane)
             await press(pilot, "q")
         late = threading.Thread(target=app.ui, args=(pane.show, None), daemon=True)
         late.start()
@@ -356,7 +356,9 @@ def test_calibrate_and_tune_follow_the_newest_capture_unless_the_user_typed_a_pa
         pane.result = None
         await press(pilot, "3", "r")  # type: ignore[arg-type]
         await until(lambda: pane.result is not None and connected(app), 60, "the recording", app=app)
-        assert pane.result is not None and "4 Calibrate and 6 Tune use it" in message(app)
+        assert pane.result is not None
+        # the tab's line comes to the app as a message, after the capture's path (which the fields follow)
+        await until(lambda: "4 Calibrate and 6 Tune use it" in message(app), 10, "the saved line", app=app)
         return pane.result.path
 
     def fields(app: BenchApp) -> tuple[str, str]:
@@ -397,7 +399,10 @@ def test_q_during_a_recording_ends_it_interrupted_as_ctrl_c_ends_the_cli_capture
         async with app.run_test(size=(120, 40)) as pilot:
             await until(lambda: connected(app), app=app)
             await press(pilot, "3", "r")
-            await until(lambda: app.job == "capture" and app.live is not None and app.live.samples > 200, app=app)
+            # from the port's hand-over on, the live view counts what the recording gets (before it, its own stream)
+            await until(lambda: app.live is not None and app.job == "capture" and not app.link.alive, app=app)
+            started = app.live.samples
+            await until(lambda: app.live is not None and app.live.samples > started + 150, app=app)
             pane = app.query_one(CapturePane)
             await press(pilot, "q")
             # the quit waited for the recording's end: its result reached the screen before the app closed
@@ -624,7 +629,8 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
             # the tab is not left showing the diff it pushed, nor a bar short of its end
             assert rows(app, "#push-diff") == [["(nothing differs: pushed, generation 1; d diffs again)", *[""] * 4]]
             assert app.query_one("#push-bar", ProgressBar).progress == 1.0
-            assert "pushed 2 parameters: generation 1, saved to flash slot" in message(app)
+            pushed = "pushed 2 parameters: generation 1, saved to flash slot"
+            await until(lambda: pushed in message(app), 10, "the pushed line", app=app)
             expected = ("2 of 2 differ", "read back bit for bit", "saved to flash slot", "rebooted: the board")
 
             def push_log() -> str:
@@ -637,11 +643,13 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
                 raise AssertionError(f"{exc}; the push log holds {push_log()!r}") from None
             await press(pilot, "v")
             await until(lambda: pane.verification is not None and connected(app), 60, "verify", app=app)
-            assert pane.verification.passed and "PASS" in message(app)
+            assert pane.verification.passed
+            await until(lambda: "PASS" in message(app), 10, "the verdict's line", app=app)
             await press(pilot, "b")
             await confirm(app, pilot)
             await until(lambda: connected(app) and pane.outcome is not outcome, 60, "the rollback", app=app)
-            assert re.match(r"rolled back 2 parameters: generation \d+, saved to flash slot", message(app))
+            rolled_back = r"rolled back 2 parameters: generation \d+, saved to flash slot"
+            await until(lambda: re.match(rolled_back, message(app)), 10, "the rollback's line", app=app)
             assert rows(app, "#push-diff")[0][0].startswith("(nothing differs: rolled back, generation")
             assert pane.outcome is not None and pane.outcome.plan.rollback
             values = {c.spec.name: c.new for c in pane.outcome.plan.changes}

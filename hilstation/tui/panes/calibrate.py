@@ -13,6 +13,8 @@ from textual.widgets import Checkbox, ContentSwitcher, DataTable, Input, Label, 
 from hilstation.bench.calibrate import CalibrateRequest, CalibrationRun, calibrate
 from hilstation.bench.progress import Cancel, Step
 from hilstation.errors import HilstationError
+from hilstation.tui.jobs import Job, on_screen
+from hilstation.tui.messages import RecordWritten, StartJob
 from hilstation.tui.panes.base import Made, Pane
 from hilstation.tui.panes.files import FilePicker, capture_files
 from hilstation.tui.panes.live import AXIS_COLORS, XYZ
@@ -28,20 +30,7 @@ class CalibratePane(Pane):
     TITLE = "Calibrate"
     PANE_ID = "calibrate"
     HELP = "bias, noise, drift, Allan terms and offsets of a capture, into the board's calibration record"
-    FOLLOWS: ClassVar[dict[Made, str]] = {"capture": "#cal-file"}
-    DEFAULT_CSS = """
-    CalibratePane #cal-row { height: 3; }
-    CalibratePane #cal-row Label { width: auto; padding: 1 1 0 1; }
-    CalibratePane #cal-file { width: 1fr; }
-    CalibratePane #cal-up { width: 8; }
-    CalibratePane #cal-progress { height: 1; padding: 0 1; }
-    CalibratePane #cal-stage { width: 1fr; padding: 0 1; }
-    CalibratePane #cal-bar { width: auto; }
-    CalibratePane DataTable { height: auto; max-height: 6; }
-    CalibratePane #cal-notes { height: auto; padding: 0 1; color: $text-muted; }
-    CalibratePane #cal-view { height: 1fr; }
-    CalibratePane #cal-allan { height: 1fr; }
-    """
+    FOLLOWS: ClassVar[dict[Made, str]] = {"last_capture": "#cal-file"}
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(
             "c",
@@ -102,7 +91,7 @@ class CalibratePane(Pane):
         accel.add_columns("accel", "sigma\ng", "VRW\nm/s/rt(h)", "offset\ng", "scale\nerror", "misalign\ndeg")
 
     def action_pick(self) -> None:
-        folders = [self.bench.captures, Path("sample_logs"), Path()]
+        folders = [self.captures, Path("sample_logs"), Path()]
 
         def picked(path: Path | None) -> None:
             if path is not None:
@@ -117,7 +106,7 @@ class CalibratePane(Pane):
     def action_calibrate(self) -> None:
         text = self.query_one("#cal-file", Input).value.strip()
         if not text:
-            self.bench.say("no capture: record one on 3 Capture, or o to pick a file", error=True)
+            self.say("no capture: record one on 3 Capture, or o to pick a file", error=True)
             return
         tumble = self.query_one("#cal-tumble", Checkbox).value
         request = CalibrateRequest(
@@ -127,11 +116,15 @@ class CalibratePane(Pane):
         def work(cancel: Cancel) -> CalibrationRun:
             return calibrate(request, self._progress, cancel)
 
-        if self.bench.start_job("calibrate", work, self.show_run, needs_port=False, failed=self._failed):
-            self.bench.say(f"calibrating {text} ...")
+        def started() -> None:
+            self.say(f"calibrating {text} ...")
+
+        self.post_message(
+            StartJob(Job("calibrate", work, self.show_run, needs_port=False, failed=self._failed, started=started))
+        )
 
     def _progress(self, step: Step) -> None:
-        self.bench.ui(self._show_step, step)
+        on_screen(self.app, self._show_step, step)
 
     def _show_step(self, step: Step) -> None:
         self.query_one("#cal-bar", ProgressBar).update(progress=step.fraction or 0.0)
@@ -139,7 +132,8 @@ class CalibratePane(Pane):
 
     def show_run(self, run: CalibrationRun) -> None:
         self.run_result = run
-        self.bench.last_record = run.record_path
+        if run.record_path is not None:
+            self.post_message(RecordWritten(run.record_path))
         self.query_one("#cal-bar", ProgressBar).update(progress=1.0)
         gyro = self.query_one("#cal-gyro", DataTable)
         accel = self.query_one("#cal-accel", DataTable)
@@ -193,7 +187,7 @@ class CalibratePane(Pane):
         notes.append(f"record written to {run.record_path}")
         self.query_one("#cal-notes", Static).update("\n".join(notes))
         self.query_one("#cal-stage", Static).update("done")
-        self.bench.say(f"calibrated: record written to {run.record_path} (6 Tune, 7 Push)")
+        self.say(f"calibrated: record written to {run.record_path} (6 Tune, 7 Push)")
 
     def _failed(self, exc: HilstationError) -> None:
         """The reason where it has room (the notes, under the tables), kept there until the next run."""

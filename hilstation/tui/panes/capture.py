@@ -17,6 +17,8 @@ from hilstation.bench.progress import Cancel, Step
 from hilstation.calib import calibrate as calibration
 from hilstation.durations import format_duration_s, parse_duration_s
 from hilstation.errors import HilstationError, UsageError
+from hilstation.tui.jobs import Job, not_connected, on_screen
+from hilstation.tui.messages import CaptureFinished, StartJob, StopJob
 from hilstation.tui.panes.base import Pane
 
 
@@ -32,13 +34,6 @@ class CapturePane(Pane):
     TITLE = "Capture"
     PANE_ID = "capture"
     HELP = "record a stretch of device time to an MCAP capture (the live view keeps running)"
-    DEFAULT_CSS = """
-    CapturePane Horizontal { height: 3; }
-    CapturePane Horizontal > Label { width: 12; padding: 1 0 0 1; }  /* not the progress bar's percentage */
-    CapturePane Input { width: 1fr; }
-    CapturePane #cap-progress { margin: 1 1 0 1; }
-    CapturePane #cap-figures { height: auto; padding: 0 1; }
-    """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(
             "r",
@@ -73,30 +68,30 @@ class CapturePane(Pane):
         )
 
     def default_out(self) -> Path:
-        link = self.bench.link
+        link = self.link
         uid = link.info.device_uid.hex()[:8] if link is not None and link.info is not None else "board"
         stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        out = self.bench.captures / f"{uid}-{stamp}.mcap"
+        out = self.captures / f"{uid}-{stamp}.mcap"
         n = 2
         while out.exists():  # a second recording within the same second: never the last one's name
-            out = self.bench.captures / f"{uid}-{stamp}-{n}.mcap"
+            out = self.captures / f"{uid}-{stamp}-{n}.mcap"
             n += 1
         return out
 
     def action_toggle_record(self) -> None:
         if self.recording is not None:
-            self.bench.cancel_job()
+            self.post_message(StopJob())
             return
         try:
             duration_s = parse_duration_s(self.query_one("#cap-duration", Input).value)
         except UsageError as exc:
-            self.bench.say(str(exc), error=True)
+            self.say(str(exc), error=True)
             return
         text = self.query_one("#cap-out", Input).value.strip()
         out = Path(text) if text else self.default_out()
-        link = self.bench.link
+        link = self.link
         request = CaptureRequest(
-            port=self.bench.port or "",
+            port=self.port or "",
             out=out,
             duration_s=duration_s,
             label=self.query_one("#cap-label", Input).value,
@@ -104,21 +99,25 @@ class CapturePane(Pane):
         )
         make_parent = not text  # the default folder is created; a folder the user typed must exist
         if link is None:
-            self.bench.say(self.bench.not_connected(), error=True)
+            self.say(not_connected(link), error=True)
             return
         live = link.live
 
         def work(cancel: Cancel) -> CaptureResult:
             return capture(request, self._progress, cancel, tap=live, make_parent=make_parent)
 
-        if self.bench.start_job("capture", work, self._done, needs_port=True, failed=self._failed):
+        def started() -> None:
             self.recording = out
             self._started = time.monotonic()
             short = duration_s < max(calibration.MIN_STATIONARY_S, tune_workflow.MIN_DEVICE_S)
-            self.bench.say(f"recording into {out} (r stops)" + (f"; too short for them: {needs()}" if short else ""))
+            self.say(f"recording into {out} (r stops)" + (f"; too short for them: {needs()}" if short else ""))
+
+        self.post_message(
+            StartJob(Job("capture", work, self._done, needs_port=True, failed=self._failed, started=started))
+        )
 
     def _progress(self, step: Step) -> None:
-        self.bench.ui(self._show_progress, step)
+        on_screen(self.app, self._show_progress, step)
 
     def _show_progress(self, step: Step) -> None:
         f = step.figures
@@ -136,14 +135,14 @@ class CapturePane(Pane):
     def _done(self, result: CaptureResult) -> None:
         self.recording = None
         self.result = result
-        self.bench.last_capture = result.path
+        self.post_message(CaptureFinished(result.path))
         outages = len(result.outages)
         self.query_one("#cap-figures", Static).update(
             f"{result.path}: {result.samples:,} samples, {format_duration_s(result.device_s)} of device time in "
             f"{format_duration_s(result.wall_s)}; {result.lost} lost in {result.gaps} gaps, {result.link_errors} "
             f"link errors, {outages} outage{'s' * (outages != 1)}; {result.reason}"
         )
-        self.bench.say(f"saved {result.path} ({result.reason}); 4 Calibrate and 6 Tune use it")
+        self.say(f"saved {result.path} ({result.reason}); 4 Calibrate and 6 Tune use it")
 
     def _failed(self, exc: HilstationError) -> None:
         self.recording = None

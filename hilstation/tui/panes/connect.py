@@ -7,9 +7,11 @@ from typing import ClassVar
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
+from textual.widget import Widget
 from textual.widgets import DataTable, Input, Static
 
 from hilstation.bench.ports import PortChoice
+from hilstation.tui.messages import CloseBoard, ConnectTo
 from hilstation.tui.panes.base import Pane
 
 PORT_COLUMN_OTHERS = 34  # VID:PID and serial number columns, every column's padding, a scroll bar, the margins
@@ -19,11 +21,6 @@ class ConnectPane(Pane):
     TITLE = "Connect"
     PANE_ID = "connect"
     HELP = "pick a serial port, a simulated board or a recent port and connect"
-    DEFAULT_CSS = """
-    ConnectPane #ports { height: 1fr; }
-    ConnectPane #url { margin: 0 0; }
-    ConnectPane #connect-help { height: auto; color: $text-muted; padding: 0 1; }
-    """
     can_focus = False  # the list takes the focus: its arrows and enter, and the pane's keys, work at once
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("c", "connect", "connect", tooltip="connect to the highlighted port, or to the one typed in the field"),
@@ -48,13 +45,17 @@ class ConnectPane(Pane):
         table.add_column("port", key="port")
         table.add_column("VID:PID", key="vid")
         table.add_column("serial", key="serial")  # "serial number" did not fit beside a scroll bar at 80
-        self.action_rescan()
+
+    def watch_list_ports(self) -> None:
+        self.rescan()  # the bench's lister, given once the tab is mounted
 
     def action_rescan(self) -> None:
         self.rescan()
 
     def rescan(self, *, quiet: bool = False) -> None:
-        self.choices = self.bench.list_ports()
+        if self.list_ports is None:
+            return
+        self.choices = self.list_ports()
         table = self.query_one("#ports", DataTable)
         table.clear()
         # the port column's room: the screen less the other two columns, the cells' padding and a scroll bar
@@ -71,21 +72,21 @@ class ConnectPane(Pane):
         if quiet:
             return
         serial = sum(c.kind == "serial" for c in self.choices)
-        self.bench.say(f"{serial} serial port{'s' * (serial != 1)} found; {len(self.choices) - serial} other choices")
+        self.say(f"{serial} serial port{'s' * (serial != 1)} found; {len(self.choices) - serial} other choices")
 
-    def focus_first(self) -> None:
+    def focus_target(self) -> Widget:
         """The list: its arrows and enter work as soon as the tab is shown (the tab's letter keys too)."""
-        self.query_one("#ports", DataTable).focus()
+        return self.query_one("#ports", DataTable)
 
     def shown(self) -> None:
-        if self.bench.port is not None and all(c.url != self.bench.port for c in self.choices):
+        if self.port is not None and all(c.url != self.port for c in self.choices):
             self.rescan(quiet=True)  # connected since the list was made: the port is a recent one now
         self._highlight_current()
 
     def _highlight_current(self) -> None:
         """The cursor on the port the bench is connected to, when it is listed: c on a tab just shown does not
         connect to another port than the one in use."""
-        port = self.bench.port
+        port = self.port
         row = next((i for i, c in enumerate(self.choices) if c.url == port), None)
         if row is not None:
             self.query_one("#ports", DataTable).move_cursor(row=row)
@@ -99,31 +100,23 @@ class ConnectPane(Pane):
     def action_connect(self) -> None:
         url_input = self.query_one("#url", Input)
         if url_input.has_focus and url_input.value.strip():
-            self.bench.connect(url_input.value.strip())
+            self.post_message(ConnectTo(url_input.value.strip()))
             return
         choice = self.highlighted()
         if choice is None:
-            self.bench.say("no port highlighted", error=True)
+            self.say("no port highlighted", error=True)
             return
-        self.bench.connect(choice.url)
+        self.post_message(ConnectTo(choice.url))
 
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
         self.action_connect()
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
         if event.value.strip():
-            self.bench.connect(event.value.strip())
+            self.post_message(ConnectTo(event.value.strip()))
 
     def action_edit_url(self) -> None:
         self.query_one("#url", Input).focus()
 
     def action_disconnect(self) -> None:
-        bench = self.bench
-        if bench.job is not None:
-            bench.say(f"{bench.job} is running: stop it first", error=True)
-            return
-        if bench.link is not None:
-            bench.link.close()
-            bench.link = None
-        bench.query_one("#device", Static).update("not connected: pick a port (1 Connect)")
-        bench.say("disconnected")
+        self.post_message(CloseBoard())

@@ -26,10 +26,6 @@ def capture_files(folders: list[Path]) -> list[Path]:
 
 
 class FilePicker(ModalScreen[Path | None]):
-    DEFAULT_CSS = """
-    FilePicker { align: center middle; }
-    FilePicker > DataTable { width: 90%; height: 80%; border: round $accent; }
-    """
     BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "dismiss_none", "cancel")]
 
     def __init__(self, files: list[Path]) -> None:

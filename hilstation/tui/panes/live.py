@@ -37,12 +37,6 @@ class LivePane(Pane):
     TITLE = "Live"
     PANE_ID = "live"
     HELP = "the live stream: gyro, accelerometer, pitch/roll, loss, link errors, STATUS and LOG"
-    DEFAULT_CSS = """
-    LivePane #plots { width: 1fr; }
-    LivePane #side { width: 40; }
-    LivePane #figures { height: auto; max-height: 12; }
-    LivePane #logs { height: 1fr; min-height: 3; border: round $surface-lighten-2; }
-    """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(
             "f",
@@ -84,19 +78,20 @@ class LivePane(Pane):
 
     def action_freeze(self) -> None:
         self.frozen = not self.frozen
-        self.bench.say("view frozen (f follows again)" if self.frozen else "following the stream")
+        self.say("view frozen (f follows again)" if self.frozen else "following the stream")
 
     def action_clear_logs(self) -> None:
         self.query_one("#logs", RichLog).clear()
 
     def tick(self) -> None:
-        live = self.bench.live
-        if live is None or self.frozen:
+        link = self.link
+        live = None if link is None else link.live
+        if link is None or live is None or self.frozen:
             return
         if id(live) != self._live_id:  # a new link or a handed-over port: its LOG lines start anew
             self._live_id, self._logs_shown = id(live), 0
         view = live.view()
-        self.show(view, self.bench.link.link_errors if self.bench.link is not None else 0)
+        self.show(view, link.link_errors)
 
     def show(self, v: LiveView, link_errors: int) -> None:
         x = (-WINDOW_S, 0.0)

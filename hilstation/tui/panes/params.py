@@ -15,6 +15,8 @@ from hilstation.bench.board import BoardLink, Parameters, ParamRow, parse_edit, 
 from hilstation.bench.progress import Cancel
 from hilstation.bench.push import PushOutcome, PushRequest, push
 from hilstation.errors import HilstationError, UsageError
+from hilstation.tui.jobs import DeviceRequest, Job
+from hilstation.tui.messages import CallDevice, StartJob
 from hilstation.tui.panes.base import Pane
 from hilstation.tui.panes.confirm import Confirm
 
@@ -25,12 +27,6 @@ class ParamsPane(Pane):
     TITLE = "Params"
     PANE_ID = "params"
     HELP = "the board's parameters: read, edit (checked against the schema), commit as one transaction"
-    DEFAULT_CSS = """
-    ParamsPane #params-table { height: 1fr; }
-    ParamsPane #edit-row { height: 3; }
-    ParamsPane #edit-row Label { width: auto; padding: 1 1 0 1; }
-    ParamsPane #edit-value { width: 1fr; }
-    """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(
             "e",
@@ -72,7 +68,18 @@ class ParamsPane(Pane):
         def read(link: BoardLink) -> Parameters:
             return link.parameters()
 
-        self.bench.device_call("reading parameters", read, lambda p: self.show(p, quiet=quiet))
+        def done(params: Parameters) -> None:
+            self.show(params, quiet=quiet)
+
+        self.post_message(CallDevice(DeviceRequest("reading parameters", read, done)))
+
+    def watch_link(self, link: BoardLink | None) -> None:
+        if link is not None:
+            self.reload(quiet=True)  # a board connected: its parameters
+
+    def watch_board_writes(self, writes: int) -> None:
+        if writes:
+            self.reload(quiet=True)  # a push or a rollback changed them
 
     def action_reload(self) -> None:
         self.reload()
@@ -89,7 +96,7 @@ class ParamsPane(Pane):
         unsaved = params.unsaved
         if quiet:
             return
-        self.bench.say(
+        self.say(
             f"{len(params.rows)} parameters read, generation {params.generation}"
             + (f"; {unsaved} differ from the board's flash" if unsaved else "; all as in flash")
         )
@@ -109,11 +116,11 @@ class ParamsPane(Pane):
     def action_edit(self) -> None:
         name = self._highlighted()
         if name is None or self.params is None:
-            self.bench.say("no parameter highlighted (r reads them)", error=True)
+            self.say("no parameter highlighted (r reads them)", error=True)
             return
         row = next(r for r in self.params.rows if r.name == name)
         if row.read_only:
-            self.bench.say(f"{name} is read-only on the board", error=True)
+            self.say(f"{name} is read-only on the board", error=True)
             return
         self.editing = name
         self.query_one("#edit-label", Label).update(f"{name} [{row.minimum} .. {row.maximum}] {row.unit}")
@@ -131,7 +138,7 @@ class ParamsPane(Pane):
         try:
             parse_edit(name, event.value)
         except UsageError as exc:
-            self.bench.say(str(exc), error=True)  # nothing staged, nothing sent
+            self.say(str(exc), error=True)  # nothing staged, nothing sent
             return
         self.staged[name] = event.value.strip()
         self.editing = None
@@ -140,37 +147,37 @@ class ParamsPane(Pane):
         if self.params is not None:
             self.show(self.params, quiet=True)
         self.query_one("#params-table", DataTable).focus()
-        self.bench.say(f"{len(self.staged)} edit(s) staged: c commits them in one transaction, x discards")
+        self.say(f"{len(self.staged)} edit(s) staged: c commits them in one transaction, x discards")
 
     def action_discard(self) -> None:
         self.staged.clear()
         if self.params is not None:
             self.show(self.params, quiet=True)
-        self.bench.say("staged edits discarded")
+        self.say("staged edits discarded")
 
     def action_commit(self) -> None:
         if not self.staged:
-            self.bench.say("nothing staged: e on a row edits it", error=True)
+            self.say("nothing staged: e on a row edits it", error=True)
             return
         try:
             values = staged_values(self.staged)
         except UsageError as exc:
-            self.bench.say(str(exc), error=True)
+            self.say(str(exc), error=True)
             return
         save = self.query_one("#params-save", Checkbox).value
-        request = PushRequest(port=self.bench.port or "", values=values, save=save, root=self.bench.root)
+        request = PushRequest(port=self.port or "", values=values, save=save, root=self.root)
         listing = ", ".join(f"{k} = {v}" for k, v in self.staged.items())
 
         def answered(yes: bool | None) -> None:
             if not yes:
                 return
-            link = self.bench.link
+            link = self.link
             tap = None if link is None else link.live
 
             def work(cancel: Cancel) -> PushOutcome:
                 return push(request, lambda _s: None, cancel, tap=tap)
 
-            self.bench.start_job("commit", work, self._committed, needs_port=True, failed=self._failed)
+            self.post_message(StartJob(Job("commit", work, self._committed, needs_port=True, failed=self._failed)))
 
         self.app.push_screen(
             Confirm(f"Commit {listing} as one transaction{' and save to flash' if save else ''}?"), answered
@@ -179,13 +186,11 @@ class ParamsPane(Pane):
     def _committed(self, outcome: PushOutcome) -> None:
         n = len(outcome.plan.changes)
         self.staged.clear()
-        self.bench.say(
-            f"committed {n} change(s): generation {outcome.generation}" + (", saved" if outcome.saved else "")
-        )
+        self.say(f"committed {n} change(s): generation {outcome.generation}" + (", saved" if outcome.saved else ""))
         self.reload(quiet=True)  # the table follows; the commit's line stays on the message bar
 
     def _failed(self, exc: HilstationError) -> None:
-        self.bench.say(f"commit failed: {exc}", error=True)
+        self.say(f"commit failed: {exc}", error=True)
 
 
 def _flash(row: ParamRow) -> str:

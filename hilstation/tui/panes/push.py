@@ -3,6 +3,7 @@ rollback. Every line is the one `hilstation push` prints, every failure message 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -16,6 +17,8 @@ from hilstation.bench.push import LATEST, PushOutcome, PushRequest, diff_rows, p
 from hilstation.bench.verify import Verification, VerifyRequest, verify
 from hilstation.durations import parse_duration_s
 from hilstation.errors import HilstationError, UsageError
+from hilstation.tui.jobs import Job, on_screen
+from hilstation.tui.messages import BoardChanged, StartJob
 from hilstation.tui.panes.base import Made, Pane, write_log
 from hilstation.tui.panes.confirm import Confirm
 
@@ -24,16 +27,7 @@ class PushPane(Pane):
     TITLE = "Push"
     PANE_ID = "push"
     HELP = "push the record's parameters to the board (diff, confirm, transaction, read-back, save, reboot)"
-    FOLLOWS: ClassVar[dict[Made, str]] = {"record": "#push-record"}
-    DEFAULT_CSS = """
-    PushPane .row { height: 3; }
-    PushPane .row Label { width: auto; padding: 1 1 0 1; }
-    PushPane #push-record { width: 1fr; }
-    PushPane #push-verify-s { width: 8; }
-    PushPane #push-diff { height: auto; max-height: 8; }
-    PushPane #push-bar { height: 1; padding: 0 1; }
-    PushPane #push-log { height: 1fr; min-height: 3; border: round $surface-lighten-2; }
-    """
+    FOLLOWS: ClassVar[dict[Made, str]] = {"last_record": "#push-record"}
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("d", "diff", "diff", tooltip="the diff board vs record, a dry run: nothing is written"),
         Binding(
@@ -80,17 +74,17 @@ class PushPane(Pane):
         save = self.query_one("#push-save", Checkbox).value
         reboot = self.query_one("#push-reboot", Checkbox).value
         base: dict[str, Any] = {
-            "port": self.bench.port or "",
+            "port": self.port or "",
             "record": Path(text) if text else None,
             "save": save,
             "reboot": reboot and save,
-            "root": self.bench.root,
+            "root": self.root,
         }
         base.update(kw)
         return PushRequest(**base)
 
     def _log(self, step: Step) -> None:
-        self.bench.ui(self._show_step, step)
+        on_screen(self.app, self._show_step, step)
 
     def _show_step(self, step: Step) -> None:
         if step.fraction is not None:
@@ -113,16 +107,16 @@ class PushPane(Pane):
         self.plan = outcome
         self._show_diff(outcome)
         n = len(outcome.plan.changes)
-        self.bench.say(f"{n} parameter{'s' * (n != 1)} differ: a pushes them" if n else "the board already runs these")
+        self.say(f"{n} parameter{'s' * (n != 1)} differ: a pushes them" if n else "the board already runs these")
 
     def action_apply(self) -> None:
         plan = self.plan
         if plan is None:
-            self.bench.say("d shows the diff first; a then pushes what it lists", error=True)
+            self.say("d shows the diff first; a then pushes what it lists", error=True)
             return
         request = self._request(expected_changes=plan.plan.changes)
         if plan.plan.source and request.record is not None and str(request.record) != plan.plan.source:
-            self.bench.say("the record changed since the diff: d again", error=True)
+            self.say("the record changed since the diff: d again", error=True)
             return
         n = len(plan.plan.changes)
         steps = ["push", "read back"] + (["save"] if request.save else []) + (["reboot"] if request.reboot else [])
@@ -135,7 +129,7 @@ class PushPane(Pane):
             if yes:
                 self._run_push(request, "push", self._pushed)
             else:
-                self.bench.say("nothing was pushed")
+                self.say("nothing was pushed")
 
         self.app.push_screen(Confirm(question), answered)
 
@@ -154,11 +148,11 @@ class PushPane(Pane):
         table = self.query_one("#push-diff", DataTable)
         table.clear()
         table.add_row(f"(nothing differs: {what}, generation {outcome.generation}; d diffs again)", "", "", "", "")
-        self.bench.say(
+        self.say(
             f"{what} {n} parameter{'s' * (n != 1)}: generation {outcome.generation}, {flash}; "
             "v verifies the board against the host chain"
         )
-        self.bench.pane_params_reload()
+        self.post_message(BoardChanged())  # 8 Params reads the board again
 
     def action_rollback(self) -> None:
         def answered(yes: bool | None) -> None:
@@ -171,8 +165,8 @@ class PushPane(Pane):
             Confirm("Restore the values the board had before the last push (and save them)?"), answered
         )
 
-    def _run_push(self, request: PushRequest, name: str, done: object) -> None:
-        link = self.bench.link
+    def _run_push(self, request: PushRequest, name: str, done: Callable[[PushOutcome], None]) -> None:
+        link = self.link
         tap = None if link is None else link.live
 
         def work(cancel: Cancel) -> PushOutcome:
@@ -180,7 +174,7 @@ class PushPane(Pane):
 
         write_log(self.query_one("#push-log", RichLog), f"--- {name} ---")
         self.query_one("#push-bar", ProgressBar).update(progress=0.0)  # this run's steps, not the last one's
-        self.bench.start_job(name, work, done, needs_port=True, failed=self._failed)  # type: ignore[arg-type]
+        self.post_message(StartJob(Job(name, work, done, needs_port=True, failed=self._failed)))
 
     def _failed(self, exc: HilstationError) -> None:
         write_log(self.query_one("#push-log", RichLog), f"error: {exc}")
@@ -189,17 +183,17 @@ class PushPane(Pane):
         try:
             duration_s = parse_duration_s(self.query_one("#push-verify-s", Input).value)
         except UsageError as exc:
-            self.bench.say(str(exc), error=True)
+            self.say(str(exc), error=True)
             return
-        request = VerifyRequest(port=self.bench.port or "", duration_s=duration_s)
-        link = self.bench.link
+        request = VerifyRequest(port=self.port or "", duration_s=duration_s)
+        link = self.link
         tap = None if link is None else link.live
 
         def work(cancel: Cancel) -> Verification:
             return verify(request, self._log, cancel, tap=tap)
 
         write_log(self.query_one("#push-log", RichLog), "--- verify ---")
-        self.bench.start_job("verify", work, self._verified, needs_port=True, failed=self._failed)
+        self.post_message(StartJob(Job("verify", work, self._verified, needs_port=True, failed=self._failed)))
 
     def _verified(self, v: Verification) -> None:
         self.verification = v
@@ -210,4 +204,4 @@ class PushPane(Pane):
             f"roll {s['max_roll_err_deg']:.2e} deg (tolerance {s['tolerance_deg']:g}), generation {s['generation']}"
         )
         write_log(self.query_one("#push-log", RichLog), line)
-        self.bench.say(line, error=not v.passed)
+        self.say(line, error=not v.passed)

@@ -17,6 +17,8 @@ from hilstation.bench.capture import DAY_S, CaptureRequest, CaptureResult, captu
 from hilstation.bench.poses import FACE_NAMES, FACES, PoseGuide, PoseState
 from hilstation.bench.progress import Cancel
 from hilstation.errors import HilstationError
+from hilstation.tui.jobs import Job, not_connected
+from hilstation.tui.messages import CaptureFinished, StartJob, StopJob
 from hilstation.tui.panes.base import Pane
 
 
@@ -24,11 +26,6 @@ class TumblePane(Pane):
     TITLE = "Tumble"
     PANE_ID = "tumble"
     HELP = "guided six-face accelerometer calibration: the screen names each pose, detects it, then fits"
-    DEFAULT_CSS = """
-    TumblePane #faces { height: auto; padding: 1 2; }
-    TumblePane #pose { height: auto; padding: 0 2; text-style: bold; }
-    TumblePane #tumble-result { height: auto; padding: 1 2; }
-    """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(
             "g",
@@ -65,15 +62,15 @@ class TumblePane(Pane):
 
     def action_guide(self) -> None:
         if self.recording is not None:
-            self.bench.cancel_job()
+            self.post_message(StopJob())
             return
-        link = self.bench.link
+        link = self.link
         if link is None or link.info is None:
-            self.bench.say(self.bench.not_connected(), error=True)
+            self.say(not_connected(link), error=True)
             return
         stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        out = self.bench.captures / f"{link.info.device_uid.hex()[:8]}-tumble-{stamp}.mcap"
-        request = CaptureRequest(port=self.bench.port or "", out=out, duration_s=DAY_S, label="tumble")
+        out = self.captures / f"{link.info.device_uid.hex()[:8]}-tumble-{stamp}.mcap"
+        request = CaptureRequest(port=self.port or "", out=out, duration_s=DAY_S, label="tumble")
         live = link.live
 
         def work(cancel: Cancel) -> CaptureResult:
@@ -82,13 +79,17 @@ class TumblePane(Pane):
         self.guide = PoseGuide(dwell_s=self.dwell_s)
         self.fit = None
         self._first_sample = live.samples if live is not None else 0
-        if self.bench.start_job("tumble capture", work, self._captured, needs_port=True, failed=self._failed):
+
+        def started() -> None:
             self.recording = out
             self.query_one("#tumble-result", Static).update("")
-            self.bench.say(f"recording the tumble into {out} (g stops)")
+            self.say(f"recording the tumble into {out} (g stops)")
+
+        job = Job("tumble capture", work, self._captured, needs_port=True, failed=self._failed, started=started)
+        self.post_message(StartJob(job))
 
     def tick(self) -> None:
-        live, guide = self.bench.live, self.guide
+        live, guide = None if self.link is None else self.link.live, self.guide
         if live is None or guide is None or self.recording is None:
             return
         v = live.view()
@@ -101,7 +102,7 @@ class TumblePane(Pane):
         state = self.state = guide.update(v.device_time_s, v.gyro_dps[last], v.accel_g[last])
         self.show_state(state)
         if state.next_face is None:
-            self.bench.cancel_job()
+            self.post_message(StopJob())
 
     def show_state(self, state: PoseState) -> None:
         """The faces done, the face the board shows now and the next one to turn to."""
@@ -119,7 +120,7 @@ class TumblePane(Pane):
 
     def _captured(self, result: CaptureResult) -> None:
         self.recording = None
-        self.bench.last_capture = result.path
+        self.post_message(CaptureFinished(result.path))
         guide = self.guide
         if guide is None or not guide.complete:
             self.query_one("#pose", Static).update(f"stopped before all faces were done; {result.path} kept")
@@ -129,7 +130,7 @@ class TumblePane(Pane):
         def work(cancel: Cancel) -> CalibrationRun:
             return calibrate(request, lambda _s: None, cancel)
 
-        self.bench.start_job("tumble fit", work, self._fitted, needs_port=False, failed=self._refused)
+        self.post_message(StartJob(Job("tumble fit", work, self._fitted, needs_port=False, failed=self._refused)))
 
     def _fitted(self, run: CalibrationRun) -> None:
         self.fit = run
@@ -144,7 +145,7 @@ class TumblePane(Pane):
         rows.append(f"record written to {run.record_path}")
         self.query_one("#pose", Static).update("fitted")
         self.query_one("#tumble-result", Static).update("\n".join(rows))
-        self.bench.say(f"tumble fit: residual rms {mp.residual_rms_mg:.3f} mg; record {run.record_path}")
+        self.say(f"tumble fit: residual rms {mp.residual_rms_mg:.3f} mg; record {run.record_path}")
 
     def _refused(self, exc: HilstationError) -> None:
         self.query_one("#pose", Static).update("the fit refused the capture")

@@ -16,6 +16,8 @@ from textual.widgets import Checkbox, ContentSwitcher, DataTable, Input, Label, 
 from hilstation.bench.progress import Cancel, Step
 from hilstation.bench.tune import TuneRequest, TuneRun, adopt, fusion_grid_path, tune
 from hilstation.errors import HilstationError
+from hilstation.tui.jobs import Job, on_screen
+from hilstation.tui.messages import RecordWritten, StartJob
 from hilstation.tui.panes.base import Made, Pane
 from hilstation.tui.plot import Plot, Series
 
@@ -56,21 +58,7 @@ class TunePane(Pane):
     TITLE = "Tune"
     PANE_ID = "tune"
     HELP = "grid search of the filter chain against the stated objective, within editable budgets"
-    FOLLOWS: ClassVar[dict[Made, str]] = {"capture": "#tune-file"}
-    DEFAULT_CSS = """
-    TunePane .row { height: 3; }
-    TunePane .row Label { width: auto; padding: 1 1 0 1; }
-    TunePane #tune-file { width: 1fr; }
-    TunePane #tune-settle, TunePane #tune-delay { width: 12; }  /* "paper" and the cursor inside border and padding */
-    TunePane #tune-progress { height: 1; padding: 0 1; }
-    TunePane #tune-stage { width: 1fr; padding: 0 1; }
-    TunePane #tune-bar { width: auto; }
-    TunePane #tune-summary { height: auto; max-height: 7; }
-    TunePane #tune-fusion { width: auto; height: 1; border: none; padding: 0 1 0 0; margin: 0 2 0 0; }
-    TunePane #tune-view { height: 1fr; }
-    TunePane #tune-why { height: auto; max-height: 6; padding: 0 1; color: $text-muted; }
-    TunePane #tune-why.failed { color: $error; }
-    """
+    FOLLOWS: ClassVar[dict[Made, str]] = {"last_capture": "#tune-file"}
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("t", "tune", "tune", tooltip="search the grid on the capture in the field, within the budgets given"),
         Binding(
@@ -122,18 +110,18 @@ class TunePane(Pane):
     def action_tune(self) -> None:
         text = self.query_one("#tune-file", Input).value.strip()
         if not text:
-            self.bench.say("no capture: record one on 3 Capture or type its path", error=True)
+            self.say("no capture: record one on 3 Capture or type its path", error=True)
             return
         try:
             settle = _budget(self.query_one("#tune-settle", Input).value, "settling budget")
             delay = _budget(self.query_one("#tune-delay", Input).value, "delay budget")
         except ValueError as exc:
-            self.bench.say(str(exc), error=True)
+            self.say(str(exc), error=True)
             return
         request = TuneRequest(
             capture=Path(text),
             grid=fusion_grid_path() if self.query_one("#tune-fusion", Checkbox).value else None,
-            record=self.bench.last_record,
+            record=self.last_record,
             max_settling_s=settle,  # the tracking objective budgets drift recovery only when asked
             max_gyro_delay_ms=delay,
             max_accel_delay_ms=delay,
@@ -143,11 +131,15 @@ class TunePane(Pane):
         def work(cancel: Cancel) -> TuneRun:
             return tune(request, self._progress, cancel)
 
-        if self.bench.start_job("tune", work, self.show_run, needs_port=False, failed=self._failed):
-            self.bench.say(f"tuning on {text} ...")
+        def started() -> None:
+            self.say(f"tuning on {text} ...")
+
+        self.post_message(
+            StartJob(Job("tune", work, self.show_run, needs_port=False, failed=self._failed, started=started))
+        )
 
     def _progress(self, step: Step) -> None:
-        self.bench.ui(self._show_step, step)
+        on_screen(self.app, self._show_step, step)
 
     def _show_step(self, step: Step) -> None:
         self.query_one("#tune-bar", ProgressBar).update(progress=step.fraction or 0.0)
@@ -157,7 +149,7 @@ class TunePane(Pane):
 
     def show_run(self, run: TuneRun) -> None:
         self.run_result = run
-        self.bench.last_record = run.record_path
+        self.post_message(RecordWritten(run.record_path))
         self.query_one("#tune-bar", ProgressBar).update(progress=1.0)
         summary = self.query_one("#tune-summary", DataTable)
         summary.clear()
@@ -210,23 +202,21 @@ class TunePane(Pane):
             ],
             subtitle="[grey50]all[/] [cyan]front[/] [yellow]paper[/] [green]winner[/]",
         )
-        self.bench.say(f"tuned: parameters written to {run.record_path} (u uses the highlighted front row instead)")
+        self.say(f"tuned: parameters written to {run.record_path} (u uses the highlighted front row instead)")
 
     def action_use_candidate(self) -> None:
         run = self.run_result
         table = self.query_one("#tune-front", DataTable)
         if run is None or not self.front or not 0 <= table.cursor_row < len(self.front):
-            self.bench.say("nothing to choose: run t first", error=True)
+            self.say("nothing to choose: run t first", error=True)
             return
         chosen = self.front[table.cursor_row]
         try:
             self.show_run(adopt(run, chosen))
         except HilstationError as exc:
-            self.bench.say(f"cannot write the record: {exc}", error=True)
+            self.say(f"cannot write the record: {exc}", error=True)
             return
-        self.bench.say(
-            f"the record now holds {chosen.label} (b, windows gyro/accel median/average) ({run.record_path})"
-        )
+        self.say(f"the record now holds {chosen.label} (b, windows gyro/accel median/average) ({run.record_path})")
 
     def _failed(self, exc: HilstationError) -> None:
         """The reason where it has room (the lines under the summary), kept there until the next search: the

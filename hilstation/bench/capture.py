@@ -7,13 +7,24 @@ watch the stream while it records (`tap`, called on the session's reader thread 
 
 from __future__ import annotations
 
+import time
+from pathlib import Path
+
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
 from hilstation.capture.recorder import CaptureEnd, CaptureOptions, CaptureResult, Progress, Recorder
 from hilstation.device.session import StreamSink
 from hilstation.errors import UsageError
 
 DAY_S = 24 * 3600.0
-__all__ = ["CaptureEnd", "CaptureRequest", "CaptureResult", "capture", "check_request", "progress_step"]
+__all__ = [
+    "CaptureEnd",
+    "CaptureRequest",
+    "CaptureResult",
+    "capture",
+    "check_request",
+    "default_capture_path",
+    "progress_step",
+]
 
 
 # What to record is the recorder's own options (port, out, duration_s of device time, label, notes, ...).
@@ -34,6 +45,20 @@ def check_request(req: CaptureRequest, *, make_parent: bool = False) -> None:
         raise UsageError(f"the directory {req.out.parent} does not exist")
     if req.out.exists() and not req.overwrite:
         raise UsageError(f"{req.out} exists; choose another name or pass --force to replace it")
+
+
+def default_capture_path(folder: Path, device_uid: bytes | None, kind: str = "") -> Path:
+    """Where a UI records when the user names no file: folder/<uid's first 8 hex digits>[-kind]-<UTC>.mcap ("board"
+    for a board not identified yet), never the name of a file already there (a second recording within the same
+    second gets -2, -3, ...)."""
+    stem = "-".join([device_uid.hex()[:8] if device_uid is not None else "board", *([kind] if kind else [])])
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    out = folder / f"{stem}-{stamp}.mcap"
+    n = 2
+    while out.exists():
+        out = folder / f"{stem}-{stamp}-{n}.mcap"
+        n += 1
+    return out
 
 
 def progress_step(p: Progress) -> Step:

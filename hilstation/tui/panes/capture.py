@@ -12,7 +12,7 @@ from textual.containers import Horizontal
 from textual.widgets import Input, Label, ProgressBar, Static
 
 from hilstation.bench import tune as tune_workflow
-from hilstation.bench.capture import CaptureRequest, CaptureResult, capture
+from hilstation.bench.capture import CaptureRequest, CaptureResult, capture, default_capture_path
 from hilstation.bench.progress import Cancel, Step
 from hilstation.calib import calibrate as calibration
 from hilstation.durations import format_duration_s, parse_duration_s
@@ -68,15 +68,8 @@ class CapturePane(Pane):
         )
 
     def default_out(self) -> Path:
-        link = self.link
-        uid = link.info.device_uid.hex()[:8] if link is not None and link.info is not None else "board"
-        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        out = self.captures / f"{uid}-{stamp}.mcap"
-        n = 2
-        while out.exists():  # a second recording within the same second: never the last one's name
-            out = self.captures / f"{uid}-{stamp}-{n}.mcap"
-            n += 1
-        return out
+        info = None if self.link is None else self.link.info
+        return default_capture_path(self.captures, None if info is None else info.device_uid)
 
     def action_toggle_record(self) -> None:
         if self.recording is not None:

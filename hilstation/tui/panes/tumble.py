@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import ClassVar
 
@@ -13,7 +12,7 @@ from textual.binding import Binding, BindingType
 from textual.widgets import Static
 
 from hilstation.bench.calibrate import CalibrateRequest, CalibrationRun, calibrate, multi_position_lines
-from hilstation.bench.capture import DAY_S, CaptureRequest, CaptureResult, capture
+from hilstation.bench.capture import DAY_S, CaptureRequest, CaptureResult, capture, default_capture_path
 from hilstation.bench.poses import FACE_NAMES, FACES, PoseGuide, PoseState
 from hilstation.bench.progress import Cancel
 from hilstation.errors import HilstationError
@@ -68,8 +67,7 @@ class TumblePane(Pane):
         if link is None or link.info is None:
             self.say(not_connected(link), error=True)
             return
-        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        out = self.captures / f"{link.info.device_uid.hex()[:8]}-tumble-{stamp}.mcap"
+        out = default_capture_path(self.captures, link.info.device_uid, "tumble")
         request = CaptureRequest(port=self.port or "", out=out, duration_s=DAY_S, label="tumble")
         live = link.live
 

@@ -81,7 +81,7 @@ class Pane(Vertical):
             self.shown()
             # at once, so a key right after the tab's number finds it (a focus inside a tab also shows that tab,
             # over an older focus elsewhere), and again once drawn
-            self.call_later(self._take_focus)
+            self._take_focus()
             self.call_after_refresh(self._take_focus)
 
     def _take_focus(self) -> None:

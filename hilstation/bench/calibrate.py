@@ -7,17 +7,19 @@ record (docs/calibration-record.md) keeps what this run does not estimate.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from hilstation import __version__
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
 from hilstation.calib.accel import MultiPosition
 from hilstation.calib.calibrate import Inputs, Stationary, stationary, tumble
 from hilstation.calib.record import multi_record, parameters_from, stationary_record
-from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
+from hilstation.calib.record_format import RECORD_VERSION
+from hilstation.calib.record_model import CalibrationRecord
+from hilstation.calib.record_sections import RunSource
 from hilstation.errors import UsageError
 from hilstation.filters import FilterParams
 from hilstation.filters.board import params_from_values
@@ -42,18 +44,18 @@ class CalibrateRequest:
 
 @dataclass(frozen=True)
 class CalibrationRun:
-    """The estimates of one run. meta: device_uid, board, capture, samples, lost_samples, truncated."""
+    """The estimates of one run. meta: the capture they came from, as the record's sections say it."""
 
     inputs: Inputs
-    meta: dict[str, Any]
+    meta: RunSource
     stationary: Stationary | None
     multi_position: MultiPosition | None
-    record: dict[str, Any]
+    record: CalibrationRecord
     record_path: Path | None  # where the record was written (None when write was False)
     damage: Damage = field(default_factory=Damage)  # what the capture's reading skipped (allowed by the request)
 
 
-def load_inputs(path: Path, *, allow_damaged: bool = False) -> tuple[Inputs, dict[str, Any], Damage]:
+def load_inputs(path: Path, *, allow_damaged: bool = False) -> tuple[Inputs, RunSource, Damage]:
     """The calibration inputs of a capture (deg/s, g, degC, s), what the record says of their source and what the
     reading skipped (DamagedCaptureError for a skip without allow_damaged)."""
     c = load_capture(path, data_crc=True)
@@ -70,44 +72,41 @@ def load_inputs(path: Path, *, allow_damaged: bool = False) -> tuple[Inputs, dic
         gyro_lsb_per_dps=c.scale("gyro_lsb_per_dps"),
         accel_lsb_per_g=c.scale("accel_lsb_per_g"),
     )
-    meta = {
-        "device_uid": device.get("device_uid", "unknown"),
-        "board": device.get("board_name", "?"),
-        "capture": str(path),
-        "samples": int(c.samples.size),
-        "lost_samples": c.lost_samples,
-        "truncated": c.truncated,
-    }
+    meta = RunSource(
+        device_uid=device.get("device_uid", "unknown"),
+        board=device.get("board_name", "?"),
+        capture=str(path),
+        samples=int(c.samples.size),
+        lost_samples=c.lost_samples,
+        truncated=c.truncated,
+    )
     return inputs, meta, c.damage
 
 
 def merge_record(
-    out: Path | None, meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | None
-) -> dict[str, Any]:
+    out: Path | None, meta: RunSource, st: Stationary | None, mp: MultiPosition | None
+) -> CalibrationRecord:
     """The record at out (none: a new one) updated with this run's results."""
-    record = {} if out is None else read_record(out, missing_ok=True)
-    record.update(
-        {
-            "format": RECORD_FORMAT,
-            "version": RECORD_VERSION,
-            "device_uid": meta["device_uid"],
-            "board": meta["board"],
-            "updated_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-            "hilstation": __version__,
-            "parameter_schema_hash": f"0x{SCHEMA_HASH:08X}",
-        }
+    record = CalibrationRecord() if out is None else read_record(out, missing_ok=True)
+    record = dataclasses.replace(
+        record,
+        version=RECORD_VERSION,
+        device_uid=meta.device_uid,
+        board=meta.board,
+        updated_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        hilstation=__version__,
+        parameter_schema_hash=SCHEMA_HASH,
     )
-    params = dict(record.get("parameters", {}))
+    params: dict[str, float] = {}
     if st is not None:
-        record["stationary"] = {"source": meta, **stationary_record(st)}
         params.update({k: v for k, v in parameters_from(st, None).items() if k.startswith("gyro")})
-        if "multi_position" not in record:
+        if record.multi_position is None:
             params.update({k: v for k, v in parameters_from(st, None).items() if k.startswith("accel")})
+        record = dataclasses.replace(record, stationary=stationary_record(st, meta))
     if mp is not None:
-        record["multi_position"] = {"source": meta, **multi_record(mp)}
         params.update({k: v for k, v in parameters_from(None, mp).items() if k.startswith("accel")})
-    record["parameters"] = params
-    return record
+        record = dataclasses.replace(record, multi_position=multi_record(mp, meta))
+    return record.with_parameters(params)
 
 
 def calibrate(
@@ -120,11 +119,11 @@ def calibrate(
     inputs, meta, damage = load_inputs(req.capture, allow_damaged=req.allow_damaged)
     cancel.check("nothing was written")
     kind = "multi-position fit" if req.tumble else "stationary estimates (Allan deviation of six axes)"
-    progress(Step("estimate", f"{meta['samples']:,} samples: {kind}", 0.2, {"samples": meta["samples"]}))
+    progress(Step("estimate", f"{meta.samples:,} samples: {kind}", 0.2, {"samples": meta.samples}))
     st = None if req.tumble else stationary(inputs, up=req.up)
     mp = tumble(inputs) if req.tumble else None
     cancel.check("nothing was written")
-    out = (req.out or default_record_path(meta["device_uid"])) if req.write else None
+    out = (req.out or default_record_path(str(meta.device_uid))) if req.write else None
     record = merge_record(out, meta, st, mp)
     if out is not None:
         progress(Step("write", f"writing {out}", 0.95))
@@ -154,10 +153,10 @@ def multi_position_lines(mp: MultiPosition) -> list[str]:
 TUNED = ("cf_b", "gyro_median_len", "gyro_avg_len", "accel_median_len", "accel_avg_len")
 
 
-def record_chain(record: dict[str, Any], inputs: Inputs) -> tuple[FilterParams, str]:
+def record_chain(record: CalibrationRecord, inputs: Inputs) -> tuple[FilterParams, str]:
     """The filter chain a record's parameters make (the schema's defaults for what it does not hold) at the
     capture's rate and scales, and a label saying whose it is: the record's tuned values or the paper's."""
-    values = record.get("parameters", {})
+    values = record.parameters
     params = params_from_values(
         values, ts_s=inputs.ts_s, gyro_lsb_per_dps=inputs.gyro_lsb_per_dps, accel_lsb_per_g=inputs.accel_lsb_per_g
     )

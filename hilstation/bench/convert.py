@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import shutil
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ import numpy as np
 
 from hilstation.bench.progress import ProgressFn, Step, ignore_progress
 from hilstation.calib.record_check import record_parameters
+from hilstation.calib.record_model import CalibrationRecord
 from hilstation.convert.imu import Calibration, ImuSeries, device_stamps_ns, imu_series
 from hilstation.convert.orientation import (
     Evaluated,
@@ -77,20 +79,20 @@ class ConvertRun:
     damage: Damage = field(default_factory=Damage)  # what the capture's reading skipped (allowed by the request)
 
 
-def _calibration(req: ConvertRequest, c: Capture) -> tuple[Calibration, str | None, dict[str, Any]]:
-    """The record's calibration, its path (None: no record) and the record itself ({} without one)."""
+def _calibration(req: ConvertRequest, c: Capture) -> tuple[Calibration, str | None, CalibrationRecord]:
+    """The record's calibration, its path (None: no record) and the record itself (an empty one without)."""
     path = req.record or default_record_path(str(c.device.get("device_uid", "unknown")))
     if not path.exists():
         if req.record is not None or req.calibrated:
             raise UsageError(f"no calibration record at {path}")
-        return Calibration(), None, {}
+        return Calibration(), None, CalibrationRecord()
     record = read_record(path)
     params = record_parameters(record, source=str(path), required=False).values
-    st = record.get("stationary") or {}
-    gyro_sigma = _triple(st.get("gyro"), "sigma_dps")
-    accel_sigma = _triple(st.get("accel"), "sigma_g")
-    bias = _triple({a: params.get(f"gyro_bias_{a}_dps") for a in "xyz"}, None)
-    offset = _triple({a: params.get(f"accel_offset_{a}_g") for a in "xyz"}, None)
+    st = record.stationary
+    gyro_sigma = None if st is None else _triple({a: g.sigma_dps for a, g in st.gyro.items()})
+    accel_sigma = None if st is None else _triple({a: g.sigma_g for a, g in st.accel.items()})
+    bias = _triple({a: params.get(f"gyro_bias_{a}_dps") for a in "xyz"})
+    offset = _triple({a: params.get(f"accel_offset_{a}_g") for a in "xyz"})
     if req.calibrated and (bias is None or offset is None):
         raise UsageError(f"{path} holds no gyro bias and accelerometer offsets to apply: run calibrate first")
     cal = Calibration(
@@ -103,13 +105,10 @@ def _calibration(req: ConvertRequest, c: Capture) -> tuple[Calibration, str | No
     return cal, str(path), record
 
 
-def _triple(section: Any, key: str | None) -> tuple[float, float, float] | None:
-    """section[axis][key] (or section[axis] with key None) for x, y, z as floats; None if any is missing."""
-    try:
-        x, y, z = (float(section[a] if key is None else section[a][key]) for a in "xyz")
-    except (KeyError, TypeError, ValueError):
-        return None
-    return (x, y, z)
+def _triple(by_axis: Mapping[str, float | None]) -> tuple[float, float, float] | None:
+    """by_axis's x, y, z as floats; None if any is missing."""
+    x, y, z = (by_axis.get(a) for a in "xyz")
+    return None if x is None or y is None or z is None else (float(x), float(y), float(z))
 
 
 @dataclass(frozen=True)
@@ -121,7 +120,7 @@ class OrientationSource:
     about: dict[str, Any]
 
 
-def orientation_source(c: Capture, record: dict[str, Any], record_path: str | None) -> OrientationSource:
+def orientation_source(c: Capture, record: CalibrationRecord, record_path: str | None) -> OrientationSource:
     """The stationary sigmas of the filter chain that made each sample's pitch and roll: the capture-time
     parameters (its metadata's, while the generation stays the start's within the first boot), as the
     record's tuning measured that same chain; unknown (NaN) for other samples or a chain it did not measure."""
@@ -131,7 +130,7 @@ def orientation_source(c: Capture, record: dict[str, Any], record_path: str | No
     new_boot = (s["host_flags"] & layout.HOST_NEW_BOOT) != 0
     known = made_by_start_chain(s["param_generation"], new_boot, start_generation(params, first))
     chain = chain_of(params)
-    sigma: Evaluated | None = None if chain is None else evaluated_chains(record).get(chain)
+    sigma: Evaluated | None = None if chain is None else evaluated_chains(record.tuning).get(chain)
     about: dict[str, Any] = {"chain": None if chain is None else chain.label}
     if sigma is None:
         known[:] = False

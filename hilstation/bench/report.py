@@ -15,6 +15,7 @@ import numpy as np
 
 from hilstation.bench.calibrate import CalibrateRequest, CalibrationRun, calibrate, record_chain
 from hilstation.bench.progress import ProgressFn, Step, ignore_progress
+from hilstation.calib.record_model import CalibrationRecord
 from hilstation.errors import UsageError
 from hilstation.filters import FilterParams
 from hilstation.log.summary import capture_info
@@ -48,7 +49,7 @@ class TunedResponse:
 @dataclass(frozen=True)
 class ReportData:
     record_path: Path
-    record: dict[str, Any]
+    record: CalibrationRecord
     capture: dict[str, Any] | None  # log.summary.capture_info of the capture
     run: CalibrationRun | None  # the estimates made again from the capture
     chain: FilterParams | None  # the record's chain at the capture's rate (figure 6)
@@ -78,24 +79,21 @@ def _pushes(path: Path) -> tuple[dict[str, Any], ...]:
     return tuple(out)
 
 
-def _responses(record: dict[str, Any], freqs_hz: np.ndarray) -> tuple[TunedResponse, ...]:
-    tuning = record.get("tuning")
-    if not isinstance(tuning, dict):
+def _responses(record: CalibrationRecord, freqs_hz: np.ndarray) -> tuple[TunedResponse, ...]:
+    tuning = record.tuning
+    if tuning is None:
         return ()
-    ts_s = float(tuning.get("sample_period_s", 0.01))
+    ts_s = tuning.sample_period_s or 0.01
     out = []
-    for key, label in (("paper", "paper"), ("winner", "winner")):
-        c = tuning.get(key)
-        if not isinstance(c, dict):
+    for key, label, c in (("paper", "paper", tuning.paper), ("winner", "winner", tuning.winner)):
+        if c is None:
             continue
-        windows = (
-            int(c["gyro_median_len"]),
-            int(c["gyro_avg_len"]),
-            int(c["accel_median_len"]),
-            int(c["accel_avg_len"]),
-        )
-        r = response(float(c["cf_b"]), windows, ts_s, freqs_hz, float(c.get("cf_ki", 0.0)))
-        out.append(TunedResponse(key, f"{label} b {float(c['cf_b']):.3f} {'/'.join(map(str, windows))}", r))
+        gm, ga, am, aa = c.windows
+        if c.cf_b is None or gm is None or ga is None or am is None or aa is None:
+            continue  # an entry without its chain has no response to draw
+        w = (gm, ga, am, aa)
+        r = response(c.cf_b, w, ts_s, freqs_hz, c.cf_ki or 0.0)
+        out.append(TunedResponse(key, f"{label} b {c.cf_b:.3f} {'/'.join(map(str, w))}", r))
     return tuple(out)
 
 
@@ -111,7 +109,7 @@ def gather(req: ReportRequest, freqs_hz: np.ndarray, progress: ProgressFn = igno
         info = capture_info(req.capture)
         if info["skipped"]:
             notes.append(f"the capture is damaged: {info['skipped']}")
-        uid = record.get("device_uid")
+        uid = record.device_uid
         if uid and info["device"].get("device_uid") not in (None, uid):
             notes.append(f"the capture is of board {info['device']['device_uid']}, the record of {uid}")
         kind = "the multi-position fit" if req.tumble else "stationary estimates"
@@ -120,20 +118,20 @@ def gather(req: ReportRequest, freqs_hz: np.ndarray, progress: ProgressFn = igno
             CalibrateRequest(req.capture, up=req.up, tumble=req.tumble, write=False, allow_damaged=req.allow_damaged)
         )
         chain, label = record_chain(record, run.inputs)
-        if req.tumble and "multi_position" not in record:
+        if req.tumble and record.multi_position is None:
             notes.append(
                 f"the record holds no multi-position fit: `hilstation calibrate {req.capture} --tumble` writes it"
             )
-        if req.tumble and "stationary" not in record:
+        if req.tumble and record.stationary is None:
             notes.append("a tumble capture has no figures of the rate, drift and angles: they need a stationary run")
     else:
         notes.append("no capture given (--capture): the figures of the rate, drift and angles need one")
     root = req.root if req.root is not None else req.record.parent
-    log = snapshot_dir(root, str(record.get("device_uid", "unknown"))) / "push-log.jsonl"
+    log = snapshot_dir(root, record.device_uid or "unknown") / "push-log.jsonl"
     pushes = _pushes(log)
     if not pushes:
         notes.append(f"no pushes logged in {log}")
-    if "tuning" not in record:
+    if record.tuning is None:
         notes.append("the record has not been tuned (hilstation tune)")
     progress(Step("done", "gathered", 1.0))
     return ReportData(

@@ -29,7 +29,7 @@ from threadpoolctl import threadpool_limits
 
 from hilstation.bench.progress import Cancel, ProgressFn, Step, ignore_progress
 from hilstation.calib.record_check import record_parameters
-from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
+from hilstation.calib.record_model import tuning_section
 from hilstation.errors import UsageError
 from hilstation.log.counts import CaptureCounts, CaptureScan, scan_capture
 from hilstation.log.reader import Damage, accept_damage
@@ -183,7 +183,7 @@ def _calibration(record_path: Path, c: CaptureScan) -> tuple[Vec3, Vec3, str]:
     """The gyro bias (deg/s) and accelerometer offsets (g) to apply, and where they come from: the record's
     calibration where it has one, else the capture's means (+z up). A record that holds only what a tune
     wrote into it (no calibration) is not taken for a zero bias."""
-    params: dict[str, Any] = {}
+    params: dict[str, float] = {}
     if record_path.exists():
         params = record_parameters(read_record(record_path), source=str(record_path), required=False).values
     # the capture's means of the counts (exact sums from the scan), then scaled
@@ -391,15 +391,14 @@ def candidate_record(c: Candidate, ts_s: float) -> dict[str, Any]:
 def write_tuning(path: Path, uid: str, summary: dict[str, Any], chosen: Candidate) -> None:
     """The record at path with its tuning section and the chosen candidate's parameters (atomically)."""
     record = read_record(path, missing_ok=True)
-    record.setdefault("format", RECORD_FORMAT)
-    record.setdefault("version", RECORD_VERSION)
-    record.setdefault("device_uid", uid)
-    record["parameter_schema_hash"] = f"0x{SCHEMA_HASH:08X}"  # the schema the parameters were checked against
-    record["tuning"] = {k: v for k, v in summary.items() if k != "pareto"} | {"pareto_size": len(summary["pareto"])}
-    params = dict(record.get("parameters", {}))
-    params.update(chosen.params())
-    record["parameters"] = params
-    write_record(path, record)
+    report = {k: v for k, v in summary.items() if k != "pareto"} | {"pareto_size": len(summary["pareto"])}
+    record = dataclasses.replace(
+        record,
+        device_uid=uid if record.device_uid is None else record.device_uid,
+        parameter_schema_hash=SCHEMA_HASH,  # the schema the parameters were checked against
+        tuning=tuning_section(report, source=str(path)),
+    )
+    write_record(path, record.with_parameters(chosen.params()))
 
 
 def _verdict_fields(chosen: Candidate, paper: Candidate, objective: str) -> dict[str, Any]:
@@ -419,7 +418,7 @@ def adopt(run: TuneRun, chosen: Candidate) -> TuneRun:
     summary["objective_winner"] = candidate_record(run.choice.winner, ts_s)
     summary["margin_sigma_pitch_percent"] = 100 * (1 - chosen.sigma_pitch_deg / run.paper.sigma_pitch_deg)
     summary |= _verdict_fields(chosen, run.paper, run.choice.objective)
-    uid = str(read_record(run.record_path, missing_ok=True).get("device_uid", "unknown"))
+    uid = read_record(run.record_path, missing_ok=True).device_uid or "unknown"
     write_tuning(run.record_path, uid, summary, chosen)
     return dataclasses.replace(run, summary=summary, chosen=chosen)
 

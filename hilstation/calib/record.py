@@ -1,13 +1,26 @@
-"""The calibration record (docs/calibration-record.md) and exports of the noise terms (pure)."""
+"""The calibration record's sections of a run's estimates (docs/calibration-record.md) and exports of the noise
+terms (pure)."""
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 from hilstation.calib.accel import MultiPosition
 from hilstation.calib.allan import AllanCurve, NoiseFit
 from hilstation.calib.calibrate import Stationary
+from hilstation.calib.gyro import GyroAxis
+from hilstation.calib.record_sections import (
+    AccelFigures,
+    AllanFigures,
+    ExcludedSegment,
+    GyroFigures,
+    MultiPositionSection,
+    RunSource,
+    SinglePositionFigures,
+    StationarySection,
+    TemperatureFigures,
+    TermFigures,
+)
 from hilstation.units import G_MPS2, RAD_PER_DEG
 
 # each term in the rate's units: Q rate*s, N rate*sqrt(s), B rate, K rate/sqrt(s), R rate/s (the rate is in deg/s
@@ -16,95 +29,79 @@ _UNITS = {"Q": "deg", "N": "deg/sqrt(s)", "B": "deg/s", "K": "deg/s/sqrt(s)", "R
 _ACCEL_UNITS = {"Q": "g*s", "N": "g*sqrt(s)", "B": "g", "K": "g/sqrt(s)", "R": "g/s"}
 
 
-def _terms(fit: NoiseFit, units: dict[str, str]) -> dict[str, Any]:
-    return {
-        name: {"value": t.value, "ci95": t.ci95, "unit": units[name], "tau_range_s": t.tau_range_s, "note": t.note}
-        for name, t in fit.terms.items()
-    }
+def _terms(fit: NoiseFit, units: dict[str, str]) -> dict[str, TermFigures]:
+    return {name: TermFigures(t.value, t.ci95, units[name], t.tau_range_s, t.note) for name, t in fit.terms.items()}
 
 
-def _curve(curve: AllanCurve) -> dict[str, Any]:
-    return {
-        "tau_s": curve.tau_s.tolist(),
-        "adev": curve.adev.tolist(),
-        "ci95_lo": curve.lo.tolist(),
-        "ci95_hi": curve.hi.tolist(),
-    }
+def _curve(curve: AllanCurve) -> AllanFigures:
+    return AllanFigures(
+        tuple(curve.tau_s.tolist()), tuple(curve.adev.tolist()), tuple(curve.lo.tolist()), tuple(curve.hi.tolist())
+    )
 
 
-def stationary_record(st: Stationary) -> dict[str, Any]:
-    gyro = {}
-    for g in st.gyro:
-        gyro[g.axis] = {
-            "bias_dps": g.bias_dps,
-            "bias_lsb": g.bias_lsb,
-            "bias_ci95_dps": g.bias_ci95_dps,
-            "bias_ci95_naive_dps": g.bias_ci95_naive_dps,
-            "sigma_dps": g.sigma_dps,
-            "drift_deg": g.drift_deg,
-            "drift_after_bias_deg": g.drift_after_bias_deg,
-            "max_abs_angle_after_bias_deg": g.max_abs_angle_after_bias_deg,
-            "arw_deg_per_sqrt_h": g.arw_deg_per_sqrt_h,
-            "bias_instability_deg_per_h": g.bias_instability_deg_per_h,
-            "rrw_deg_per_h_per_sqrt_h": g.rrw_deg_per_h_per_sqrt_h,
-            "quantization_deg": g.quantization_deg,
-            "allan_terms": _terms(g.fit, _UNITS),
-            "allan": _curve(g.curve),
-        }
-    accel_units = _ACCEL_UNITS
+def _gyro(g: GyroAxis) -> GyroFigures:
+    return GyroFigures(
+        g.bias_dps,
+        g.bias_lsb,
+        g.bias_ci95_dps,
+        g.bias_ci95_naive_dps,
+        g.sigma_dps,
+        g.drift_deg,
+        g.drift_after_bias_deg,
+        g.max_abs_angle_after_bias_deg,
+        g.arw_deg_per_sqrt_h,
+        g.bias_instability_deg_per_h,
+        g.rrw_deg_per_h_per_sqrt_h,
+        g.quantization_deg,
+        allan_terms=_terms(g.fit, _UNITS),
+        allan=_curve(g.curve),
+    )
+
+
+def stationary_record(st: Stationary, source: RunSource) -> StationarySection:
+    """The record's stationary section of a run's estimates; source: the capture they came from."""
     accel = {
-        a.axis: {
-            "sigma_g": a.sigma_g,
-            "vrw_mps_per_sqrt_h": a.vrw_mps_per_sqrt_h,
-            "allan_terms": _terms(a.fit, accel_units),
-            "allan": _curve(a.curve),
-        }
+        a.axis: AccelFigures(a.sigma_g, a.vrw_mps_per_sqrt_h, _terms(a.fit, _ACCEL_UNITS), _curve(a.curve))
         for a in st.accel
     }
     temp = None
     if st.temperature is not None:
-        temp = {
-            "range_degc": st.temperature.range_degc,
-            "slope_dps_per_degc": st.temperature.slope_dps_per_degc,
-            "slope_ci95_dps_per_degc": st.temperature.slope_ci95_dps_per_degc,
-            "note": st.temperature.note,
-        }
-    return {
-        "duration_s": st.duration_s,
-        "used_segments": [[i.start, i.stop] for i in st.used],
-        "excluded_segments": [
-            {"samples": [e.interval.start, e.interval.stop], "reason": e.reason} for e in st.excluded
-        ],
-        "gyro": gyro,
-        "accel": accel,
-        "accel_single_position": {
-            "up": st.accel_offsets.up,
-            "offset_g": st.accel_offsets.offset_g,
-            "note": st.accel_offsets.note,
-        },
-        "accel_pitch_sigma_deg": st.accel_pitch_sigma_deg,
-        "accel_roll_sigma_deg": st.accel_roll_sigma_deg,
-        "temperature": temp,
-    }
+        t = st.temperature
+        temp = TemperatureFigures(t.range_degc, t.slope_dps_per_degc, t.slope_ci95_dps_per_degc, t.note)
+    single = st.accel_offsets
+    return StationarySection(
+        source=source,
+        duration_s=st.duration_s,
+        used_segments=tuple((i.start, i.stop) for i in st.used),
+        excluded_segments=tuple(ExcludedSegment((e.interval.start, e.interval.stop), e.reason) for e in st.excluded),
+        gyro={g.axis: _gyro(g) for g in st.gyro},
+        accel=accel,
+        accel_single_position=SinglePositionFigures(single.up, single.offset_g, single.note),
+        accel_pitch_sigma_deg=st.accel_pitch_sigma_deg,
+        accel_roll_sigma_deg=st.accel_roll_sigma_deg,
+        temperature=temp,
+    )
 
 
-def multi_record(mp: MultiPosition) -> dict[str, Any]:
-    return {
-        "offset_g": mp.offset_g,
-        "scale_error": mp.scale_error,
-        "misalignment_deg": mp.misalignment_deg,
-        "offset_se_g": mp.offset_se_g,
-        "scale_se": mp.scale_se,
-        "misalignment_se_deg": mp.misalignment_se_deg,
-        "condition": mp.condition if math.isfinite(mp.condition) else None,
-        "notes": list(mp.notes),
-        "poses": mp.poses,
-        "residual_rms_mg": mp.residual_rms_mg,
-        "residual_max_mg": mp.residual_max_mg,
-        "residual_before_rms_mg": mp.residual_before_rms_mg,
-        "residuals_mg": mp.residuals_mg,
-        "pose_samples": [[i.start, i.stop] for i in mp.intervals],
-    }
+def multi_record(mp: MultiPosition, source: RunSource) -> MultiPositionSection:
+    """The record's multi_position section of a tumble run's fit; source: the capture it came from."""
+    return MultiPositionSection(
+        source=source,
+        offset_g=mp.offset_g,
+        scale_error=mp.scale_error,
+        misalignment_deg=mp.misalignment_deg,
+        offset_se_g=mp.offset_se_g,
+        scale_se=mp.scale_se,
+        misalignment_se_deg=mp.misalignment_se_deg,
+        condition=mp.condition if math.isfinite(mp.condition) else None,
+        notes=tuple(mp.notes),
+        poses=mp.poses,
+        residual_rms_mg=mp.residual_rms_mg,
+        residual_max_mg=mp.residual_max_mg,
+        residual_before_rms_mg=mp.residual_before_rms_mg,
+        residuals_mg=tuple(mp.residuals_mg),
+        pose_samples=tuple((i.start, i.stop) for i in mp.intervals),
+    )
 
 
 def parameters_from(st: Stationary | None, mp: MultiPosition | None) -> dict[str, float]:

@@ -1,20 +1,25 @@
-"""The one check of a calibration record's content, for every command that reads one (pure: no I/O).
+"""The checks of a calibration record's content, for every command that reads one (pure: no I/O).
 
-`read_record` runs `check_record` on every record it reads (push, export, tune, calibrate updating one);
-`record_parameters` is what push, export and tune take the parameters through. A record that fails gets one
-UsageError line naming the file, the key and what is wrong, before anything is sent or written.
+`CalibrationRecord.from_json` (calib/record_model.py), which `read_record` runs on every record it reads
+(push, export, tune, calibrate updating one, report, convert), starts with `check_header` and reads the
+parameters through `check_parameter_values`; `record_parameters` is what push, export and tune take the
+parameters through, checked against this build's schema. A record that fails gets one UsageError line naming
+the file, the key and what is wrong, before anything is sent or written.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
+from hilstation.calib.record_json import Fields
 from hilstation.errors import UsageError
 from hilstation.push.plan import target_bits
+
+if TYPE_CHECKING:
+    from hilstation.calib.record_model import CalibrationRecord
 
 # keys whose value, when present, must be a JSON object
 _SECTIONS = ("parameters", "stationary", "multi_position", "tuning")
@@ -25,14 +30,15 @@ class RecordParameters:
     """A record's parameters, checked against this build's schema."""
 
     bits: dict[int, int]  # parameter id -> value bits
-    values: dict[str, float | int]  # name -> value as the record gives it (units of params.toml)
+    values: dict[str, float]  # name -> value as the record gives it (units of params.toml)
     device_uid: str | None
 
 
-def check_record(record: object, *, source: str) -> dict[str, Any]:
-    """`record` (parsed JSON) if it is a calibration record this hilstation can read: an object of format
-    RECORD_FORMAT, an integer version no newer than RECORD_VERSION, a string device_uid, objects where
-    sections belong, a hex parameter_schema_hash. Raises UsageError otherwise."""
+def check_header(record: object, *, source: str) -> tuple[Fields, int, int | None]:
+    """(the record's fields, its version, its parameter schema hash) if `record` (parsed JSON) is a calibration
+    record this hilstation can read: an object of format RECORD_FORMAT, an integer version no newer than
+    RECORD_VERSION, a string device_uid, objects where sections belong, a hex parameter_schema_hash. Raises
+    UsageError otherwise."""
     if not isinstance(record, dict) or record.get("format") != RECORD_FORMAT:
         raise UsageError(f"{source} is not a calibration record (format is not {RECORD_FORMAT!r})")
     version = record.get("version")
@@ -49,14 +55,11 @@ def check_record(record: object, *, source: str) -> dict[str, Any]:
     for key in _SECTIONS:
         if key in record and not isinstance(record[key], dict):
             raise UsageError(f"{source}: {key} is {type(record[key]).__name__}, not an object of name: value")
-    if "parameter_schema_hash" in record:
-        schema_hash(record, source=source)
-    return record
+    return Fields(record, source=source, where=""), version, schema_hash(record.get("parameter_schema_hash"), source)
 
 
-def schema_hash(record: Mapping[str, Any], *, source: str) -> int | None:
-    """The record's parameter_schema_hash ("0x" and 8 hex digits), None if it has none."""
-    text = record.get("parameter_schema_hash")
+def schema_hash(text: object, source: str) -> int | None:
+    """A parameter_schema_hash ("0x" and 8 hex digits) as a number, None for none."""
     if text is None:
         return None
     if not isinstance(text, str) or not text.lower().startswith("0x") or len(text) != 10:
@@ -67,18 +70,28 @@ def schema_hash(record: Mapping[str, Any], *, source: str) -> int | None:
         raise UsageError(f"{source}: parameter_schema_hash {text!r} is not 0x and 8 hex digits") from None
 
 
-def record_parameters(record: Mapping[str, Any], *, source: str, required: bool = True) -> RecordParameters:
+def check_parameter_values(params: Fields) -> dict[str, float]:
+    """The parameters object: name -> a number (an integer stays one). Their names, ranges and finiteness are
+    judged against the schema by record_parameters, when they are to be pushed or exported."""
+    out: dict[str, float] = {}
+    for name in params.names():
+        value = params.get(name)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise UsageError(f"{params.source}: {name} = {value!r} is not a number")
+        out[name] = value
+    return out
+
+
+def record_parameters(record: CalibrationRecord, *, source: str, required: bool = True) -> RecordParameters:
     """The record's parameters checked against this build's schema: every name known, every value a finite
     number in its range, the record made for this schema (its parameter_schema_hash present and equal).
     required: a record without parameters is refused (push, export) rather than read as none (tune)."""
-    params = record.get("parameters")
+    params = record.parameters
     if not params:
         if required:
             raise UsageError(f"{source} has no parameters (run calibrate or tune first)")
-        return RecordParameters({}, {}, record.get("device_uid"))
-    if not isinstance(params, dict):
-        raise UsageError(f"{source}: parameters is {type(params).__name__}, not an object of name: value")
-    declared = schema_hash(record, source=source)
+        return RecordParameters({}, {}, record.device_uid)
+    declared = record.parameter_schema_hash
     if declared is None:
         raise UsageError(
             f"{source} has parameters but no parameter_schema_hash: which schema they were checked against is "
@@ -88,4 +101,4 @@ def record_parameters(record: Mapping[str, Any], *, source: str, required: bool 
         if isinstance(value, float) and not math.isfinite(value):
             raise UsageError(f"{source}: {name} = {value!r} is not a finite number")
     bits = target_bits(params, source=source, record_schema_hash=declared)
-    return RecordParameters(bits, dict(params), record.get("device_uid"))
+    return RecordParameters(bits, dict(params), record.device_uid)

@@ -17,7 +17,7 @@ import contextlib
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from hilstation.bench.calibrate import CalibrateRequest, calibrate, multi_position_lines, record_chain
 from hilstation.calib.record import kalibr_yaml
@@ -29,6 +29,7 @@ from hilstation.errors import UsageError
 if TYPE_CHECKING:
     from hilstation.calib.accel import MultiPosition
     from hilstation.calib.calibrate import Stationary
+    from hilstation.calib.record_sections import RunSource
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -88,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             _report(meta, st, mp, inputs.ts_s)
     if args.json or is_stdout(out):
-        print(json.dumps(record, indent=1), flush=True)
+        print(json.dumps(record.to_json(), indent=1), flush=True)
     if args.kalibr is not None:
         assert st is not None
         write_text(args.kalibr, kalibr_yaml(st, rate_hz=1.0 / inputs.ts_s))
@@ -125,13 +126,13 @@ def _fmt(value: float | None, spec: str, unit: str) -> str:
     return "not reached" if value is None else f"{value:{spec}} {unit}"
 
 
-def _report(meta: dict[str, Any], st: Stationary | None, mp: MultiPosition | None, ts_s: float) -> None:
+def _report(meta: RunSource, st: Stationary | None, mp: MultiPosition | None, ts_s: float) -> None:
     print(
-        f"{meta['capture']}: {meta['board']} uid {meta['device_uid']}, {meta['samples']} samples at "
-        f"{1 / ts_s:g} Hz, {meta['lost_samples']} lost"
+        f"{meta.capture}: {meta.board} uid {meta.device_uid}, {meta.samples} samples at "
+        f"{1 / ts_s:g} Hz, {meta.lost_samples} lost"
     )
-    if meta["truncated"]:
-        print(f"  NOTE: {meta['truncated']}")
+    if meta.truncated:
+        print(f"  NOTE: {meta.truncated}")
     if st is not None:
         parts = f" in {len(st.used)} still stretches" if len(st.used) > 1 else ""
         print(f"stationary: {st.duration_s:.1f} s used{parts}")

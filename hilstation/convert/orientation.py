@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from hilstation.calib.record_tuning import TuningSection
+
 F64 = npt.NDArray[np.float64]
 
 # the parameters that make the board's pitch and roll (docs/filter-chain.md); fusion and cf_ki are absent
@@ -62,25 +64,19 @@ def chain_of(values: Mapping[str, Any]) -> Chain | None:
         return None
 
 
-def evaluated_chains(record: Mapping[str, Any]) -> dict[Chain, Evaluated]:
-    """Every chain the record's tuning measured the stationary sigmas of: its winner, the paper's
+def evaluated_chains(tuning: TuningSection | None) -> dict[Chain, Evaluated]:
+    """Every chain a record's tuning measured the stationary sigmas of: its winner, the paper's
     configuration and each filter's best (the first of equal chains is kept)."""
-    tuning = record.get("tuning")
-    if not isinstance(tuning, Mapping):
+    if tuning is None:
         return {}
-    entries: list[tuple[str, Any]] = [("tuning.winner", tuning.get("winner")), ("tuning.paper", tuning.get("paper"))]
-    by_fusion = tuning.get("by_fusion")
-    if isinstance(by_fusion, Mapping):
-        entries += [(f"tuning.by_fusion.{name}", entry) for name, entry in by_fusion.items()]
+    entries = [("tuning.winner", tuning.winner), ("tuning.paper", tuning.paper)]
+    entries += [(f"tuning.by_fusion.{name}", entry) for name, entry in tuning.by_fusion.items()]
     out: dict[Chain, Evaluated] = {}
     for where, entry in entries:
-        if not isinstance(entry, Mapping):
+        if entry is None or entry.sigma_roll_deg is None or entry.sigma_pitch_deg is None:
             continue
-        chain = chain_of(entry)
-        try:
-            roll, pitch = float(entry["sigma_roll_deg"]), float(entry["sigma_pitch_deg"])
-        except (KeyError, TypeError, ValueError):
-            continue
+        chain = chain_of(entry.chain_values())
+        roll, pitch = float(entry.sigma_roll_deg), float(entry.sigma_pitch_deg)
         if chain is not None and chain not in out and np.isfinite([roll, pitch]).all():
             out[chain] = Evaluated(where, roll, pitch)
     return out

@@ -8,12 +8,12 @@ bytes (the C header's *_BITS macros) and as the shortest decimal that gives back
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
-from typing import Any
 
 from hilstation.calib.record_check import record_parameters
+from hilstation.calib.record_model import CalibrationRecord
 from hilstation.protocol import PARAM_SPECS, PARAMS_BY_ID, SCHEMA_HASH, from_bits
 from hilstation.protocol.messages import ParamType
 from hilstation.protocol.paramspec import ParamSpec, format_bits
@@ -36,7 +36,7 @@ class ExportSet:
     updated_utc: str
 
 
-def export_set(record: Mapping[str, Any], *, source: str) -> ExportSet:
+def export_set(record: CalibrationRecord, *, source: str) -> ExportSet:
     """Check the record's parameters against the schema (record_parameters: made for this schema, every value
     in range) and complete them with the defaults."""
     given = record_parameters(record, source=source).bits
@@ -44,9 +44,9 @@ def export_set(record: Mapping[str, Any], *, source: str) -> ExportSet:
     return ExportSet(
         bits,
         frozenset(given),
-        str(record.get("device_uid", "unknown")),
+        record.device_uid or "unknown",
         source,
-        str(record.get("updated_utc", "")),
+        record.updated_utc or "",
     )
 
 

@@ -16,6 +16,7 @@ import numpy.typing as npt
 import pyqtgraph as pg
 
 from hilstation.calib.allan import SLOPES, TERMS, AllanCurve, NoiseFit, ReadOff, model_misfit, read_off, term_adev
+from hilstation.calib.record_sections import AllanFigures, TermFigures
 from hilstation.plots.log_axes import set_log_axes
 from hilstation.plots.render import plot_widget, save_figure
 from hilstation.units import G_MPS2
@@ -65,29 +66,26 @@ def axis_from_fit(axis: str, curve: AllanCurve, fit: NoiseFit) -> AllanAxis:
     return AllanAxis(axis, curve, fit.model_adev(curve.tau_s), reported, _terms_text(used, fit.terms))
 
 
-def axis_from_record(axis: str, section: Mapping[str, Any], ts_s: float) -> AllanAxis:
-    """The figure's axis from a record's gyro.<axis> or accel.<axis> section: its stored curve, and a model of
+def axis_from_record(axis: str, allan: AllanFigures, terms: Mapping[str, TermFigures], ts_s: float) -> AllanAxis:
+    """The figure's axis from a record's gyro.<axis> or accel.<axis> figures: its stored curve, and a model of
     the terms it reports (the fit's unreported terms are not in a record)."""
-    allan = section["allan"]
-    tau = np.asarray(allan["tau_s"], dtype=np.float64)
+    tau = np.asarray(allan.tau_s, dtype=np.float64)
     zeros = np.zeros_like(tau)
     curve = AllanCurve(
         tau,
-        np.asarray(allan["adev"], dtype=np.float64),
-        np.asarray(allan["ci95_lo"], dtype=np.float64),
-        np.asarray(allan["ci95_hi"], dtype=np.float64),
+        np.asarray(allan.adev, dtype=np.float64),
+        np.asarray(allan.ci95_lo, dtype=np.float64),
+        np.asarray(allan.ci95_hi, dtype=np.float64),
         zeros,
         0,
         ts_s,
         zeros,
     )
-    terms = section.get("allan_terms", {})
     reported: list[ReadOff] = []
     for name in TERMS:
-        t = terms.get(name) or {}
-        if t.get("value") is not None:
-            span = t.get("tau_range_s")
-            reported.append(read_off(name, float(t["value"]), None if span is None else (span[0], span[1])))
+        t = terms.get(name)
+        if t is not None and t.value is not None:
+            reported.append(read_off(name, t.value, t.tau_range_s))
     model = None
     if reported:
         model = np.sqrt(np.sum([term_adev(r.name, r.value, tau) ** 2 for r in reported], axis=0))

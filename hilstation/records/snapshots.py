@@ -14,7 +14,7 @@ from typing import Any
 
 from hilstation.errors import UsageError
 from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, SCHEMA_HASH, from_bits
-from hilstation.records.store import write_record
+from hilstation.records.store import write_json_atomic
 from hilstation.user_files import parse_json
 
 SNAPSHOT_FORMAT = "hilstation.snapshot"
@@ -50,7 +50,7 @@ def write_snapshot(
         "parameters": {PARAMS_BY_ID[pid].name: from_bits(PARAMS_BY_ID[pid].type, b) for pid, b in sorted(bits.items())},
         "bits": {PARAMS_BY_ID[pid].name: f"0x{b:08X}" for pid, b in sorted(bits.items())},
     }
-    write_record(path, doc)
+    write_json_atomic(path, doc)
     return path
 
 

@@ -12,7 +12,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from hilstation.calib.record_check import check_record
+from hilstation.calib.record_model import CalibrationRecord
 from hilstation.errors import UsageError
 from hilstation.user_files import parse_json
 
@@ -27,23 +27,29 @@ def default_record_path(device_uid: str) -> Path:
     return Path("calibration") / f"{device_uid}.json"
 
 
-def read_record(path: Path, *, missing_ok: bool = False) -> dict[str, Any]:
-    """The record at path; {} if it does not exist and missing_ok. A file that is not a record is refused."""
+def read_record(path: Path, *, missing_ok: bool = False) -> CalibrationRecord:
+    """The record at path; a new, empty one if it does not exist and missing_ok. A file that is not a record
+    is refused (CalibrationRecord.from_json: one UsageError line naming the file and the key)."""
     try:
         data = path.read_bytes()
     except FileNotFoundError:
         if missing_ok:
-            return {}
+            return CalibrationRecord()
         raise UsageError(f"no calibration record at {path}") from None
     except OSError as exc:
         raise UsageError(f"cannot read {path}: {exc.strerror or exc}") from None
     record = parse_json(data, source=str(path), what="a calibration record")
-    return check_record(record, source=str(path))
+    return CalibrationRecord.from_json(record, source=str(path))
 
 
-def write_record(path: Path, record: dict[str, Any]) -> None:
+def write_record(path: Path, record: CalibrationRecord) -> None:
     """Replace path with record, atomically (the old file stays whole if anything fails)."""
-    write_text_atomic(path, json.dumps(record, indent=1) + "\n")
+    write_json_atomic(path, record.to_json())
+
+
+def write_json_atomic(path: Path, doc: dict[str, Any]) -> None:
+    """Replace path with doc as indented JSON, atomically (a snapshot; a record through write_record)."""
+    write_text_atomic(path, json.dumps(doc, indent=1) + "\n")
 
 
 def write_text_atomic(path: Path, text: str) -> None:

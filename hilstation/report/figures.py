@@ -14,12 +14,15 @@ from hilstation.plots.response import response_png
 
 
 def _record_axes(data: ReportData, sensor: str) -> list[AllanAxis]:
-    section = data.record.get("stationary", {}).get(sensor, {})
+    st = data.record.stationary
+    if st is None:
+        return []
+    axes = st.gyro if sensor == "gyro" else st.accel
     # the shortest tau of a stored curve is one sample period
     return [
-        axis_from_record(axis, section[axis], float(section[axis]["allan"]["tau_s"][0]))
+        axis_from_record(axis, f.allan, f.allan_terms, f.allan.tau_s[0])
         for axis in "xyz"
-        if "allan" in section.get(axis, {})
+        if (f := axes.get(axis)) is not None and f.allan is not None and f.allan.tau_s
     ]
 
 

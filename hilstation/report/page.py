@@ -16,6 +16,16 @@ from typing import Any
 
 from hilstation import __version__
 from hilstation.bench.report import ReportData
+from hilstation.calib.record_sections import (
+    AccelFigures,
+    GyroFigures,
+    MultiPositionSection,
+    RunSource,
+    StationarySection,
+    TemperatureFigures,
+    TermFigures,
+)
+from hilstation.calib.record_tuning import TunedChain
 from hilstation.plots.render import Figure
 from hilstation.protocol import PARAMS_BY_NAME
 from hilstation.protocol.messages import SensorPart
@@ -102,7 +112,7 @@ def _scale(value: Any) -> str:
 
 def _device(data: ReportData) -> str:
     r = data.record
-    rows: list[tuple[str, Any]] = [("board", r.get("board")), ("device uid", r.get("device_uid"))]
+    rows: list[tuple[str, Any]] = [("board", r.board), ("device uid", r.device_uid)]
     if data.capture is not None:
         d = data.capture["device"]
         rows += [
@@ -111,10 +121,11 @@ def _device(data: ReportData) -> str:
             ("gyro", f"{_part(d.get('gyro_part'))}, {_scale(d.get('gyro_lsb_per_dps'))} LSB/(deg/s)"),
             ("accelerometer", f"{_part(d.get('accel_part'))}, {_scale(d.get('accel_lsb_per_g'))} LSB/g"),
         ]
+    schema = r.parameter_schema_hash
     rows += [
         ("record", _long(data.record_path)),
-        ("record updated (UTC)", r.get("updated_utc")),
-        ("parameter schema", r.get("parameter_schema_hash")),
+        ("record updated (UTC)", r.updated_utc),
+        ("parameter schema", None if schema is None else f"0x{schema:08X}"),
     ]
     return _pairs(rows)
 
@@ -136,16 +147,16 @@ _SOURCE_LABELS = (
 )
 
 
-def _source(src: Mapping[str, Any]) -> str:
+def _source(src: RunSource) -> str:
     """Where a section of the record came from (calibrate's meta), each field named in words."""
-    known = dict(_SOURCE_LABELS)
+    given = src.to_json()
     rows: list[tuple[str, Any]] = [
-        (label, plain(src.get(key), missing="no") if key == "truncated" else src.get(key))
+        (label, plain(given[key], missing="no") if key == "truncated" else given[key])
         for key, label in _SOURCE_LABELS
-        if key in src
+        if key in given
     ]
     rows = [(k, _long(v) if k == "capture" else v) for k, v in rows]
-    rows += [(k, _long(v)) for k, v in sorted(src.items()) if k not in known]
+    rows += [(k, _long(v)) for k, v in sorted(src.extra.items())]
     return _pairs(rows)
 
 
@@ -153,11 +164,10 @@ def _capture(data: ReportData) -> str:
     info = data.capture
     if info is None:
         text = "<p>No capture given.</p>"
-        for key, what in (("stationary", "stationary estimates"), ("multi_position", "multi-position fit")):
-            section = data.record.get(key)
-            src = section.get("source") if isinstance(section, dict) else None
-            if isinstance(src, dict):
-                text += f"<p>The record's {what} came from:</p>" + _source(src)
+        r = data.record
+        for section, what in ((r.stationary, "stationary estimates"), (r.multi_position, "multi-position fit")):
+            if section is not None and section.source is not None:
+                text += f"<p>The record's {what} came from:</p>" + _source(section.source)
         return text
     cap = info.get("capture", {})
     rows: list[tuple[str, Any]] = [
@@ -194,67 +204,61 @@ def _figures(figures: Sequence[Figure]) -> str:
     return "\n".join(parts)
 
 
-def _ci(term: dict[str, Any] | None, factor: float) -> str:
+def _ci(term: TermFigures | None, factor: float) -> str:
     """A term's value and its 95% interval, in the table's unit (factor from the record's)."""
-    if not term or term.get("value") is None:
+    if term is None or term.value is None:
         return "not reached"
-    value = float(term["value"]) * factor
-    ci = term.get("ci95")
+    value = term.value * factor
+    ci = term.ci95
     if ci:
-        return (
-            f"{number(value, '.4g')} ({number(float(ci[0]) * factor, '.4g')} to {number(float(ci[1]) * factor, '.4g')})"
-        )
+        return f"{number(value, '.4g')} ({number(ci[0] * factor, '.4g')} to {number(ci[1] * factor, '.4g')})"
     return number(value, ".4g")
 
 
-def _pm(values: Any, errors: Any, i: int, unit: str = "") -> Html:
+def _pm(values: Sequence[float | None] | None, errors: Sequence[float | None] | None, i: int, unit: str = "") -> Html:
     """values[i] +- errors[i] (5 decimals), or "not determined" where the record holds none."""
-    try:
-        v, e = float(values[i]), float(errors[i])
-    except (TypeError, ValueError, IndexError, KeyError):
+    v, e = _at(values, i), _at(errors, i)
+    if v is None or e is None:
         return Html("not determined")
     return Html(f"{v:+.5f} &#177; {e:.5f}{unit}")
 
 
-def _at(values: Any, i: int) -> Any:
-    try:
-        return values[i]
-    except (TypeError, IndexError, KeyError):
-        return None
+def _at(values: Sequence[float | None] | None, i: int) -> float | None:
+    return None if values is None or i >= len(values) else values[i]
 
 
-def _temperature(temp: Mapping[str, Any]) -> str:
+def _temperature(temp: TemperatureFigures) -> str:
     rows: list[tuple[str, Any]] = []
-    lo_hi = temp.get("range_degc")
-    if isinstance(lo_hi, (list, tuple)) and len(lo_hi) == 2:
-        rows.append(("range degC", f"{plain(lo_hi[0], spec='.2f')} to {plain(lo_hi[1], spec='.2f')}"))
-    slope, ci = temp.get("slope_dps_per_degc"), temp.get("slope_ci95_dps_per_degc")
-    if isinstance(slope, (list, tuple)):
+    if temp.range_degc is not None:
+        lo, hi = temp.range_degc
+        rows.append(("range degC", f"{plain(lo, spec='.2f')} to {plain(hi, spec='.2f')}"))
+    slope, ci = temp.slope_dps_per_degc, temp.slope_ci95_dps_per_degc
+    if slope is not None:
         for i, axis in enumerate("xyz"):
             value = f"{_e(plain(_at(slope, i), spec='+.3g'))} &#177; {_e(plain(_at(ci, i), spec='.2g'))}"
             rows.append((f"gyro {axis} bias slope deg/s/degC (95%)", Html(value)))
-    elif slope is not None:
-        rows.append(("gyro bias slope deg/s/degC", plain(slope, spec=".3g")))
-    if temp.get("note"):
-        rows.append(("note", temp["note"]))
+    if temp.note:
+        rows.append(("note", temp.note))
     return "<h3>Temperature</h3>" + _pairs(rows)
 
 
-def _stationary(st: Mapping[str, Any]) -> list[str]:
-    parts = [f"<p>Still stretches used: {number(float(st.get('duration_s', 0.0)), '.1f')} s.</p>"]
-    gyro = st.get("gyro", {})
+_NO_GYRO = GyroFigures(*(None,) * 12)
+_NO_ACCEL = AccelFigures(None, None)
+
+
+def _gyro_table(st: StationarySection) -> str:
     rows: list[tuple[Any, ...]] = []
     for axis in "xyz":
-        g = gyro.get(axis, {})
-        terms = g.get("allan_terms", {})
+        g = st.gyro.get(axis, _NO_GYRO)
+        terms = g.allan_terms
         rows.append(
             (
                 axis,
-                _pm([g.get("bias_dps")], [g.get("bias_ci95_dps")], 0),
-                g.get("bias_lsb"),
-                g.get("sigma_dps"),
-                g.get("drift_deg"),
-                g.get("drift_after_bias_deg"),
+                _pm([g.bias_dps], [g.bias_ci95_dps], 0),
+                g.bias_lsb,
+                g.sigma_dps,
+                g.drift_deg,
+                g.drift_after_bias_deg,
                 _ci(terms.get("N"), 60.0),
                 _ci(terms.get("B"), 3600.0),
                 _ci(terms.get("K"), 216000.0),
@@ -265,21 +269,22 @@ def _stationary(st: Mapping[str, Any]) -> list[str]:
         "ARW deg/&#8730;h (95% interval)", "bias instability deg/h (95% interval)",
         "RRW deg/h/&#8730;h (95% interval)",
     )  # fmt: skip
-    parts.append(_table(headers, rows))
-    accel = st.get("accel", {})
-    single = st.get("accel_single_position", {})
-    offsets = single.get("offset_g")
+    return _table(headers, rows)
+
+
+def _accel_table(st: StationarySection) -> str:
+    single = st.accel_single_position
+    offsets = None if single is None else single.offset_g
     rows = []
     for i, axis in enumerate("xyz"):
-        a = accel.get(axis, {})
-        terms = a.get("allan_terms", {})
+        a = st.accel.get(axis, _NO_ACCEL)
         offset = _at(offsets, i)
         rows.append(
             (
                 axis,
-                a.get("sigma_g"),
-                _ci(terms.get("N"), 9.80665 * 60.0),
-                _ci(terms.get("B"), 1000.0),
+                a.sigma_g,
+                _ci(a.allan_terms.get("N"), 9.80665 * 60.0),
+                _ci(a.allan_terms.get("B"), 1000.0),
                 "not determined" if offset is None else offset,
             )
         )
@@ -290,113 +295,114 @@ def _stationary(st: Mapping[str, Any]) -> list[str]:
         "bias instability mg (95% interval)",
         "single-position offset g",
     )
-    parts.append(_table(headers, rows))
-    parts.append(
-        "<p>Pitch and roll from the accelerometer alone: sigma "
-        f"{_e(plain(st.get('accel_pitch_sigma_deg'), spec='.4f'))} / "
-        f"{_e(plain(st.get('accel_roll_sigma_deg'), spec='.4f'))} deg. Offsets {_e(single.get('note', ''))} "
-        f"(up: {_e(single.get('up'))}).</p>"
-    )
+    return _table(headers, rows)
+
+
+def _terms_table(st: StationarySection) -> str:
     rows = []
-    for sensor in ("gyro", "accel"):
+    for sensor, axes in (("gyro", st.gyro), ("accel", st.accel)):
         for axis in "xyz":
-            for name, t in st.get(sensor, {}).get(axis, {}).get("allan_terms", {}).items():
-                ci = t.get("ci95")
-                span = t.get("tau_range_s")
-                value = t.get("value")
+            figures: GyroFigures | AccelFigures | None = axes.get(axis)
+            for name, t in ({} if figures is None else figures.allan_terms).items():
+                ci, span = t.ci95, t.tau_range_s
                 rows.append((
-                    f"{sensor} {axis}", name, "not reached" if value is None else value, t.get("unit", ""),
-                    "" if not ci else f"{number(float(ci[0]), '.4g')} to {number(float(ci[1]), '.4g')}",
-                    "" if not span else f"{number(float(span[0]), '.3g')} to {number(float(span[1]), '.3g')}",
-                    plain(t.get("note"), missing=""),
+                    f"{sensor} {axis}", name, "not reached" if t.value is None else t.value, t.unit or "",
+                    "" if not ci else f"{number(ci[0], '.4g')} to {number(ci[1], '.4g')}",
+                    "" if not span else f"{number(span[0], '.3g')} to {number(span[1], '.3g')}",
+                    plain(t.note, missing=""),
                 ))  # fmt: skip
-    parts.append("<h3>Allan terms</h3>")
-    parts.append(_table(("axis", "term", "value", "unit", "95% interval", "dominates tau (s)", "note"), rows))
-    temp = st.get("temperature")
-    if isinstance(temp, dict):
-        parts.append(_temperature(temp))
+    return _table(("axis", "term", "value", "unit", "95% interval", "dominates tau (s)", "note"), rows)
+
+
+def _stationary(st: StationarySection) -> list[str]:
+    single = st.accel_single_position
+    note, up = ("", None) if single is None else (single.note or "", single.up)
+    parts = [
+        f"<p>Still stretches used: {number(st.duration_s or 0.0, '.1f')} s.</p>",
+        _gyro_table(st),
+        _accel_table(st),
+        "<p>Pitch and roll from the accelerometer alone: sigma "
+        f"{_e(plain(st.accel_pitch_sigma_deg, spec='.4f'))} / "
+        f"{_e(plain(st.accel_roll_sigma_deg, spec='.4f'))} deg. Offsets {_e(note)} (up: {_e(up)}).</p>",
+        "<h3>Allan terms</h3>",
+        _terms_table(st),
+    ]
+    if st.temperature is not None:
+        parts.append(_temperature(st.temperature))
     return parts
 
 
-def _multi_position(mp: Mapping[str, Any]) -> list[str]:
+def _multi_position(mp: MultiPositionSection) -> list[str]:
     """The multi-position fit: offsets, scale errors and misalignment with their standard errors, the poses and
-    residuals, what the poses could not determine. poses is a count (calib/record.py multi_record)."""
+    residuals, what the poses could not determine."""
     rows = [
         (
             axis,
-            _pm(mp.get("offset_g"), mp.get("offset_se_g"), i),
-            _pm(mp.get("scale_error"), mp.get("scale_se"), i),
-            _pm(mp.get("misalignment_deg"), mp.get("misalignment_se_deg"), i),
+            _pm(mp.offset_g, mp.offset_se_g, i),
+            _pm(mp.scale_error, mp.scale_se, i),
+            _pm(mp.misalignment_deg, mp.misalignment_se_deg, i),
         )
         for i, axis in enumerate("xyz")
     ]
-    poses = mp.get("poses")
-    count = len(poses) if isinstance(poses, (list, tuple)) else poses
-    condition = mp.get("condition")
+    condition = mp.condition
     parts = [
         "<h3>Multi-position accelerometer fit (&#177; one standard error)</h3>",
         _table(("axis", "offset g", "scale error", "misalignment deg"), rows),
-        f"<p>{_e(count)} poses; residual |a| &#8722; 1 g: rms {_e(plain(mp.get('residual_rms_mg'), spec='.3f'))} mg, "
-        f"largest {_e(plain(mp.get('residual_max_mg'), spec='.3f'))} mg (before the fit: rms "
-        f"{_e(plain(mp.get('residual_before_rms_mg'), spec='.3f'))} mg); condition number of the fit "
+        f"<p>{_e(mp.poses)} poses; residual |a| &#8722; 1 g: rms {_e(plain(mp.residual_rms_mg, spec='.3f'))} mg, "
+        f"largest {_e(plain(mp.residual_max_mg, spec='.3f'))} mg (before the fit: rms "
+        f"{_e(plain(mp.residual_before_rms_mg, spec='.3f'))} mg); condition number of the fit "
         f"{_e('infinite (poorly posed)' if condition is None else plain(condition, spec='.3g'))}.</p>",
     ]
-    notes = mp.get("notes") or []
-    if notes:
-        parts.append("<ul>" + "".join(f'<li class="note">{_e(n)}</li>' for n in notes) + "</ul>")
+    if mp.notes:
+        parts.append("<ul>" + "".join(f'<li class="note">{_e(n)}</li>' for n in mp.notes) + "</ul>")
     return parts
 
 
 def _calibration(data: ReportData) -> str:
-    st = data.record.get("stationary")
-    parts = _stationary(st) if isinstance(st, dict) else ["<p>The record holds no stationary calibration.</p>"]
-    mp = data.record.get("multi_position")
-    if isinstance(mp, dict):
+    st, mp = data.record.stationary, data.record.multi_position
+    parts = _stationary(st) if st is not None else ["<p>The record holds no stationary calibration.</p>"]
+    if mp is not None:
         parts += _multi_position(mp)
     return "\n".join(parts)
 
 
-def _candidate_row(label: str, c: dict[str, Any]) -> tuple[Any, ...]:
-    windows = "/".join(
-        plain(c.get(k)) for k in ("gyro_median_len", "gyro_avg_len", "accel_median_len", "accel_avg_len")
-    )
-    settling = c.get("settling_s")
+def _candidate_row(label: str, c: TunedChain) -> tuple[Any, ...]:
+    windows = "/".join(plain(w) for w in c.windows)
     return (
         label,
-        Html(_e(param_value("cf_b", c.get("cf_b")))),
+        Html(_e(param_value("cf_b", c.cf_b))),
         windows,
-        c.get("fusion", 0),
-        Html(_e(plain(c.get("sigma_pitch_deg"), spec=".4f"))),
-        Html(_e(plain(c.get("sigma_roll_deg"), spec=".4f"))),
-        Html(_e(plain(c.get("tracking_deg"), spec=".4f"))),
-        Html("not reached" if settling is None else _e(plain(settling, spec=".3g"))),
-        Html(number(1000.0 * float(c.get("gyro_delay_s", 0.0)), ".3g")),
-        Html(number(1000.0 * float(c.get("accel_delay_s", 0.0)), ".3g")),
+        0 if c.fusion is None else c.fusion,
+        Html(_e(plain(c.sigma_pitch_deg, spec=".4f"))),
+        Html(_e(plain(c.sigma_roll_deg, spec=".4f"))),
+        Html(_e(plain(c.tracking_deg, spec=".4f"))),
+        Html("not reached" if c.settling_s is None else _e(plain(c.settling_s, spec=".3g"))),
+        Html(number(1000.0 * (c.gyro_delay_s or 0.0), ".3g")),
+        Html(number(1000.0 * (c.accel_delay_s or 0.0), ".3g")),
     )
 
 
 def _tuning(data: ReportData) -> str:
-    t = data.record.get("tuning")
-    if not isinstance(t, dict):
+    t = data.record.tuning
+    if t is None:
         return "<p>Not tuned.</p>"
-    rows = [_candidate_row(k, t[k]) for k in ("paper", "winner") if isinstance(t.get(k), dict)]
+    rows = [_candidate_row(k, c) for k, c in (("paper", t.paper), ("winner", t.winner)) if c is not None]
     headers = (
         "", "b", "windows g-med/g-avg/a-med/a-avg", "fusion", "sigma pitch deg", "sigma roll deg", "tracking deg",
         "drift recovery / settling s", "gyro delay ms", "accel delay ms",
     )  # fmt: skip
-    budgets = t.get("budgets", {})
-    budget_text = ", ".join(f"{k} {plain(v, missing='none', spec='.4g')}" for k, v in budgets.items())
+    budget_text = ", ".join(f"{k} {plain(v, missing='none', spec='.4g')}" for k, v in t.budgets.items())
     return (
-        f"<p>Objective: {_e(t.get('objective'))}; {_e(t.get('combinations'))} combinations of "
-        f"{_e(t.get('capture'))} in {number(float(t.get('seconds', 0.0)), '.1f')} s. Budgets: "
+        f"<p>Objective: {_e(t.objective)}; {_e(t.combinations)} combinations of "
+        f"{_e(t.capture)} in {number(t.seconds or 0.0, '.1f')} s. Budgets: "
         f"{_e(budget_text)}.</p>"
         + _table(headers, rows)
-        + f"<p>Why: {_e(t.get('why', ''))}</p><p>Calibration used: {_e(t.get('source_of_calibration'))}</p>"
+        + f"<p>Why: {_e(t.why or '')}</p><p>Calibration used: {_e(t.source_of_calibration)}</p>"
     )
 
 
 def _parameters(data: ReportData) -> str:
-    params = data.record.get("parameters", {})
+    params = data.record.parameters
     if not params:
         return "<p>The record holds no parameters.</p>"
     return _params_table(params)
@@ -513,8 +519,8 @@ def _notes(data: ReportData) -> str:
 
 def page(data: ReportData, figures: Sequence[Figure]) -> str:
     """The whole page as HTML text."""
-    board = data.record.get("board", "?")
-    uid = data.record.get("device_uid", "?")
+    board = data.record.board or "?"
+    uid = data.record.device_uid or "?"
     made = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
     body = [
         _section("device", "Device", _device(data)),

@@ -16,6 +16,8 @@ from rosbags.rosbag1 import Reader as Reader1
 from rosbags.rosbag2 import Reader as Reader2
 from rosbags.typesys import Stores, get_typestore
 
+from hilstation.calib.record_format import RECORD_FORMAT
+from hilstation.calib.record_model import CalibrationRecord
 from hilstation.convert.orientation import Chain, chain_of, evaluated_chains, made_by_start_chain
 from hilstation.log import layout
 from hilstation.log.reader import load_capture
@@ -116,4 +118,5 @@ def test_chains_compare_as_the_board_holds_them() -> None:
     assert chain_of(board) == chain_of(old_record) == Chain(float(np.float32(0.985)), 0, 0.0, (5, 5, 5, 5))
     assert chain_of({"cf_b": "x"}) is None
     record = {"tuning": {"winner": {**old_record, "sigma_roll_deg": 0.1, "sigma_pitch_deg": float("nan")}}}
-    assert evaluated_chains(record) == {}  # a sigma that is not a number is no measurement
+    tuning = CalibrationRecord.from_json({"format": RECORD_FORMAT, "version": 1, **record}, source="r").tuning
+    assert evaluated_chains(tuning) == {}  # a sigma that is not a number is no measurement

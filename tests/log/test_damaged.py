@@ -321,7 +321,7 @@ def _outcomes(capture: Path, tmp: Path, record: Path) -> dict[str, tuple[int, An
         if name == "view":
             out[name] = (0, (result.t_s.tolist(), result.gyro_dps.tolist()), "")
         else:
-            out[name] = (0, (result.capture["samples"], result.run.record["parameters"]), "")
+            out[name] = (0, (result.capture["samples"], dict(result.run.record.parameters)), "")
     return out
 
 

@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from hilstation.calib.allan import allan_curves, fit_noise, model_misfit
+from hilstation.calib.record_json import Fields
+from hilstation.calib.record_sections import AccelFigures
 from hilstation.filters import FilterParams
 from hilstation.plots import paper
 from hilstation.plots.allan import (
@@ -188,7 +190,9 @@ def test_axis_from_a_record_reads_the_stored_curve_and_reported_terms() -> None:
         },
         "allan_terms": {"N": {"value": n_value, "tau_range_s": [0.01, 100.0]}, "B": {"value": None}},
     }
-    rec = axis_from_record("x", section, TS_S)
+    figures = AccelFigures.from_json(Fields(section, source="test", where="accel.x"))
+    assert figures.allan is not None
+    rec = axis_from_record("x", figures.allan, figures.allan_terms, TS_S)
     assert [r.name for r in rec.terms] == ["N"]
     assert rec.model_adev is not None
     np.testing.assert_allclose(rec.model_adev, n_value / np.sqrt(c.tau_s))

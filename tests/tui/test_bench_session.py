@@ -105,7 +105,7 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
                 lambda: (calibrate.run_result is not None and idle(app)) or failed(app), 120, "the calibration", app=app
             )
             assert not failed(app), message(app)
-            assert calibrate.run_result is not None and calibrate.run_result.meta["samples"] == result.samples
+            assert calibrate.run_result is not None and calibrate.run_result.meta.samples == result.samples
             record = calibrate.run_result.record_path
             assert record is not None and record.exists()
             stages["calibrate"] = time.monotonic() - started

@@ -451,7 +451,7 @@ def test_calibrate_shows_the_report_as_tables_with_units_and_the_allan_deviation
             allan = app.query_one("#cal-allan", Plot)
             assert allan.log_x and allan.log_y and len(allan.series) == 3
             await press(pilot, "q")
-        record = json.loads((tmp_path / "calibration" / f"{pane.run_result.meta['device_uid']}.json").read_text())
+        record = json.loads((tmp_path / "calibration" / f"{pane.run_result.meta.device_uid}.json").read_text())
         assert record["parameters"]["gyro_bias_x_dps"] == pytest.approx(float(gyro[0][1]), abs=1e-5)
 
     asyncio.run(scenario())

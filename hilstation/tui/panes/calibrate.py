@@ -147,7 +147,7 @@ class CalibratePane(Pane):
         accel.clear()
         notes: list[str] = []
         meta = run.meta
-        head = f"{meta['samples']:,} samples, {meta['lost_samples']} lost"
+        head = f"{meta.samples:,} samples, {meta.lost_samples} lost"
         st, mp = run.stationary, run.multi_position
         if st is not None:
             for g in st.gyro:

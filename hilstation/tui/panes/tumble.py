@@ -136,7 +136,7 @@ class TumblePane(Pane):
         mp = run.multi_position
         assert mp is not None
         rows = [
-            f"{mp.poses} static poses in {run.meta['capture']}",
+            f"{mp.poses} static poses in {run.meta.capture}",
             f"residual |a| - 1 g: rms {mp.residual_rms_mg:.3f} mg, max {mp.residual_max_mg:.3f} mg "
             f"(before: rms {mp.residual_before_rms_mg:.1f} mg)",
         ]

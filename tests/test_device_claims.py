@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from hilstation.log.capture_events import DeviceFault
 from hilstation.log.reader import load_capture
 from tests.conftest import SimProcess, hilstation
 
@@ -78,8 +79,8 @@ def test_capture_ends_at_a_stream_fault_keeping_what_came_before(tmp_path: Path,
     assert summary["lost"] == 0  # no fiction counted as loss
     seqs = c.samples["sample_seq"].tolist()
     assert len(seqs) >= 20 and seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # the honest run before it
-    faults = [e for e in c.events if e.get("kind") == "device_fault"]
-    assert len(faults) == 1 and says in faults[0]["message"], c.events
+    faults = [e for e in c.events if isinstance(e, DeviceFault)]
+    assert len(faults) == 1 and says in faults[0].message, c.events
     info = hilstation("info", str(out))
     assert info.returncode == 0 and "ended: device fault" in info.stdout, info.stderr
     assert f"    {summary['fault']}\n" in info.stdout  # info says what the fault was, under the reason

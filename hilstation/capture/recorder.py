@@ -34,6 +34,21 @@ from hilstation.device import DeviceClaimError, DeviceError, DeviceSession, Link
 from hilstation.device.errors import DeviceNackError
 from hilstation.device.params import describe_table
 from hilstation.log import layout
+from hilstation.log.capture_events import (
+    CaptureStart,
+    CaptureStop,
+    DeviceFault,
+    DeviceRestart,
+    Gap,
+    GaveUp,
+    KnownEvent,
+    OutageEnd,
+    OutageStart,
+    ParamChange,
+    StreamRestarted,
+    WrongBoard,
+    event_json,
+)
 from hilstation.log.schemas import FOXGLOVE_LOG_TOPIC, foxglove_log
 from hilstation.log.writer import CaptureWriter
 from hilstation.protocol import PARAMS_BY_ID, Received, from_bits
@@ -269,12 +284,7 @@ class Recorder:
             if not writer.failed:
                 self._drain(writer)  # what came before the fault is kept
                 if self._fault is not None:
-                    self._json(
-                        writer,
-                        layout.EVENT_TOPIC,
-                        {"kind": "device_fault", "field": self._fault.field, "message": str(self._fault)},
-                        host_time_ns=time.time_ns(),
-                    )
+                    self._event(writer, DeviceFault(time.time_ns(), self._fault.field, str(self._fault)))
             self._finish(writer, reason, time.monotonic() - started)
         return self._result(reason, time.monotonic() - started, self.session)
 
@@ -299,7 +309,7 @@ class Recorder:
         writer.metadata(layout.META_DEVICE, _device_record(session.info))
         writer.metadata(layout.META_PARAMETERS, _parameters(session))
         writer.metadata(layout.META_HOST, _host_record())
-        self._json(writer, layout.EVENT_TOPIC, {"kind": "capture_start", "port": o.port}, host_time_ns=time.time_ns())
+        self._event(writer, CaptureStart(time.time_ns(), o.port))
         writer.flush()
 
     def _loop(self, writer: CaptureWriter, uid: bytes, identity: UsbIdentity | None, started: float) -> CaptureEnd:
@@ -374,6 +384,9 @@ class Recorder:
         log_ns = self._last_log_ns if self.options.device_clock else None
         writer.json(topic, record, host_time_ns=host_time_ns, log_time_ns=log_ns)
 
+    def _event(self, writer: CaptureWriter, event: KnownEvent) -> None:
+        self._json(writer, layout.EVENT_TOPIC, event_json(event), host_time_ns=event.host_time_ns)
+
     def _sample(self, writer: CaptureWriter, host_ns: int, s: Sample) -> None:
         if self._origin_us is None:
             self._origin_us = s.device_time_us
@@ -393,24 +406,12 @@ class Recorder:
         self._mark_next = 0
         if seen.lost_before:
             flags |= layout.HOST_GAP_BEFORE
-            self._json(
-                writer,
-                layout.EVENT_TOPIC,
-                {"kind": "gap", "before_seq": s.sample_seq, "lost": seen.lost_before},
-                host_time_ns=host_ns,
-            )
+            self._event(writer, Gap(host_ns, s.sample_seq, seen.lost_before))
         if seen.restarted:
             flags |= layout.HOST_NEW_BOOT
-            self._json(
-                writer, layout.EVENT_TOPIC, {"kind": "device_restart", "seq": s.sample_seq}, host_time_ns=host_ns
-            )
+            self._event(writer, DeviceRestart(host_ns, s.sample_seq))
         if self._generation is not None and s.param_generation != self._generation:
-            self._json(
-                writer,
-                layout.EVENT_TOPIC,
-                {"kind": "param_change", "seq": s.sample_seq, "generation": s.param_generation},
-                host_time_ns=host_ns,
-            )
+            self._event(writer, ParamChange(host_ns, s.sample_seq, s.param_generation))
         self._generation = s.param_generation
         self._run_us = run_us
         self.progress.device_s = (run_us + self._period_us) / 1e6
@@ -499,12 +500,7 @@ class Recorder:
         self.tracker.gaps += 1
         self._lost_at_end = missing
         self._tail_after_outage = bool(self._mark_next & layout.HOST_AFTER_RECONNECT)
-        self._json(
-            writer,
-            layout.EVENT_TOPIC,
-            {"kind": "gap", "before_seq": first_past.sample_seq, "lost": missing, "at_end": True},
-            host_time_ns=host_ns,
-        )
+        self._event(writer, Gap(host_ns, first_past.sample_seq, missing, at_end=True))
         self.progress.device_s = self.options.duration_s
 
     def _drain(self, writer: CaptureWriter) -> None:
@@ -545,7 +541,7 @@ class Recorder:
         except (DeviceError, PortError) as exc:
             session.mark_lost(exc)  # no answer: the reconnect path waits for the board
             return
-        self._json(writer, layout.EVENT_TOPIC, {"kind": "stream_restarted", "reason": why}, host_time_ns=time.time_ns())
+        self._event(writer, StreamRestarted(time.time_ns(), why))
 
     def _reconnect(
         self, writer: CaptureWriter, old: DeviceSession, uid: bytes, identity: UsbIdentity | None, why: str
@@ -556,8 +552,7 @@ class Recorder:
         old.close()
         self._drain(writer)
         lost_at = time.time_ns()
-        outage: dict[str, Any] = {"kind": "outage_start", "reason": why, "last_seq": self.tracker.last}
-        self._json(writer, layout.EVENT_TOPIC, outage, host_time_ns=lost_at)
+        self._event(writer, OutageStart(lost_at, why, self.tracker.last))
         writer.flush()
         self.progress.connected = False
         self._progress_cb(self.progress)
@@ -578,12 +573,7 @@ class Recorder:
                 continue
             if session.info.device_uid != uid:
                 session.close()
-                self._json(
-                    writer,
-                    layout.EVENT_TOPIC,
-                    {"kind": "wrong_board", "port": port, "uid": session.info.device_uid.hex()},
-                    host_time_ns=time.time_ns(),
-                )
+                self._event(writer, WrongBoard(time.time_ns(), port, session.info.device_uid.hex()))
                 time.sleep(RECONNECT_POLL_S)
                 continue
             try:
@@ -598,19 +588,13 @@ class Recorder:
                 session.close()
                 continue
             back = time.time_ns()
-            record = {"kind": "outage_end", "port": port, "outage_s": (back - lost_at) / 1e9}
-            self._json(writer, layout.EVENT_TOPIC, record, host_time_ns=back)
+            self._event(writer, OutageEnd(back, port, (back - lost_at) / 1e9))
             self._outages.append({"start_ns": lost_at, "end_ns": back, "reason": why})
             self._mark_next = layout.HOST_AFTER_RECONNECT
             self.progress.outages += 1
             self.progress.connected = True
             return session
-        self._json(
-            writer,
-            layout.EVENT_TOPIC,
-            {"kind": "gave_up", "after_s": self.options.reconnect_timeout_s},
-            host_time_ns=time.time_ns(),
-        )
+        self._event(writer, GaveUp(time.time_ns(), self.options.reconnect_timeout_s))
         self._outages.append({"start_ns": lost_at, "end_ns": None, "reason": why})
         return CaptureEnd.DEVICE_LOST
 
@@ -644,9 +628,7 @@ class Recorder:
         }
         if self._fault is not None:
             summary["fault"] = str(self._fault)  # what the board claimed or streamed, as the CLI said it
-        self._json(
-            writer, layout.EVENT_TOPIC, {"kind": "capture_stop", "reason": str(reason)}, host_time_ns=time.time_ns()
-        )
+        self._event(writer, CaptureStop(time.time_ns(), str(reason)))
         writer.metadata(layout.META_SUMMARY, summary)
         writer.close()
 

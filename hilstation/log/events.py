@@ -12,20 +12,21 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from hilstation.log.capture_events import EventKind, Gap, KnownEvent, OutageEnd, ParamChange, UnknownEvent
 from hilstation.log.reader import Capture
 
 F64 = npt.NDArray[np.float64]
 
 # what the browser marks and how it names each kind
 MARKED = {
-    "gap": "gap",
-    "outage_start": "outage",
-    "outage_end": "back",
-    "device_restart": "restart",
-    "stream_restarted": "stream restarted",
-    "param_change": "parameters",
-    "wrong_board": "wrong board",
-    "gave_up": "gave up",
+    EventKind.GAP: "gap",
+    EventKind.OUTAGE_START: "outage",
+    EventKind.OUTAGE_END: "back",
+    EventKind.DEVICE_RESTART: "restart",
+    EventKind.STREAM_RESTARTED: "stream restarted",
+    EventKind.PARAM_CHANGE: "parameters",
+    EventKind.WRONG_BOARD: "wrong board",
+    EventKind.GAVE_UP: "gave up",
 }
 
 
@@ -54,16 +55,18 @@ def event_marks(c: Capture, clock_s: F64 | None = None) -> list[EventMark]:
     host = c.host_time_ns
     marks = []
     for e in c.events:
-        kind = str(e.get("kind", ""))
-        if kind not in MARKED or "host_time_ns" not in e:
+        if isinstance(e, UnknownEvent) or e.kind not in MARKED:
             continue
-        i = min(int(np.searchsorted(host, int(e["host_time_ns"]))), host.size - 1)
-        label = MARKED[kind]
-        if kind == "gap":
-            label = f"gap of {e.get('lost', '?')}"
-        elif kind == "outage_end" and "outage_s" in e:
-            label = f"back after {float(e['outage_s']):.2f} s"
-        elif kind == "param_change":
-            label = f"parameters (generation {e.get('generation', '?')})"
-        marks.append(EventMark(float(clock[i]), kind, label))
+        i = min(int(np.searchsorted(host, e.host_time_ns)), host.size - 1)
+        marks.append(EventMark(float(clock[i]), str(e.kind), _label(e)))
     return marks
+
+
+def _label(e: KnownEvent) -> str:
+    if isinstance(e, Gap):
+        return f"gap of {e.lost}"
+    if isinstance(e, OutageEnd):
+        return f"back after {float(e.outage_s):.2f} s"
+    if isinstance(e, ParamChange):
+        return f"parameters (generation {e.generation})"
+    return MARKED[e.kind]

@@ -29,6 +29,7 @@ import zstandard
 
 from hilstation.errors import HilstationError
 from hilstation.log import layout
+from hilstation.log.capture_events import CaptureEvent, parse_events
 
 if TYPE_CHECKING:
     from concurrent.futures import Future
@@ -191,7 +192,7 @@ class Capture(Described):
     host_time_ns: npt.NDArray[np.int64]  # when the host received each sample (ns since the Unix epoch)
     metadata: dict[str, dict[str, str]]
     statuses: Sequence[dict[str, Any]] = field(default_factory=list)  # STATUS records, parsed when first read
-    events: list[dict[str, Any]] = field(default_factory=list)
+    events: list[CaptureEvent] = field(default_factory=list)  # log/capture_events.py
     logs: list[dict[str, Any]] = field(default_factory=list)
     channels: dict[str, int] = field(default_factory=dict)  # topic -> message count
     truncated: str | None = None  # what was cut, for a file that did not end properly
@@ -671,7 +672,7 @@ def _load(path: Path, f: BinaryIO, size: int, *, data_crc: bool) -> Capture:
         host_time_ns=host_ns,
         metadata=state.metadata,
         statuses=JsonRecords(state.status_raw),
-        events=state.json.get(layout.EVENT_TOPIC, []),
+        events=parse_events(state.json.get(layout.EVENT_TOPIC, [])),
         logs=state.json.get(layout.LOG_TOPIC, []),
         channels={**state.counts, layout.SAMPLE_TOPIC: int(samples.size)},
         truncated=truncated,

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from hilstation.log.capture_events import event_fields
 from hilstation.protocol.layout import INT_RANGES, FieldSpec
 from hilstation.protocol.messages import LogLevel, Status
 
@@ -58,20 +59,7 @@ def log_schema() -> dict[str, Any]:
     return _object("hilstation.Log", "A LOG frame from the board.", props, list(props))
 
 
-_S, _I, _N, _B = {"type": "string"}, {"type": "integer"}, {"type": "number"}, {"type": "boolean"}
-EVENT_FIELDS: dict[str, dict[str, Any]] = {  # each kind's own fields (the recorder writes them)
-    "capture_start": {"port": _S},
-    "capture_stop": {"reason": _S},
-    "gap": {"before_seq": _I, "lost": _I, "at_end": _B},
-    "device_restart": {"seq": _I},
-    "param_change": {"seq": _I, "generation": _I},
-    "stream_restarted": {"reason": _S},
-    "outage_start": {"reason": _S, "last_seq": {"type": ["integer", "null"]}},
-    "outage_end": {"port": _S, "outage_s": _N},
-    "wrong_board": {"port": _S, "uid": _S},
-    "gave_up": {"after_s": _N},
-    "device_fault": {"field": _S, "message": _S},  # the board claimed or streamed what it cannot mean
-}
+EVENT_FIELDS = event_fields()  # each kind's own fields, from the events' own definitions (log/capture_events.py)
 
 
 def event_schema() -> dict[str, Any]:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import struct
 import zlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,16 @@ import numpy as np
 from mcap.reader import make_reader
 
 from hilstation.log import layout
+from hilstation.log.capture_events import (
+    CaptureEvent,
+    CaptureStop,
+    DeviceRestart,
+    Gap,
+    OutageEnd,
+    OutageStart,
+    UnknownEvent,
+    parse_event,
+)
 from hilstation.log.reader import Capture, decode_meta, load_capture, open_capture, verify_capture
 from hilstation.user_files import try_json
 
@@ -68,7 +79,7 @@ def capture_info(path: Path) -> dict[str, Any]:
     return info | {"skipped": skipped, "damage": dataclasses.asdict(damage)}
 
 
-def outages_of(events: list[dict[str, Any]], period_s: float) -> list[dict[str, Any]]:
+def outages_of(events: Sequence[CaptureEvent], period_s: float) -> list[dict[str, Any]]:
     """Each outage (an outage_end event): outage_s in the host's wall time, as the recorder measured it, and
     device_s in the board's own time, as every other figure is: the samples it did not send meanwhile (the gap
     that follows the outage, lost x period), None when the board restarted meanwhile (a new clock) or no gap
@@ -76,31 +87,29 @@ def outages_of(events: list[dict[str, Any]], period_s: float) -> list[dict[str, 
     out = []
     last_seq = None  # the last sample before the outage (its outage_start)
     for i, e in enumerate(events):
-        if e.get("kind") == "outage_start":
-            last_seq = e.get("last_seq")
-        if e.get("kind") != "outage_end":
+        if isinstance(e, OutageStart):
+            last_seq = e.last_seq
+        if not isinstance(e, OutageEnd):
             continue
         device_s = None
         for after in events[i + 1 :]:
-            kind = after.get("kind")
-            if kind == "gap" and not after.get("at_end"):
+            if isinstance(after, Gap) and not after.at_end:
                 device_s = _outage_gap_s(after, last_seq, period_s)
                 break
-            if kind in ("device_restart", "outage_start", "outage_end", "capture_stop"):
+            if isinstance(after, DeviceRestart | OutageStart | OutageEnd | CaptureStop):
                 break
-        out.append({"outage_s": e.get("outage_s"), "device_s": device_s, "port": e.get("port")})
+        out.append({"outage_s": e.outage_s, "device_s": device_s, "port": e.port})
     return out
 
 
-def _outage_gap_s(gap: dict[str, Any], last_seq: object, period_s: float) -> float | None:
+def _outage_gap_s(gap: Gap, last_seq: int | None, period_s: float) -> float | None:
     """The samples a gap event lost, in seconds, when it is the gap of the first sample after an outage (it
     follows last_seq, the outage's last sample; any gap when that is unknown); else None."""
-    lost, seq = gap.get("lost"), gap.get("before_seq")
-    if not isinstance(lost, int) or not isinstance(seq, int) or isinstance(lost, bool) or lost < 0:
+    if gap.lost < 0:
         return None
-    if isinstance(last_seq, int) and (seq - lost - 1) % (1 << 32) != last_seq:
+    if last_seq is not None and (gap.before_seq - gap.lost - 1) % (1 << 32) != last_seq:
         return None
-    return lost * period_s
+    return gap.lost * period_s
 
 
 def _summary_intact(path: Path) -> bool:
@@ -144,7 +153,7 @@ def summarise(c: Capture) -> dict[str, Any]:
         "gaps": int(np.count_nonzero(lost)),
         "largest_gap": int(lost.max()) if n else 0,
         "outages": outages_of(c.events, period),
-        "restarts": sum(1 for e in c.events if e.get("kind") == "device_restart"),
+        "restarts": sum(1 for e in c.events if isinstance(e, DeviceRestart)),
         "parameters": params,
         "channels": c.channels,
         "summary": c.meta(layout.META_SUMMARY) or None,
@@ -167,20 +176,23 @@ def _from_summary(path: Path) -> dict[str, Any] | None:
                 return None
             # file order: each event where the recorder wrote it (a gap after the outage it follows)
             messages = reader.iter_messages(topics=[layout.EVENT_TOPIC], log_time_order=False)
-            events = [try_json(m.data) for _, _, m in messages]
+            stored = [(try_json(m.data), m.log_time) for _, _, m in messages]
+            events = [parse_event(e, host_time_ns=t) for e, t in stored if isinstance(e, dict)]
     except Exception:
         return None
     stats = summary.statistics.channel_message_counts
     counts = {ch.topic: stats[cid] for cid, ch in summary.channels.items() if stats.get(cid, 0) > 0}
     device = meta[layout.META_DEVICE]
     n = int(counts.get(layout.SAMPLE_TOPIC, 0))
-    gaps = [e for e in events if isinstance(e, dict) and e.get("kind") == "gap" and not e.get("at_end")]
+    if any(isinstance(e, UnknownEvent) and e.damaged for e in events):
+        return None  # an event whose fields are damaged: the full load counts from the samples
+    gaps = [e for e in events if isinstance(e, Gap) and not e.at_end]
     period_us = device.get("sample_period_us", 10_000)
     if isinstance(period_us, bool) or not isinstance(period_us, int | float) or not period_us > 0:
         return None  # a damaged record: the full load says what is wrong with it
     period_s = float(period_us) / 1e6
     try:
-        lost = sum(int(e.get("lost", 0)) for e in gaps)
+        lost = sum(e.lost for e in gaps)
         # the recorder's run time: exact across a board restart, where the samples' own clocks leave a period out
         duration_s = float(end.get("device_s", 0.0)) if n else 0.0
     except (TypeError, ValueError):
@@ -197,9 +209,9 @@ def _from_summary(path: Path) -> dict[str, Any] | None:
         "rate_hz": (n + lost - 1) / span_s if span_s > 0 else 0.0,
         "lost_samples": lost,
         "gaps": len(gaps),
-        "largest_gap": max((int(e.get("lost", 0)) for e in gaps), default=0),
-        "outages": outages_of([e for e in events if isinstance(e, dict)], period_s),
-        "restarts": sum(1 for e in events if isinstance(e, dict) and e.get("kind") == "device_restart"),
+        "largest_gap": max((e.lost for e in gaps), default=0),
+        "outages": outages_of(events, period_s),
+        "restarts": sum(1 for e in events if isinstance(e, DeviceRestart)),
         "parameters": params,
         "channels": counts,
         "summary": end,

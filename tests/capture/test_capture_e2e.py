@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hilstation.log.capture_events import CaptureEvent, StreamRestarted
 from hilstation.log.reader import CaptureFormatError, load_capture
 from tests.conftest import SUMMARY, poll_until
 
@@ -134,7 +135,7 @@ def test_corruption_and_disconnect_loss_equals_what_the_simulator_dropped(tmp_pa
     assert int(m.group(4)) > 0  # corruption was seen
     assert reported_lost == sim_dropped == c.lost_samples
     assert reported_lost > 300  # the 4 s outage alone is 400 samples
-    assert any(e["kind"] == "outage_end" for e in c.events)
+    assert any(e.kind == "outage_end" for e in c.events)
     SUMMARY.append(f"capture e2e: corruption + 4 s unplug: reported loss {reported_lost} = simulator's {sim_dropped}")
 
 
@@ -322,11 +323,11 @@ def test_a_board_that_resets_mid_capture_is_handshaken_again_and_the_capture_com
     assert proc.stdout.rstrip().endswith("complete")
     c = load_capture(out)
     assert c.samples.size == 2000  # 20 s of device time, the restart's pause not counted as time
-    kinds = [e["kind"] for e in c.events]
+    kinds = [e.kind for e in c.events]
     assert kinds.count("device_restart") == 1 and kinds.count("stream_restarted") == 1
     assert "outage_start" not in kinds
-    restart = next(e for e in c.events if e["kind"] == "stream_restarted")
-    assert "reset" in restart["reason"]
+    restart = next(e for e in c.events if isinstance(e, StreamRestarted))
+    assert "reset" in restart.reason
     assert c.meta("hilstation.summary")["restarts"] == 1
     # the new boot's counter (already past the old one at speed 4) is no loss, its clock no device time
     assert c.lost_samples == 0 and c.meta("hilstation.summary")["lost"] == 0
@@ -345,7 +346,7 @@ def test_the_run_length_across_a_reset_is_exact(tmp_path: Path, reset_s: str) ->
     assert (c.samples.size, summary["device_s"], summary["restarts"], c.lost_samples) == (2000, 20.0, 1, 0)
 
 
-def _events(path: Path) -> list[dict]:  # type: ignore[type-arg]
+def _events(path: Path) -> list[CaptureEvent]:
     try:
         return load_capture(path).events
     except (CaptureFormatError, OSError):
@@ -365,7 +366,7 @@ def test_sigterm_while_reconnecting_ends_the_capture_at_once(tmp_path: Path, sim
         stderr=subprocess.PIPE,
         text=True,
     )
-    poll_until(lambda: any(e.get("kind") == "outage_start" for e in _events(out)) or None, 120, "the board to vanish")
+    poll_until(lambda: any(e.kind == "outage_start" for e in _events(out)) or None, 120, "the board to vanish")
     proc.send_signal(signal.SIGTERM)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr

@@ -251,18 +251,19 @@ def test_info_gives_an_accelerated_captures_outage_in_device_time() -> None:
 
 
 def test_an_outage_the_board_restarted_in_has_no_device_time() -> None:
+    from hilstation.log.capture_events import CaptureEvent, DeviceRestart, Gap, OutageEnd, OutageStart
     from hilstation.log.summary import outages_of
 
-    events: list[dict[str, Any]] = [
-        {"kind": "outage_start", "last_seq": 99},
-        {"kind": "outage_end", "outage_s": 2.0, "port": "p"},
-        {"kind": "device_restart", "seq": 0},
-        {"kind": "gap", "before_seq": 300, "lost": 10},
+    events: list[CaptureEvent] = [
+        OutageStart(0, "unplugged", 99),
+        OutageEnd(0, "p", 2.0),
+        DeviceRestart(0, 0),
+        Gap(0, before_seq=300, lost=10),
     ]
     assert outages_of(events, 0.01) == [{"outage_s": 2.0, "device_s": None, "port": "p"}]
     events[2:3] = []  # no restart: the first gap after it is the outage's only when it follows seq 99
     assert outages_of(events, 0.01)[0]["device_s"] is None  # 300 - 10 - 1 != 99
-    events[2] = {"kind": "gap", "before_seq": 300, "lost": 200}
+    events[2] = Gap(0, before_seq=300, lost=200)
     assert outages_of(events, 0.01)[0]["device_s"] == pytest.approx(2.0)
 
 

@@ -13,6 +13,7 @@ from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import Writer
 
 from hilstation.log import layout
+from hilstation.log.capture_events import UnknownEvent
 from hilstation.log.reader import CaptureFormatError, load_capture
 from hilstation.log.writer import CaptureWriter
 
@@ -263,7 +264,8 @@ def test_chunks_written_a_second_at_a_time_load_as_the_mcap_library_reads_them(t
     assert c.samples.tobytes() == b"".join(d for _, d in samples)
     assert len(c.statuses) == len(statuses) == len(sizes)
     assert [s["uptime_ms"] for s in c.statuses] == [json.loads(d)["uptime_ms"] for d in statuses]
-    assert [e["text"] for e in c.events] == ["mid-run"]
+    assert [(e.kind, e.fields["text"]) for e in c.events if isinstance(e, UnknownEvent)] == [("note", "mid-run")]
+    assert len(c.events) == 1  # a kind this version does not know is kept, not dropped
     assert c.truncated is None
     # a chunk whose bytes decompress but do not match its CRC (the seconds are read a group at a time, each
     # chunk still checked on its own): that chunk's 100 samples and STATUS are lost, no more

@@ -10,11 +10,7 @@ watchdog or a brown-out and wants a new HELLO) is asked what happened and its st
 from __future__ import annotations
 
 import contextlib
-import getpass
-import platform
 import queue
-import shlex
-import socket
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -23,16 +19,13 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
-import mcap
 import numpy as np
 import numpy.typing as npt
-import serial
 
-from hilstation import __version__
+from hilstation.capture.header import capture_record, device_record, host_record, parameter_record
 from hilstation.capture.loss import SequenceTracker
 from hilstation.device import DeviceClaimError, DeviceError, DeviceSession, LinkLostError
 from hilstation.device.errors import DeviceNackError
-from hilstation.device.params import describe_table
 from hilstation.log import layout
 from hilstation.log.capture_events import (
     CaptureStart,
@@ -51,9 +44,8 @@ from hilstation.log.capture_events import (
 )
 from hilstation.log.schemas import FOXGLOVE_LOG_TOPIC, foxglove_log
 from hilstation.log.writer import CaptureWriter
-from hilstation.protocol import PARAMS_BY_ID, Received, from_bits
+from hilstation.protocol import Received
 from hilstation.protocol.messages import (
-    DeviceInfo,
     Log,
     NackReason,
     Sample,
@@ -148,46 +140,6 @@ class CaptureResult:
     device_dropped: int | None = None  # STATUS samples_dropped at the end (the board's own count)
     lost_at_end: int = 0  # of `lost`: the run's last samples, never received (an outage past the end)
     fault: str = ""  # DEVICE_FAULT: the one line saying what the board claimed or streamed
-
-
-def _device_record(info: DeviceInfo) -> dict[str, Any]:
-    rec = {k: v for k, v in asdict(info).items() if k != "device_uid"}
-    rec["device_uid"] = info.device_uid.hex()
-    return rec
-
-
-def _parameters(session: DeviceSession) -> dict[str, Any]:
-    values: dict[str, Any] = {}
-    table = []
-    for p in describe_table(session):  # a table that contradicts the board's param_count: DeviceClaimError
-        d, v = p.description, p.value
-        value = from_bits(p.type, v.value_bits)
-        values[d.name] = value
-        table.append(
-            {
-                "id": d.param_id,
-                "name": d.name,
-                "unit": d.unit,
-                "type": d.param_type,
-                "value_bits": v.value_bits,
-                "value": value,
-                "generation": v.generation,
-                "known_to_host": d.param_id in PARAMS_BY_ID,
-            }
-        )
-    return {**values, "_table": table}
-
-
-def _host_record() -> dict[str, Any]:
-    return {
-        "hostname": socket.gethostname(),
-        "user": getpass.getuser(),
-        "platform": platform.platform(),
-        "python": sys.version.split()[0],
-        "hilstation": __version__,
-        "pyserial": getattr(serial, "__version__", "?"),
-        "mcap": getattr(mcap, "__version__", "?"),
-    }
 
 
 class Recorder:
@@ -290,25 +242,10 @@ class Recorder:
 
     def _write_header(self, writer: CaptureWriter, session: DeviceSession, identity: UsbIdentity | None) -> None:
         o = self.options
-        writer.metadata(
-            layout.META_CAPTURE,
-            {
-                "format_version": layout.FORMAT_VERSION,
-                "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-                "port": o.port,
-                "usb": identity.describe() if identity else "none",
-                "duration_s": o.duration_s,
-                "label": o.label,
-                "notes": o.notes,
-                "raw_frames": o.raw_frames,
-                "reconnect_timeout_s": o.reconnect_timeout_s,
-                "log_time": "device" if o.device_clock else "host",
-                "command": shlex.join(["hilstation", *sys.argv[1:]]),  # as typed, whichever way it was started
-            },
-        )
-        writer.metadata(layout.META_DEVICE, _device_record(session.info))
-        writer.metadata(layout.META_PARAMETERS, _parameters(session))
-        writer.metadata(layout.META_HOST, _host_record())
+        writer.metadata(layout.META_CAPTURE, capture_record(o, identity))
+        writer.metadata(layout.META_DEVICE, device_record(session.info))
+        writer.metadata(layout.META_PARAMETERS, parameter_record(session))
+        writer.metadata(layout.META_HOST, host_record())
         self._event(writer, CaptureStart(time.time_ns(), o.port))
         writer.flush()
 

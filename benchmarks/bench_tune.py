@@ -41,8 +41,8 @@ from hilstation.bench.progress import Cancel, ignore_progress
 from hilstation.filters import FilterParams, run_chain
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
+from hilstation.tune.counts_source import CountsInMemory
 from hilstation.tune.grid import Grid
-from hilstation.tune.record import CountsRecord
 from hilstation.tune.search import TuneInputs, candidates, settings_of
 
 B = (0.95, 0.955, 0.96, 0.965, 0.97, 0.975, 0.978, 0.98, 0.982, 0.984, 0.985, 0.986, 0.988, 0.99, 0.993, 0.995)
@@ -64,7 +64,7 @@ def record(hours: float) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
 
 
 def _streamed(gyro: Any, accel: Any, grid: Grid) -> int:
-    inp = TuneInputs(CountsRecord(gyro, accel), 0.01, 14.375, 256.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    inp = TuneInputs(CountsInMemory(gyro, accel), 0.01, 14.375, 256.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     results, variants = bench_tune._run_grid(settings_of(grid), inp, grid, 2, ignore_progress, Cancel())
     return len(candidates(results, variants))
 

@@ -20,7 +20,7 @@ CORE = [
     "hilstation.calib.record",
     "hilstation.tune.grid",
     "hilstation.tune.search",
-    "hilstation.tune.record",
+    "hilstation.tune.counts_source",
     "hilstation.tune.stationary",
     "hilstation.filters.recursive",
     "hilstation.filters.window_sums",

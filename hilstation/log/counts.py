@@ -1,6 +1,6 @@
 """A capture's gyro and accelerometer counts, read from its file a chunk at a time, never held whole.
 
-What the tuner reads of a capture (tune/record.py's Record): its length, its means, its first samples and
+What the tuner reads of a capture (tune/counts_source.py's CountsSource): its length, its means, its first samples and
 all of it in blocks, once per worker. scan_capture() reads the file once for what is known only at its end
 (the number of samples, the means, the samples lost, whether it was cut); CaptureCounts then reads it again
 each time the samples are wanted. Memory holds a chunk and a block, so a day-long capture tunes in the
@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hilstation.log.reader import CaptureFormatError, CaptureStream, Damage, Described, lost_steps
-from hilstation.tune.record import F64, Counts, rounded_mean_of_sums
+from hilstation.tune.counts_source import F64, Counts, rounded_mean_of_sums
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,7 @@ def scan_capture(path: Path | str) -> CaptureScan:
 
 
 class CaptureCounts:
-    """The counts of a scanned capture (tune/record.py's Record), read from the file when wanted: the first
+    """The counts of a scanned capture (tune/counts_source.py's CountsSource), read from the file when wanted: the first
     `scan.samples` samples each time, whatever was appended since."""
 
     def __init__(self, scan: CaptureScan) -> None:

@@ -26,9 +26,9 @@ import numpy as np
 import numpy.typing as npt
 
 from hilstation.filters import CausalAverage, CausalMedian, accel_pitch_roll_deg
+from hilstation.tune.counts_source import Counts, CountsSource
 from hilstation.tune.fusion import Fusion, PathFilter
 from hilstation.tune.grid import Grid
-from hilstation.tune.record import Counts, Record
 from hilstation.tune.stationary import AXES, CHUNK_SAMPLES, Scales, StationarySigmas, stationary_sigmas
 
 F64 = npt.NDArray[np.float64]
@@ -39,7 +39,7 @@ SETTLE_BAND = 0.02
 class TuneInputs:
     """A stationary record in raw counts, the scales, and the calibration to apply."""
 
-    record: Record  # (N, 3) gyro and accelerometer counts: in memory (CountsRecord) or read from a file
+    counts: CountsSource  # (N, 3) gyro and accelerometer counts: in memory (CountsInMemory) or read from a file
     ts_s: float
     gyro_lsb_per_dps: float
     accel_lsb_per_g: float
@@ -52,7 +52,7 @@ class TuneInputs:
 
     @property
     def samples(self) -> int:
-        return self.record.samples
+        return self.counts.samples
 
 
 def manoeuvre(n: int, ts_s: float) -> tuple[F64, F64]:
@@ -176,7 +176,7 @@ class Variants:
 
     gyro_keys: list[tuple[int, int]]  # (median, average)
     accel_keys: list[tuple[int, int]]
-    record: TuneInputs
+    inputs: TuneInputs
     m_rate_pitch: F64  # the stationary objective's manoeuvre: gyro Y rate (G, M), deg/s
     m_rate_roll: F64  # gyro X
     m_acc_pitch: F64  # accelerometer pitch (A, M), deg
@@ -218,7 +218,7 @@ def _moving_counts(
     ideal_g, ideal_a = ideal_counts(pitch_deg, roll_deg, inp.ts_s, inp.gyro_lsb_per_dps, inp.accel_lsb_per_g)
     head_g, head_a = head
     rows = np.arange(start, start + n) % inp.samples  # within the head: see noise_samples
-    gyro_mean, accel_mean = inp.record.mean_counts
+    gyro_mean, accel_mean = inp.counts.mean_counts
     gyro_rows = head_g[rows]
     accel_rows = head_a[rows]
     noise_g = gyro_rows - np.round(gyro_rows.mean(axis=0))
@@ -245,7 +245,7 @@ def prepare(inp: TuneInputs, grid: Grid, *, manoeuvre_s: float = 60.0) -> Varian
     mset = manoeuvre_set(inp.ts_s)
     realisations = int(np.clip(inp.samples // mset.pitch_deg.size, 1, NOISE_REALISATIONS))
     # the noise comes from the record's first samples: every row taken below is within them
-    head = inp.record.head(max(n_m, realisations * mset.pitch_deg.size))
+    head = inp.counts.head(max(n_m, realisations * mset.pitch_deg.size))
     m_gyro, m_accel = _moving_counts(inp, head, truth_p, truth_r, 0)
     t_counts = [
         _moving_counts(inp, head, mset.pitch_deg, mset.roll_deg, k * mset.pitch_deg.size) for k in range(realisations)
@@ -413,7 +413,7 @@ def motion(variants: Variants, setting: Fusion) -> Motion:
 
 
 def stationary_of(  # noqa: PLR0917
-    record: TuneInputs,
+    inputs: TuneInputs,
     gyro_keys: Sequence[tuple[int, int]],
     accel_keys: Sequence[tuple[int, int]],
     settings: Sequence[Fusion],
@@ -423,11 +423,11 @@ def stationary_of(  # noqa: PLR0917
     """The stationary sigma of every pair of variants at every setting, on the given axes, in one streamed
     pass over the record (tune/stationary.py)."""
     return stationary_sigmas(
-        record.record.blocks(CHUNK_SAMPLES),
-        [s.paths(record.ts_s) for s in settings],
+        inputs.counts.blocks(CHUNK_SAMPLES),
+        [s.paths(inputs.ts_s) for s in settings],
         gyro_keys,
         accel_keys,
-        record.scales,
+        inputs.scales,
         axes=axes,
         on_block=on_block,
     )
@@ -453,7 +453,7 @@ def settings_of(grid: Grid) -> list[Fusion]:
 
 def evaluate(variants: Variants, settings: Sequence[Fusion]) -> list[BResult]:
     """Every (gyro variant, accelerometer variant) pair at every setting, in this process."""
-    st = stationary_of(variants.record, variants.gyro_keys, variants.accel_keys, settings)
+    st = stationary_of(variants.inputs, variants.gyro_keys, variants.accel_keys, settings)
     return [combine(s, st.sigma["pitch"][i], st.sigma["roll"][i], motion(variants, s)) for i, s in enumerate(settings)]
 
 

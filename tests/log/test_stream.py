@@ -19,7 +19,7 @@ from mcap.writer import Writer
 from hilstation.log import layout
 from hilstation.log.counts import CaptureCounts, scan_capture
 from hilstation.log.reader import Capture, CaptureFormatError, CaptureStream, load_capture
-from hilstation.tune.record import CountsRecord
+from hilstation.tune.counts_source import CountsInMemory
 from tests.log.test_bad_captures import SCALES, _damaged, odd_capture
 from tests.log.test_reader import N, write_capture
 
@@ -135,7 +135,7 @@ def test_capture_counts_are_the_loaded_columns(size: int, tmp_path: Path) -> Non
     path = tmp_path / "c.mcap"
     write_capture(path)
     c = load_capture(path)
-    memory = CountsRecord(c.samples["gyro_raw_lsb"], c.samples["accel_raw_lsb"])
+    memory = CountsInMemory(c.samples["gyro_raw_lsb"], c.samples["accel_raw_lsb"])
     counts = CaptureCounts(scan_capture(path))
     assert counts.samples == memory.samples == N
     for (g1, a1), (g2, a2) in zip(counts.blocks(size), memory.blocks(size), strict=True):

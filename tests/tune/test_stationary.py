@@ -13,8 +13,8 @@ import pytest
 from hilstation.filters import FilterParams, run_chain
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
+from hilstation.tune.counts_source import CountsInMemory
 from hilstation.tune.fusion import Fusion
-from hilstation.tune.record import CountsRecord
 from hilstation.tune.stationary import Scales, stationary_sigmas
 
 BIAS = (0.1, -0.2, 0.05)
@@ -37,7 +37,7 @@ def test_every_combination_is_the_chains_own_sigma(board, block_size: int) -> No
     gyro, accel = board
     settings = [Fusion(0.95), Fusion(0.985), Fusion(0.998), Fusion(0.985, 0.01), Fusion(0.99, 0.3), Fusion(0.95, 3.0)]
     st = stationary_sigmas(
-        CountsRecord(gyro, accel).blocks(block_size), [s.paths(0.01) for s in settings], KEYS, KEYS, SC
+        CountsInMemory(gyro, accel).blocks(block_size), [s.paths(0.01) for s in settings], KEYS, KEYS, SC
     )
     assert st.samples == gyro.shape[0]
     worst = 0.0

@@ -10,7 +10,7 @@ from hilstation.bench.tune import load_grid
 from hilstation.filters import FilterParams, run_chain
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
-from hilstation.tune.record import CountsRecord
+from hilstation.tune.counts_source import CountsInMemory
 from hilstation.tune.search import (
     Candidate,
     TuneInputs,
@@ -47,7 +47,7 @@ def _inputs(seed: int, n: int) -> tuple[TuneInputs, tuple[float, float, float], 
     gyro, accel = block.gyro_raw_lsb.astype(np.int64), block.accel_raw_lsb.astype(np.int64)
     bias = tuple(float(v) for v in gyro.mean(axis=0) / 14.375)
     offset = tuple(float(v) for v in accel.mean(axis=0) / 256.0 - np.array([0.0, 0.0, 1.0]))
-    return TuneInputs(CountsRecord(gyro, accel), TS, 14.375, 256.0, bias, offset), bias, offset  # type: ignore[arg-type]
+    return TuneInputs(CountsInMemory(gyro, accel), TS, 14.375, 256.0, bias, offset), bias, offset  # type: ignore[arg-type]
 
 
 def test_the_tracking_winner_follows_true_motion_better_than_the_paper_within_its_sigma() -> None:

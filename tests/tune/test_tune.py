@@ -13,8 +13,8 @@ import pytest
 
 from hilstation.bench.tune import TuneRequest, tune
 from hilstation.filters import FilterParams, run_chain
+from hilstation.tune.counts_source import CountsInMemory
 from hilstation.tune.grid import Grid
-from hilstation.tune.record import CountsRecord
 from hilstation.tune.response import crossover_hz
 from hilstation.tune.search import TuneInputs, candidates, choose, evaluate_b, find, pareto, prepare, settling_s
 from tests.conftest import SUMMARY, hilstation
@@ -34,7 +34,7 @@ def white_record(n: int = 60_000, seed: int = 1) -> TuneInputs:
     rng = np.random.default_rng(seed)
     gyro = np.round(rng.normal(0, 0.7, (n, 3))).astype(np.int64)
     accel = np.round(np.add(rng.normal(0, 3.5, (n, 3)), [0, 0, 256])).astype(np.int64)
-    return TuneInputs(CountsRecord(gyro, accel), 0.01, 14.375, 256.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    return TuneInputs(CountsInMemory(gyro, accel), 0.01, 14.375, 256.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 
 
 def search(inp: TuneInputs, **budgets: float):  # type: ignore[no-untyped-def]
@@ -54,7 +54,7 @@ def test_the_metrics_match_the_chain_run_combination_by_combination() -> None:
             accel_median_len=c.accel_median_len,
             accel_avg_len=c.accel_avg_len,
         )
-        out = run_chain(p, *inp.record.head(inp.samples))
+        out = run_chain(p, *inp.counts.head(inp.samples))
         assert c.sigma_pitch_deg == pytest.approx(float(np.std(out.pitch_deg.astype(np.float64))), rel=1e-4)
         assert c.sigma_roll_deg == pytest.approx(float(np.std(out.roll_deg.astype(np.float64))), rel=1e-4)
 

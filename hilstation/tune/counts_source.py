@@ -1,9 +1,10 @@
-"""The stationary record a search runs on: raw counts, read as often as wanted, never needed whole (pure).
+"""The counts a search runs on: a stationary recording's raw counts, read as often as wanted, never needed
+whole (pure).
 
-The search reads the record three ways: its first samples (the noise the manoeuvres are built on), its
-means, and the whole of it once per worker as consecutive blocks. A record in memory (CountsRecord) is one
+The search reads a counts source three ways: its first samples (the noise the manoeuvres are built on), its
+means, and the whole of it once per worker as consecutive blocks. Counts in memory (CountsInMemory) are one
 way to give them; a capture file read a chunk at a time (log/counts.py) is another, whose memory does not
-grow with the capture's length.
+grow with the capture's length. (A "record" is the calibration record alone: calib/record_model.py.)
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ F64 = npt.NDArray[np.float64]
 Counts = npt.NDArray[np.int64]
 
 
-class Record(Protocol):
-    """Gyro and accelerometer counts (N, 3) of a stationary record."""
+class CountsSource(Protocol):
+    """Gyro and accelerometer counts (N, 3) of a stationary recording."""
 
     @property
     def samples(self) -> int:
@@ -30,7 +31,7 @@ class Record(Protocol):
 
     @property
     def mean_counts(self) -> tuple[F64, F64]:
-        """The whole record's gyro and accelerometer means (3,) each, rounded to counts."""
+        """The whole recording's gyro and accelerometer means (3,) each, rounded to counts."""
         ...
 
     def head(self, n: int) -> tuple[Counts, Counts]:
@@ -43,8 +44,8 @@ class Record(Protocol):
 
 
 @dataclass(frozen=True)
-class CountsRecord:
-    """A record held in memory: (N, 3) counts of any integer type (a capture's int16 columns, uncopied)."""
+class CountsInMemory:
+    """Counts held in memory: (N, 3) of any integer type (a capture's int16 columns, uncopied)."""
 
     gyro_raw: npt.NDArray[np.integer]
     accel_raw: npt.NDArray[np.integer]
@@ -55,7 +56,7 @@ class CountsRecord:
 
     @functools.cached_property
     def mean_counts(self) -> tuple[F64, F64]:
-        """Exact integer sums divided once, as a streamed record computes them."""
+        """Exact integer sums divided once, as a streamed source computes them."""
         return _rounded_mean(self.gyro_raw), _rounded_mean(self.accel_raw)
 
     def head(self, n: int) -> tuple[Counts, Counts]:
@@ -74,5 +75,5 @@ def _rounded_mean(raw: npt.NDArray[np.integer]) -> F64:
 
 
 def rounded_mean_of_sums(sums: npt.NDArray[np.int64], n: int) -> F64:
-    """Means rounded to counts from exact per-axis sums over n samples, as CountsRecord computes them."""
+    """Means rounded to counts from exact per-axis sums over n samples, as CountsInMemory computes them."""
     return np.round(np.asarray(sums, dtype=np.int64) / max(n, 1))

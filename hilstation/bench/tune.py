@@ -37,10 +37,10 @@ from hilstation.protocol import SCHEMA_HASH
 from hilstation.records import default_record_path, read_record, write_record
 from hilstation.tune.fusion import Fusion
 from hilstation.tune.grid import PAPER_B, PAPER_WINDOWS, Grid, parse_grid
-from hilstation.tune.manoeuvres import MANOEUVRES
-from hilstation.tune.pareto import PARETO_AXES, pareto
 from hilstation.tune.response import Response, crossover_hz, response, response_record
 from hilstation.tune.search import (
+    MANOEUVRES,
+    PARETO_AXES,
     BResult,
     Candidate,
     Choice,
@@ -54,6 +54,7 @@ from hilstation.tune.search import (
     find,
     keys_of,
     motion,
+    pareto,
     prepare,
     settings_of,
     stationary_of,

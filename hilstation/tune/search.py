@@ -29,11 +29,10 @@ from hilstation.filters import CausalAverage, CausalMedian, accel_pitch_roll_deg
 from hilstation.tune.counts_source import Counts, CountsSource
 from hilstation.tune.fusion import Fusion, PathFilter
 from hilstation.tune.grid import Grid
-from hilstation.tune.manoeuvres import ManoeuvreSet, ideal_counts, manoeuvre, manoeuvre_set
 from hilstation.tune.stationary import AXES, CHUNK_SAMPLES, Scales, StationarySigmas, stationary_sigmas
-from hilstation.tune.timing import delay_s, settling_times_s
 
 F64 = npt.NDArray[np.float64]
+SETTLE_BAND = 0.02
 
 
 @dataclass(frozen=True)
@@ -54,6 +53,120 @@ class TuneInputs:
     @property
     def samples(self) -> int:
         return self.counts.samples
+
+
+def manoeuvre(n: int, ts_s: float) -> tuple[F64, F64]:
+    """True pitch and roll (deg) for n samples: 10 deg tilt steps with 0.2 s rises, then 5 deg/s ramps."""
+    t = np.asarray(np.arange(n) * ts_s, dtype=np.float64)
+    half = t[-1] / 2 if n else 0.0
+
+    def steps(tt: F64) -> F64:
+        return _steps(tt, dwell_s=4.0)
+
+    def ramps(tt: F64) -> F64:
+        return _ramps(np.asarray(np.mod(tt, RAMP_PERIOD_S), dtype=np.float64))
+
+    shifted = np.asarray(t - half, dtype=np.float64)
+    pitch = np.where(t < half, steps(t), ramps(shifted))
+    roll = np.where(t < half, ramps(t), steps(shifted))
+    return pitch, roll
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """One manoeuvre inside the set: which angle moves ("pitch" or "roll") over samples [start, stop)."""
+
+    name: str
+    axis: str
+    start: int
+    stop: int
+
+
+@dataclass(frozen=True)
+class ManoeuvreSet:
+    """The tracking objective's motions, pitch then roll, at rest between them; truth in deg per sample."""
+
+    pitch_deg: F64
+    roll_deg: F64
+    segments: tuple[Segment, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(seg.name for seg in self.segments))
+
+
+def _steps(t: F64, dwell_s: float = 3.0) -> F64:
+    """10 deg tilt steps with 0.2 s raised-cosine rises, dwell_s apart: 0, +10, 0, -10."""
+    levels = np.array([0.0, 10.0, 0.0, -10.0])
+    k = np.floor(t / dwell_s).astype(int)
+    frac = np.clip((t - dwell_s * k) / 0.2, 0, 1)
+    rise = 0.5 - 0.5 * np.cos(np.pi * frac)
+    prev, cur = levels[(k - 1) % 4], levels[k % 4]
+    return np.asarray(np.where(k == 0, 0.0, prev + (cur - prev) * rise), dtype=np.float64)
+
+
+RAMP_PERIOD_S = 10.0  # up and down at 5 deg/s between +-10 deg, 1 s holds at each end
+
+
+def _ramps(t: F64) -> F64:
+    """5 deg/s ramps between +-10 deg with 1 s holds (one RAMP_PERIOD_S period, t in [0, RAMP_PERIOD_S])."""
+    return np.asarray(np.interp(t, [0, 2, 3, 7, 8, 10], [0, 10, 10, -10, -10, 0]), dtype=np.float64)
+
+
+def _sine(f_hz: float, amplitude_deg: float) -> Callable[[F64], F64]:
+    def shape(t: F64) -> F64:
+        return np.asarray(amplitude_deg * np.sin(2 * np.pi * f_hz * t), dtype=np.float64)
+
+    return shape
+
+
+# (name, duration s, shape): steps and ramps, and sines below, at and above the crossover (0.24 Hz at b 0.985).
+# The sines' amplitudes keep the rate under 60 deg/s; each lasts whole periods, so each ends where it began.
+MANOEUVRES: tuple[tuple[str, float, Callable[[F64], F64]], ...] = (
+    ("steps", 12.0, _steps),
+    ("ramps", 10.0, _ramps),
+    ("sine 0.05 Hz", 20.0, _sine(0.05, 10.0)),
+    ("sine 0.25 Hz", 8.0, _sine(0.25, 10.0)),
+    ("sine 1 Hz", 4.0, _sine(1.0, 5.0)),
+    ("sine 3 Hz", 2.0, _sine(3.0, 2.0)),
+)
+REST_S = 1.5  # still between two manoeuvres, and before the first
+
+
+def manoeuvre_set(ts_s: float) -> ManoeuvreSet:
+    """Every manoeuvre on pitch (roll still), then every one on roll (pitch still), REST_S apart."""
+    rest = round(REST_S / ts_s)
+    pitch: list[F64] = []
+    roll: list[F64] = []
+    segments: list[Segment] = []
+    at = 0
+    for axis in ("pitch", "roll"):
+        for name, duration_s, shape in MANOEUVRES:
+            n = round(duration_s / ts_s)
+            moving = shape(np.asarray(np.arange(n) * ts_s, dtype=np.float64))
+            still = np.zeros(rest + n)
+            motion = np.concatenate([np.zeros(rest), moving])
+            pitch.append(motion if axis == "pitch" else still)
+            roll.append(motion if axis == "roll" else still)
+            segments.append(Segment(name, axis, at + rest, at + rest + n))
+            at += rest + n
+    return ManoeuvreSet(np.concatenate(pitch), np.concatenate(roll), tuple(segments))
+
+
+def ideal_counts(
+    pitch_deg: F64, roll_deg: F64, ts_s: float, gyro_lsb_per_dps: float, accel_lsb_per_g: float
+) -> tuple[F64, F64]:
+    """Gyro and accelerometer counts (float) of an ideal board following these angles (no noise, no bias)."""
+    th, ph = np.radians(pitch_deg), np.radians(roll_deg)
+    accel = np.column_stack([-np.sin(th), np.cos(th) * np.sin(ph), np.cos(th) * np.cos(ph)]) * accel_lsb_per_g
+    rate = np.zeros((pitch_deg.size, 3))
+    rate[1:, 1] = np.diff(pitch_deg) / ts_s  # the mean rate over each interval: integrates to the angle exactly
+    rate[1:, 0] = np.diff(roll_deg) / ts_s
+    return rate * gyro_lsb_per_dps, accel
+
+
+def delay_s(median_len: int, avg_len: int, ts_s: float) -> float:
+    return ((median_len - 1) / 2 + (avg_len - 1) / 2) * ts_s
 
 
 @dataclass(frozen=True)
@@ -194,6 +307,35 @@ def _rms_error(gyro_path: F64, accel_path: F64, truth: F64, skip: int) -> F64:
     n = g.shape[1]
     mse = (np.einsum("ij,ij->i", g, g)[:, None] + np.einsum("ij,ij->i", e, e)[None, :] + 2 * g @ e.T) / n
     return np.asarray(np.sqrt(np.maximum(mse, 0.0)), dtype=np.float64)
+
+
+def settling_s(setting: Fusion | float, accel_median_len: int, accel_avg_len: int, ts_s: float) -> float:
+    """Time until the output stays within 2 % after a unit step of the accelerometer angle (gyro still)."""
+    fusion = setting if isinstance(setting, Fusion) else Fusion(setting)
+    return float(settling_times_s(fusion, [(accel_median_len, accel_avg_len)], ts_s)[0])
+
+
+def settling_times_s(setting: Fusion, accel_keys: Sequence[tuple[int, int]], ts_s: float) -> F64:
+    """settling_s for every accelerometer (median, average), (A,) s, from one step response of the path.
+
+    A unit step at sample 1 leaves a median of m one at sample 1 + m // 2 (the lower middle of the window
+    turns when more than half of it is new) and an average of q then ramps it over q samples: the path's
+    response is the average over q of its step response delayed by m // 2 (the path is linear)."""
+    path = setting.paths(ts_s)
+    longest = max(m // 2 + q for m, q in accel_keys)
+    n = max(50, path.decay_samples(1e-4)) + longest + 1
+    step = np.ones(n)
+    step[0] = 0.0
+    response = path.accel(step[None, :])[0][0]  # at rest on 0 before the step
+    run = np.concatenate([np.zeros(longest + 1), np.cumsum(response)])  # run[j + longest + 1] = sum of response[:j + 1]
+    at = np.arange(n) + longest + 1
+    out = np.empty(len(accel_keys))
+    for i, (m, q) in enumerate(accel_keys):
+        d = m // 2
+        y = (run[at - d] - run[at - d - q]) / q
+        outside = np.flatnonzero(np.abs(1.0 - y) > SETTLE_BAND)
+        out[i] = (outside[-1] + 1) * ts_s if outside.size else 0.0
+    return out
 
 
 @dataclass(frozen=True)
@@ -434,6 +576,44 @@ def _candidates(results: list[BResult], variants: Variants) -> list[Candidate]:
                     )
                 )
     return out
+
+
+PARETO_AXES = {
+    "stationary": ("sigma_pitch_deg", "settling_s", "delay_s"),
+    "tracking": ("tracking_deg", "sigma_pitch_deg", "settling_s"),  # the delays are budgeted, not traded
+}
+
+
+def pareto(cands: list[Candidate], objective: str = "stationary") -> list[Candidate]:
+    """The non-dominated candidates, lower being better in each of the objective's three PARETO_AXES: the
+    stationary objective's (stationary pitch sigma, settling time, delay), sorted by sigma; the tracking
+    objective's (tracking error, stationary pitch sigma, drift recovery), sorted by tracking error: what a
+    higher b buys (tracking, sigma) against what it costs (drift recovery)."""
+    axes = PARETO_AXES[objective]
+    pts = np.array([[getattr(c, name) for name in axes] for c in cands])
+    keep = non_dominated(pts)
+    return sorted((cands[i] for i in keep), key=lambda c: getattr(c, axes[0]))
+
+
+def non_dominated(pts: F64) -> list[int]:
+    """Indices of the rows of pts (N, 3) that no other row dominates (<= in every column, < in one).
+
+    A sweep in lexicographic order: every row that could dominate a row comes before it, so a row is
+    dominated when an earlier distinct row has a second value <= its and a third value <= its; the third
+    column is ranked and the least second value per rank kept (O(N x ranks); the delays have few values)."""
+    if pts.shape[0] == 0:
+        return []
+    unique, inverse = np.unique(pts, axis=0, return_inverse=True)
+    _, rank = np.unique(unique[:, 2], return_inverse=True)
+    best = np.full(int(rank.max()) + 1, np.inf)  # least second value seen per third-column rank
+    dominated = np.zeros(unique.shape[0], dtype=bool)
+    for i in range(unique.shape[0]):  # np.unique sorts the rows lexicographically
+        r = rank[i]
+        if best[: r + 1].min() <= unique[i, 1]:
+            dominated[i] = True
+        best[r] = min(best[r], unique[i, 1])
+    inverse = np.asarray(inverse).reshape(-1)
+    return [k for k in range(pts.shape[0]) if not dominated[inverse[k]]]
 
 
 @dataclass(frozen=True)

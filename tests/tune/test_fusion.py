@@ -14,9 +14,8 @@ from hypothesis import strategies as st
 from hilstation.errors import UsageError
 from hilstation.tune.fusion import Fusion
 from hilstation.tune.grid import parse_grid
-from hilstation.tune.pareto import non_dominated, pareto
 from hilstation.tune.response import paths
-from hilstation.tune.search import candidates, evaluate, prepare, settings_of
+from hilstation.tune.search import candidates, evaluate, non_dominated, pareto, prepare, settings_of
 from tests.conftest import SUMMARY, hilstation, sim_capture
 from tests.tune.test_tune import white_record
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hilstation.filters import FilterParams, run_chain
-from hilstation.tune.manoeuvres import ideal_counts
 from hilstation.tune.response import bare_crossover_hz, crossover_hz, frequencies_hz, paths, response
+from hilstation.tune.search import ideal_counts
 
 TS = 0.01
 GYRO_LSB, ACCEL_LSB = 14.375, 256.0

@@ -15,10 +15,8 @@ from hilstation.bench.tune import TuneRequest, tune
 from hilstation.filters import FilterParams, run_chain
 from hilstation.tune.counts_source import CountsInMemory
 from hilstation.tune.grid import Grid
-from hilstation.tune.pareto import pareto
 from hilstation.tune.response import crossover_hz
-from hilstation.tune.search import TuneInputs, candidates, choose, evaluate_b, find, prepare
-from hilstation.tune.timing import settling_s
+from hilstation.tune.search import TuneInputs, candidates, choose, evaluate_b, find, pareto, prepare, settling_s
 from tests.conftest import SUMMARY, hilstation
 from tests.sample_logs import MPU_10MIN, PAPER_10MIN
 

@@ -22,7 +22,7 @@ CORE = [
     "hilstation.tune.search",
     "hilstation.tune.manoeuvres",
     "hilstation.tune.choice",
-    "hilstation.tune.record",
+    "hilstation.tune.counts_source",
     "hilstation.tune.stationary",
     "hilstation.filters.recursive",
     "hilstation.filters.window_sums",

@@ -10,11 +10,7 @@ watchdog or a brown-out and wants a new HELLO) is asked what happened and its st
 from __future__ import annotations
 
 import contextlib
-import getpass
-import platform
 import queue
-import shlex
-import socket
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -23,22 +19,33 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
-import mcap
 import numpy as np
 import numpy.typing as npt
-import serial
 
-from hilstation import __version__
+from hilstation.capture.header import capture_record, device_record, host_record, parameter_record
 from hilstation.capture.loss import SequenceTracker
 from hilstation.device import DeviceClaimError, DeviceError, DeviceSession, LinkLostError
 from hilstation.device.errors import DeviceNackError
-from hilstation.device.params import describe_table
 from hilstation.log import layout
+from hilstation.log.capture_events import (
+    CaptureStart,
+    CaptureStop,
+    DeviceFault,
+    DeviceRestart,
+    Gap,
+    GaveUp,
+    KnownEvent,
+    OutageEnd,
+    OutageStart,
+    ParamChange,
+    StreamRestarted,
+    WrongBoard,
+    event_json,
+)
 from hilstation.log.schemas import FOXGLOVE_LOG_TOPIC, foxglove_log
 from hilstation.log.writer import CaptureWriter
-from hilstation.protocol import PARAMS_BY_ID, Received, from_bits
+from hilstation.protocol import Received
 from hilstation.protocol.messages import (
-    DeviceInfo,
     Log,
     NackReason,
     Sample,
@@ -137,46 +144,6 @@ class CaptureResult:
     fault: str = ""  # DEVICE_FAULT: the one line saying what the board claimed or streamed
 
 
-def _device_record(info: DeviceInfo) -> dict[str, Any]:
-    rec = {k: v for k, v in asdict(info).items() if k != "device_uid"}
-    rec["device_uid"] = info.device_uid.hex()
-    return rec
-
-
-def _parameters(session: DeviceSession) -> dict[str, Any]:
-    values: dict[str, Any] = {}
-    table = []
-    for p in describe_table(session):  # a table that contradicts the board's param_count: DeviceClaimError
-        d, v = p.description, p.value
-        value = from_bits(p.type, v.value_bits)
-        values[d.name] = value
-        table.append(
-            {
-                "id": d.param_id,
-                "name": d.name,
-                "unit": d.unit,
-                "type": d.param_type,
-                "value_bits": v.value_bits,
-                "value": value,
-                "generation": v.generation,
-                "known_to_host": d.param_id in PARAMS_BY_ID,
-            }
-        )
-    return {**values, "_table": table}
-
-
-def _host_record() -> dict[str, Any]:
-    return {
-        "hostname": socket.gethostname(),
-        "user": getpass.getuser(),
-        "platform": platform.platform(),
-        "python": sys.version.split()[0],
-        "hilstation": __version__,
-        "pyserial": getattr(serial, "__version__", "?"),
-        "mcap": getattr(mcap, "__version__", "?"),
-    }
-
-
 class Recorder:
     """Runs one capture. `progress` is called about four times a second from the calling thread."""
 
@@ -271,37 +238,17 @@ class Recorder:
             if not writer.failed:
                 self._drain(writer)  # what came before the fault is kept
                 if self._fault is not None:
-                    self._json(
-                        writer,
-                        layout.EVENT_TOPIC,
-                        {"kind": "device_fault", "field": self._fault.field, "message": str(self._fault)},
-                        host_time_ns=time.time_ns(),
-                    )
+                    self._event(writer, DeviceFault(time.time_ns(), self._fault.field, str(self._fault)))
             self._finish(writer, reason, time.monotonic() - started)
         return self._result(reason, time.monotonic() - started, self.session)
 
     def _write_header(self, writer: CaptureWriter, session: DeviceSession, identity: UsbIdentity | None) -> None:
         o = self.options
-        writer.metadata(
-            layout.META_CAPTURE,
-            {
-                "format_version": layout.FORMAT_VERSION,
-                "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-                "port": o.port,
-                "usb": identity.describe() if identity else "none",
-                "duration_s": o.duration_s,
-                "label": o.label,
-                "notes": o.notes,
-                "raw_frames": o.raw_frames,
-                "reconnect_timeout_s": o.reconnect_timeout_s,
-                "log_time": "device" if o.device_clock else "host",
-                "command": shlex.join(["hilstation", *sys.argv[1:]]),  # as typed, whichever way it was started
-            },
-        )
-        writer.metadata(layout.META_DEVICE, _device_record(session.info))
-        writer.metadata(layout.META_PARAMETERS, _parameters(session))
-        writer.metadata(layout.META_HOST, _host_record())
-        self._json(writer, layout.EVENT_TOPIC, {"kind": "capture_start", "port": o.port}, host_time_ns=time.time_ns())
+        writer.metadata(layout.META_CAPTURE, capture_record(o, identity))
+        writer.metadata(layout.META_DEVICE, device_record(session.info))
+        writer.metadata(layout.META_PARAMETERS, parameter_record(session))
+        writer.metadata(layout.META_HOST, host_record())
+        self._event(writer, CaptureStart(time.time_ns(), o.port))
         writer.flush()
 
     def _loop(self, writer: CaptureWriter, uid: bytes, identity: UsbIdentity | None, started: float) -> CaptureEnd:
@@ -376,6 +323,9 @@ class Recorder:
         log_ns = self._last_log_ns if self.options.device_clock else None
         writer.json(topic, record, host_time_ns=host_time_ns, log_time_ns=log_ns)
 
+    def _event(self, writer: CaptureWriter, event: KnownEvent) -> None:
+        self._json(writer, layout.EVENT_TOPIC, event_json(event), host_time_ns=event.host_time_ns)
+
     def _sample(self, writer: CaptureWriter, host_ns: int, s: Sample) -> None:
         if self._origin_us is None:
             self._origin_us = s.device_time_us
@@ -395,24 +345,12 @@ class Recorder:
         self._mark_next = 0
         if seen.lost_before:
             flags |= layout.HOST_GAP_BEFORE
-            self._json(
-                writer,
-                layout.EVENT_TOPIC,
-                {"kind": "gap", "before_seq": s.sample_seq, "lost": seen.lost_before},
-                host_time_ns=host_ns,
-            )
+            self._event(writer, Gap(host_ns, s.sample_seq, seen.lost_before))
         if seen.restarted:
             flags |= layout.HOST_NEW_BOOT
-            self._json(
-                writer, layout.EVENT_TOPIC, {"kind": "device_restart", "seq": s.sample_seq}, host_time_ns=host_ns
-            )
+            self._event(writer, DeviceRestart(host_ns, s.sample_seq))
         if self._generation is not None and s.param_generation != self._generation:
-            self._json(
-                writer,
-                layout.EVENT_TOPIC,
-                {"kind": "param_change", "seq": s.sample_seq, "generation": s.param_generation},
-                host_time_ns=host_ns,
-            )
+            self._event(writer, ParamChange(host_ns, s.sample_seq, s.param_generation))
         self._generation = s.param_generation
         self._run_us = run_us
         self.progress.device_s = (run_us + self._period_us) / 1e6
@@ -500,12 +438,7 @@ class Recorder:
         self.tracker.gaps += 1
         self._lost_at_end = missing
         self._tail_after_outage = bool(self._mark_next & layout.HOST_AFTER_RECONNECT)
-        self._json(
-            writer,
-            layout.EVENT_TOPIC,
-            {"kind": "gap", "before_seq": first_past.sample_seq, "lost": missing, "at_end": True},
-            host_time_ns=host_ns,
-        )
+        self._event(writer, Gap(host_ns, first_past.sample_seq, missing, at_end=True))
         self.progress.device_s = self.options.duration_s
 
     def _drain(self, writer: CaptureWriter) -> None:
@@ -546,7 +479,7 @@ class Recorder:
         except (DeviceError, PortError) as exc:
             session.mark_lost(exc)  # no answer: the reconnect path waits for the board
             return
-        self._json(writer, layout.EVENT_TOPIC, {"kind": "stream_restarted", "reason": why}, host_time_ns=time.time_ns())
+        self._event(writer, StreamRestarted(time.time_ns(), why))
 
     def _reconnect(
         self, writer: CaptureWriter, old: DeviceSession, uid: bytes, identity: UsbIdentity | None, why: str
@@ -557,8 +490,7 @@ class Recorder:
         old.close()
         self._drain(writer)
         lost_at = time.time_ns()
-        outage: dict[str, Any] = {"kind": "outage_start", "reason": why, "last_seq": self.tracker.last}
-        self._json(writer, layout.EVENT_TOPIC, outage, host_time_ns=lost_at)
+        self._event(writer, OutageStart(lost_at, why, self.tracker.last))
         writer.flush()
         self.progress.connected = False
         self._progress_cb(self.progress)
@@ -579,12 +511,7 @@ class Recorder:
                 continue
             if session.info.device_uid != uid:
                 session.close()
-                self._json(
-                    writer,
-                    layout.EVENT_TOPIC,
-                    {"kind": "wrong_board", "port": port, "uid": session.info.device_uid.hex()},
-                    host_time_ns=time.time_ns(),
-                )
+                self._event(writer, WrongBoard(time.time_ns(), port, session.info.device_uid.hex()))
                 time.sleep(RECONNECT_POLL_S)
                 continue
             try:
@@ -599,19 +526,13 @@ class Recorder:
                 session.close()
                 continue
             back = time.time_ns()
-            record = {"kind": "outage_end", "port": port, "outage_s": (back - lost_at) / 1e9}
-            self._json(writer, layout.EVENT_TOPIC, record, host_time_ns=back)
+            self._event(writer, OutageEnd(back, port, (back - lost_at) / 1e9))
             self._outages.append({"start_ns": lost_at, "end_ns": back, "reason": why})
             self._mark_next = layout.HOST_AFTER_RECONNECT
             self.progress.outages += 1
             self.progress.connected = True
             return session
-        self._json(
-            writer,
-            layout.EVENT_TOPIC,
-            {"kind": "gave_up", "after_s": self.options.reconnect_timeout_s},
-            host_time_ns=time.time_ns(),
-        )
+        self._event(writer, GaveUp(time.time_ns(), self.options.reconnect_timeout_s))
         self._outages.append({"start_ns": lost_at, "end_ns": None, "reason": why})
         return CaptureEnd.DEVICE_LOST
 
@@ -645,9 +566,7 @@ class Recorder:
         }
         if self._fault is not None:
             summary["fault"] = str(self._fault)  # what the board claimed or streamed, as the CLI said it
-        self._json(
-            writer, layout.EVENT_TOPIC, {"kind": "capture_stop", "reason": str(reason)}, host_time_ns=time.time_ns()
-        )
+        self._event(writer, CaptureStop(time.time_ns(), str(reason)))
         writer.metadata(layout.META_SUMMARY, summary)
         writer.close()
 

@@ -134,9 +134,9 @@ class TumblePane(Pane):
         self.fit = run
         mp = run.multi_position
         if mp is None:
-            raise InternalError(f"the tumble fit of {run.meta['capture']} has no multi-position result")
+            raise InternalError(f"the tumble fit of {run.meta.capture} has no multi-position result")
         rows = [
-            f"{mp.poses} static poses in {run.meta['capture']}",
+            f"{mp.poses} static poses in {run.meta.capture}",
             f"residual |a| - 1 g: rms {mp.residual_rms_mg:.3f} mg, max {mp.residual_max_mg:.3f} mg "
             f"(before: rms {mp.residual_before_rms_mg:.1f} mg)",
         ]

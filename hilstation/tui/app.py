@@ -228,20 +228,19 @@ class BenchApp(App[int]):
     # -- what the tabs say and make -------------------------------------------------------------------
 
     def say(self, text: str, *, error: bool = False) -> None:
-        """The message line (an error in its own colour); safe from any thread."""
-        if threading.get_ident() != self._thread_id:
-            self.call_from_thread(self.say, text, error=error)
-            return
-        message = self.query_one("#message", Static)
-        message.update(text)
-        message.set_class(error, "error")
+        """The message line (an error in its own colour); safe from any thread. Every line goes through the app's
+        message queue, as the tabs' do: lines show in the order they were said (a job's failure from its worker
+        never overtakes the "starting" line its tab said just before)."""
+        self.post_message(Say(text, error=error))
 
     def ui(self, fn: Callable[..., object], *args: object) -> None:
         """Run fn(*args) on the event loop, from a worker thread (hilstation.tui.jobs.on_screen)."""
         on_screen(self, fn, *args)
 
     def on_say(self, message: Say) -> None:
-        self.say(message.text, error=message.error)
+        line = self.query_one("#message", Static)
+        line.update(message.text)
+        line.set_class(message.error, "error")
 
     def on_capture_finished(self, message: CaptureFinished) -> None:
         self.last_capture = message.path

@@ -64,8 +64,10 @@ class Pane(Vertical):
         return [b for b in cls.BINDINGS if isinstance(b, Binding) and b.show]
 
     def say(self, text: str, *, error: bool = False) -> None:
-        """A line on the message bar."""
-        self.post_message(Say(text, error=error))
+        """A line on the message bar. Posted to the app itself, not bubbled up through the tabs: a bubbled line
+        arrives a few hops later, after a line a worker posted meanwhile (a job's failure overtaken by its
+        "starting" line), and the bar must show them in the order they were said."""
+        self.app.post_message(Say(text, error=error))
 
     def focus_target(self) -> Widget:
         """What takes the focus when the tab is shown: the pane itself, its keys live at once (tab moves into its

@@ -30,6 +30,7 @@ class PushLink:
         self.port = port
         self._on_stream = on_stream
         self._session: DeviceSession | None = None
+        self._uid: bytes | None = None  # the board the push began on: the only one it may write to
 
     @property
     def session(self) -> DeviceSession:
@@ -43,6 +44,8 @@ class PushLink:
 
     def open(self) -> DeviceSession:
         self._session = DeviceSession(self.port, on_stream=self._on_stream)
+        if self._uid is None:
+            self._uid = self._session.info.device_uid
         return self._session
 
     def close(self) -> None:
@@ -55,11 +58,25 @@ class PushLink:
         deadline = time.monotonic() + RECONNECT_TIMEOUT_S
         while True:
             try:
-                return self.open()
+                session = self.open()
             except (DeviceError, PortError):
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.3)
+                continue
+            if self._uid is None or session.info.device_uid == self._uid:
+                return session
+            # another board has the name now (a hub that re-enumerated, a port number reused): the way back
+            # must not write the old board's parameters into it
+            other = session.info.device_uid.hex()
+            session.close()
+            self._session = None
+            if time.monotonic() > deadline:
+                raise DeviceError(
+                    f"{self.port}: another board ({other}) answered after the link was lost, not the one pushed "
+                    f"({self._uid.hex()}); it was left untouched"
+                )
+            time.sleep(0.3)
 
 
 def restore(link: PushLink, before: BoardValues, txn_id: int, why: str, *, flash_note: str = NOT_SAVED) -> str:

@@ -129,6 +129,13 @@ class PtyEndpoint(Endpoint):
             raise
 
     def close(self) -> None:
+        # The name goes with the device node, as udev removes /dev/serial/by-id names: a host reopening it
+        # during an outage must find no port, not a pty number the kernel has since given to another device.
+        # Only our own link: another board may have taken the name meanwhile.
+        if self.link is not None:
+            with contextlib.suppress(OSError):
+                if os.readlink(self.link) == self.path:
+                    self.link.unlink()
         for fd in (self._master, self._slave):
             with contextlib.suppress(OSError):
                 os.close(fd)

@@ -473,6 +473,23 @@ static void host_link_drop(void)
     fprintf(stderr, "hs_fw_host: link down for %g s\n", unplug.seconds);
 }
 
+/* Removes the --link name if it still names our pty (another device may have taken the name). */
+static void host_unlink_own(const char *link, const char *pty_name)
+{
+    char target[256];
+    ssize_t len;
+    if (link == NULL) {
+        return;
+    }
+    len = readlink(link, target, sizeof target - 1u);
+    if (len > 0) {
+        target[len] = '\0';
+        if (strcmp(target, pty_name) == 0) {
+            (void)unlink(link);
+        }
+    }
+}
+
 /* During an outage: closes the pty once the host has read what it already held (the bytes delivered
  * before the cable was pulled; at most HOST_UNPLUG_DRAIN_NS), and opens a new one when the outage is
  * over. 0, or -1 when the new pty cannot be opened. */
@@ -482,7 +499,10 @@ static int host_link_step(const char *link, char *pty_name, size_t name_size)
         int unread = 0;
         if (fw_now >= unplug.up_at_us || mono_ns() >= unplug.close_by_ns ||
             ioctl(host.slave, FIONREAD, &unread) != 0 || unread <= 0) {
-            /* the device node goes away: a host holding it now gets EIO */
+            /* the device node goes away: a host holding it now gets EIO; its name goes with it (as udev's
+             * do), so a host reopening the name finds no port rather than a pty number the kernel has since
+             * given to another device */
+            host_unlink_own(link, pty_name);
             (void)close(host.slave);
             (void)close(host.master);
             host.slave = host.master = -1;
@@ -681,15 +701,6 @@ int main(int argc, char **argv)
         }
         hs_fw_tx_drain(&fw);
     }
-    if (link != NULL) {
-        char target[256];
-        ssize_t len = readlink(link, target, sizeof target - 1u);
-        if (len > 0) {
-            target[len] = '\0';
-            if (strcmp(target, pty_name) == 0) {
-                (void)unlink(link); /* only our own link: another device may have taken the name */
-            }
-        }
-    }
+    host_unlink_own(link, pty_name);
     return 0;
 }

@@ -1,7 +1,7 @@
 """The one option that lets a command go on with a damaged capture: --allow-damaged.
 
 Every command that reads a capture's samples refuses one whose data could not all be read (a damaged chunk,
-a malformed record, a record cut by the end of the file: log/reader.py's Damage) with one line and exit code
+a malformed record, a record cut by the end of the file: log/reader's Damage) with one line and exit code
 3 (DamagedCaptureError), unless --allow-damaged accepts the loss; then it says what was skipped on stderr
 and goes on with the rest.
 """

@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from hilstation.errors import UsageError
 from hilstation.log.importers import ImportedData, Preset, uniform_period_us
+from hilstation.log.mcap_format import MAGIC as MCAP_MAGIC
 from hilstation.units import G_MPS2, RAD_PER_DEG
 
 IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
@@ -32,7 +33,7 @@ def is_bag(path: Path) -> bool:
     head = _head(path)
     if head.startswith(ROS1_MAGIC):
         return True
-    return head.startswith(b"\x89MCAP0\r\n") and b"hilstation" not in head[:64]
+    return head.startswith(MCAP_MAGIC) and b"hilstation" not in head[:64]
 
 
 def _reader(path: Path) -> Any:

@@ -23,29 +23,8 @@ import numpy as np
 import numpy.typing as npt
 import zstandard
 
-MAGIC = b"\x89MCAP0\r\n"
+from hilstation.log.mcap_format import CHUNK_HEAD, MAGIC, RECORD_HEAD, SUMMARY_OFFSET, Op
 
-
-class Op:
-    """MCAP record opcodes (the specification's table)."""
-
-    HEADER = 0x01
-    FOOTER = 0x02
-    SCHEMA = 0x03
-    CHANNEL = 0x04
-    MESSAGE = 0x05
-    CHUNK = 0x06
-    MESSAGE_INDEX = 0x07
-    CHUNK_INDEX = 0x08
-    ATTACHMENT_INDEX = 0x0A
-    STATISTICS = 0x0B
-    METADATA = 0x0C
-    METADATA_INDEX = 0x0D
-    SUMMARY_OFFSET = 0x0E
-    DATA_END = 0x0F
-
-
-_RECORD = struct.Struct("<BQ")  # opcode, length of what follows
 _MESSAGE = struct.Struct("<BQHIQQ")  # record head, channel id, sequence, log time, publish time
 MESSAGE_OVERHEAD = _MESSAGE.size  # 31: the bytes a message record adds to its data
 _U16 = struct.Struct("<H")
@@ -70,7 +49,7 @@ def _string_map(values: dict[str, str]) -> bytes:
 
 def record(opcode: int, body: bytes) -> bytes:
     """One MCAP record: opcode, length, body."""
-    return _RECORD.pack(opcode, len(body)) + body
+    return RECORD_HEAD.pack(opcode, len(body)) + body
 
 
 @dataclass
@@ -222,7 +201,7 @@ class McapWriter:
             return  # like the library: schemas and channels wait for the first message's chunk
         raw = bytes(chunk.records)
         compressed = zstandard.compress(raw)
-        head = struct.pack("<QQQI", chunk.start_ns, chunk.end_ns, len(raw), zlib.crc32(raw))
+        head = CHUNK_HEAD.pack(chunk.start_ns, chunk.end_ns, len(raw), zlib.crc32(raw))
         chunk_record = record(Op.CHUNK, head + _string("zstd") + _U64.pack(len(compressed)) + compressed)
         chunk_start = self._offset
         self._write(chunk_record)
@@ -270,7 +249,7 @@ class McapWriter:
             for r in records:
                 summary.extend(r)
             offsets.extend(
-                record(Op.SUMMARY_OFFSET, struct.pack("<BQQ", opcode, summary_start + start, len(summary) - start))
+                record(Op.SUMMARY_OFFSET, SUMMARY_OFFSET.pack(opcode, summary_start + start, len(summary) - start))
             )
 
         group(Op.SCHEMA, self._schemas)

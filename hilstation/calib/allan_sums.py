@@ -42,6 +42,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy import fft as sp_fft
 
+from hilstation.jit import load_numba
+
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 BASE = 64  # at most this many cluster sizes are summed directly at the bottom of the divide and conquer
@@ -182,7 +184,7 @@ def _combine(  # noqa: PLR0917 (the expansion's parts, as the compiled kernel ta
 
 @functools.cache
 def _rows_kernel() -> Callable[[F64, I64, F64], None]:
-    import numba  # noqa: PLC0415 (see _kernels)
+    numba = load_numba()  # see _kernels
 
     return cast(Callable[[F64, I64, F64], None], numba.njit(cache=True, nogil=True, fastmath=True)(_sums_rows))
 
@@ -216,7 +218,7 @@ class _Kernels(NamedTuple):
 
 @functools.cache
 def _kernels() -> _Kernels:
-    import numba  # noqa: PLC0415 (on first use: 0.15 s to import, and only the Allan computations need it)
+    numba = load_numba()  # on first use: 0.15 s to import, and only the Allan computations need it
 
     # fastmath lets the compiler reorder the sums into SIMD lanes; each sum's rounding stays at a few units of the
     # last place of itself, far below the 1e-9 the Allan deviation is held to. The compensated sums must not be

@@ -21,6 +21,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.signal import lfilter
 
+from hilstation.jit import load_numba
+
 F64 = npt.NDArray[np.float64]
 Kernel = Callable[[float, float, float, float, float, F64, F64, bool], tuple[F64, F64, F64, F64]]
 
@@ -145,7 +147,7 @@ KERNEL_ORDERS = (1, 2)
 
 @functools.cache
 def _kernel(order: int) -> Kernel:
-    import numba  # noqa: PLC0415 (on first use: see the module's docstring)
+    numba = load_numba()  # on first use: see the module's docstring
 
     return cast(Kernel, numba.njit(cache=True, nogil=True)(_rows_order1 if order == 1 else _rows_order2))
 

@@ -16,6 +16,8 @@ from typing import cast
 import numpy as np
 import numpy.typing as npt
 
+from hilstation.jit import load_numba
+
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 Kernel = Callable[[F64, int, I64, I64, bool], tuple[F64, F64, F64]]
@@ -69,7 +71,7 @@ def _window_sums(ext: F64, history: int, source: I64, length: I64, sums: bool) -
 
 @functools.cache
 def _kernel() -> Kernel:
-    import numba  # noqa: PLC0415 (on first use: see the module's docstring)
+    numba = load_numba()  # on first use: see the module's docstring
 
     return cast(Kernel, numba.njit(cache=True, nogil=True)(_window_sums))
 

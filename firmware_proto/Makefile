@@ -80,7 +80,7 @@ random-stream: $(BUILD)/fuzz_decoder
 # firmware image and host build refuses it (fw/target/hs_main.c, fw/host/hs_fw_host.c: #error).
 
 FUZZ_TARGETS := fuzz_frame fuzz_fw_rx
-FUZZ_FLAGS := -std=c99 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+FUZZ_FLAGS := -std=c99 -Wall -Wextra -Werror -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
 	-fno-omit-frame-pointer -ffp-contract=off -DFUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
 FUZZ_OPTS := -print_final_stats=1 -timeout=10 -rss_limit_mb=1024 -max_len=2048
 LLVM_PROFDATA ?= llvm-profdata
@@ -123,7 +123,7 @@ fuzz-merge: fuzz-build
 
 # line coverage of the committed corpus (source-based, no sanitizers): what the corpus reaches, per file
 define fuzz_cov
-	$(CLANG) -std=c99 -g -O0 -fsanitize=fuzzer -fprofile-instr-generate -fcoverage-mapping -ffp-contract=off \
+	$(CLANG) -std=c99 -Wall -Wextra -Werror -g -O0 -fsanitize=fuzzer -fprofile-instr-generate -fcoverage-mapping -ffp-contract=off \
 		-DFUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION -Ic -Ifw fuzz/$(1).c $(FUZZ_SRC_$(1)) -lm -o $(BUILD)/fuzz/cov/$(1)
 	LLVM_PROFILE_FILE=$(BUILD)/fuzz/cov/$(1).profraw $(BUILD)/fuzz/cov/$(1) -runs=0 fuzz/corpus/$(1) \
 		> $(BUILD)/fuzz/cov/$(1).log 2>&1 || { cat $(BUILD)/fuzz/cov/$(1).log; exit 1; }

@@ -92,3 +92,31 @@ def test_c_filter_chain_matches_python(build: Path) -> None:
         f"C filter chain (float32) vs Python on {out.count(' samples,')} vectors: "
         f"largest filtered-angle difference {worst:.2g} deg (tolerance 1e-3)"
     )
+
+
+IGNORED_STATUS = """
+#include "hs_cobs.h"
+#include "hs_messages.h"
+void f(uint8_t *buf, size_t cap, hs_msg_t *msg);
+void f(uint8_t *buf, size_t cap, hs_msg_t *msg)
+{
+    size_t len;
+    hs_cobs_encode(buf, 1u, buf, cap, &len);
+    hs_msg_decode(HS_MSG_HELLO, buf, cap, msg);
+}
+"""
+
+
+@pytest.mark.parametrize("cc", ["gcc", "clang", "arm-none-eabi-gcc"])
+def test_a_status_ignored_fails_the_build(cc: str, tmp_path: Path) -> None:
+    """Every function returning hs_status_t is HS_MUST_CHECK (warn_unused_result): -Werror, as every build of
+    the Makefile has, refuses a call that drops the status, with each compiler the builds use."""
+    if shutil.which(cc) is None:
+        pytest.fail(f"{cc} not found: tools/test.sh installs it")
+    source = tmp_path / "ignored.c"
+    source.write_text(IGNORED_STATUS)
+    # compiled, not -fsyntax-only: GCC tells an unused result after parsing
+    args = [cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-I", str(PROTO / "c"), "-c", str(source)]
+    proc = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode != 0
+    assert proc.stderr.count("unused-result") == 2 or proc.stderr.count("warn_unused_result") == 2, proc.stderr

@@ -28,7 +28,7 @@ typedef struct {
 } hs_reader_t;
 
 void hs_writer_init(hs_writer_t *w, uint8_t *buf, size_t cap);
-hs_status_t hs_writer_finish(const hs_writer_t *w, size_t *len);
+HS_MUST_CHECK hs_status_t hs_writer_finish(const hs_writer_t *w, size_t *len);
 void hs_put_u8(hs_writer_t *w, uint8_t v);
 void hs_put_u16(hs_writer_t *w, uint16_t v);
 void hs_put_u32(hs_writer_t *w, uint32_t v);

@@ -11,11 +11,11 @@
 
 /* Encodes in[0..len) into out (no 0x00 in the result, no delimiter appended).
  * HS_ERR_BUFFER if cap is too small; *out_len is set on HS_OK. */
-hs_status_t hs_cobs_encode(const uint8_t *in, size_t len, uint8_t *out, size_t cap, size_t *out_len);
+HS_MUST_CHECK hs_status_t hs_cobs_encode(const uint8_t *in, size_t len, uint8_t *out, size_t cap, size_t *out_len);
 
 /* Decodes in place: buf[0..len) holds one encoded frame without its delimiter; the decoded bytes are
  * written from buf[0] (decoding never writes ahead of where it reads). HS_ERR_MALFORMED on a 0x00 or a
  * code byte pointing past the end. */
-hs_status_t hs_cobs_decode_inplace(uint8_t *buf, size_t len, size_t *out_len);
+HS_MUST_CHECK hs_status_t hs_cobs_decode_inplace(uint8_t *buf, size_t len, size_t *out_len);
 
 #endif /* HS_COBS_H */

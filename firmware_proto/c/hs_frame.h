@@ -22,12 +22,12 @@ typedef struct {
 } hs_header_t;
 
 /* Encodes one frame (COBS + delimiter) into out; cap >= HS_MAX_WIRE always suffices. */
-hs_status_t hs_frame_encode(const hs_header_t *header, const uint8_t *payload, size_t payload_len, uint8_t *out,
-                            size_t cap, size_t *out_len);
+HS_MUST_CHECK hs_status_t hs_frame_encode(const hs_header_t *header, const uint8_t *payload, size_t payload_len,
+                                          uint8_t *out, size_t cap, size_t *out_len);
 
 /* Encodes a message: payload then frame. */
-hs_status_t hs_frame_encode_msg(const hs_header_t *header, const hs_msg_t *msg, uint8_t *out, size_t cap,
-                                size_t *out_len);
+HS_MUST_CHECK hs_status_t hs_frame_encode_msg(const hs_header_t *header, const hs_msg_t *msg, uint8_t *out,
+                                              size_t cap, size_t *out_len);
 
 typedef enum {
     HS_RX_NONE = 0,  /* byte consumed, nothing complete yet */

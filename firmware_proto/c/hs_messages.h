@@ -146,8 +146,8 @@ typedef struct {
     uint16_t host_flags; /* Reserved, send 0 */
 } hs_msg_hello_t;
 #define HS_MSG_HELLO_MAX_SIZE 4u
-hs_status_t hs_msg_hello_encode(const hs_msg_hello_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_hello_decode(const uint8_t *buf, size_t len, hs_msg_hello_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_hello_encode(const hs_msg_hello_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_hello_decode(const uint8_t *buf, size_t len, hs_msg_hello_t *msg);
 
 /* DEVICE_INFO (0x02, device -> host): Handshake reply: who the device is and how to read its samples. */
 typedef struct {
@@ -176,8 +176,8 @@ typedef struct {
     uint32_t uptime_ms; /* Milliseconds since this boot, when the reply was made (0 from a 1.0 device) [ms] */
 } hs_msg_device_info_t;
 #define HS_MSG_DEVICE_INFO_MAX_SIZE 88u
-hs_status_t hs_msg_device_info_encode(const hs_msg_device_info_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_device_info_decode(const uint8_t *buf, size_t len, hs_msg_device_info_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_device_info_encode(const hs_msg_device_info_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_device_info_decode(const uint8_t *buf, size_t len, hs_msg_device_info_t *msg);
 
 /* ACK (0x03, device -> host): Generic reply to requests that return nothing else (STREAM_START, STREAM_STOP, LOAD_DEFAULTS, REBOOT). */
 typedef struct {
@@ -186,8 +186,8 @@ typedef struct {
     uint16_t detail; /* Request-specific: the parameter generation after LOAD_DEFAULTS, the active stream mask after STREAM_START/STOP */
 } hs_msg_ack_t;
 #define HS_MSG_ACK_MAX_SIZE 4u
-hs_status_t hs_msg_ack_encode(const hs_msg_ack_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_ack_decode(const uint8_t *buf, size_t len, hs_msg_ack_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_ack_encode(const hs_msg_ack_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_ack_decode(const uint8_t *buf, size_t len, hs_msg_ack_t *msg);
 
 /* NACK (0x04, device -> host): The device could not act on a frame at all (as opposed to a request it executed with a non-OK result code). */
 typedef struct {
@@ -196,8 +196,8 @@ typedef struct {
     uint16_t detail; /* Reason-specific: for BAD_VERSION the device's own major << 8 | minor */
 } hs_msg_nack_t;
 #define HS_MSG_NACK_MAX_SIZE 4u
-hs_status_t hs_msg_nack_encode(const hs_msg_nack_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_nack_decode(const uint8_t *buf, size_t len, hs_msg_nack_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_nack_encode(const hs_msg_nack_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_nack_decode(const uint8_t *buf, size_t len, hs_msg_nack_t *msg);
 
 /* LOG (0x05, device -> host): A text line from the firmware (boot banner, warnings, errors). Dropped, never blocking, when the link is full. */
 typedef struct {
@@ -208,32 +208,32 @@ typedef struct {
     char text[201]; /* UTF-8 text, no terminator */ /* at most 200 bytes */
 } hs_msg_log_t;
 #define HS_MSG_LOG_MAX_SIZE 207u
-hs_status_t hs_msg_log_encode(const hs_msg_log_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_log_decode(const uint8_t *buf, size_t len, hs_msg_log_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_log_encode(const hs_msg_log_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_log_decode(const uint8_t *buf, size_t len, hs_msg_log_t *msg);
 
 /* STREAM_START (0x10, host -> device): Starts the streams named in the mask. Idempotent. */
 typedef struct {
     uint8_t streams; /* StreamMask bits: 1 = SAMPLE, 2 = STATUS */
 } hs_msg_stream_start_t;
 #define HS_MSG_STREAM_START_MAX_SIZE 1u
-hs_status_t hs_msg_stream_start_encode(const hs_msg_stream_start_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_stream_start_decode(const uint8_t *buf, size_t len, hs_msg_stream_start_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_stream_start_encode(const hs_msg_stream_start_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_stream_start_decode(const uint8_t *buf, size_t len, hs_msg_stream_start_t *msg);
 
 /* STREAM_STOP (0x11, host -> device): Stops the streams named in the mask. Idempotent. */
 typedef struct {
     uint8_t streams; /* StreamMask bits to stop */
 } hs_msg_stream_stop_t;
 #define HS_MSG_STREAM_STOP_MAX_SIZE 1u
-hs_status_t hs_msg_stream_stop_encode(const hs_msg_stream_stop_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_stream_stop_decode(const uint8_t *buf, size_t len, hs_msg_stream_stop_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_stream_stop_encode(const hs_msg_stream_stop_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_stream_stop_decode(const uint8_t *buf, size_t len, hs_msg_stream_stop_t *msg);
 
 /* STATUS_REQUEST (0x12, host -> device): Asks for one STATUS now (as a reply), independent of the STATUS stream. Idempotent. */
 typedef struct {
     uint8_t unused_; /* no fields; C99 forbids empty structs */
 } hs_msg_status_request_t;
 #define HS_MSG_STATUS_REQUEST_MAX_SIZE 0u
-hs_status_t hs_msg_status_request_encode(const hs_msg_status_request_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_status_request_decode(const uint8_t *buf, size_t len, hs_msg_status_request_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_status_request_encode(const hs_msg_status_request_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_status_request_decode(const uint8_t *buf, size_t len, hs_msg_status_request_t *msg);
 
 /* SAMPLE (0x18, device -> host): One synchronous sample of both sensors, sent at the sample rate while the SAMPLE stream runs. */
 typedef struct {
@@ -248,8 +248,8 @@ typedef struct {
     float roll_deg; /* Device's complementary-filtered roll [deg] */
 } hs_msg_sample_t;
 #define HS_MSG_SAMPLE_MAX_SIZE 38u
-hs_status_t hs_msg_sample_encode(const hs_msg_sample_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_sample_decode(const uint8_t *buf, size_t len, hs_msg_sample_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_sample_encode(const hs_msg_sample_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_sample_decode(const uint8_t *buf, size_t len, hs_msg_sample_t *msg);
 
 /* STATUS (0x19, device -> host): Link and device health, every 1 s of device time while the STATUS stream runs, and as the reply to STATUS_REQUEST. */
 typedef struct {
@@ -271,16 +271,16 @@ typedef struct {
     uint32_t rx_malformed; /* Valid frames whose payload could not be decoded */
 } hs_msg_status_t;
 #define HS_MSG_STATUS_MAX_SIZE 54u
-hs_status_t hs_msg_status_encode(const hs_msg_status_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_status_decode(const uint8_t *buf, size_t len, hs_msg_status_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_status_encode(const hs_msg_status_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_status_decode(const uint8_t *buf, size_t len, hs_msg_status_t *msg);
 
 /* PARAM_DESCRIBE (0x20, host -> device): Asks for the description of the parameter at a table index (0..param_count-1). Idempotent. */
 typedef struct {
     uint16_t index; /* Table index */
 } hs_msg_param_describe_t;
 #define HS_MSG_PARAM_DESCRIBE_MAX_SIZE 2u
-hs_status_t hs_msg_param_describe_encode(const hs_msg_param_describe_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_param_describe_decode(const uint8_t *buf, size_t len, hs_msg_param_describe_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_param_describe_encode(const hs_msg_param_describe_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_param_describe_decode(const uint8_t *buf, size_t len, hs_msg_param_describe_t *msg);
 
 /* PARAM_DESCRIPTION (0x21, device -> host): One parameter's schema entry. */
 typedef struct {
@@ -296,16 +296,16 @@ typedef struct {
     char unit[9]; /* Unit */ /* NUL-terminated here; NUL-padded to 8 on the wire */
 } hs_msg_param_description_t;
 #define HS_MSG_PARAM_DESCRIPTION_MAX_SIZE 52u
-hs_status_t hs_msg_param_description_encode(const hs_msg_param_description_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_param_description_decode(const uint8_t *buf, size_t len, hs_msg_param_description_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_param_description_encode(const hs_msg_param_description_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_param_description_decode(const uint8_t *buf, size_t len, hs_msg_param_description_t *msg);
 
 /* PARAM_GET (0x22, host -> device): Reads a parameter's active value. Idempotent. */
 typedef struct {
     uint16_t param_id; /* Stable parameter id */
 } hs_msg_param_get_t;
 #define HS_MSG_PARAM_GET_MAX_SIZE 2u
-hs_status_t hs_msg_param_get_encode(const hs_msg_param_get_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_param_get_decode(const uint8_t *buf, size_t len, hs_msg_param_get_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_param_get_encode(const hs_msg_param_get_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_param_get_decode(const uint8_t *buf, size_t len, hs_msg_param_get_t *msg);
 
 /* PARAM_VALUE (0x23, device -> host): A parameter's active value. */
 typedef struct {
@@ -317,8 +317,8 @@ typedef struct {
     uint8_t value_flags; /* 1 = a different value is staged in the open transaction, 2 = differs from flash */
 } hs_msg_param_value_t;
 #define HS_MSG_PARAM_VALUE_MAX_SIZE 11u
-hs_status_t hs_msg_param_value_encode(const hs_msg_param_value_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_param_value_decode(const uint8_t *buf, size_t len, hs_msg_param_value_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_param_value_encode(const hs_msg_param_value_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_param_value_decode(const uint8_t *buf, size_t len, hs_msg_param_value_t *msg);
 
 /* PARAM_SET (0x24, host -> device): Sets a parameter: staged while a transaction is open, else applied between two samples at once. */
 typedef struct {
@@ -328,8 +328,8 @@ typedef struct {
     uint32_t value_bits; /* New value, as the 4 value bytes */
 } hs_msg_param_set_t;
 #define HS_MSG_PARAM_SET_MAX_SIZE 8u
-hs_status_t hs_msg_param_set_encode(const hs_msg_param_set_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_param_set_decode(const uint8_t *buf, size_t len, hs_msg_param_set_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_param_set_encode(const hs_msg_param_set_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_param_set_decode(const uint8_t *buf, size_t len, hs_msg_param_set_t *msg);
 
 /* PARAM_SET_RESULT (0x25, device -> host): Answer to PARAM_SET: the result code and the value now in effect (or staged). */
 typedef struct {
@@ -341,16 +341,16 @@ typedef struct {
     uint8_t staged; /* 1 if the value was staged in the open transaction */
 } hs_msg_param_set_result_t;
 #define HS_MSG_PARAM_SET_RESULT_MAX_SIZE 11u
-hs_status_t hs_msg_param_set_result_encode(const hs_msg_param_set_result_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_param_set_result_decode(const uint8_t *buf, size_t len, hs_msg_param_set_result_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_param_set_result_encode(const hs_msg_param_set_result_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_param_set_result_decode(const uint8_t *buf, size_t len, hs_msg_param_set_result_t *msg);
 
 /* TXN_BEGIN (0x30, host -> device): Opens a transaction: later PARAM_SETs are staged. Begin with the id of the already open transaction is OK (idempotent). */
 typedef struct {
     uint16_t txn_id; /* Host-chosen transaction id, non-zero */
 } hs_msg_txn_begin_t;
 #define HS_MSG_TXN_BEGIN_MAX_SIZE 2u
-hs_status_t hs_msg_txn_begin_encode(const hs_msg_txn_begin_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_txn_begin_decode(const uint8_t *buf, size_t len, hs_msg_txn_begin_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_txn_begin_encode(const hs_msg_txn_begin_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_txn_begin_decode(const uint8_t *buf, size_t len, hs_msg_txn_begin_t *msg);
 
 /* TXN_COMMIT (0x31, host -> device): Applies the staged set at once between two samples if its CRC matches. Committing the last committed id again answers OK again without re-applying. */
 typedef struct {
@@ -359,16 +359,16 @@ typedef struct {
     uint32_t staged_crc; /* CRC-32 of the staged set as the host computed it */
 } hs_msg_txn_commit_t;
 #define HS_MSG_TXN_COMMIT_MAX_SIZE 8u
-hs_status_t hs_msg_txn_commit_encode(const hs_msg_txn_commit_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_txn_commit_decode(const uint8_t *buf, size_t len, hs_msg_txn_commit_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_txn_commit_encode(const hs_msg_txn_commit_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_txn_commit_decode(const uint8_t *buf, size_t len, hs_msg_txn_commit_t *msg);
 
 /* TXN_ABORT (0x32, host -> device): Discards the staged set. Idempotent. */
 typedef struct {
     uint16_t txn_id; /* Transaction id */
 } hs_msg_txn_abort_t;
 #define HS_MSG_TXN_ABORT_MAX_SIZE 2u
-hs_status_t hs_msg_txn_abort_encode(const hs_msg_txn_abort_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_txn_abort_decode(const uint8_t *buf, size_t len, hs_msg_txn_abort_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_txn_abort_encode(const hs_msg_txn_abort_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_txn_abort_decode(const uint8_t *buf, size_t len, hs_msg_txn_abort_t *msg);
 
 /* TXN_RESULT (0x33, device -> host): Answer to TXN_BEGIN, TXN_COMMIT and TXN_ABORT. */
 typedef struct {
@@ -381,16 +381,16 @@ typedef struct {
     uint32_t staged_crc; /* CRC-32 of the staged set as the device computed it */
 } hs_msg_txn_result_t;
 #define HS_MSG_TXN_RESULT_MAX_SIZE 12u
-hs_status_t hs_msg_txn_result_encode(const hs_msg_txn_result_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_txn_result_decode(const uint8_t *buf, size_t len, hs_msg_txn_result_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_txn_result_encode(const hs_msg_txn_result_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_txn_result_decode(const uint8_t *buf, size_t len, hs_msg_txn_result_t *msg);
 
 /* SAVE (0x40, host -> device): Writes the active parameters to the inactive flash slot, then marks it newest. Refused (BUSY) while a transaction is open. */
 typedef struct {
     uint8_t unused_; /* no fields; C99 forbids empty structs */
 } hs_msg_save_t;
 #define HS_MSG_SAVE_MAX_SIZE 0u
-hs_status_t hs_msg_save_encode(const hs_msg_save_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_save_decode(const uint8_t *buf, size_t len, hs_msg_save_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_save_encode(const hs_msg_save_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_save_decode(const uint8_t *buf, size_t len, hs_msg_save_t *msg);
 
 /* SAVE_RESULT (0x41, device -> host): Acknowledges a save once the slot is written and verified. */
 typedef struct {
@@ -401,24 +401,24 @@ typedef struct {
     uint32_t image_crc; /* CRC-32 of the stored parameter image */
 } hs_msg_save_result_t;
 #define HS_MSG_SAVE_RESULT_MAX_SIZE 12u
-hs_status_t hs_msg_save_result_encode(const hs_msg_save_result_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_save_result_decode(const uint8_t *buf, size_t len, hs_msg_save_result_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_save_result_encode(const hs_msg_save_result_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_save_result_decode(const uint8_t *buf, size_t len, hs_msg_save_result_t *msg);
 
 /* LOAD_DEFAULTS (0x42, host -> device): Replaces the active parameters with the schema defaults (flash is untouched until SAVE). Refused (BUSY) while a transaction is open. */
 typedef struct {
     uint8_t unused_; /* no fields; C99 forbids empty structs */
 } hs_msg_load_defaults_t;
 #define HS_MSG_LOAD_DEFAULTS_MAX_SIZE 0u
-hs_status_t hs_msg_load_defaults_encode(const hs_msg_load_defaults_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_load_defaults_decode(const uint8_t *buf, size_t len, hs_msg_load_defaults_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_load_defaults_encode(const hs_msg_load_defaults_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_load_defaults_decode(const uint8_t *buf, size_t len, hs_msg_load_defaults_t *msg);
 
 /* REBOOT (0x43, host -> device): Reboots after the ACK is sent. The magic guards against a mistyped message type. */
 typedef struct {
     uint32_t magic; /* Must be 0x424F4F54 ("BOOT" as a little-endian u32 reads TOOB on the wire) */
 } hs_msg_reboot_t;
 #define HS_MSG_REBOOT_MAX_SIZE 4u
-hs_status_t hs_msg_reboot_encode(const hs_msg_reboot_t *msg, uint8_t *buf, size_t cap, size_t *len);
-hs_status_t hs_msg_reboot_decode(const uint8_t *buf, size_t len, hs_msg_reboot_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_reboot_encode(const hs_msg_reboot_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_reboot_decode(const uint8_t *buf, size_t len, hs_msg_reboot_t *msg);
 
 /* Any message, tagged by its type. */
 typedef struct {
@@ -456,8 +456,8 @@ bool hs_msg_type_known(uint8_t type);
 /* True for the types a host sends (requests). */
 bool hs_msg_is_request(uint8_t type);
 /* Payload of msg->u.<type> into buf; HS_ERR_UNKNOWN_TYPE, HS_ERR_BUFFER or HS_ERR_RANGE on failure. */
-hs_status_t hs_msg_encode(const hs_msg_t *msg, uint8_t *buf, size_t cap, size_t *len);
+HS_MUST_CHECK hs_status_t hs_msg_encode(const hs_msg_t *msg, uint8_t *buf, size_t cap, size_t *len);
 /* Decodes a payload of the given type; a short tail reads as zeros, extra bytes are ignored. */
-hs_status_t hs_msg_decode(uint8_t type, const uint8_t *buf, size_t len, hs_msg_t *msg);
+HS_MUST_CHECK hs_status_t hs_msg_decode(uint8_t type, const uint8_t *buf, size_t len, hs_msg_t *msg);
 
 #endif /* HS_MESSAGES_H */

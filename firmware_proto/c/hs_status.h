@@ -11,4 +11,14 @@ typedef enum {
     HS_ERR_ARGUMENT = 5      /* a NULL pointer or an impossible length */
 } hs_status_t;
 
+/* On the declaration of every function that returns an hs_status_t: a caller that ignores the status gets a
+ * warning, an error under the builds' -Werror (nanopb's checkreturn). GCC and clang; empty elsewhere. A call
+ * whose status is known to be HS_OK, or does not matter, says why where it drops it (GCC warns even through a
+ * cast to void, so the status is tested). */
+#if defined(__GNUC__) || defined(__clang__)
+#define HS_MUST_CHECK __attribute__((warn_unused_result))
+#else
+#define HS_MUST_CHECK
+#endif
+
 #endif /* HS_STATUS_H */

@@ -183,9 +183,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                    dec.stats.unknown_type + frames ==
                events);
 
-    /* every message decoder on the raw input: the first byte picks the type, known or not */
+    /* every message decoder on the raw input: the first byte picks the type, known or not. Any status is an
+     * outcome here (the sanitizers judge the run); kept in a variable, as GCC's warn_unused_result ignores a
+     * cast to void */
     if (size > 0u) {
-        (void)hs_msg_decode(data[0], &data[1], size - 1u, &msg);
+        hs_status_t status = hs_msg_decode(data[0], &data[1], size - 1u, &msg);
+        (void)status;
     }
     return 0;
 }

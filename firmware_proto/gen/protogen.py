@@ -397,8 +397,9 @@ def gen_c_header(proto: dict, enums: list[dict], messages: list[Message]) -> str
         out.append(f"}} {m.c_name}_t;")
         size = f"{m.max_size}u"
         out.append(f"#define {m.c_name.upper()}_MAX_SIZE {size}")
-        out.append(f"hs_status_t {m.c_name}_encode(const {m.c_name}_t *msg, uint8_t *buf, size_t cap, size_t *len);")
-        out.append(f"hs_status_t {m.c_name}_decode(const uint8_t *buf, size_t len, {m.c_name}_t *msg);")
+        must = "HS_MUST_CHECK hs_status_t"  # a caller that drops the status does not compile (hs_status.h)
+        out.append(f"{must} {m.c_name}_encode(const {m.c_name}_t *msg, uint8_t *buf, size_t cap, size_t *len);")
+        out.append(f"{must} {m.c_name}_decode(const uint8_t *buf, size_t len, {m.c_name}_t *msg);")
         out.append("")
     out += [
         "/* Any message, tagged by its type. */",
@@ -416,9 +417,9 @@ def gen_c_header(proto: dict, enums: list[dict], messages: list[Message]) -> str
         "/* True for the types a host sends (requests). */",
         "bool hs_msg_is_request(uint8_t type);",
         "/* Payload of msg->u.<type> into buf; HS_ERR_UNKNOWN_TYPE, HS_ERR_BUFFER or HS_ERR_RANGE on failure. */",
-        "hs_status_t hs_msg_encode(const hs_msg_t *msg, uint8_t *buf, size_t cap, size_t *len);",
+        "HS_MUST_CHECK hs_status_t hs_msg_encode(const hs_msg_t *msg, uint8_t *buf, size_t cap, size_t *len);",
         "/* Decodes a payload of the given type; a short tail reads as zeros, extra bytes are ignored. */",
-        "hs_status_t hs_msg_decode(uint8_t type, const uint8_t *buf, size_t len, hs_msg_t *msg);",
+        "HS_MUST_CHECK hs_status_t hs_msg_decode(uint8_t type, const uint8_t *buf, size_t len, hs_msg_t *msg);",
         "",
         "#endif /* HS_MESSAGES_H */",
         "",

@@ -58,6 +58,14 @@ static size_t make_frame(uint32_t id, hs_header_t *h, uint8_t *payload)
 static unsigned long accepted_wrong;
 static unsigned long accepted_right;
 
+/* The payload decoded for the decoder's own sake (the sanitizers watch it): every status is an outcome here,
+ * none a failure. Kept in a variable: GCC's warn_unused_result (HS_MUST_CHECK) ignores a cast to void. */
+static void decode_any_status(uint8_t type, const uint8_t *payload, size_t len, hs_msg_t *msg)
+{
+    hs_status_t status = hs_msg_decode(type, payload, len, msg);
+    (void)status;
+}
+
 static void check_frame(const hs_rx_frame_t *fr)
 {
     hs_header_t h;
@@ -75,7 +83,7 @@ static void check_frame(const hs_rx_frame_t *fr)
     } else {
         ++accepted_right;
     }
-    (void)hs_msg_decode(fr->header.msg_type, fr->payload, fr->payload_len, &msg);
+    decode_any_status(fr->header.msg_type, fr->payload, fr->payload_len, &msg);
 }
 
 int main(int argc, char **argv)
@@ -166,7 +174,7 @@ int main(int argc, char **argv)
         for (k = 0; k < len; ++k) {
             payload[k] = (uint8_t)rng();
         }
-        (void)hs_msg_decode((uint8_t)rng(), payload, len, &msg);
+        decode_any_status((uint8_t)rng(), payload, len, &msg);
     }
     printf("pass 3: 200000 random payloads decoded\n");
 

@@ -59,7 +59,7 @@ class Rows:
         receive time is the log_time, or the publish_time of a capture on the device's clock. (Slicing the
         columns of a chunk's hundred records is 5% faster on a stream than gathering them as add_at does.)"""
         at = 8 if receive_time_in_publish else 16  # log_time sits 16 bytes before the payload, publish_time 8
-        payload = PAYLOAD_AT
+        payload = PAYLOAD_AT  # where the payload starts in a sample record
         stop = self.n + records.shape[0]
         if stop > self.samples.size:
             self._grow(stop)
@@ -75,7 +75,7 @@ class Rows:
         stop = self.n + at.size
         if stop > self.samples.size:
             self._grow(stop)
-        payload = PAYLOAD_AT
+        payload = PAYLOAD_AT  # where the payload starts in a sample record
         time_at = payload - (8 if receive_time_in_publish else 16)
         size = len(data) - SAMPLE_RECORD_STEP + 1  # every offset a whole record can start at
         payloads = np.ndarray((size,), dtype=PAYLOAD_VOID, buffer=data, offset=payload, strides=(1,))

@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 from hilstation.capture.header import capture_record, device_record, host_record, parameter_record
 from hilstation.capture.loss import SequenceTracker
+from hilstation.capture.outage import Outage
 from hilstation.device import DeviceClaimError, DeviceError, DeviceSession, LinkLostError
 from hilstation.device.errors import DeviceNackError
 from hilstation.log import layout
@@ -133,7 +134,7 @@ class CaptureResult:
     samples: int
     lost: int
     gaps: int
-    outages: list[dict[str, Any]] = field(default_factory=list)
+    outages: list[Outage] = field(default_factory=list)
     restarts: int = 0
     duplicates: int = 0
     link_errors: int = 0
@@ -162,7 +163,7 @@ class Recorder:
         self._queue: queue.SimpleQueue[tuple[int, list[Received | SampleBlock] | bytes]] = queue.SimpleQueue()
         self.tracker = SequenceTracker()
         self.progress = Progress(duration_s=options.duration_s)
-        self._outages: list[dict[str, Any]] = []
+        self._outages: list[Outage] = []
         # run time of a sample = its device time - _origin_us; a new boot moves the origin (integer us: exact)
         self._origin_us: int | None = None
         self._run_us = 0  # run time of the last sample kept
@@ -497,14 +498,14 @@ class Recorder:
         deadline = time.monotonic() + self.options.reconnect_timeout_s
         while time.monotonic() < deadline:
             if self._should_stop():
-                self._outages.append({"start_ns": lost_at, "end_ns": None, "reason": why})
+                self._outages.append(Outage(lost_at, None, why))
                 return CaptureEnd.INTERRUPTED
             port = find_again(self.options.port, identity)
             try:
                 session = self._connect(port)
             except DeviceClaimError:
                 # the board is back and says what it cannot mean: no reason to wait for it
-                self._outages.append({"start_ns": lost_at, "end_ns": time.time_ns(), "reason": why})
+                self._outages.append(Outage(lost_at, time.time_ns(), why))
                 raise
             except (PortError, DeviceError):
                 time.sleep(RECONNECT_POLL_S)
@@ -520,20 +521,20 @@ class Recorder:
                 # its stream's first samples did not follow the last ones: waiting longer would only let the
                 # device time grow until the jump fits in it
                 session.close()
-                self._outages.append({"start_ns": lost_at, "end_ns": time.time_ns(), "reason": why})
+                self._outages.append(Outage(lost_at, time.time_ns(), why))
                 raise
             except (DeviceError, PortError):
                 session.close()
                 continue
             back = time.time_ns()
             self._event(writer, OutageEnd(back, port, (back - lost_at) / 1e9))
-            self._outages.append({"start_ns": lost_at, "end_ns": back, "reason": why})
+            self._outages.append(Outage(lost_at, back, why))
             self._mark_next = layout.HOST_AFTER_RECONNECT
             self.progress.outages += 1
             self.progress.connected = True
             return session
         self._event(writer, GaveUp(time.time_ns(), self.options.reconnect_timeout_s))
-        self._outages.append({"start_ns": lost_at, "end_ns": None, "reason": why})
+        self._outages.append(Outage(lost_at, None, why))
         return CaptureEnd.DEVICE_LOST
 
     def _update_progress(self, session: DeviceSession, wall_s: float) -> None:
@@ -558,7 +559,7 @@ class Recorder:
             "gaps": t.gaps,
             "restarts": t.restarts,
             "duplicates": t.duplicates,
-            "outages": self._outages,
+            "outages": [o.to_json() for o in self._outages],
             "device_s": self.progress.device_s,
             "wall_s": wall_s,
             "device_dropped": None if self._last_status is None else self._last_status.samples_dropped,

@@ -33,6 +33,7 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np
 
+from hilstation.log.capture_events import CaptureEvent, UnknownEvent, event_json
 from hilstation.log.reader import Capture, load_capture
 
 SAMPLE_LOGS = ROOT / "sample_logs"
@@ -202,6 +203,13 @@ def _without_host(value: Any) -> Any:
     return value
 
 
+def _stored(event: CaptureEvent) -> dict[str, Any]:
+    """An event as its file stores it, less the host clock (which differs on every run)."""
+    if isinstance(event, UnknownEvent):
+        return {"kind": event.kind, **event.fields}
+    return event_json(event)
+
+
 def differences(made: Capture, kept: Capture) -> list[str]:
     """What differs between two captures, host clocks and the host's own record aside."""
     found = []
@@ -210,8 +218,13 @@ def differences(made: Capture, kept: Capture) -> list[str]:
         bad = np.flatnonzero(made.samples[:rows] != kept.samples[:rows])
         first = f"first at row {bad[0]}" if bad.size else "lengths differ"
         found.append(f"samples: {made.samples.size} vs {kept.samples.size} rows, {first}")
-    for what in ("events", "statuses", "logs"):
-        a, b = _without_host(getattr(made, what)), _without_host(getattr(kept, what))
+    made_events, kept_events = [_stored(e) for e in made.events], [_stored(e) for e in kept.events]
+    for what, made_items, kept_items in (
+        ("events", made_events, kept_events),
+        ("statuses", made.statuses, kept.statuses),
+        ("logs", made.logs, kept.logs),
+    ):
+        a, b = _without_host(made_items), _without_host(kept_items)
         if a != b:
             pairs = [(x, y) for x, y in zip(a, b, strict=False) if x != y]
             first = f"first {pairs[0][0]} vs {pairs[0][1]}" if pairs else "only in their number"

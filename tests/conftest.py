@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
@@ -17,6 +15,8 @@ from typing import Any, TypeVar
 
 import pytest
 
+from tests.sim_process import SimProcess, StartSim
+
 T = TypeVar("T")
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,9 +24,56 @@ PROTO = ROOT / "firmware_proto"
 VECTORS = PROTO / "vectors"
 
 
+# What a test costs decides its tier: a plain `pytest` (the fast tier, run after each change) leaves out the tests
+# marked with these; `pytest --full` (tools/test.sh, CI) runs every test. Marked per module or per test.
+COSTLY_MARKERS = {
+    "slow": "long-running end-to-end checks: accelerated hours over a pty, whole workflows",
+    "benchmark": "runs a benchmarks/ script in its own interpreter and checks its figures",
+    "hardware_emulation": "the firmware's ARM binary on QEMU's emulated Cortex-M3",
+    "browser": "renders the report page in a real browser (chromium)",
+}
+# Parallel workers (pytest-xdist, `-n auto` in addopts): most costly tests wait on a simulated board in real or
+# accelerated time over a pty, or on QEMU, rather than compute, so more workers than cores pay (measured on the
+# 2-core CI machine: see README.md). PYTEST_XDIST_AUTO_NUM_WORKERS or -n N overrides; -n 0 runs in-process.
+WORKERS_PER_CORE = 2
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--full",
+        action="store_true",
+        help="the full tier: also the tests marked " + ", ".join(COSTLY_MARKERS) + " (tools/test.sh runs it)",
+    )
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The fast tier: deselect the costly tests unless --full, or a -m expression chooses by marker itself."""
+    if config.getoption("--full") or config.getoption("markexpr"):
+        return
+    costly = [item for item in items if any(item.get_closest_marker(name) for name in COSTLY_MARKERS)]
+    if costly:
+        chosen = set(costly)
+        config.hook.pytest_deselected(items=costly)
+        items[:] = [item for item in items if item not in chosen]
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    if config.getoption("--full") or config.getoption("markexpr"):
+        return "hilstation tier: full" if config.getoption("--full") else "hilstation tier: chosen by -m"
+    return f"hilstation tier: fast (without the tests marked {', '.join(COSTLY_MARKERS)}; --full runs them)"
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
 def pytest_configure(config: pytest.Config) -> None:
     """The run's own config and state homes (recent ports, simulated boards' flash), inherited by every
-    CLI child: a test neither reads the user's nor leaves its ports and flash files in them."""
+    CLI child: a test neither reads the user's nor leaves its ports and flash files in them. Each xdist
+    worker has its own. And the cost markers, declared here once (--strict-markers refuses any other)."""
+    for name, why in COSTLY_MARKERS.items():
+        config.addinivalue_line("markers", f"{name}: {why} (the full tier only: pytest --full)")
     home = Path(tempfile.mkdtemp(prefix="hilstation-test-home-"))
     os.environ["XDG_CONFIG_HOME"] = str(home / "config")
     os.environ["XDG_STATE_HOME"] = str(home / "state")
@@ -63,57 +110,31 @@ def poll_until(predicate: Callable[[], T | None], timeout_s: float, what: str, i
         time.sleep(interval_s)
 
 
-def terminate(proc: subprocess.Popen[str], timeout_s: float = 20.0) -> tuple[int, str]:
-    """SIGTERM a child (a device process), wait, kill it if it does not stop; (exit status, its stderr)."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-    try:
-        _, err = proc.communicate(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        _, err = proc.communicate()
-    return proc.returncode, err or ""
-
-
-class SimProcess:
-    """`hilstation sim ARGS` in a child process; next_path() waits for the line announcing its port."""
-
-    def __init__(self, *args: str) -> None:
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "hilstation", "sim", *args],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-
-    def next_path(self, timeout_s: float = 20.0) -> str:
-        assert self.proc.stdout is not None
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            line = self.proc.stdout.readline()
-            if not line:
-                break
-            m = re.search(r" on (\S+)", line)
-            if m:
-                return m.group(1)
-        raise AssertionError(f"no port announced; stderr: {self.stop()[1]}")
-
-    def stop(self) -> tuple[int, str]:
-        return terminate(self.proc)
-
-
 @pytest.fixture
 def sim_factory() -> Iterator[type[SimProcess]]:
     started: list[SimProcess] = []
 
     class Tracked(SimProcess):
-        def __init__(self, *args: str) -> None:
-            super().__init__(*args)
+        def __init__(self, *args: str, link: Path | None = None, stats_json: Path | None = None) -> None:
+            super().__init__(*args, link=link, stats_json=stats_json)
             started.append(self)
 
     yield Tracked
     for p in started:
         p.stop()
+
+
+@pytest.fixture
+def sims(sim_factory: type[SimProcess], tmp_path: Path) -> StartSim:
+    """sims(*ARGS): `hilstation sim --flash none ARGS` on a pty behind a stable symlink, tmp_path/imu0 (its
+    `link`), its link statistics in tmp_path/sim-stats.json (stats() once stopped); stopped after the test."""
+
+    def start(*args: str) -> SimProcess:
+        sim = sim_factory("--flash", "none", *args, link=tmp_path / "imu0", stats_json=tmp_path / "sim-stats.json")
+        assert sim.next_path().startswith("/dev/pts/")
+        return sim
+
+    return start
 
 
 def sim_capture(out: Path, profile: str, duration: str, seed: int = 1) -> Path:
@@ -138,6 +159,18 @@ def root() -> Path:
 
 # Lines a test wants in the closing summary of the run (code sizes, fuzz byte counts).
 SUMMARY: list[str] = []
+
+
+def pytest_sessionfinish(session: pytest.Session) -> None:
+    """An xdist worker hands its SUMMARY lines to the controller, which prints the summary."""
+    workeroutput = getattr(session.config, "workeroutput", None)
+    if workeroutput is not None:
+        workeroutput["hilstation_summary"] = list(SUMMARY)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node: Any, error: object) -> None:
+    SUMMARY.extend(getattr(node, "workeroutput", {}).get("hilstation_summary", []))
 
 
 def pytest_terminal_summary(terminalreporter: Any) -> None:

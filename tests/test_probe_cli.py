@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import json
 import re
-import signal
-import subprocess
-import sys
 
-from tests.conftest import hilstation
+from tests.conftest import SimProcess, hilstation
 
 
 def test_probe_sim_url_reports_the_paper_board() -> None:
@@ -24,26 +21,15 @@ def test_probe_sim_url_reports_the_paper_board() -> None:
     assert abs(sigma_y / 0.0473 - 1) < 0.1  # the paper's figure
 
 
-def test_probe_over_a_real_pty() -> None:
-    sim = subprocess.Popen(
-        [sys.executable, "-m", "hilstation", "sim", "--speed", "max", "--flash", "none"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        assert sim.stdout is not None
-        path = re.search(r" on (\S+)", sim.stdout.readline()).group(1)  # type: ignore[union-attr]
-        proc = hilstation("probe", "--port", path, "--duration", "30s", "--json")
-        assert proc.returncode == 0, proc.stderr
-        report = json.loads(proc.stdout)
-        assert report["device"]["protocol"] == "1.1"
-        assert report["stream"]["lost_samples"] == 0 and report["stream"]["link_errors"] == 0
-        assert report["stream"]["samples"] >= 3000
-        assert {p["name"] for p in report["parameters"]} >= {"cf_b", "gyro_median_len", "sample_rate_divider"}
-    finally:
-        sim.send_signal(signal.SIGTERM)
-        sim.communicate(timeout=20)
+def test_probe_over_a_real_pty(sim_factory: type[SimProcess]) -> None:
+    path = sim_factory("--speed", "max", "--flash", "none").next_path()
+    proc = hilstation("probe", "--port", path, "--duration", "30s", "--json")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert report["device"]["protocol"] == "1.1"
+    assert report["stream"]["lost_samples"] == 0 and report["stream"]["link_errors"] == 0
+    assert report["stream"]["samples"] >= 3000
+    assert {p["name"] for p in report["parameters"]} >= {"cf_b", "gyro_median_len", "sample_rate_divider"}
 
 
 def test_probe_missing_port_is_one_line_error() -> None:

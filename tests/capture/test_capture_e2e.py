@@ -11,7 +11,6 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -19,49 +18,9 @@ import pytest
 
 from hilstation.log.reader import CaptureFormatError, load_capture
 from tests.conftest import SUMMARY, poll_until
+from tests.sim_process import StartSim
 
 HILSTATION = [sys.executable, "-m", "hilstation"]
-
-
-class Sim:
-    """`hilstation sim` on a pty behind a stable symlink."""
-
-    def __init__(self, tmp: Path, *args: str) -> None:
-        self.link = tmp / "imu0"
-        self.stats_path = tmp / "sim-stats.json"
-        self.proc = subprocess.Popen(
-            [
-                *HILSTATION,
-                "sim",
-                "--flash",
-                "none",
-                "--link",
-                str(self.link),
-                "--stats-json",
-                str(self.stats_path),
-                *args,
-            ],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        assert self.proc.stdout is not None
-        line = self.proc.stdout.readline()
-        assert " on /dev/pts/" in line, line + self.proc.stderr.read()
-
-    def stop(self) -> dict:  # type: ignore[type-arg]
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-        self.proc.communicate(timeout=30)
-        return json.loads(self.stats_path.read_text()) if self.stats_path.exists() else {}
-
-
-@pytest.fixture
-def sims(tmp_path: Path) -> Iterator[list[Sim]]:
-    started: list[Sim] = []
-    yield started
-    for s in started:
-        s.stop()
 
 
 def capture(*args: str, timeout: float = 300, **kw: object) -> subprocess.CompletedProcess[str]:
@@ -77,9 +36,8 @@ def rss_kib(pid: int) -> int:
     return 0
 
 
-def test_one_accelerated_hour_with_zero_loss_and_flat_memory(tmp_path: Path, sims: list[Sim]) -> None:
-    sim = Sim(tmp_path, "--speed", "max")
-    sims.append(sim)
+def test_one_accelerated_hour_with_zero_loss_and_flat_memory(tmp_path: Path, sims: StartSim) -> None:
+    sim = sims("--speed", "max")
     out = tmp_path / "hour.mcap"
     start = time.monotonic()
     proc = subprocess.Popen(
@@ -115,16 +73,16 @@ def test_one_accelerated_hour_with_zero_loss_and_flat_memory(tmp_path: Path, sim
     )
 
 
-def test_corruption_and_disconnect_loss_equals_what_the_simulator_dropped(tmp_path: Path, sims: list[Sim]) -> None:
-    sim = Sim(tmp_path, "--speed", "max", "--corrupt", "5e-5", "--disconnect", "120:4")
-    sims.append(sim)
+def test_corruption_and_disconnect_loss_equals_what_the_simulator_dropped(tmp_path: Path, sims: StartSim) -> None:
+    sim = sims("--speed", "max", "--corrupt", "5e-5", "--disconnect", "120:4")
     out = tmp_path / "noisy.mcap"
     proc = capture("--port", str(sim.link), "--duration", "5m", "--out", str(out), "--quiet")
     assert proc.returncode == 0, proc.stderr
     m = re.search(r"(\d+) samples, .*; (\d+) lost in (\d+) gaps, (\d+) link errors, (\d+) outage", proc.stdout)
     assert m, proc.stdout
     reported_lost, outages = int(m.group(2)), int(m.group(5))
-    truth = sim.stop()["link"]
+    sim.stop()
+    truth = sim.stats()["link"]
     c = load_capture(out)
     seq = c.samples["sample_seq"].astype(np.int64)
     first, last = int(seq[0]), int(seq[-1])
@@ -155,9 +113,8 @@ def chunk_spans_s(path: Path) -> list[float]:
     return [(c.message_end_time - c.message_start_time) / 1e9 for c in chunks if c.message_end_time]
 
 
-def test_sigkill_loses_at_most_about_a_second(tmp_path: Path, sims: list[Sim]) -> None:
-    sim = Sim(tmp_path)  # real time: device time runs with the wall clock
-    sims.append(sim)
+def test_sigkill_loses_at_most_about_a_second(tmp_path: Path, sims: StartSim) -> None:
+    sim = sims()  # real time: device time runs with the wall clock
     out = tmp_path / "killed.mcap"
     proc = subprocess.Popen(
         [*HILSTATION, "capture", "--port", str(sim.link), "--duration", "1h", "--out", str(out), "--quiet"],
@@ -180,9 +137,8 @@ def test_sigkill_loses_at_most_about_a_second(tmp_path: Path, sims: list[Sim]) -
     )
 
 
-def test_ctrl_c_ends_with_a_complete_file(tmp_path: Path, sims: list[Sim]) -> None:
-    sim = Sim(tmp_path, "--speed", "5")
-    sims.append(sim)
+def test_ctrl_c_ends_with_a_complete_file(tmp_path: Path, sims: StartSim) -> None:
+    sim = sims("--speed", "5")
     out = tmp_path / "interrupted.mcap"
     proc = subprocess.Popen(
         [*HILSTATION, "capture", "--port", str(sim.link), "--duration", "1h", "--out", str(out)],
@@ -205,9 +161,8 @@ def _limit_file_size() -> None:
     resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
 
 
-def test_full_disk_gives_a_clear_error_and_a_readable_file(tmp_path: Path, sims: list[Sim]) -> None:
-    sim = Sim(tmp_path, "--speed", "max")
-    sims.append(sim)
+def test_full_disk_gives_a_clear_error_and_a_readable_file(tmp_path: Path, sims: StartSim) -> None:
+    sim = sims("--speed", "max")
     out = tmp_path / "full.mcap"
     proc = capture(
         "--port", str(sim.link), "--duration", "1h", "--out", str(out), "--quiet", preexec_fn=_limit_file_size
@@ -311,11 +266,10 @@ def test_every_json_message_carries_its_host_time(tmp_path: Path) -> None:
 
 
 def test_a_board_that_resets_mid_capture_is_handshaken_again_and_the_capture_completes(
-    tmp_path: Path, sims: list[Sim]
+    tmp_path: Path, sims: StartSim
 ) -> None:
     """The MCU resets (watchdog, brown-out) while USB stays up: no outage, just a silent stream that wants HELLO."""
-    sim = Sim(tmp_path, "--speed", "4", "--reset", "6")  # accelerated real time over a pty
-    sims.append(sim)
+    sim = sims("--speed", "4", "--reset", "6")  # accelerated real time over a pty
     out = tmp_path / "reset.mcap"
     proc = capture("--port", str(sim.link), "--duration", "20s", "--out", str(out), "--quiet")
     assert proc.returncode == 0, proc.stderr
@@ -352,11 +306,10 @@ def _events(path: Path) -> list[dict]:  # type: ignore[type-arg]
         return []  # not written far enough yet
 
 
-def test_sigterm_while_reconnecting_ends_the_capture_at_once(tmp_path: Path, sims: list[Sim]) -> None:
+def test_sigterm_while_reconnecting_ends_the_capture_at_once(tmp_path: Path, sims: StartSim) -> None:
     # it used to be held until --reconnect-timeout, then exit 4 (issue 14); the timeout here is 10 minutes,
     # so a capture that waited it out would fail communicate()'s bound
-    sim = Sim(tmp_path, "--speed", "5", "--disconnect", "3:900")
-    sims.append(sim)
+    sim = sims("--speed", "5", "--disconnect", "3:900")
     out = tmp_path / "away.mcap"
     args = ["capture", "--port", str(sim.link), "--duration", "1h", "--reconnect-timeout", "10m", "--out", str(out)]
     proc = subprocess.Popen(
@@ -395,11 +348,10 @@ def test_an_outage_past_the_end_counts_the_tail_lost_and_says_so(tmp_path: Path)
 
 @pytest.mark.parametrize("limit_bytes", [0, 3000])
 def test_a_disk_full_from_the_start_leaves_no_empty_file_and_says_so(
-    tmp_path: Path, sims: list[Sim], limit_bytes: int
+    tmp_path: Path, sims: StartSim, limit_bytes: int
 ) -> None:
     # it left a 0-byte file and said `hilstation info` reads it (issue 14)
-    sim = Sim(tmp_path, "--speed", "max")
-    sims.append(sim)
+    sim = sims("--speed", "max")
     out = tmp_path / "full.mcap"
 
     def limit() -> None:

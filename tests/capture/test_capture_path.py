@@ -10,25 +10,15 @@ from __future__ import annotations
 
 import shutil
 import subprocess
-from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
-
 from hilstation.log.reader import load_capture
-from tests.capture.test_capture_e2e import HILSTATION, Sim, samples_on_disk
+from tests.capture.test_capture_e2e import HILSTATION, samples_on_disk
 from tests.conftest import poll_until
+from tests.sim_process import SimProcess, StartSim
 
 
-@pytest.fixture
-def sims() -> Iterator[list[Sim]]:
-    started: list[Sim] = []
-    yield started
-    for s in started:
-        s.stop()
-
-
-def _start(sim: Sim, out: Path, duration: str) -> subprocess.Popen[str]:
+def _start(sim: SimProcess, out: Path, duration: str) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [*HILSTATION, "capture", "--port", str(sim.link), "--duration", duration, "--out", str(out), "--quiet"],
         stdout=subprocess.PIPE,
@@ -38,10 +28,9 @@ def _start(sim: Sim, out: Path, duration: str) -> subprocess.Popen[str]:
 
 
 def test_the_output_folder_removed_while_recording_stops_the_capture_with_exit_5(
-    tmp_path: Path, sims: list[Sim]
+    tmp_path: Path, sims: StartSim
 ) -> None:
-    sim = Sim(tmp_path, "--speed", "5")
-    sims.append(sim)
+    sim = sims("--speed", "5")
     folder = tmp_path / "runs"
     folder.mkdir()
     out = folder / "run.mcap"
@@ -55,9 +44,8 @@ def test_the_output_folder_removed_while_recording_stops_the_capture_with_exit_5
     assert not folder.exists()  # nothing made again in its place
 
 
-def test_a_capture_moved_while_recording_is_finished_and_named_where_it_is(tmp_path: Path, sims: list[Sim]) -> None:
-    sim = Sim(tmp_path, "--speed", "5")
-    sims.append(sim)
+def test_a_capture_moved_while_recording_is_finished_and_named_where_it_is(tmp_path: Path, sims: StartSim) -> None:
+    sim = sims("--speed", "5")
     folder = tmp_path / "runs"
     folder.mkdir()
     out = folder / "run.mcap"
@@ -73,9 +61,8 @@ def test_a_capture_moved_while_recording_is_finished_and_named_where_it_is(tmp_p
     assert c.truncated is None and c.samples.size == 2000 and c.meta("hilstation.summary")["reason"] == "complete"
 
 
-def test_a_capture_whose_path_stays_is_complete_with_exit_0(tmp_path: Path, sims: list[Sim]) -> None:
-    sim = Sim(tmp_path, "--speed", "5")
-    sims.append(sim)
+def test_a_capture_whose_path_stays_is_complete_with_exit_0(tmp_path: Path, sims: StartSim) -> None:
+    sim = sims("--speed", "5")
     out = tmp_path / "run.mcap"
     proc = _start(sim, out, "5s")
     _stdout, stderr = proc.communicate(timeout=120)

@@ -13,7 +13,7 @@ from pathlib import Path
 from hilstation.sim.feed import encode_records
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
-from tests.conftest import terminate
+from tests.sim_process import terminate
 
 
 def sensor_file(path: Path, n: int = 60_000, seed: int = 1) -> Path:

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from hilstation.bench.scope import ScopeFeed
-from tests.capture.test_capture_e2e import Sim
 from tests.conftest import SUMMARY, poll_until
+from tests.sim_process import StartSim
 
 BOARD = "sim://?profile=paper&seed=4&flash=none"  # real time: 100 samples a second
 
@@ -79,8 +79,8 @@ def _offscreen_env() -> dict[str, str]:
     return env
 
 
-def test_the_cli_scope_over_a_pty_plots_what_it_receives(tmp_path: Path) -> None:
-    sim = Sim(tmp_path)  # `hilstation sim` on a real pty, real time
+def test_the_cli_scope_over_a_pty_plots_what_it_receives(tmp_path: Path, sims: StartSim) -> None:
+    sim = sims()  # `hilstation sim` on a real pty, real time
     try:
         picture = tmp_path / "scope.png"
         proc = subprocess.run(

@@ -129,6 +129,12 @@ class PtyEndpoint(Endpoint):
             raise
 
     def close(self) -> None:
+        # the link goes with the device node, as a udev name does: left behind, it would name whichever pty
+        # takes this one's number next (another board's, on a machine running several)
+        if self.link is not None:
+            with contextlib.suppress(OSError):
+                if os.readlink(self.link) == self.path:  # only our own: another device may have taken the name
+                    self.link.unlink()
         for fd in (self._master, self._slave):
             with contextlib.suppress(OSError):
                 os.close(fd)

@@ -473,6 +473,24 @@ static void host_link_drop(void)
     fprintf(stderr, "hs_fw_host: link down for %g s\n", unplug.seconds);
 }
 
+/* Removes the --link symlink if it still names pty_name: only our own link, another device may have taken the
+ * name. */
+static void unlink_own(const char *link, const char *pty_name)
+{
+    char target[256];
+    ssize_t len;
+    if (link == NULL) {
+        return;
+    }
+    len = readlink(link, target, sizeof target - 1u);
+    if (len > 0) {
+        target[len] = '\0';
+        if (strcmp(target, pty_name) == 0) {
+            (void)unlink(link);
+        }
+    }
+}
+
 /* During an outage: closes the pty once the host has read what it already held (the bytes delivered
  * before the cable was pulled; at most HOST_UNPLUG_DRAIN_NS), and opens a new one when the outage is
  * over. 0, or -1 when the new pty cannot be opened. */
@@ -487,6 +505,9 @@ static int host_link_step(const char *link, char *pty_name, size_t name_size)
             (void)close(host.master);
             host.slave = host.master = -1;
             unplug.state = LINK_DOWN;
+            /* and the link with it, as a udev name goes: left behind, it would name whichever pty takes
+             * this one's number next (another device's, on a machine running several) */
+            unlink_own(link, pty_name);
         }
     }
     if (unplug.state == LINK_DOWN && fw_now >= unplug.up_at_us) {
@@ -681,15 +702,6 @@ int main(int argc, char **argv)
         }
         hs_fw_tx_drain(&fw);
     }
-    if (link != NULL) {
-        char target[256];
-        ssize_t len = readlink(link, target, sizeof target - 1u);
-        if (len > 0) {
-            target[len] = '\0';
-            if (strcmp(target, pty_name) == 0) {
-                (void)unlink(link); /* only our own link: another device may have taken the name */
-            }
-        }
-    }
+    unlink_own(link, pty_name);
     return 0;
 }

@@ -119,6 +119,7 @@ def records(draw: st.DrawFn) -> bytes:
     return json.dumps(record).encode()
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=records())
 def test_generated_bad_records_never_give_a_traceback(

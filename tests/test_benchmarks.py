@@ -6,7 +6,13 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 from tests.conftest import ROOT, SUMMARY
+
+# each in its own interpreter; one after another on one worker: they time things, and two at once would time
+# each other (bench_allan and bench_scale also make benchmarks/.cache's captures)
+pytestmark = [pytest.mark.benchmark, pytest.mark.xdist_group("benchmarks")]
 
 
 def run(script: str, *args: str) -> str:
@@ -53,17 +59,17 @@ def test_bench_decode_prints_ratios() -> None:
 
 
 def test_bench_allan_prints_ratios() -> None:
-    out = run("bench_allan.py", "--quick")
+    # an hour, as a full run: six minutes (--quick) measure the FFT path in 3 ms, 1.1-2.4x ahead of the previous
+    # every-tau sums on an idle machine and behind it on a busy one (0.2x seen); an hour measures 5x and more
+    out = run("bench_allan.py")
     assert re.search(r"allantools\.oadev\s+[\d.]+ ms\s+ratio\s+[\d.]+x\s+max rel diff [\d.e+-]+", out), out
-    # a full run (an hour) measures 16x against allantools and 11x against the previous every-tau sums; six
-    # minutes measure 5x and 1.6x, and the quick mode checks that each stays ahead on a busy machine
     assert _ratio(r"allantools\.oadev", out) > 2, out  # the compiled pass against allantools
     assert _ratio(r"the previous every-tau sums", out) > 1, out
     assert _ratio(r"direct sums on every m", out) > 3, out  # every tau by FFT against direct sums
     rels = re.findall(r"max rel diff from allantools on \d+ of the taus ([\d.e+-]+)", out)
     assert len(rels) == 2 and max(float(r) for r in rels) < 1e-9, out  # the every-tau sums, and the curves
     assert re.search(r"calibrate of [\d.]+ h of the paper board \(load \+ every estimate \+ record\): [\d.]+ s", out)
-    SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
+    SUMMARY.extend(f"benchmark: {line}" for line in out.strip().splitlines())
 
 
 def test_bench_tune_prints_ratios() -> None:

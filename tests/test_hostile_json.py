@@ -82,6 +82,7 @@ def _one_line_or_success(code: int, err: str, name: str) -> None:
     assert "RecursionError" not in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(text=hostile_json())
 def test_hostile_json_in_a_record_or_snapshot_is_one_line_for_every_reader(

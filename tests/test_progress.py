@@ -31,6 +31,7 @@ def tmp(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["calibrate", "tune", "convert", "import"])
 def test_piped_progress_only_when_asked(command: str, tmp: Path) -> None:
     args = commands(tmp)[command]

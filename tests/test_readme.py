@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from tests.conftest import ROOT, SUMMARY
 
 README = ROOT / "README.md"
@@ -28,6 +30,7 @@ def test_the_readme_starts_with_its_two_commands() -> None:
     assert "./tools/test.sh" in (ROOT / ".ci" / "run").read_text()
 
 
+@pytest.mark.slow
 def test_the_tour_runs_as_written(tmp_path: Path) -> None:
     """As the README says: from a folder holding sample_logs/ and the .venv its first command made."""
     (tmp_path / "sample_logs").symlink_to(ROOT / "sample_logs")

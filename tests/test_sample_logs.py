@@ -24,6 +24,7 @@ def run_script(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.slow
 def test_the_simulated_captures_are_made_again_with_the_same_samples_events_and_records() -> None:
     proc = run_script("--only", "sim", "--check")
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -37,6 +38,7 @@ def test_a_converted_recording_holds_its_source_files_bit_for_bit(capture: Path,
     assert [sha256(p) for p in rebuilt] == [f["sha256"] for f in files]  # the sha256 the conversion recorded
 
 
+@pytest.mark.slow
 def test_the_conversions_are_made_again_byte_for_byte_from_their_sources(tmp_path: Path) -> None:
     for capture in CONVERTED:
         rebuild_sources(capture, tmp_path)  # the public data sets' files, as they were

@@ -63,6 +63,7 @@ def test_a_command_loads_only_what_it_needs(args: tuple[str, ...], allowed: set[
     assert loaded <= allowed, f"hilstation {' '.join(args)} loaded {sorted(loaded - allowed)}"
 
 
+@pytest.mark.slow
 def test_the_full_parser_of_every_command_still_builds() -> None:
     """Only the chosen command's module is imported: each one's --help must work on its own."""
     from hilstation.cli.main import COMMANDS

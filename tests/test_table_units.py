@@ -6,6 +6,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
+
 from tests.conftest import ROOT, hilstation
 
 SAMPLE = ROOT / "sample_logs" / "paper-10min.mcap"
@@ -55,6 +57,7 @@ def test_every_parameter_info_and_probe_print_carries_its_unit() -> None:
         assert len(fields) == 3 and fields[2] in PARAM_UNITS, row
 
 
+@pytest.mark.slow
 def test_tune_gives_the_bias_integrator_gain_its_unit(tmp_path: Path) -> None:
     proc = hilstation("tune", str(SAMPLE), "--bias-integrator", "--record", str(tmp_path / "r.json"))
     assert proc.returncode == 0, proc.stderr

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs everything hilstation's tests need, then runs them: generated-file checks, ruff, mypy, pytest
-# (which builds and runs the C tests). Safe to run again; reuses .venv.
+# Installs everything hilstation's tests need, then runs them: generated-file checks, ruff, mypy, and every test
+# (pytest --full, which builds and runs the C tests too). Safe to run again; reuses .venv. Arguments are passed
+# to pytest: ./tools/test.sh -n 0 -x, ./tools/test.sh tests/fw.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -60,4 +61,6 @@ fi
 .venv/bin/ruff check .
 .venv/bin/ruff format --check hilstation tests
 .venv/bin/mypy
-.venv/bin/python -m pytest --durations=15 "$@"  # the slowest, for keeping CI under 15 minutes
+# the full tier (every test, in parallel workers: pyproject.toml's addopts); more arguments go to pytest. The
+# slowest listed, for keeping CI under 10 minutes
+.venv/bin/python -m pytest --full --durations=15 "$@"

@@ -6,6 +6,8 @@ import json
 import struct
 from pathlib import Path
 
+import pytest
+
 from tests.conftest import SUMMARY, hilstation
 from tests.log.test_import import as_published
 from tests.sample_logs import MPU_10MIN, XSENS
@@ -13,6 +15,7 @@ from tests.sample_logs import MPU_10MIN, XSENS
 PAPER = {"gyro_sigma_dps": 0.0473, "drift_deg": 15.0, "accel_pitch_sigma_deg": 0.7872}
 
 
+@pytest.mark.slow
 def test_paper_hour_figures(paper_hour: Path, tmp_path: Path) -> None:
     record_path = tmp_path / "cal.json"
     kalibr = tmp_path / "imu.yaml"

@@ -18,6 +18,10 @@ from hilstation.calib.record import kalibr_random_walk_bound
 from tests.calib.truth import GyroTruth, gyro_axis
 from tests.conftest import SUMMARY
 
+# its population of 600 simulated axes takes half a minute: made once, on one worker, for the tests that read it
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("known_truth")]
+
+
 TS = 0.01
 LSB = 14.375
 

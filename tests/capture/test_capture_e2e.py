@@ -36,6 +36,7 @@ def rss_kib(pid: int) -> int:
     return 0
 
 
+@pytest.mark.slow
 def test_one_accelerated_hour_with_zero_loss_and_flat_memory(tmp_path: Path, sims: StartSim) -> None:
     sim = sims("--speed", "max")
     out = tmp_path / "hour.mcap"
@@ -113,6 +114,7 @@ def chunk_spans_s(path: Path) -> list[float]:
     return [(c.message_end_time - c.message_start_time) / 1e9 for c in chunks if c.message_end_time]
 
 
+@pytest.mark.slow
 def test_sigkill_loses_at_most_about_a_second(tmp_path: Path, sims: StartSim) -> None:
     sim = sims()  # real time: device time runs with the wall clock
     out = tmp_path / "killed.mcap"
@@ -265,6 +267,7 @@ def test_every_json_message_carries_its_host_time(tmp_path: Path) -> None:
     assert {"capture_start", "gap", "outage_start", "outage_end", "capture_stop"} <= kinds["/capture/event"]
 
 
+@pytest.mark.slow
 def test_a_board_that_resets_mid_capture_is_handshaken_again_and_the_capture_completes(
     tmp_path: Path, sims: StartSim
 ) -> None:

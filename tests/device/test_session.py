@@ -221,7 +221,7 @@ def test_an_unplugged_board_raises_link_lost() -> None:
                 time.sleep(0.01)
 
 
-@pytest.mark.parametrize("speed", ["max", "1"])
+@pytest.mark.parametrize("speed", ["max", pytest.param("1", marks=pytest.mark.slow)])
 def test_opening_a_port_while_the_board_streams_is_not_a_link_error(sim_factory: type[SimProcess], speed: str) -> None:
     """A stream another program left running fills the pty; each new session starts inside a frame."""
     sim = sim_factory("--speed", speed, "--flash", "none")

@@ -32,7 +32,9 @@ from hilstation.transport import PortError
 from tests.fw.device import HANDSHAKE_S, STOP_S, read_pty_line, start_fw_host, stop_fw_host
 
 OUTAGE_S = 1.5
-RECONNECT_S = 5.0
+# bounds a hang (the link never back), generous: a loaded machine starts the new pty late. That the device ran
+# on through the outage is told by its own uptime, below, not by the wall clock
+RECONNECT_S = 60.0
 CF_B = PARAMS_BY_NAME["cf_b"]
 
 

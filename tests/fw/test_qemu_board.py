@@ -44,6 +44,9 @@ from tests.fw.device import (
 from tests.fw.qemu import Load, QemuBoard, build_mps2
 from tests.loop.conftest import TUNED, write_record
 
+# one worker builds the image and the feed once and runs the boards one after another
+pytestmark = [pytest.mark.hardware_emulation, pytest.mark.xdist_group("qemu")]
+
 RECORD = np.dtype([("gyro", "<i2", (3,)), ("accel", "<i2", (3,)), ("temp", "<i2")])
 CCLK_HZ = 96e6  # the mbed LPC1768's core clock
 PERIOD_S = 0.01

@@ -338,6 +338,7 @@ def expected(
     return {name: gave for name, (_, gave, _) in outcomes.items()}, record, source
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_bit_flips_give_the_same_samples_or_a_non_zero_exit_saying_what_was_skipped(

@@ -17,6 +17,9 @@ from hilstation.log.schemas import EVENT_FIELDS, FOXGLOVE_LOG_TOPIC
 from hilstation.protocol.messages import Status
 from tests.conftest import hilstation
 
+# accelerated captures with every fault, checked message by message: made once, on one worker
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("schemas")]
+
 
 @pytest.fixture(scope="module")
 def faulty(tmp_path_factory: pytest.TempPathFactory) -> Path:

@@ -15,6 +15,10 @@ from hilstation.bench.conform import rule_names, run_conformance
 from tests.conftest import SUMMARY
 from tests.loop.boards import Board
 
+# every rule of `protocol conform` on both devices, the timeouts waited out: once per device, on one worker
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("conform")]
+
+
 SPEED = "8"  # device time 8x the wall clock: the 5 s transaction timeout and the STATUS periods pass sooner
 RESULTS: dict[str, dict[str, Any]] = {}
 

@@ -79,6 +79,7 @@ def _offscreen_env() -> dict[str, str]:
     return env
 
 
+@pytest.mark.slow
 def test_the_cli_scope_over_a_pty_plots_what_it_receives(tmp_path: Path, sims: StartSim) -> None:
     sim = sims()  # `hilstation sim` on a real pty, real time
     try:

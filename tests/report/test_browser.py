@@ -15,7 +15,7 @@ from tests.report.conftest import KINDS, Pages
 PAGES = [("everything", False), *((kind, True) for kind in KINDS)]
 
 
-@pytest.mark.slow
+@pytest.mark.browser
 @pytest.mark.parametrize(("kind", "with_capture"), PAGES, ids=[f"{k}-{'capture' if c else 'record'}" for k, c in PAGES])
 def test_chromium_renders_the_page_at_1280_px_with_every_figure_and_nothing_outside_its_box(
     kind: str, with_capture: bool, pages: Pages, tmp_path: Path

@@ -70,6 +70,7 @@ def board(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return record
 
 
+@pytest.mark.slow
 def test_the_page_holds_every_section_figure_table_and_push(board: Path, tmp_path: Path) -> None:
     out = tmp_path / "report.html"
     figs = tmp_path / "figs"

@@ -181,6 +181,7 @@ def _board_after(url: str, t_s: float) -> dict[str, object]:
     return state
 
 
+@pytest.mark.slow
 def test_an_outage_at_max_speed_leaves_the_board_as_if_every_frame_had_been_sent(tmp_path: Path) -> None:
     # while the cable is out at speed=max, frames are counted as they are made instead of framed and thrown
     # away (a day-long outage took 4 minutes): the board comes out of it with the same samples, counters,

@@ -24,6 +24,8 @@ from tests.fw.device import start_fw_host, stop_fw_host
 from tests.loop.boards import sensor_file
 from tests.tui.helpers import confirm, connected, idle, message, press, rows, until
 
+pytestmark = pytest.mark.slow  # a whole bench session against both boards at 5x real time
+
 
 @pytest.fixture(params=["sim", "fw-host"])
 def board(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[tuple[str, str]]:

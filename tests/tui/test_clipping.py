@@ -17,6 +17,8 @@ from textual.widgets._footer import FooterKey
 from hilstation.tui.app import BenchApp
 from tests.tui.test_snapshots import DEVICE, PORTS, SCREENS, SIZES, _in_tmp  # noqa: F401 (the fixture)
 
+pytestmark = pytest.mark.slow  # every state at both sizes, each a whole app started and walked through every tab
+
 
 def clipped(app: BenchApp) -> list[str]:
     """Every widget shown whose content does not fit its region: a text field's placeholder, a label or a line of

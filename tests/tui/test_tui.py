@@ -16,7 +16,7 @@ from textual.widgets import Checkbox, DataTable, Input, ProgressBar, RichLog
 
 from hilstation.bench.ports import PortChoice, port_choices, recent_ports, remember_port
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
-from hilstation.log.reader import load_capture
+from hilstation.log.reader import CaptureFormatError, load_capture
 from hilstation.protocol import SCHEMA_HASH
 from hilstation.protocol.messages import DeviceInfo
 from hilstation.transport.usb import SerialPortInfo
@@ -29,6 +29,7 @@ from hilstation.tui.panes.push import PushPane
 from hilstation.tui.panes.tumble import TumblePane
 from hilstation.tui.panes.tune import TunePane
 from hilstation.tui.plot import Plot
+from tests.capture.test_capture_e2e import samples_on_disk
 from tests.conftest import SUMMARY
 from tests.device.test_session import fake_board
 from tests.tui.helpers import confirm, connected, idle, log_text, message, press, rows, text, until
@@ -192,6 +193,7 @@ def test_a_worker_that_finishes_after_q_does_not_fail_the_app() -> None:
     assert shown == ["while running"]
 
 
+@pytest.mark.slow
 def test_live_view_at_100_hz_loses_nothing_counts_a_stopped_stream_as_no_loss_and_keeps_redrawing() -> None:
     async def scenario() -> None:
         app = BenchApp(sim("tui-live", speed="1"))
@@ -234,6 +236,7 @@ def test_live_view_at_100_hz_loses_nothing_counts_a_stopped_stream_as_no_loss_an
     asyncio.run(scenario())
 
 
+@pytest.mark.slow
 def test_live_view_at_10x_real_time_keeps_every_sample_a_capture_keeps() -> None:
     """The "10x real time" preset (1,000 samples a second): the live view keeps up as a capture does on this
     machine, the plots redrawing meanwhile: nothing lost by the host, nothing dropped by the board over a minute
@@ -386,6 +389,14 @@ def test_calibrate_and_tune_follow_the_newest_capture_unless_the_user_typed_a_pa
     asyncio.run(scenario())
 
 
+def recorded(folder: Path) -> int:
+    """Samples a running capture in folder has flushed so far (0 before its file and its first chunk)."""
+    try:
+        return sum(samples_on_disk(path) for path in folder.glob("*.mcap"))
+    except (CaptureFormatError, OSError):
+        return 0  # not written far enough yet
+
+
 def test_q_during_a_recording_ends_it_interrupted_as_ctrl_c_ends_the_cli_capture(tmp_path: Path) -> None:
     """q while recording: the recording is stopped and its end waited for before the app exits, and the file says
     "interrupted" (what `hilstation capture` says after Ctrl-C), complete up to then. It used to say "complete":
@@ -397,7 +408,9 @@ def test_q_during_a_recording_ends_it_interrupted_as_ctrl_c_ends_the_cli_capture
         async with app.run_test(size=(120, 40)) as pilot:
             await until(lambda: connected(app), app=app)
             await press(pilot, "3", "r")
-            await until(lambda: app.job == "capture" and app.live is not None and app.live.samples > 200, app=app)
+            # the file's own samples, not the live view's (counted since the connect): a busy host starts the
+            # recording late
+            await until(lambda: app.job == "capture" and recorded(tmp_path / "captures") > 100, app=app)
             pane = app.query_one(CapturePane)
             await press(pilot, "q")
             # the quit waited for the recording's end: its result reached the screen before the app closed
@@ -471,6 +484,7 @@ def test_calibrate_says_why_a_capture_cannot_be_calibrated() -> None:
     asyncio.run(scenario())
 
 
+@pytest.mark.slow
 def test_tune_with_the_bias_integrator_too_compares_both_fusion_stages(tmp_path: Path) -> None:
     """Ticking "bias integrator too" searches both fusion stages and shows each one's best beside the paper."""
     record = tmp_path / "both.json"
@@ -596,6 +610,7 @@ def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() 
     asyncio.run(scenario())
 
 
+@pytest.mark.slow
 def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_back(tmp_path: Path) -> None:
     record = tmp_path / "record.json"
     record.write_text(json.dumps({**RECORD, "parameters": {"cf_b": 0.99, "accel_avg_len": 9}}))
@@ -692,6 +707,7 @@ def test_a_push_the_board_refuses_shows_the_cli_message(tmp_path: Path) -> None:
     asyncio.run(scenario())
 
 
+@pytest.mark.slow
 def test_guided_tumble_names_each_face_detects_it_records_one_capture_and_fits(tmp_path: Path) -> None:
     async def scenario() -> None:
         port = sim("tui-tumble", speed="8", extra="&motion=tumble:dwell=12,move=4")

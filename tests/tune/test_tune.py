@@ -89,6 +89,7 @@ def test_settling_time_grows_with_b() -> None:
     assert times[1] == pytest.approx(-tau * np.log(0.02) + 0.04, abs=0.05)  # 3.9 tau plus the pre-filter delay
 
 
+@pytest.mark.slow
 def test_beats_the_paper_on_a_paper_hour(paper_hour: Path, tmp_path: Path) -> None:
     cap = paper_hour
     assert hilstation("calibrate", str(cap), "--out", str(tmp_path / "rec.json")).returncode == 0
@@ -136,6 +137,7 @@ def test_the_memory_a_tune_needs_does_not_grow_with_the_capture(paper_hour: Path
     SUMMARY.append(f"tune, traced peak memory: 10 min {short / 2**20:.1f} MB, 1 h {hour / 2**20:.1f} MB")
 
 
+@pytest.mark.slow
 def test_a_record_a_tune_wrote_is_not_taken_for_a_zero_calibration(tmp_path: Path) -> None:
     """Without a record the capture's means are the calibration, and the tune writes only the filter's
     parameters into the record it creates: tuning again must estimate them again, not read a bias of 0."""
@@ -155,6 +157,7 @@ def test_a_record_a_tune_wrote_is_not_taken_for_a_zero_calibration(tmp_path: Pat
         assert second[key] == first[key]
 
 
+@pytest.mark.slow
 def test_a_caller_with_threads_tunes_in_clean_worker_processes(paper_hour: Path, tmp_path: Path) -> None:
     """A UI has threads: forking it could copy a lock one of them holds, and the search in its own thread
     waited on them for the interpreter lock at every step (73 s for an hour beside a simulated board at
@@ -183,6 +186,7 @@ def test_a_caller_with_threads_tunes_in_clean_worker_processes(paper_hour: Path,
     )
 
 
+@pytest.mark.slow
 def test_tunes_the_real_mpu6050(tmp_path: Path) -> None:
     proc = hilstation("tune", str(MPU_10MIN), "--json", "--plot", str(tmp_path / "front.png"), cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -242,6 +246,7 @@ def _check_response_figure(path: Path) -> None:
     assert count("red", range(80, 1300, 8), range(40, 500)) > 140  # the output, across the whole plot
 
 
+@pytest.mark.slow
 def test_the_tracking_objective_on_the_real_mpu6050(tmp_path: Path) -> None:
     proc = hilstation("tune", str(MPU_10MIN), "--objective", "tracking", "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr

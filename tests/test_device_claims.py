@@ -15,6 +15,9 @@ import pytest
 from hilstation.log.reader import load_capture
 from tests.conftest import SimProcess, hilstation
 
+pytestmark = pytest.mark.slow  # a CLI process against each lying board
+
+
 SIM = "sim://?speed=max&flash=none"
 
 # (lie, what the refusal must say): DEVICE_INFO claims refused at the handshake

@@ -220,6 +220,7 @@ streams = st.lists(
 hostile = st.one_of(st.binary(max_size=600), streams)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=hostile)
 def test_c_and_python_decoders_agree_on_any_stream(dump: Path, tmp_path: Path, data: bytes) -> None:

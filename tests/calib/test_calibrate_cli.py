@@ -50,6 +50,7 @@ def test_paper_hour_figures(paper_hour: Path, tmp_path: Path) -> None:
     SUMMARY.append(f"calibrate, paper hour: {line}, ARW {arw:.3f} deg/sqrt(h)")
 
 
+@pytest.mark.slow
 def test_default_record_goes_to_calibration_by_uid(paper_hour: Path, tmp_path: Path) -> None:
     proc = hilstation("calibrate", str(paper_hour), "--json", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -99,6 +100,7 @@ FIGURES = {"allan-gyro": (1400, 900), "allan-accel": (1400, 900), "fig4-rate": (
            "fig5-drift": (1400, 900), "fig6-angles": (1400, 1000)}  # fmt: skip
 
 
+@pytest.mark.slow
 def test_plot_writes_the_allan_and_the_papers_figures_as_png_and_svg(tmp_path: Path) -> None:
     cap = MPU_10MIN
     proc = hilstation("calibrate", str(cap), "--out", str(tmp_path / "r.json"), "--plot", str(tmp_path / "fig"))

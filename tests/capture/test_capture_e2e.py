@@ -20,6 +20,9 @@ from hilstation.log.reader import CaptureFormatError, load_capture
 from tests.conftest import SUMMARY, poll_until
 from tests.sim_process import StartSim
 
+pytestmark = pytest.mark.slow  # the real capture process against the simulated board over a pty
+
+
 HILSTATION = [sys.executable, "-m", "hilstation"]
 
 

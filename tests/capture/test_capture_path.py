@@ -12,10 +12,14 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import pytest
+
 from hilstation.log.reader import load_capture
 from tests.capture.test_capture_e2e import HILSTATION, samples_on_disk
 from tests.conftest import poll_until
 from tests.sim_process import SimProcess, StartSim
+
+pytestmark = pytest.mark.slow  # captures over a pty at 5x real time, their output path changed under them
 
 
 def _start(sim: SimProcess, out: Path, duration: str) -> subprocess.Popen[str]:

@@ -317,6 +317,7 @@ def test_load_defaults(fw_device: str) -> None:
         assert isinstance(busy, Ack) and busy.result == ResultCode.BUSY
 
 
+@pytest.mark.slow
 def test_streams_at_the_sample_rate_without_gaps(fw_device: str) -> None:
     log = StreamLog()
     with _session(fw_device, log) as s:
@@ -356,6 +357,7 @@ def test_device_time_follows_the_wall_clock(fw_device: str) -> None:
     )
 
 
+@pytest.mark.slow
 def test_pipe_input_ends_and_the_device_keeps_answering(fw_host_binary: Path) -> None:
     block = paper_records(200)
     records = np.hstack([block.gyro_raw_lsb, block.accel_raw_lsb, block.temp_raw_lsb[:, None]]).astype("<i2")
@@ -427,6 +429,7 @@ def _cross_check(build: Path, tmp_path: Path, *, fault: bool) -> tuple[float, in
     return worst, len(samples)
 
 
+@pytest.mark.slow
 def test_c_device_filter_matches_the_python_chain(fw_host_binary: Path, tmp_path: Path) -> None:
     worst, count = _cross_check(fw_host_binary, tmp_path, fault=False)
     assert worst < 1e-3
@@ -436,6 +439,7 @@ def test_c_device_filter_matches_the_python_chain(fw_host_binary: Path, tmp_path
     )
 
 
+@pytest.mark.slow
 def test_a_wrong_device_filter_is_caught(fw_host_binary: Path, tmp_path: Path) -> None:
     worst, _ = _cross_check(fw_host_binary, tmp_path, fault=True)
     assert worst > 1e-2  # b - 0.01 is far outside the tolerance

@@ -64,6 +64,7 @@ def test_the_real_recordings_come_back_from_a_bag_count_for_count(capture: Path,
     assert max(v for v in src["largest_remainder_counts"].values() if v is not None) < 1e-6
 
 
+@pytest.mark.slow
 def test_the_ten_minute_recordings_figures_are_unchanged(tmp_path: Path) -> None:
     capture = SAMPLE_LOGS / "mpu6050-10min.mcap"
     run("convert", str(capture), "--to", "ros2", "-o", str(tmp_path / "bag"))

@@ -20,6 +20,8 @@ from hilstation.log.reader import Capture, load_capture
 from tests.conftest import hilstation
 from tests.sample_logs import PAPER_10MIN
 
+pytestmark = pytest.mark.xdist_group("convert")  # one worker: its captures and record, made once
+
 DEG = math.pi / 180
 
 
@@ -111,6 +113,7 @@ def test_a_ros1_bag_reads_back_with_rosbags(capture: Capture, tmp_path: Path) ->
     np.testing.assert_allclose(temps, capture.temp_degc, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_calibrated_bags_subtract_the_record_and_carry_its_noise(
     capture: Capture, record: Path, tmp_path: Path
 ) -> None:

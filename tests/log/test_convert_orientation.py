@@ -22,6 +22,9 @@ from hilstation.log.reader import load_capture
 from tests.conftest import hilstation
 from tests.sample_logs import PAPER_10MIN, ROOT
 
+# one worker: its record, calibrated and tuned by the CLI, made once
+pytestmark = pytest.mark.xdist_group("convert_orientation")
+
 DEG = math.pi / 180
 FAULTS = ROOT / "sample_logs" / "paper-faults.mcap"
 

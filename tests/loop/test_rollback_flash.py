@@ -17,6 +17,8 @@ from tests.loop.boards import Board
 from tests.loop.conftest import KINDS, TUNED, write_record
 from tests.loop.test_push_e2e import board_values, expected_bits
 
+pytestmark = pytest.mark.slow  # rollbacks and power cycles against both devices over ptys
+
 
 def _push(board: Board, *args: str, cwd: Path) -> str:
     proc = hilstation("push", "--port", board.path, "--any-board", *args, cwd=cwd)

@@ -22,6 +22,7 @@ from tests.sim_process import StartSim
 BOARD = "sim://?profile=paper&seed=4&flash=none"  # real time: 100 samples a second
 
 
+@pytest.mark.slow
 def test_every_sample_received_is_plotted_and_the_host_chain_follows_the_board() -> None:
     import pyqtgraph as pg
 

@@ -85,6 +85,7 @@ def test_the_region_shows_the_allan_deviation_of_its_span(app: object) -> None:
     assert "too short" in w.status.text()
 
 
+@pytest.mark.slow
 def test_the_cli_view_opens_a_capture_and_refuses_without_a_display(tmp_path: Path) -> None:
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     picture = tmp_path / "view.png"

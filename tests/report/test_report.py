@@ -15,6 +15,8 @@ from hilstation.report.page import SECTIONS
 from tests.conftest import SUMMARY, hilstation
 from tests.sample_logs import PAPER_10MIN
 
+pytestmark = pytest.mark.xdist_group("report")  # one worker: its board's capture and record, made once
+
 
 class _Page(HTMLParser):
     """The page's section ids, headings, images and table cells."""
@@ -112,6 +114,7 @@ def test_the_page_holds_every_section_figure_table_and_push(board: Path, tmp_pat
     SUMMARY.append(f"report of the paper's 10 min with every figure: {len(text.encode()) / 1e6:.2f} MB")
 
 
+@pytest.mark.slow
 def test_without_a_capture_the_page_shows_what_the_record_holds_and_says_what_is_missing(
     board: Path, tmp_path: Path
 ) -> None:

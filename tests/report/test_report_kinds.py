@@ -22,6 +22,9 @@ from tests.sample_logs import XSENS
 
 # what a Python repr looks like in a page: words Python prints for its constants, a float with more digits
 # than an f32 or a 5-digit figure holds, the brackets of a list or a dict, a constructor call, an object's id
+pytestmark = pytest.mark.slow  # every kind of record made by the CLI (calibrate, tune, push), then its page
+
+
 _REPRS = (
     re.compile(r"\b(None|True|False|nan|inf|NaN)\b"),
     re.compile(r"\[[^\]]*[,'\"][^\]]*\]|\[\]"),  # [1, 2], ['a'], []

@@ -145,6 +145,7 @@ def test_same_seed_same_bytes(tmp_path: Path) -> None:
     assert a[: min(len(a), len(b))] == b[: min(len(a), len(b))]
 
 
+@pytest.mark.slow
 def test_a_reset_restarts_the_mcu_while_the_link_stays_up(tmp_path: Path) -> None:
     c = connect(sim_url(tmp_path, reset="5"))
     with pytest.raises(TimeoutError):

@@ -17,6 +17,8 @@ from hilstation.protocol.messages import DeviceInfo, Hello, Status, StatusReques
 from tests.conftest import SimProcess, poll_until
 from tests.sim.client import Client
 
+pytestmark = pytest.mark.slow  # the simulator's process over a real pty, in real and accelerated time
+
 
 def test_pty_speaks_the_protocol(sim_factory: type[SimProcess], tmp_path: Path) -> None:
     sim = sim_factory("--speed", "max", "--flash", "none", "--stats-json", str(tmp_path / "stats.json"))

@@ -267,6 +267,7 @@ def test_live_view_at_10x_real_time_keeps_every_sample_a_capture_keeps() -> None
     asyncio.run(scenario())
 
 
+@pytest.mark.slow
 def test_capture_records_a_complete_file_while_the_live_view_keeps_running(tmp_path: Path) -> None:
     async def scenario() -> None:
         app = BenchApp(sim("tui-capture", speed="10"), captures=tmp_path / "captures")
@@ -350,6 +351,7 @@ def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
     asyncio.run(scenario())
 
 
+@pytest.mark.slow
 def test_calibrate_and_tune_follow_the_newest_capture_unless_the_user_typed_a_path_since(tmp_path: Path) -> None:
     """The message line says "4 Calibrate and 6 Tune use it": after every capture they do, whatever either held
     (the first capture, or a path typed before this capture); a path typed after it stays until the next one."""
@@ -510,6 +512,7 @@ def test_tune_with_the_bias_integrator_too_compares_both_fusion_stages(tmp_path:
     asyncio.run(scenario())
 
 
+@pytest.mark.slow
 def test_tune_shows_paper_and_winner_draws_the_front_and_the_user_can_choose_another(tmp_path: Path) -> None:
     record = tmp_path / "paper.json"
 
@@ -562,6 +565,7 @@ def test_a_tune_failure_keeps_its_whole_reason_on_the_tab_across_tab_switches() 
     asyncio.run(scenario())
 
 
+@pytest.mark.slow
 def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() -> None:
     async def scenario() -> None:
         app = BenchApp(sim("tui-params"))

@@ -72,7 +72,8 @@ def _fusion_grid(tmp_path: Path) -> Path:
     return grid
 
 
-@pytest.mark.parametrize("capture", ["paper_hour", pytest.param("warming_board", marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("capture", ["paper_hour", "warming_board"])
 def test_both_fusion_stages_on_the_same_objective(capture: str, request: pytest.FixtureRequest, tmp_path: Path) -> None:
     """The tuner compares the two stages on the same objective, budgets and record; the winner is the better
     of the two, its record holds its fusion stage and gain, and each stage's best meets the budgets."""

@@ -50,6 +50,7 @@ def _inputs(seed: int, n: int) -> tuple[TuneInputs, tuple[float, float, float], 
     return TuneInputs(CountsRecord(gyro, accel), TS, 14.375, 256.0, bias, offset), bias, offset  # type: ignore[arg-type]
 
 
+@pytest.mark.slow
 def test_the_tracking_winner_follows_true_motion_better_than_the_paper_within_its_sigma() -> None:
     inp, bias, offset = _inputs(seed=11, n=60_000)  # ten stationary minutes to tune on
     grid = load_grid(None)

@@ -112,6 +112,7 @@ def test_beats_the_paper_on_a_paper_hour(paper_hour: Path, tmp_path: Path) -> No
     )
 
 
+@pytest.mark.slow
 def test_the_memory_a_tune_needs_does_not_grow_with_the_capture(paper_hour: Path, tmp_path: Path) -> None:
     """The capture is read a chunk at a time (log/counts.py), by the scan and by the search: an hour peaks
     where ten minutes do. Loading it whole, as before, added its 60 bytes a sample (22 MB an hour, 1.2 GB a

@@ -8,6 +8,8 @@ import dataclasses
 import json
 from pathlib import Path
 
+import pytest
+
 from hilstation.tune.search import Candidate
 from hilstation.tune.verdict import verdict
 from tests.conftest import hilstation
@@ -85,6 +87,7 @@ def test_nothing_worse_is_said_as_such() -> None:
     assert v.costs == () and v.text.endswith("sigma and each path's delay no worse; nothing measured is worse")
 
 
+@pytest.mark.slow
 def test_the_cli_verdict_on_the_paper_capture_names_the_drift_recovery_and_the_prefilters(tmp_path: Path) -> None:
     proc = hilstation("tune", str(PAPER_10MIN), "--record", str(tmp_path / "r.json"))
     assert proc.returncode == 0, proc.stderr

@@ -27,15 +27,16 @@ VECTORS = PROTO / "vectors"
 # What a test costs decides its tier: a plain `pytest` (the fast tier, run after each change) leaves out the tests
 # marked with these; `pytest --full` (tools/test.sh, CI) runs every test. Marked per module or per test.
 COSTLY_MARKERS = {
-    "slow": "long-running end-to-end checks: accelerated hours over a pty, whole workflows",
+    "slow": "3 s and more: the CLI against a board process over a pty, whole workflows, accelerated hours",
     "benchmark": "runs a benchmarks/ script in its own interpreter and checks its figures",
     "hardware_emulation": "the firmware's ARM binary on QEMU's emulated Cortex-M3",
     "browser": "renders the report page in a real browser (chromium)",
 }
-# Parallel workers (pytest-xdist, `-n auto` in addopts): most costly tests wait on a simulated board in real or
-# accelerated time over a pty, or on QEMU, rather than compute, so more workers than cores pay (measured on the
-# 2-core CI machine: see README.md). PYTEST_XDIST_AUTO_NUM_WORKERS or -n N overrides; -n 0 runs in-process.
-WORKERS_PER_CORE = 2
+# Parallel workers (pytest-xdist, `-n auto` in addopts): one more than the cores. Measured on the 2-core CI
+# machine (shared with other jobs), the fast tier took 104, 97, 102 and 106 s with 2, 3, 4 and 6 workers: it is
+# CPU-bound; the one more keeps a core busy while a worker waits on a board over a pty or on QEMU.
+# PYTEST_XDIST_AUTO_NUM_WORKERS or -n N overrides; -n 0 runs in one process.
+EXTRA_WORKERS = 1
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -64,8 +65,10 @@ def pytest_report_header(config: pytest.Config) -> str:
 
 
 @pytest.hookimpl(optionalhook=True)
-def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
-    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
+    if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
+        return None  # xdist's own reads it
+    return len(os.sched_getaffinity(0)) + EXTRA_WORKERS
 
 
 def pytest_configure(config: pytest.Config) -> None:

@@ -16,12 +16,13 @@ import numpy as np
 import pytest
 
 from hilstation.bench.scope import ScopeFeed
-from tests.capture.test_capture_e2e import Sim
 from tests.conftest import SUMMARY, poll_until
+from tests.sim_process import StartSim
 
 BOARD = "sim://?profile=paper&seed=4&flash=none"  # real time: 100 samples a second
 
 
+@pytest.mark.slow
 def test_every_sample_received_is_plotted_and_the_host_chain_follows_the_board() -> None:
     import pyqtgraph as pg
 
@@ -79,8 +80,9 @@ def _offscreen_env() -> dict[str, str]:
     return env
 
 
-def test_the_cli_scope_over_a_pty_plots_what_it_receives(tmp_path: Path) -> None:
-    sim = Sim(tmp_path)  # `hilstation sim` on a real pty, real time
+@pytest.mark.slow
+def test_the_cli_scope_over_a_pty_plots_what_it_receives(tmp_path: Path, sims: StartSim) -> None:
+    sim = sims()  # `hilstation sim` on a real pty, real time
     try:
         picture = tmp_path / "scope.png"
         proc = subprocess.run(

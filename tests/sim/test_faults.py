@@ -145,6 +145,7 @@ def test_same_seed_same_bytes(tmp_path: Path) -> None:
     assert a[: min(len(a), len(b))] == b[: min(len(a), len(b))]
 
 
+@pytest.mark.slow
 def test_a_reset_restarts_the_mcu_while_the_link_stays_up(tmp_path: Path) -> None:
     c = connect(sim_url(tmp_path, reset="5"))
     with pytest.raises(TimeoutError):
@@ -181,6 +182,7 @@ def _board_after(url: str, t_s: float) -> dict[str, object]:
     return state
 
 
+@pytest.mark.slow
 def test_an_outage_at_max_speed_leaves_the_board_as_if_every_frame_had_been_sent(tmp_path: Path) -> None:
     # while the cable is out at speed=max, frames are counted as they are made instead of framed and thrown
     # away (a day-long outage took 4 minutes): the board comes out of it with the same samples, counters,

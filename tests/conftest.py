@@ -48,10 +48,16 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """The fast tier: deselect the costly tests unless --full, or a -m expression chooses by marker itself."""
+    """The fast tier: deselect the costly tests unless --full, or a -m expression chooses by marker itself (a test
+    named on the command line, PATH::NAME, runs whatever it costs)."""
     if config.getoption("--full") or config.getoption("markexpr"):
         return
-    costly = [item for item in items if any(item.get_closest_marker(name) for name in COSTLY_MARKERS)]
+    named = {arg.split("[")[0] for arg in config.args if "::" in arg}  # a test asked for by name always runs
+    costly = [
+        item
+        for item in items
+        if any(item.get_closest_marker(name) for name in COSTLY_MARKERS) and item.nodeid.split("[")[0] not in named
+    ]
     if costly:
         chosen = set(costly)
         config.hook.pytest_deselected(items=costly)

@@ -313,10 +313,19 @@ def _events(path: Path) -> list[CaptureEvent]:
         return []  # not written far enough yet
 
 
+def _samples_on_disk(path: Path) -> int:
+    try:
+        return int(load_capture(path).samples.size)
+    except (CaptureFormatError, OSError):
+        return 0  # not written far enough yet
+
+
 def test_sigterm_while_reconnecting_ends_the_capture_at_once(tmp_path: Path, sims: StartSim) -> None:
     # it used to be held until --reconnect-timeout, then exit 4 (issue 14); the timeout here is 10 minutes,
     # so a capture that waited it out would fail communicate()'s bound
-    sim = sims("--speed", "5", "--disconnect", "3:900")
+    # the board goes once the capture has samples on disk (a board process killed: its pty closes, as a pulled
+    # cable's does, and never comes back), not at a device time a slow start-up of the capture may miss
+    sim = sims("--speed", "5")
     out = tmp_path / "away.mcap"
     args = ["capture", "--port", str(sim.link), "--duration", "1h", "--reconnect-timeout", "10m", "--out", str(out)]
     proc = subprocess.Popen(
@@ -325,6 +334,8 @@ def test_sigterm_while_reconnecting_ends_the_capture_at_once(tmp_path: Path, sim
         stderr=subprocess.PIPE,
         text=True,
     )
+    poll_until(lambda: _samples_on_disk(out), 120, "the capture's first samples on disk")
+    sim.proc.kill()
     poll_until(lambda: any(e.kind == "outage_start" for e in _events(out)) or None, 120, "the board to vanish")
     proc.send_signal(signal.SIGTERM)
     stdout, stderr = proc.communicate(timeout=60)

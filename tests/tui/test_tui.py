@@ -362,8 +362,10 @@ def test_calibrate_and_tune_follow_the_newest_capture_unless_the_user_typed_a_pa
         await press(pilot, "3", "r")  # type: ignore[arg-type]
         await until(lambda: pane.result is not None and connected(app), 60, "the recording", app=app)
         assert pane.result is not None
-        # the tab's line comes to the app as a message, after the capture's path (which the fields follow)
-        await until(lambda: "4 Calibrate and 6 Tune use it" in message(app), 10, "the saved line", app=app)
+        # the tab's line comes to the app as a message, after the capture's path (which the fields follow); this
+        # capture's line, not the one before it still on the bar
+        saved = f"saved {pane.result.path} "
+        await until(lambda: saved in message(app) and "4 Calibrate and 6 Tune use it" in message(app), app=app)
         return pane.result.path
 
     def fields(app: BenchApp) -> tuple[str, str]:

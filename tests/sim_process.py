@@ -35,6 +35,21 @@ def terminate(proc: subprocess.Popen[str], timeout_s: float = 20.0) -> tuple[int
     return proc.returncode, err or ""
 
 
+def announced(proc: subprocess.Popen[str], pattern: str, timeout_s: float) -> str | None:
+    """The first group of the next stdout line of a device process matching pattern (the line announcing its
+    port); None if its output ends or timeout_s passes first."""
+    assert proc.stdout is not None
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        m = re.search(pattern, line)
+        if m:
+            return m.group(1)
+    return None
+
+
 class SimProcess:
     """`hilstation sim ARGS` in a child process; next_path() waits for the line announcing its port.
 
@@ -54,16 +69,10 @@ class SimProcess:
 
     def next_path(self, timeout_s: float = 20.0) -> str:
         """The port of the next line announcing one (`... on /dev/pts/N`); fails with its stderr if none."""
-        assert self.proc.stdout is not None
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            line = self.proc.stdout.readline()
-            if not line:
-                break
-            m = re.search(r" on (\S+)", line)
-            if m:
-                return m.group(1)
-        raise AssertionError(f"no port announced; stderr: {self.stop()[1]}")
+        path = announced(self.proc, r" on (\S+)", timeout_s)
+        if path is None:
+            raise AssertionError(f"no port announced; stderr: {self.stop()[1]}")
+        return path
 
     def stop(self) -> tuple[int, str]:
         return terminate(self.proc)

@@ -3,17 +3,15 @@
 
 from __future__ import annotations
 
-import re
 import subprocess
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from hilstation.sim.feed import encode_records
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
-from tests.sim_process import terminate
+from tests.sim_process import announced, terminate
 
 
 def sensor_file(path: Path, n: int = 60_000, seed: int = 1) -> Path:
@@ -65,16 +63,10 @@ class Board:
 
     def start(self) -> str:
         self.proc = subprocess.Popen(self.command(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        assert self.proc.stdout is not None
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            line = self.proc.stdout.readline()
-            if not line:
-                break
-            if re.search(r"/dev/pts/\d+", line):
-                self.path = str(self.link)
-                return self.path
-        raise AssertionError(f"{self.kind}: no pty announced; stderr: {self.stop()}")
+        if announced(self.proc, r"(/dev/pts/\d+)", 30) is None:
+            raise AssertionError(f"{self.kind}: no pty announced; stderr: {self.stop()}")
+        self.path = str(self.link)
+        return self.path
 
     def stop(self) -> str:
         if self.proc is None:

@@ -2,8 +2,8 @@
 
 Pure logic in simulated time (microseconds since the simulation started): the caller says what time it
 is. Device -> host bytes leave the firmware's transmit buffer at the UART rate into the host-side OS
-buffer (a tty's 4 KiB); when the host stops reading, that buffer fills, the UART stalls, the firmware's
-buffer fills and the firmware drops and counts, never blocks. In max-speed mode the link is instant.
+buffer (a tty's 4 KiB at real time); when the host stops reading, that buffer fills, the UART stalls, the
+firmware's buffer fills and the firmware drops and counts, never blocks. In max-speed mode the link is instant.
 """
 
 from __future__ import annotations
@@ -50,6 +50,11 @@ class Link:
         self.instant = not options.realtime
         self.rate_bytes_per_us = options.baud / 10 / 1e6  # 8N1: 10 bits per byte
         self.host_buffer = bytearray()
+        # The host's OS buffer is emptied by the host's scheduler, in wall time, so at speed N it holds N times
+        # the bytes: a host that pauses for 150 ms (a busy machine) loses at 10x what a real board's host would
+        # lose pausing as long, nothing, instead of the 1.5 s of device time such a pause is at 10x. The board's
+        # own buffer is the board's and stays its size.
+        self.host_buffer_bytes = HOST_BUFFER_BYTES * (max(1, math.ceil(options.speed)) if options.realtime else 1)
         self._credit = 0.0
         self._read_credit = 0.0
         self.now_us = now_us
@@ -168,13 +173,13 @@ class Link:
             self._credit = min(self._credit + max(0, t_us - self.now_us) * self.rate_bytes_per_us, 1e9)
             n = min(int(self._credit), len(self.firmware.tx))
             if outage is None:
-                n = min(n, HOST_BUFFER_BYTES - len(self.host_buffer))
+                n = min(n, self.host_buffer_bytes - len(self.host_buffer))
             self._credit -= n
             if not len(self.firmware.tx):
                 self._credit = min(self._credit, 64.0)  # an idle UART does not bank bandwidth
         if self.options.slow_reader_bps and t_us > self.now_us:
             self._read_credit = min(
-                self._read_credit + (t_us - self.now_us) * self.options.slow_reader_bps / 1e6, HOST_BUFFER_BYTES
+                self._read_credit + (t_us - self.now_us) * self.options.slow_reader_bps / 1e6, self.host_buffer_bytes
             )
         self.now_us = max(self.now_us, t_us)
         if n <= 0:

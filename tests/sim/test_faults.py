@@ -102,7 +102,9 @@ def test_disconnect_errors_out_and_the_board_comes_back(tmp_path: Path) -> None:
 
 def test_slow_reader_makes_the_device_drop_and_count_never_block(tmp_path: Path) -> None:
     c = connect(sim_url(tmp_path, speed="20", slow_reader="1500"))
-    c.pump_for(1.0)  # 20 s of device time; the stream needs 5.1 kB/s, the host takes 1.5 kB/s
+    # 40 s of device time; the stream needs 5.1 kB/s, the host takes 1.5 kB/s: 144 kB more than it reads, with
+    # 82 kB of room (the host's OS buffer is 20 x 4 KiB at 20x real time, plus the board's 2 KiB)
+    c.pump_for(2.0)
     status = c.request(StatusRequest(), timeout_s=3.0)
     assert isinstance(status, Status)
     assert status.samples_dropped > 500  # dropped and counted

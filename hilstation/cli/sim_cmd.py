@@ -41,6 +41,7 @@ _OPTION_FLAGS = {
     "reset": "fault: AT_S, the MCU resets (watchdog, brown-out) while USB stays up; repeat or comma-separate",
     "power-cut-on-save": "fault: the Nth SAVE loses power halfway through the flash write",
     "unplug-on": "fault: TYPE:N:DURATION_S, the link drops when the Nth request of TYPE arrives (PARAM_SET:3:2)",
+    "reset-on": "fault: TYPE:N:AFTER_S, the MCU resets AFTER_S after the Nth request of TYPE (STREAM_START:1:6)",
     "filter-fault": "fault: 1 = the firmware's complementary filter runs with b - 0.01 (a wrong build)",
     "protocol": "protocol minor version the board speaks: 1.1, or 1.0 (an older firmware, to try hosts on) [1.1]",
     "info": "a lie, for testing hosts: FIELD=VALUE sends DEVICE_INFO's FIELD as VALUE (sample_period_us=0); repeat",
@@ -73,6 +74,7 @@ def _pairs(args: argparse.Namespace) -> list[tuple[str, str]]:
             "slow-reader": "slow_reader",
             "power-cut-on-save": "power_cut_on_save",
             "unplug-on": "unplug_on",
+            "reset-on": "reset_on",
             "filter-fault": "filter_fault",
             "seq-jump": "seq_jump",
         }.get(flag, flag)

@@ -419,6 +419,9 @@ class Firmware:
         self._last_request_us = now_us
         name = MsgType(header.msg_type).name
         self.requests_seen[name] = self.requests_seen.get(name, 0) + 1
+        trigger = self.options.reset_on
+        if trigger is not None and name == trigger.msg_type and self.requests_seen[name] == trigger.count:
+            self._resets = sorted([*self._resets, now_us + max(1, round(trigger.after_s * 1e6))])
         if isinstance(msg, Hello):
             self.hello_seen = True
             self._cache = None

@@ -43,6 +43,16 @@ class RequestOutage:
 
 
 @dataclass(frozen=True, slots=True)
+class RequestReset:
+    """An MCU reset `after_s` simulated seconds after the `count`-th request of type `msg_type` arrives: a reset
+    in the middle of what the host started (a capture's stream), however long the host took to start it."""
+
+    msg_type: str
+    count: int
+    after_s: float
+
+
+@dataclass(frozen=True, slots=True)
 class SeqJump:
     """A lie of the sample counter: at `at_s` simulated seconds sample_seq jumps `steps` ahead (mod 2^32), the
     device clock going on as before (a firmware bug, a flipped RAM bit)."""
@@ -78,6 +88,7 @@ class SimOptions:
     )  # the MCU resets (watchdog, brown-out) at these times; USB stays
     power_cut_on_save: int = 0  # the Nth SAVE is cut by a power loss halfway through writing (0: never)
     unplug_on: RequestOutage | None = None  # the link drops when the Nth request of a type arrives
+    reset_on: RequestReset | None = None  # the MCU resets a while after the Nth request of a type arrives
     filter_fault: bool = False  # a deliberately wrong firmware filter (b - 0.01), for hardware-in-the-loop tests
     boot_ms: float = 300.0  # time from reset to the firmware answering
     protocol: str = "1.1"  # the protocol version the firmware speaks: "1.0" is an older firmware (PROTOCOL.md 2.3)
@@ -144,6 +155,18 @@ def parse_request_outage(text: str) -> RequestOutage:
         raise UsageError(f"unplug_on needs TYPE:N:DURATION_S (e.g. PARAM_SET:3:2), got {text!r}") from None
     if out.msg_type not in MsgType.__members__ or out.count < 1 or out.duration_s <= 0:
         raise UsageError(f"unplug_on needs a request type, N >= 1 and DURATION_S > 0, got {text!r}")
+    return out
+
+
+def parse_request_reset(text: str) -> RequestReset:
+    """'STREAM_START:1:6' -> the MCU resets 6 s of simulated time after the first STREAM_START arrives."""
+    try:
+        name, count, after = text.split(":")
+        out = RequestReset(name.strip().upper(), int(count), float(after))
+    except ValueError:
+        raise UsageError(f"reset_on needs TYPE:N:AFTER_S (e.g. STREAM_START:1:6), got {text!r}") from None
+    if out.msg_type not in MsgType.__members__ or out.count < 1 or not out.after_s >= 0:
+        raise UsageError(f"reset_on needs a request type, N >= 1 and AFTER_S >= 0, got {text!r}")
     return out
 
 
@@ -215,6 +238,8 @@ def options_from_pairs(pairs: list[tuple[str, str]]) -> SimOptions:
             values[key] = parse_speed(value)
         elif key == "unplug_on":
             values[key] = parse_request_outage(value)
+        elif key == "reset_on":
+            values[key] = parse_request_reset(value)
         elif key == "filter_fault":
             values[key] = value.strip().lower() in ("1", "true", "yes", "b")
         elif key in ("seed", "baud", "power_cut_on_save"):

@@ -276,7 +276,9 @@ def test_a_board_that_resets_mid_capture_is_handshaken_again_and_the_capture_com
     tmp_path: Path, sims: StartSim
 ) -> None:
     """The MCU resets (watchdog, brown-out) while USB stays up: no outage, just a silent stream that wants HELLO."""
-    sim = sims("--speed", "4", "--reset", "6")  # accelerated real time over a pty
+    # accelerated real time over a pty; the reset 6 s of device time into the capture's stream, however long the
+    # capture took to start (a reset at 6 s from power-on came before the stream on a busy machine)
+    sim = sims("--speed", "4", "--reset-on", "STREAM_START:1:6")
     out = tmp_path / "reset.mcap"
     proc = capture("--port", str(sim.link), "--duration", "20s", "--out", str(out), "--quiet")
     assert proc.returncode == 0, proc.stderr

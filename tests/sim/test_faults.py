@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 import serial
 
+from hilstation.errors import UsageError
 from hilstation.protocol.messages import DeviceInfo, Hello, NackReason, Status, StatusRequest, StreamStart
+from hilstation.sim.options import parse_sim_url
 from tests.helpers import unplug_all
 from tests.sim.client import Client
 from tests.sim.conftest import sim_url
@@ -162,6 +164,27 @@ def test_a_reset_restarts_the_mcu_while_the_link_stays_up(tmp_path: Path) -> Non
     after = c.pump_samples(100)
     assert after[0].sample_seq < before[-1]  # its counter restarted
     assert c.port.device.firmware.boots == 2 and c.port.device.link.stats.outages_started == 0
+
+
+def test_reset_on_resets_the_mcu_a_set_time_after_the_request_that_started_the_stream(tmp_path: Path) -> None:
+    # at speed=max time stands still until the stream runs: a reset at 3 s from power-on would come at once, one
+    # 3 s after STREAM_START comes after 300 samples, whenever the host sent it
+    c = connect(sim_url(tmp_path, reset_on="STREAM_START:1:3"))
+    with pytest.raises(TimeoutError):
+        c.pump_samples(2000, timeout_s=3.0)
+    before = [s.sample_seq for s in c.seen.samples]
+    assert 290 <= len(before) <= 300 and before == list(range(before[0], before[-1] + 1))
+    assert c.port.device.firmware.boots == 2
+    assert isinstance(c.request(Hello(proto_major=1)), DeviceInfo)
+    c.request(StreamStart(streams=3))  # the second STREAM_START: the fault is the first one's only
+    c.pump_samples(1000)
+    assert c.port.device.firmware.boots == 2
+
+
+@pytest.mark.parametrize("text", ["STREAM_START:1", "NOPE:1:3", "STREAM_START:0:3", "STREAM_START:1:-1", "a:b:c"])
+def test_a_malformed_reset_on_is_one_clear_error(text: str) -> None:
+    with pytest.raises(UsageError, match="reset_on needs"):
+        parse_sim_url(f"sim://?reset_on={text}")
 
 
 def _board_after(url: str, t_s: float) -> dict[str, object]:

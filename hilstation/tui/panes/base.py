@@ -11,6 +11,7 @@ from typing import ClassVar, Literal
 from textual.binding import Binding, BindingType
 from textual.containers import Vertical
 from textual.css.query import NoMatches
+from textual.message import Message
 from textual.reactive import var
 from textual.widget import Widget
 from textual.widgets import Input, RichLog
@@ -67,7 +68,12 @@ class Pane(Vertical):
         """A line on the message bar. Posted to the app itself, not bubbled up through the tabs: a bubbled line
         arrives a few hops later, after a line a worker posted meanwhile (a job's failure overtaken by its
         "starting" line), and the bar must show them in the order they were said."""
-        self.app.post_message(Say(text, error=error))
+        self.tell(Say(text, error=error))
+
+    def tell(self, message: Message) -> None:
+        """A message for the app (a capture saved, a record written): posted to the app itself, in the same queue
+        as the lines said, so "saved X; 4 Calibrate and 6 Tune use it" is never shown before the fields follow X."""
+        self.app.post_message(message)
 
     def focus_target(self) -> Widget:
         """What takes the focus when the tab is shown: the pane itself, its keys live at once (tab moves into its

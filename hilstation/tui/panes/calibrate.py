@@ -133,7 +133,7 @@ class CalibratePane(Pane):
     def show_run(self, run: CalibrationRun) -> None:
         self.run_result = run
         if run.record_path is not None:
-            self.post_message(RecordWritten(run.record_path))
+            self.tell(RecordWritten(run.record_path))
         self.query_one("#cal-bar", ProgressBar).update(progress=1.0)
         gyro = self.query_one("#cal-gyro", DataTable)
         accel = self.query_one("#cal-accel", DataTable)

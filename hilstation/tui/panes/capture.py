@@ -128,7 +128,7 @@ class CapturePane(Pane):
     def _done(self, result: CaptureResult) -> None:
         self.recording = None
         self.result = result
-        self.post_message(CaptureFinished(result.path))
+        self.tell(CaptureFinished(result.path))
         outages = len(result.outages)
         self.query_one("#cap-figures", Static).update(
             f"{result.path}: {result.samples:,} samples, {format_duration_s(result.device_s)} of device time in "

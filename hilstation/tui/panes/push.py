@@ -152,7 +152,7 @@ class PushPane(Pane):
             f"{what} {n} parameter{'s' * (n != 1)}: generation {outcome.generation}, {flash}; "
             "v verifies the board against the host chain"
         )
-        self.post_message(BoardChanged())  # 8 Params reads the board again
+        self.tell(BoardChanged())  # 8 Params reads the board again
 
     def action_rollback(self) -> None:
         def answered(yes: bool | None) -> None:

@@ -118,7 +118,7 @@ class TumblePane(Pane):
 
     def _captured(self, result: CaptureResult) -> None:
         self.recording = None
-        self.post_message(CaptureFinished(result.path))
+        self.tell(CaptureFinished(result.path))
         guide = self.guide
         if guide is None or not guide.complete:
             self.query_one("#pose", Static).update(f"stopped before all faces were done; {result.path} kept")

@@ -149,7 +149,7 @@ class TunePane(Pane):
 
     def show_run(self, run: TuneRun) -> None:
         self.run_result = run
-        self.post_message(RecordWritten(run.record_path))
+        self.tell(RecordWritten(run.record_path))
         self.query_one("#tune-bar", ProgressBar).update(progress=1.0)
         summary = self.query_one("#tune-summary", DataTable)
         summary.clear()

@@ -273,6 +273,16 @@ def _basis(tau: F64) -> F64:
     return np.column_stack([3 / tau**2, 1 / tau, np.full_like(tau, FLICKER_AVAR), tau / 3, tau**2 / 2])
 
 
+def basis_of(tau_s: F64) -> F64:
+    """The Allan variance of each term at unit coefficient, shape (len(tau_s), 5): columns Q, N, B, K, R."""
+    return _basis(tau_s)
+
+
+def weighted_nnls(basis: F64, avar: F64, edf: F64) -> F64:
+    """The weighted non-negative least-squares fit of avar on basis's columns (_weighted_nnls)."""
+    return _weighted_nnls(basis, avar, edf)
+
+
 def _weighted_nnls(basis: F64, avar: F64, edf: F64, iterations: int = 5) -> F64:
     """Non-negative least squares of the Allan variances, each weighted by its own uncertainty,
     sd = model * sqrt(2 / edf) (chi-square with edf degrees of freedom). The weights use the model, not the

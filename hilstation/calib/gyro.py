@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
 
 from hilstation.calib.allan import AllanCurve, NoiseFit, allan_curves, fit_noise
-from hilstation.calib.noise_posterior import mean_half_width
+from hilstation.calib.noise_posterior import BiasInterval, bias_interval
+from hilstation.calib.readings import BiasReading, flicker_and_walk_levels, record_that_tells_s
 from hilstation.calib.stationary import join
 
 F64 = npt.NDArray[np.float64]
@@ -30,6 +31,7 @@ class GyroAxis:
     max_abs_angle_after_bias_deg: float
     curve: AllanCurve
     fit: NoiseFit
+    bias_reading: BiasReading = BiasReading.FLICKER  # what the interval assumes of the slow noise (calib/readings.py)
 
     @property
     def arw_deg_per_sqrt_h(self) -> float | None:
@@ -68,14 +70,15 @@ def gyro_axes(
         bias = float(r.mean())
         sigma = float(r.std(ddof=1))
         fit = fit_noise(curves[j])
-        half = mean_half_width(curves[j], fit.coefficients["Q"] ** 2, fit.coefficients["N"] ** 2, duration_s)
+        interval = bias_interval(curves[j], fit.coefficients["Q"] ** 2, fit.coefficients["N"] ** 2, duration_s)
+        fit = _flicker_only_where_told(fit, curves[j], interval)
         angle = np.cumsum(r - bias) * ts_s
         out.append(
             GyroAxis(
                 axis=axis,
                 bias_dps=bias,
                 bias_lsb=bias * lsb_per_dps,
-                bias_ci95_dps=half,
+                bias_ci95_dps=interval.half_width,
                 bias_ci95_naive_dps=Z95 * sigma / math.sqrt(n),
                 sigma_dps=sigma,
                 drift_deg=float(r.sum() * ts_s),
@@ -83,9 +86,31 @@ def gyro_axes(
                 max_abs_angle_after_bias_deg=float(np.max(np.abs(angle))),
                 curve=curves[j],
                 fit=fit,
+                bias_reading=interval.reading,
             )
         )
     return out
+
+
+def _flicker_only_where_told(fit: NoiseFit, curve: AllanCurve, interval: BiasInterval) -> NoiseFit:
+    """The fit with bias instability withheld where the curve does not tell flicker from a random walk: a
+    plateau of the last octaves that a walk would make as well is no bias instability (a board without any
+    was reported 2.16 deg/h). The note says what the excess could be and how long a record would tell."""
+    b = fit.terms["B"]
+    if b.value is None or interval.reading is BiasReading.FLICKER:
+        return fit
+    b_dps, k_dps = flicker_and_walk_levels(curve)
+    tells_s = record_that_tells_s(curve)
+    longer = (
+        f"a record of about {tells_s / 3600:.2g} h would tell"
+        if tells_s
+        else "no record 1,000 times as long would tell"
+    )
+    note = (
+        f"slope 0 not told apart from +0.5: the excess at the longest taus is flicker of B {b_dps * 3600:.3g} deg/h "
+        f"or a rate random walk of K {k_dps * 3600 * 60:.3g} deg/h/sqrt(h) as well; {longer}"
+    )
+    return replace(fit, terms={**fit.terms, "B": replace(b, value=None, ci95=None, note=note)})
 
 
 def _covers(spans: Sequence[tuple[int, int]], n: int) -> bool:
@@ -175,3 +200,12 @@ def temperature_slope(
         f"least squares over {nb} bins of {bin_s:g} s; 95% intervals from the residual rate's noise model",
         (fits[0][1], fits[1][1], fits[2][1]),
     )
+
+
+def bias_readings_text(axes: Sequence[GyroAxis]) -> str:
+    """What the bias intervals assume of the slow noise, axes grouped by reading: "x, y flicker; z random walk
+    hidden under white noise" (for the CLI's and the TUI's tables)."""
+    groups: dict[str, list[str]] = {}
+    for g in axes:
+        groups.setdefault(g.bias_reading.value, []).append(g.axis)
+    return "; ".join(f"{', '.join(names)} {reading}" for reading, names in groups.items())

@@ -14,29 +14,36 @@ decades below the largest value the curve allows (its 95% upper limits read on t
 gives the fewest). Each Allan point is a scaled chi-square on its EDF, the log-likelihood divided by the
 points per octave because neighbouring overlapping clusters are nearly the same data. Q and N are held at
 the fit. The half-width is where the mixture of normals holds 95%.
+
+Which reading of the longest taus the record supports (calib/readings.py) decides what the interval assumes
+(`bias_interval`): flicker told apart, that posterior; an excess whose slope is not told, the wider of it and
+the random-walk reading; no excess at all, a random walk as large as the curve allows (Jeffreys' prior for K:
+a record cannot tell a walk hidden under white noise from none, and such a walk can double the mean's error).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 from scipy.special import chdtri, erf
 
 from hilstation.calib.allan import FLICKER_AVAR, AllanCurve
+from hilstation.calib.readings import BiasReading, Evidence, evidence, points_per_octave
 
 F64 = npt.NDArray[np.float64]
 
 GRID = 48  # points per term, log-spaced
 PRIOR_DECADES = 4.0  # in the amplitude: below 1e-4 of its largest allowed value a term no longer moves var(e)
 BOUND_MARGIN = 1.5  # the grid reaches past the curve's 95% upper limits, where the likelihood has fallen off
-
-
-def _points_per_octave(tau_s: F64) -> float:
-    if tau_s.size < 2:
-        return 1.0
-    return max(1.0, (tau_s.size - 1) / max(math.log2(float(tau_s[-1] / tau_s[0])), 1e-9))
+HIDDEN_DECADES = 8.0  # Jeffreys' prior for a hidden walk: its weight vanishes below, no cut needed
+# A hidden walk would show only in the last octaves, whose clusters are nearly all the same data: there the
+# log-likelihood counts 1 / (points per octave)^1.5. Calibrated on records of white noise and a random walk
+# (tests/calib/test_bias_readings.py): at 1 (the other readings' tempering) 2.7% of them got less than half
+# the correct width, at 1.5 about 1.5%.
+HIDDEN_TEMPERING = 1.5
 
 
 def bounds(curve: AllanCurve) -> tuple[float, float]:
@@ -59,16 +66,28 @@ def posterior_weights(
     """The grid of B^2 and K^2 (shape (len(b), len(k)), squared rate units and squared rate units per second)
     and each point's posterior weight (same shape, sums to 1), for the log-spaced B and K values b and k
     (default: PRIOR_DECADES below the bounds), Q^2 and N^2 given."""
+    return _weights(curve, q2, n2, b, k, jeffreys_k=False)
+
+
+def _weights(
+    curve: AllanCurve, q2: float, n2: float, b: F64 | None, k: F64 | None, *, jeffreys_k: bool
+) -> tuple[F64, F64, F64]:
     tau, avar = curve.tau_s, curve.adev**2
     b_max, k_max = bounds(curve)
     b = _prior_span(b_max) if b is None else b
-    k = _prior_span(k_max) if k is None else k
+    if k is None:
+        k = k_max * np.logspace(-HIDDEN_DECADES, 0.0, 2 * GRID) if jeffreys_k else _prior_span(k_max)
     b2, k2 = np.meshgrid(b**2, k**2, indexing="ij")
     model = (3 * q2 / tau**2 + n2 / tau)[None, None, :] + FLICKER_AVAR * b2[..., None] + k2[..., None] * (tau / 3)
     model = np.maximum(model, 1e-300)
-    shape = curve.edf / (2 * _points_per_octave(tau))
-    log_like = np.sum(shape * (-np.log(model) - avar / model), axis=-1)
-    w = np.exp(log_like - log_like.max())  # the grid is log-spaced: uniform weights are the 1/B, 1/K prior
+    shape = curve.edf / (2 * points_per_octave(tau) ** (HIDDEN_TEMPERING if jeffreys_k else 1.0))
+    log_w = np.sum(shape * (-np.log(model) - avar / model), axis=-1)
+    # the grid is log-spaced: uniform weights are the 1/B, 1/K prior; Jeffreys' for K is the square root of its
+    # Fisher information, times K^2 for the log spacing (flat in K^2 where K is lost in the other terms)
+    if jeffreys_k:
+        info = np.sum(shape * (tau / 3) ** 2 / model**2, axis=-1)
+        log_w = log_w + 0.5 * np.log(np.maximum(info, 1e-300)) + np.log(np.maximum(k2, 1e-300))
+    w = np.exp(log_w - log_w.max())
     return b2, k2, np.asarray(w / w.sum(), dtype=np.float64)
 
 
@@ -84,7 +103,11 @@ def mean_half_width(
 ) -> float:
     """Half-width (rate units) of the `level` interval of a duration_s-long mean about the bias; q2, n2 the
     fitted Q^2 and N^2; b, k log-spaced grids of B and K for another prior (posterior_weights)."""
-    b2, k2, w = posterior_weights(curve, q2, n2, b, k)
+    return _half_width(posterior_weights(curve, q2, n2, b, k), q2, n2, duration_s, level)
+
+
+def _half_width(grid: tuple[F64, F64, F64], q2: float, n2: float, duration_s: float, level: float) -> float:
+    b2, k2, w = grid
     t = float(duration_s)
     var = (3 * q2 / t**2 + n2 / t + FLICKER_AVAR * b2 + k2 * t / 3).ravel()
     weights = w.ravel()
@@ -101,3 +124,29 @@ def mean_half_width(
         else:
             hi = mid
     return hi
+
+
+@dataclass(frozen=True)
+class BiasInterval:
+    """The 95% half-width of a record-long mean (rate units), the reading it assumes, and the evidence."""
+
+    half_width: float
+    reading: BiasReading
+    evidence: Evidence
+
+
+def bias_interval(curve: AllanCurve, q2: float, n2: float, duration_s: float, *, level: float = 0.95) -> BiasInterval:
+    """The interval of a duration_s-long mean under the reading of the longest taus the curve supports
+    (calib/readings.py): the posterior over B and K where flicker is told apart; the wider of that and the
+    random-walk reading (B = 0) where an excess shows but its slope is not told; the wider of that and a walk
+    as large as the curve allows (Jeffreys' prior for K) where no excess shows."""
+    seen = evidence(curve)
+    reading = seen.reading
+    both = _half_width(posterior_weights(curve, q2, n2), q2, n2, duration_s, level)
+    if reading is BiasReading.FLICKER:
+        return BiasInterval(both, reading, seen)
+    if reading is BiasReading.EITHER:
+        walk = _half_width(posterior_weights(curve, q2, n2, b=np.zeros(1)), q2, n2, duration_s, level)
+        return BiasInterval(max(both, walk), reading, seen)
+    hidden = _half_width(_weights(curve, q2, n2, None, None, jeffreys_k=True), q2, n2, duration_s, level)
+    return BiasInterval(max(both, hidden), reading, seen)

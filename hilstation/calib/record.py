@@ -53,6 +53,7 @@ def _gyro(g: GyroAxis) -> GyroFigures:
         g.bias_instability_deg_per_h,
         g.rrw_deg_per_h_per_sqrt_h,
         g.quantization_deg,
+        bias_ci95_reading=g.bias_reading.value,
         allan_terms=_terms(g.fit, _UNITS),
         allan=_curve(g.curve),
     )

@@ -167,6 +167,9 @@ class GyroFigures:
     bias_instability_deg_per_h: float | None
     rrw_deg_per_h_per_sqrt_h: float | None
     quantization_deg: float | None
+    # what the bias interval assumes of the slow noise: "flicker", "flicker or random walk", "random walk hidden
+    # under white noise" (calib/readings.py); None in records written before it was kept
+    bias_ci95_reading: str | None = None
     allan_terms: Mapping[str, TermFigures] = field(default_factory=dict)
     allan: AllanFigures | None = None
     kept: Kept = field(default_factory=Kept, repr=False)
@@ -187,6 +190,7 @@ class GyroFigures:
             n("bias_instability_deg_per_h"),
             n("rrw_deg_per_h_per_sqrt_h"),
             n("quantization_deg"),
+            f.text("bias_ci95_reading"),
             _terms(f),
             _allan(f),
             f.kept(),
@@ -194,6 +198,7 @@ class GyroFigures:
 
     def to_json(self) -> dict[str, JsonValue]:
         out: dict[str, JsonValue] = {k: getattr(self, k) for k in _GYRO_NUMBERS}
+        out["bias_ci95_reading"] = self.bias_ci95_reading
         out["allan_terms"] = {name: t.to_json() for name, t in self.allan_terms.items()}
         out["allan"] = None if self.allan is None else self.allan.to_json()
         return emit(out, self.kept)

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from hilstation.bench.calibrate import CalibrateRequest, calibrate, multi_position_lines, record_chain
+from hilstation.calib.gyro import bias_readings_text
 from hilstation.calib.record import kalibr_yaml
 from hilstation.cli.damaged import add_allow_damaged, say_damage
 from hilstation.cli.outputs import is_stdout, require_file, write_text
@@ -155,6 +156,7 @@ def _report(meta: RunSource, st: Stationary | None, mp: MultiPosition | None, ts
             "docs/calibration-statistics.md; "
             f"sigma/sqrt(N): +- {st.gyro[0].bias_ci95_naive_dps:.5f} on x)"
         )
+        print(f"    (it assumes of the slow noise: {bias_readings_text(st.gyro)})")
         print("  accel         sigma g      VRW m/s/rt(h)   single-position offset g")
         for a, off in zip(st.accel, st.accel_offsets.offset_g, strict=True):
             print(f"    {a.axis}   {a.sigma_g:.5f}      {_fmt(a.vrw_mps_per_sqrt_h, '.4f', ''):<12}    {off:+.5f}")

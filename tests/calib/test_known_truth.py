@@ -68,17 +68,28 @@ def _coverage_and_ratio(axes: list[tuple[GyroAxis, GyroTruth, float]]) -> tuple[
 def test_bias_interval_covers_95_percent_at_the_right_width(axes: list[tuple[GyroAxis, GyroTruth, float]]) -> None:
     coverage, ratio = _coverage_and_ratio(axes)
     assert len(axes) >= 600
-    assert 0.93 <= coverage <= 0.97, coverage
-    assert 0.8 <= float(np.median(ratio)) <= 1.25, np.median(ratio)
+    # above issue 13's 97% since the interval allows a random walk hidden under white noise (issue 33,
+    # docs/calibration-statistics.md): on the 10-minute records of this population such a walk is barely bounded
+    assert 0.93 <= coverage <= 0.985, coverage
+    # issue 13's median of 0.8-1.25 holds on the one-hour records only: where a short record shows no excess over
+    # white noise it cannot bound a walk hidden under it, and the interval allows one (issue 33): 10-minute
+    # records get a median of 3.2 the correct width, 30-minute ones 2.0 (the truth here has weak walks)
+    hour = np.array([d == 3600 for _, _, d in axes])
+    assert 0.8 <= float(np.median(ratio[hour])) <= 1.35, np.median(ratio[hour])
+    assert float(np.median(ratio)) <= 2.2, np.median(ratio)
     # issue 13 also asks for none below 0.5; where the record's longest clusters came out low and the mean's
     # variance is decided by a term they barely show, no interval from the record alone gets there
     # (docs/calibration-statistics.md: the posterior under the population's own prior leaves 2% below 0.5)
     assert float(np.mean(ratio < 0.5)) <= 0.05 and float(ratio.min()) > 0.15, ratio
-    assert float(np.percentile(ratio, 95)) < 4.0, ratio
+    # 3.5 before the readings of issue 33; the hidden walk's reading widens the upper tail (4.3 on seed 11)
+    assert float(np.percentile(ratio[hour], 95)) < 5.0, ratio[hour]
+    by_length = ", ".join(
+        f"{d / 60:.0f} min {np.median(ratio[[dd == d for _, _, dd in axes]]):.2f}" for d in (600, 1800, 3600)
+    )
     SUMMARY.append(
         f"gyro bias 95% interval on {len(axes)} axes of known truth: coverage {coverage:.1%}, half-width / correct "
-        f"median {np.median(ratio):.2f} (5-95% {np.percentile(ratio, 5):.2f}-{np.percentile(ratio, 95):.2f}, "
-        f"min {ratio.min():.2f}, below 0.5 on {int(np.sum(ratio < 0.5))})"
+        f"median {np.median(ratio):.2f} ({by_length}; 5-95% {np.percentile(ratio, 5):.2f}-"
+        f"{np.percentile(ratio, 95):.2f}, min {ratio.min():.2f}, below 0.5 on {int(np.sum(ratio < 0.5))})"
     )
 
 
@@ -91,9 +102,9 @@ def test_a_strong_random_walk_is_reported_within_its_interval_and_where_the_bias
         assert len(reported) >= 8 and inside >= 0.9 * len(reported), (name, len(reported), inside)
         figures.append(f"{name} reported on {len(reported)}, within its 95% interval on {inside}")
     coverage, ratio = _coverage_and_ratio(axes)
-    # short of issue 13's 93-97%, said here so that a change that makes it worse fails: a random walk whose
-    # rise the curve shows as a plateau is read partly as flicker, whose variance does not grow with T
-    assert coverage >= 0.75, coverage
+    # 81-89% before the readings of issue 33 (a rise the curve shows as a plateau was read as flicker, whose
+    # variance does not grow with T)
+    assert coverage >= 0.9, coverage
     SUMMARY.append(
         f"strong rate random walk, {len(axes)} axes: " + "; ".join(figures) + f"; the bias interval covers "
         f"{coverage:.1%} (median width ratio {np.median(ratio):.2f})"

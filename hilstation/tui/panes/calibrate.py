@@ -12,6 +12,7 @@ from textual.widgets import Checkbox, ContentSwitcher, DataTable, Input, Label, 
 
 from hilstation.bench.calibrate import CalibrateRequest, CalibrationRun, calibrate
 from hilstation.bench.progress import Cancel, Step
+from hilstation.calib.gyro import bias_readings_text
 from hilstation.errors import HilstationError
 from hilstation.tui.jobs import Job, on_screen
 from hilstation.tui.messages import RecordWritten, StartJob
@@ -161,6 +162,7 @@ class CalibratePane(Pane):
                 f"{head}; {st.duration_s:.0f} s used; pitch sigma {st.accel_pitch_sigma_deg:.4f} deg, "
                 f"roll sigma {st.accel_roll_sigma_deg:.4f} deg (accelerometer)"
             )
+            notes.append(f"the bias interval assumes of the slow noise: {bias_readings_text(st.gyro)}")
             if st.temperature is not None:
                 t = st.temperature
                 notes.append(f"temperature {t.range_degc[0]:.2f} .. {t.range_degc[1]:.2f} degC ({t.note})")

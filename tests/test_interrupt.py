@@ -100,3 +100,36 @@ def test_ctrl_c_while_a_capture_starts(loaded: int, tmp_path: Path) -> None:
     proc = interrupt_when(["capture", "--port", port, "--duration", "1h", "--out", str(out)], loaded, tmp_path)
     assert proc.returncode == 130, proc.stderr
     assert "Traceback" not in proc.stderr and proc.stderr.count("\n") <= 1
+
+
+_UNRAISABLE = """
+import signal, sys, weakref
+from hilstation.cli import main as m
+signal.signal(signal.SIGINT, m._on_sigint)
+sys.unraisablehook = m._unraisable(sys.unraisablehook)
+class Held:
+    def __del__(self):
+        if sys.argv[1] == "del":
+            signal.raise_signal(signal.SIGINT)
+def callback(_):
+    signal.raise_signal(signal.SIGINT)
+held = Held()
+ref = weakref.ref(held, callback if sys.argv[1] == "weakref" else None)
+del held
+try:
+    for _ in range(10**7):
+        pass
+    print("went on")
+except KeyboardInterrupt:
+    print("interrupted")
+"""
+
+
+@pytest.mark.parametrize("where", ["weakref", "del"])
+def test_a_ctrl_c_where_python_cannot_raise_it_still_stops_the_program(where: str) -> None:
+    # where a KeyboardInterrupt comes out of a callback of the import system's module locks (a busy machine's
+    # Ctrl-C during calibrate's start-up), Python prints "Exception ignored" and goes on: the command exited 0
+    proc = subprocess.run(
+        [sys.executable, "-c", _UNRAISABLE, where], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert (proc.stdout, proc.stderr) == ("interrupted\n", ""), proc.stderr

@@ -10,12 +10,13 @@ Start-up is kept short: only the chosen subcommand's module is imported (`hilsta
 
 from __future__ import annotations
 
+import _thread
 import contextlib
 import os
 import signal
 import sys
-from collections.abc import Sequence
-from typing import TYPE_CHECKING, NoReturn
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, NoReturn
 
 if TYPE_CHECKING:
     import argparse
@@ -103,12 +104,30 @@ def _on_sigint(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+def _unraisable(hook: Callable[[Any], object]) -> Callable[[Any], object]:
+    """sys.unraisablehook that delivers a Ctrl-C again instead of printing it: a KeyboardInterrupt raised where
+    Python cannot raise (a callback of the import system's module locks, a __del__) is reported as "Exception
+    ignored", with a traceback, and the program went on to exit 0. Raised again, the signal comes back at the
+    next point where it can stop the program."""
+
+    def on_unraisable(unraisable: Any) -> object:
+        if isinstance(unraisable.exc_value, KeyboardInterrupt) and _SIGINT["seen"]:
+            # sent from another thread (one that does not wait to be started: the wait would take the signal):
+            # raised here it would come out inside this hook, where it is ignored again
+            _thread.start_new_thread(os.kill, (os.getpid(), signal.SIGINT))
+            return None
+        return hook(unraisable)
+
+    return on_unraisable
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     command = chosen_command(args)
     debug = "--debug" in (args[: args.index(command)] if command else args)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not when started with SIGINT ignored
         signal.signal(signal.SIGINT, _on_sigint)
+        sys.unraisablehook = _unraisable(sys.unraisablehook)
     try:
         code = _run(args)
         sys.stdout.flush()

@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.special import chdtri
 
-from hilstation.calib.allan import FLICKER_AVAR, TERMS, AllanCurve, basis_of, edf_overlapping, weighted_nnls
+from hilstation.calib.allan import TERMS, AllanCurve, basis_of, edf_overlapping, weighted_nnls
 
 F64 = npt.NDArray[np.float64]
 
@@ -130,7 +130,6 @@ def flicker_and_walk_levels(curve: AllanCurve) -> tuple[float, float]:
 
 __all__ = [
     "EXCESS_EVIDENCE",
-    "FLICKER_AVAR",
     "FLICKER_EVIDENCE",
     "BiasReading",
     "Evidence",

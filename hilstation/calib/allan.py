@@ -260,7 +260,7 @@ class NoiseFit:
     def model_adev(self, tau_s: npt.ArrayLike) -> F64:
         """The fitted model (all fitted terms) at tau_s."""
         t = np.asarray(tau_s, dtype=np.float64)
-        return np.asarray(np.sqrt(_basis(t) @ self._coef()), dtype=np.float64)
+        return np.asarray(np.sqrt(basis_of(t) @ self._coef()), dtype=np.float64)
 
     def _coef(self) -> F64:
         return np.array([self.coefficients[k] ** 2 for k in TERMS])
@@ -269,21 +269,12 @@ class NoiseFit:
 FLICKER_AVAR = 2 * math.log(2) / math.pi  # the Allan variance of flicker is FLICKER_AVAR * B^2 at every tau
 
 
-def _basis(tau: F64) -> F64:
+def basis_of(tau: F64) -> F64:
+    """The Allan variance of each term at unit coefficient, shape (len(tau), 5): columns Q, N, B, K, R."""
     return np.column_stack([3 / tau**2, 1 / tau, np.full_like(tau, FLICKER_AVAR), tau / 3, tau**2 / 2])
 
 
-def basis_of(tau_s: F64) -> F64:
-    """The Allan variance of each term at unit coefficient, shape (len(tau_s), 5): columns Q, N, B, K, R."""
-    return _basis(tau_s)
-
-
-def weighted_nnls(basis: F64, avar: F64, edf: F64) -> F64:
-    """The weighted non-negative least-squares fit of avar on basis's columns (_weighted_nnls)."""
-    return _weighted_nnls(basis, avar, edf)
-
-
-def _weighted_nnls(basis: F64, avar: F64, edf: F64, iterations: int = 5) -> F64:
+def weighted_nnls(basis: F64, avar: F64, edf: F64, iterations: int = 5) -> F64:
     """Non-negative least squares of the Allan variances, each weighted by its own uncertainty,
     sd = model * sqrt(2 / edf) (chi-square with edf degrees of freedom). The weights use the model, not the
     data, so that points which came out low do not pull the fit down (a model a quarter of the point's value
@@ -306,10 +297,10 @@ def fit_noise(curve: AllanCurve, *, min_decades: float = 0.5) -> NoiseFit:
     of the measured taus; otherwise its value is None and the note says why. R is not fitted.
     """
     tau, avar = curve.tau_s, curve.adev**2
-    basis = _basis(tau)
+    basis = basis_of(tau)
     fitted = [TERMS.index(t) for t in FITTED]
     coef = np.zeros(len(TERMS))
-    coef[fitted] = _weighted_nnls(basis[:, fitted], avar, curve.edf)
+    coef[fitted] = weighted_nnls(basis[:, fitted], avar, curve.edf)
     contributions = basis * coef
     shares = contributions / np.maximum(contributions.sum(axis=1), 1e-300)[:, None]
     i_min = int(np.argmin(curve.adev))
@@ -428,9 +419,9 @@ def _bootstrap_interval(curve: AllanCurve, coef: F64, k: int) -> tuple[float, fl
     avar = overlapping_avar(y, bin_s, ms)  # (taus, replicas)
     edf = allan_curves(y[:, 0], bin_s, ms)[0].edf  # the noise types are the model's: one replica tells them
     fitted = [TERMS.index(t) for t in FITTED]
-    basis = _basis(np.asarray(ms * bin_s, dtype=np.float64))[:, fitted]
+    basis = basis_of(np.asarray(ms * bin_s, dtype=np.float64))[:, fitted]
     j = fitted.index(k)
-    values = np.sqrt([_weighted_nnls(basis, avar[:, r], edf)[j] for r in range(BOOTSTRAP_REPLICAS)])
+    values = np.sqrt([weighted_nnls(basis, avar[:, r], edf)[j] for r in range(BOOTSTRAP_REPLICAS)])
     lo, hi = np.quantile(values, [0.025, 0.975])
     return float(lo), float(hi)
 
@@ -441,7 +432,7 @@ def _rise_p_value(curve: AllanCurve, basis: F64, share_k: F64) -> float:
     smallest of those, taken as one test because the points share their clusters."""
     idx = [TERMS.index(t) for t in ("Q", "N", "B")]
     avar = curve.adev**2
-    without = basis[:, idx] @ _weighted_nnls(basis[:, idx], avar, curve.edf)
+    without = basis[:, idx] @ weighted_nnls(basis[:, idx], avar, curve.edf)
     # every point at once (an every-tau curve has tens of thousands where K carries half the model)
     at = np.flatnonzero((share_k > 0.5) & (without > 0))
     if at.size == 0:
@@ -470,7 +461,7 @@ SLOPES = dict(_SLOPE)  # each term's slope on a log-log Allan plot
 def term_adev(name: str, value: float, tau_s: npt.ArrayLike) -> F64:
     """The Allan deviation of term `name` (Q N B K R) alone, of the given value, at tau_s: its asymptote."""
     t = np.asarray(tau_s, dtype=np.float64)
-    return np.asarray(np.sqrt(_basis(t)[:, TERMS.index(name)]) * value, dtype=np.float64)
+    return np.asarray(np.sqrt(basis_of(t)[:, TERMS.index(name)]) * value, dtype=np.float64)
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from hilstation.calib.allan import AllanCurve, NoiseFit, allan_curves, fit_noise
 from hilstation.calib.noise_posterior import BiasInterval, bias_interval
-from hilstation.calib.readings import BiasReading, flicker_and_walk_levels, record_that_tells_s
+from hilstation.calib.readings import BiasReading, two_readings
 from hilstation.calib.stationary import join
 
 F64 = npt.NDArray[np.float64]
@@ -99,8 +99,8 @@ def _flicker_only_where_told(fit: NoiseFit, curve: AllanCurve, interval: BiasInt
     b = fit.terms["B"]
     if b.value is None or interval.reading is BiasReading.FLICKER:
         return fit
-    b_dps, k_dps = flicker_and_walk_levels(curve)
-    tells_s = record_that_tells_s(curve)
+    readings = two_readings(curve)
+    b_dps, k_dps, tells_s = readings.b, readings.k, readings.record_that_tells_s()
     longer = (
         f"a record of about {tells_s / 3600:.2g} h would tell"
         if tells_s

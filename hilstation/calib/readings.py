@@ -75,12 +75,16 @@ def log_likelihood(curve: AllanCurve, model_avar: F64) -> float:
     return float(np.sum(shape * (-np.log(model) - curve.adev**2 / model)))
 
 
-def _fit(curve: AllanCurve, names: str) -> F64:
-    """The Allan variance of the weighted fit of the terms in names (e.g. "QNB"), at the curve's taus."""
-    basis = basis_of(curve.tau_s)
+def _coefficients(curve: AllanCurve, names: str) -> F64:
+    """The weighted fit of the terms in names (e.g. "QNB") to the curve: their variance coefficients."""
     idx = [TERMS.index(t) for t in names]
-    coef = weighted_nnls(basis[:, idx], curve.adev**2, curve.edf)
-    return np.asarray(basis[:, idx] @ coef, dtype=np.float64)
+    return weighted_nnls(basis_of(curve.tau_s)[:, idx], curve.adev**2, curve.edf)
+
+
+def _fit(curve: AllanCurve, names: str) -> F64:
+    """The Allan variance of the weighted fit of the terms in names, at the curve's taus."""
+    idx = [TERMS.index(t) for t in names]
+    return np.asarray(basis_of(curve.tau_s)[:, idx] @ _coefficients(curve, names), dtype=np.float64)
 
 
 def evidence(curve: AllanCurve) -> Evidence:
@@ -92,40 +96,52 @@ def evidence(curve: AllanCurve) -> Evidence:
     )
 
 
-def record_that_tells_s(curve: AllanCurve) -> float | None:
-    """How long a record would tell flicker from a random walk (s), or None beyond 1,000 times this one: the
-    shortest record whose longest tau (a quarter of it) puts the two readings of this curve, the fit with B
-    and the fit with K (each with Q and N), further apart than one Allan point's 95% interval there."""
-    basis_f = [TERMS.index(t) for t in "QNB"]
-    basis_k = [TERMS.index(t) for t in "QNK"]
-    avar = curve.adev**2
-    full = basis_of(curve.tau_s)
-    coef_f = weighted_nnls(full[:, basis_f], avar, curve.edf)
-    coef_k = weighted_nnls(full[:, basis_k], avar, curve.edf)
-    duration_s = curve.n_samples * curve.ts_s
-    for factor in 2.0 ** np.arange(1, 11):
-        t_s = duration_s * float(factor)
-        tau = np.array([t_s / 4])
-        b = basis_of(tau)
-        m_f, m_k = float((b[:, basis_f] @ coef_f)[0]), float((b[:, basis_k] @ coef_k)[0])
-        if min(m_f, m_k) <= 0:
-            continue
-        n_phase = int(t_s / curve.ts_s) + 1
-        m = np.array([int(tau[0] / curve.ts_s)])
-        edf = float(np.min([edf_overlapping(n_phase, m, np.array([a]))[0] for a in (0, -2)]))
-        spread = float(chdtri(edf, 0.025) / chdtri(edf, 0.975))  # the 95% interval's upper / lower factor
-        if abs(math.log(m_k / m_f)) > math.log(spread):
-            return t_s
-    return None
+@dataclass(frozen=True)
+class TwoReadings:
+    """The curve fitted as white noise plus flicker alone and as white noise plus a random walk alone: what the
+    excess would be under each reading."""
+
+    flicker: F64  # variance coefficients of Q, N, B
+    walk: F64  # variance coefficients of Q, N, K
+    duration_s: float
+    ts_s: float
+
+    @property
+    def b(self) -> float:
+        """B (rate units) if the excess is all flicker."""
+        return math.sqrt(float(self.flicker[2]))
+
+    @property
+    def k(self) -> float:
+        """K (rate units / sqrt(s)) if the excess is all a random walk."""
+        return math.sqrt(float(self.walk[2]))
+
+    def record_that_tells_s(self) -> float | None:
+        """How long a record would tell the two apart (s), or None beyond 1,000 times this one: the shortest
+        record whose longest tau (a quarter of it) puts the two fits further apart than one Allan point's 95%
+        interval there."""
+        for factor in 2.0 ** np.arange(1, 11):
+            t_s = self.duration_s * float(factor)
+            tau = t_s / 4
+            row = basis_of(np.array([tau]))[0]
+            m_f = float(row[[TERMS.index(t) for t in "QNB"]] @ self.flicker)
+            m_k = float(row[[TERMS.index(t) for t in "QNK"]] @ self.walk)
+            if min(m_f, m_k) <= 0:
+                continue
+            m = np.array([int(tau / self.ts_s)])
+            n_phase = int(t_s / self.ts_s) + 1
+            edf = float(np.min([edf_overlapping(n_phase, m, np.array([a]))[0] for a in (0, -2)]))
+            spread = float(chdtri(edf, 0.025) / chdtri(edf, 0.975))  # the 95% interval's upper / lower factor
+            if abs(math.log(m_k / m_f)) > math.log(spread):
+                return t_s
+        return None
 
 
-def flicker_and_walk_levels(curve: AllanCurve) -> tuple[float, float]:
-    """B (rate units) if the excess is all flicker and K (rate units / sqrt(s)) if it is all a random walk."""
-    avar = curve.adev**2
-    full = basis_of(curve.tau_s)
-    coef_f = weighted_nnls(full[:, [TERMS.index(t) for t in "QNB"]], avar, curve.edf)
-    coef_k = weighted_nnls(full[:, [TERMS.index(t) for t in "QNK"]], avar, curve.edf)
-    return math.sqrt(float(coef_f[2])), math.sqrt(float(coef_k[2]))
+def two_readings(curve: AllanCurve) -> TwoReadings:
+    """The curve's flicker-only and walk-only fits (each with Q and N)."""
+    return TwoReadings(
+        _coefficients(curve, "QNB"), _coefficients(curve, "QNK"), curve.n_samples * curve.ts_s, curve.ts_s
+    )
 
 
 __all__ = [
@@ -133,9 +149,9 @@ __all__ = [
     "FLICKER_EVIDENCE",
     "BiasReading",
     "Evidence",
+    "TwoReadings",
     "evidence",
-    "flicker_and_walk_levels",
     "log_likelihood",
     "points_per_octave",
-    "record_that_tells_s",
+    "two_readings",
 ]

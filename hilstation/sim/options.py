@@ -146,28 +146,30 @@ def parse_seq_jump(text: str) -> SeqJump:
     return jump
 
 
+def _request_trigger(key: str, text: str, third: str, example: str) -> tuple[str, int, float]:
+    """'TYPE:N:S' of a fault set off by the Nth request of a type: (MsgType name, N, S), S >= 0; one clear
+    UsageError naming `key` otherwise."""
+    try:
+        name, count, seconds = text.split(":")
+        out = (name.strip().upper(), int(count), float(seconds))
+    except ValueError:
+        raise UsageError(f"{key} needs TYPE:N:{third} (e.g. {example}), got {text!r}") from None
+    if out[0] not in MsgType.__members__ or out[1] < 1 or not out[2] >= 0:
+        raise UsageError(f"{key} needs a request type, N >= 1 and {third} >= 0, got {text!r}")
+    return out
+
+
 def parse_request_outage(text: str) -> RequestOutage:
     """'PARAM_SET:3:2' -> the link drops for 2 s when the 3rd PARAM_SET arrives."""
-    try:
-        name, count, duration = text.split(":")
-        out = RequestOutage(name.strip().upper(), int(count), float(duration))
-    except ValueError:
-        raise UsageError(f"unplug_on needs TYPE:N:DURATION_S (e.g. PARAM_SET:3:2), got {text!r}") from None
-    if out.msg_type not in MsgType.__members__ or out.count < 1 or out.duration_s <= 0:
+    out = RequestOutage(*_request_trigger("unplug_on", text, "DURATION_S", "PARAM_SET:3:2"))
+    if out.duration_s <= 0:
         raise UsageError(f"unplug_on needs a request type, N >= 1 and DURATION_S > 0, got {text!r}")
     return out
 
 
 def parse_request_reset(text: str) -> RequestReset:
     """'STREAM_START:1:6' -> the MCU resets 6 s of simulated time after the first STREAM_START arrives."""
-    try:
-        name, count, after = text.split(":")
-        out = RequestReset(name.strip().upper(), int(count), float(after))
-    except ValueError:
-        raise UsageError(f"reset_on needs TYPE:N:AFTER_S (e.g. STREAM_START:1:6), got {text!r}") from None
-    if out.msg_type not in MsgType.__members__ or out.count < 1 or not out.after_s >= 0:
-        raise UsageError(f"reset_on needs a request type, N >= 1 and AFTER_S >= 0, got {text!r}")
-    return out
+    return RequestReset(*_request_trigger("reset_on", text, "AFTER_S", "STREAM_START:1:6"))
 
 
 def parse_speed(text: str) -> float:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hilstation.calib.allan import AllanCurve
-from hilstation.calib.readings import BiasReading, evidence, record_that_tells_s
+from hilstation.calib.readings import BiasReading, evidence, two_readings
 from tests.calib.populations import figures, population
 from tests.conftest import SUMMARY
 
@@ -83,5 +83,5 @@ def test_a_long_flat_plateau_is_flicker_and_a_curve_that_falls_to_its_end_shows_
     assert evidence(white).reading is BiasReading.HIDDEN_WALK
     # a plateau and a rise, far apart at the taus of a longer record: one twice as long or more would tell
     rising = _curve(tau, 1e-6 / tau + 1e-10 * tau, edf, 360_000)
-    tells = record_that_tells_s(rising)
+    tells = two_readings(rising).record_that_tells_s()
     assert tells is not None and tells >= 7200

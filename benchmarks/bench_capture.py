@@ -17,6 +17,7 @@ Runs the real `hilstation capture` on a pty (medians of --repeats):
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import signal
@@ -25,9 +26,21 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 HILSTATION = [sys.executable, "-m", "hilstation"]
+
+
+@contextlib.contextmanager
+def board(tmp: Path, *args: str, replay_samples: int = 0) -> Iterator[Path]:
+    """`hilstation sim` (or the replay board with replay_samples) on a pty, up; its link. Stopped however the
+    block ends: a failed capture or a closed stdout must not leave a board at full speed behind."""
+    sim, link = start_sim(tmp, *args, replay_samples=replay_samples)
+    try:
+        yield link
+    finally:
+        stop(sim)
 
 
 def start_sim(tmp: Path, *args: str, replay_samples: int = 0) -> tuple[subprocess.Popen[str], Path]:
@@ -78,14 +91,13 @@ def samples_in(out: str) -> int:
     return int(re.search(r"(\d+) samples", out).group(1))  # type: ignore[union-attr]
 
 
-def fast_source(tmp: Path, label: str, repeats: int, duration: str, **board: int) -> list[float]:
+def fast_source(tmp: Path, label: str, repeats: int, duration: str, **source: int) -> list[float]:
     """Captures of `duration` against one board: prints the medians; returns [samples/s]."""
     rates, per_sample, cpus = [], [], []
     for _ in range(repeats):
-        sim, link = start_sim(tmp, "--speed", "max", **board)
-        wall0, cpu0, out0 = run_capture(link, tmp / "short.mcap", "10s")  # start-up and handshake
-        wall, cpu, out = run_capture(link, tmp / "max.mcap", duration)
-        stop(sim)
+        with board(tmp, "--speed", "max", **source) as link:
+            wall0, cpu0, out0 = run_capture(link, tmp / "short.mcap", "10s")  # start-up and handshake
+            wall, cpu, out = run_capture(link, tmp / "max.mcap", duration)
         samples, more = samples_in(out), samples_in(out) - samples_in(out0)
         rates.append(more / (wall - wall0))
         per_sample.append((cpu - cpu0) / more * 1e6)
@@ -113,10 +125,9 @@ def main() -> int:
         short_s, long_s = (2, 12) if args.quick else (3, 33)
         steady = []
         for _ in range(args.repeats if not args.quick else 1):
-            sim, link = start_sim(tmp)
-            wall0, cpu0, _ = run_capture(link, tmp / "rt0.mcap", f"{short_s}s")
-            wall, cpu, _ = run_capture(link, tmp / "rt.mcap", f"{long_s}s")
-            stop(sim)
+            with board(tmp) as link:
+                wall0, cpu0, _ = run_capture(link, tmp / "rt0.mcap", f"{short_s}s")
+                wall, cpu, _ = run_capture(link, tmp / "rt.mcap", f"{long_s}s")
             steady.append((cpu - cpu0) / (wall - wall0))
         print(
             f"at 100 Hz in real time: capture CPU after start-up {100 * statistics.median(steady):.1f}% of one core "

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+import scipy.fft
 
 F64 = npt.NDArray[np.float64]
 FLICKER_SPAN = 6  # record lengths of flicker spectrum behind each record
@@ -57,11 +58,18 @@ def flicker(n: int, ts_s: float, b: float, rng: np.random.Generator) -> F64:
     if b == 0.0:
         return np.zeros(n)
     m = n * FLICKER_SPAN
-    f = np.fft.rfftfreq(m, ts_s)
-    s1 = np.zeros_like(f)
-    s1[1:] = b * b / (math.pi * f[1:])
-    spectrum = np.sqrt(m * s1 / (4 * ts_s)) * (rng.normal(size=f.size) + 1j * rng.normal(size=f.size))
-    x = np.fft.irfft(spectrum, m)
+    size = m // 2 + 1
+    # filled in place, and transformed in single precision (a quarter of the time: the populations make
+    # thousands of these; the float32 FFT's error, about 1e-6 of the noise, is far below any figure here)
+    spectrum = np.empty(size, dtype=np.complex64)
+    spectrum.real = rng.normal(size=size)
+    spectrum.imag = rng.normal(size=size)
+    amplitude = np.empty(size)
+    amplitude[0] = 0.0  # no mean
+    # sqrt(m S1(f) / (4 ts)) with S1 = b^2 / (pi f), f = j / (m ts)
+    amplitude[1:] = b * np.sqrt(m / (4 * ts_s * math.pi) * (m * ts_s)) / np.sqrt(np.arange(1, size))
+    spectrum *= amplitude.astype(np.float32)
+    x = scipy.fft.irfft(spectrum, m)
     start = int(rng.integers(0, m - n + 1))
     return np.asarray(x[start : start + n], dtype=np.float64)
 

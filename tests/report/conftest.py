@@ -164,6 +164,13 @@ class Pages:
         return self._pages[key]
 
 
+def same_worker(kind: str) -> pytest.MarkDecorator:
+    """The xdist group of every test that reads a kind's pages: the session fixture below makes each page once
+    a worker, and a page is 5-20 s of CLI runs (a capture, calibrate, tune, push), so each kind's tests share
+    one worker rather than each worker making the page again."""
+    return pytest.mark.xdist_group(f"report-{kind}")
+
+
 @pytest.fixture(scope="session")
 def pages(tmp_path_factory: pytest.TempPathFactory) -> Pages:
     return Pages(tmp_path_factory.mktemp("report-kinds"))

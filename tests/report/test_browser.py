@@ -10,13 +10,16 @@ import numpy as np
 import pytest
 
 from tests.report.browser import WIDTH_PX, pixels, render
-from tests.report.conftest import KINDS, Pages
+from tests.report.conftest import KINDS, Pages, same_worker
 
-PAGES = [("everything", False), *((kind, True) for kind in KINDS)]
+PAGES = [
+    pytest.param(kind, capture, marks=same_worker(kind), id=f"{kind}-{'capture' if capture else 'record'}")
+    for kind, capture in [("everything", False), *((kind, True) for kind in KINDS)]
+]
 
 
 @pytest.mark.browser
-@pytest.mark.parametrize(("kind", "with_capture"), PAGES, ids=[f"{k}-{'capture' if c else 'record'}" for k, c in PAGES])
+@pytest.mark.parametrize(("kind", "with_capture"), PAGES)
 def test_chromium_renders_the_page_at_1280_px_with_every_figure_and_nothing_outside_its_box(
     kind: str, with_capture: bool, pages: Pages, tmp_path: Path
 ) -> None:
@@ -48,4 +51,6 @@ def test_chromium_renders_the_page_at_1280_px_with_every_figure_and_nothing_outs
         if region.size == 0:
             continue  # below the screenshot's limit
         coloured = (region.max(axis=2) - region.min(axis=2)) > 60  # a curve, not grey text or white
-        assert coloured.mean() > 0.001 and np.unique(region.reshape(-1, 3), axis=0).shape[0] > 50, image["alt"]
+        # distinct colours counted as packed 24-bit values: a sort of ints, not of rows (seconds a figure)
+        colours = np.unique((region[..., 0] << 16) | (region[..., 1] << 8) | region[..., 2]).size
+        assert coloured.mean() > 0.001 and colours > 50, image["alt"]

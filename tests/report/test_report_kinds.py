@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from hilstation.report.page import SECTIONS
 from hilstation.report.text import plain
 from tests.conftest import hilstation
-from tests.report.conftest import KINDS, Pages
+from tests.report.conftest import KINDS, Pages, same_worker
 from tests.sample_logs import XSENS
 
 # what a Python repr looks like in a page: words Python prints for its constants, a float with more digits
@@ -142,7 +142,7 @@ def test_any_value_a_record_or_a_log_holds_prints_without_a_repr(value: object) 
 @pytest.mark.parametrize(
     "with_capture", [False, pytest.param(True, marks=pytest.mark.slow)], ids=["record", "capture"]
 )  # with the capture: its estimates made again and every figure drawn, 2-3 s a page
-@pytest.mark.parametrize("kind", list(KINDS))
+@pytest.mark.parametrize("kind", [pytest.param(kind, marks=same_worker(kind), id=kind) for kind in KINDS])
 def test_every_kind_of_record_renders_every_section_without_a_repr(kind: str, with_capture: bool, pages: Pages) -> None:
     page = pages.page(kind, with_capture)
     html = page.html.read_text()
@@ -174,6 +174,7 @@ def test_every_kind_of_record_renders_every_section_without_a_repr(kind: str, wi
         assert float(params[name]) == pytest.approx(value, rel=1e-6, abs=1e-12)
 
 
+@same_worker("tumble")
 def test_report_takes_a_tumble_capture_as_calibrate_does(pages: Pages) -> None:
     """The README's `calibrate sample_logs/xsens-multipos.mcap --tumble`, then its report with that capture:
     report --tumble, which the refusal without it points to."""
@@ -192,6 +193,7 @@ def _push_rows(pages: Pages, kind: str) -> list[dict[str, str]]:
     return [dict(zip(header, r, strict=True)) for r in rows]
 
 
+@same_worker("everything")
 def test_the_push_history_reads_when_outcome_saved_changes_first_to_each_values_precision(pages: Pages) -> None:
     parsed = _parse(pages.page("everything", False).html.read_text())
     header = parsed.tables["pushes"][0][0]

@@ -16,7 +16,7 @@ import serial
 
 from hilstation.protocol import FrameError, Message, MessageDecoder, Received, cobs, encode_message
 from hilstation.protocol.crc import crc32
-from hilstation.protocol.messages import Log, Nack, Sample, Status
+from hilstation.protocol.messages import Log, Nack, Sample, Status, StatusRequest
 from hilstation.transport import open_port
 
 
@@ -112,3 +112,14 @@ class Client:
                 self.poll()
             except serial.SerialException:
                 return
+
+
+def status_bracketed(c: Client) -> tuple[float, Status, float]:
+    """(wall s before the request, the board's STATUS reply, wall s after it): the reply was made between the
+    two, so a busy host that runs either side late widens the bracket and never moves the board's time outside
+    it (the board's clock is the host's CLOCK_MONOTONIC, in this process or in a `hilstation sim`)."""
+    before = time.monotonic()
+    status = c.request(StatusRequest(), timeout_s=3.0)
+    after = time.monotonic()
+    assert isinstance(status, Status)
+    return before, status, after

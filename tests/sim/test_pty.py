@@ -7,7 +7,6 @@ import os
 import re
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -15,7 +14,7 @@ import serial
 
 from hilstation.protocol.messages import DeviceInfo, Hello, Status, StatusRequest, StreamStart, StreamStop
 from tests.conftest import SimProcess, poll_until
-from tests.sim.client import Client
+from tests.sim.client import Client, status_bracketed
 
 pytestmark = pytest.mark.slow  # the simulator's process over a real pty, in real and accelerated time
 
@@ -47,10 +46,14 @@ def test_pty_realtime_rate(sim_factory: type[SimProcess]) -> None:
     c = Client(serial.Serial(sim.next_path(), 115200, timeout=0.05))
     c.request(Hello(proto_major=1))
     c.request(StreamStart(streams=1))
-    start = time.monotonic()
+    a1, s1, b1 = status_bracketed(c)
     c.pump_for(1.0)
-    rate = len(c.seen.samples) / (time.monotonic() - start)
-    assert 70 < rate < 130
+    a2, s2, b2 = status_bracketed(c)
+    up_s = (s2.uptime_ms - s1.uptime_ms) / 1000
+    # real time: the board's clock is the wall clock (1 ms for the uptime's rounding), 100 samples a second of it
+    assert (a2 - b1) - 0.002 <= up_s <= (b2 - a1) + 0.002, (a1, b1, a2, b2, up_s)
+    assert abs((s2.samples_produced - s1.samples_produced) - 100 * up_s) <= 2, (s1, s2)
+    assert c.seen.samples  # and streams them
 
 
 def test_pty_disconnect_and_stable_link(sim_factory: type[SimProcess], tmp_path: Path) -> None:

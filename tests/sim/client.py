@@ -114,12 +114,24 @@ class Client:
                 return
 
 
-def status_bracketed(c: Client) -> tuple[float, Status, float]:
-    """(wall s before the request, the board's STATUS reply, wall s after it): the reply was made between the
-    two, so a busy host that runs either side late widens the bracket and never moves the board's time outside
-    it (the board's clock is the host's CLOCK_MONOTONIC, in this process or in a `hilstation sim`)."""
+def _status_bracketed(c: Client) -> tuple[float, Status, float]:
+    """(wall s before the request, the board's STATUS reply, wall s after it)."""
     before = time.monotonic()
     status = c.request(StatusRequest(), timeout_s=3.0)
     after = time.monotonic()
     assert isinstance(status, Status)
     return before, status, after
+
+
+def pump_checking_the_clock(c: Client, seconds: float, speed: float) -> tuple[Status, Status]:
+    """Pump for `seconds`, between two STATUS replies, which it returns; asserts the board's uptime between them
+    is `speed` times the wall time. Each reply was made between its request and its arrival, so that uptime lies
+    between speed times the wall time between the brackets' near ends and between their far ends, however late a
+    busy host runs either side (the board's clock is the host's CLOCK_MONOTONIC, in this process or in a
+    `hilstation sim`; 1 ms for the uptime's rounding)."""
+    a1, s1, b1 = _status_bracketed(c)
+    c.pump_for(seconds)
+    a2, s2, b2 = _status_bracketed(c)
+    up_s = (s2.uptime_ms - s1.uptime_ms) / 1000
+    assert speed * (a2 - b1) - 0.002 <= up_s <= speed * (b2 - a1) + 0.002, (a1, b1, a2, b2, up_s)
+    return s1, s2

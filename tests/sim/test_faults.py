@@ -13,7 +13,7 @@ from hilstation.errors import UsageError
 from hilstation.protocol.messages import DeviceInfo, Hello, NackReason, Status, StatusRequest, StreamStart
 from hilstation.sim.options import parse_sim_url
 from tests.helpers import unplug_all
-from tests.sim.client import Client, status_bracketed
+from tests.sim.client import Client, pump_checking_the_clock
 from tests.sim.conftest import sim_url
 
 
@@ -115,29 +115,17 @@ def test_slow_reader_makes_the_device_drop_and_count_never_block(tmp_path: Path)
 
 def test_speed_runs_device_time_faster(tmp_path: Path) -> None:
     c = connect(sim_url(tmp_path, speed="25"))
-    a1, s1, b1 = status_bracketed(c)
-    c.pump_for(0.8)
-    a2, s2, b2 = status_bracketed(c)
-    up1, up2 = s1.uptime_ms / 1000, s2.uptime_ms / 1000
-    # each reply was made between its request and its arrival: 25 times the wall time between the two brackets'
-    # near ends and far ends bounds the device time between them, however late a busy host ran either side
-    # (1 ms for the uptime's rounding)
-    assert 25 * (a2 - b1) - 0.002 <= up2 - up1 <= 25 * (b2 - a1) + 0.002, (a1, b1, a2, b2, up1, up2)
-    assert up2 - up1 > 10 * 0.8  # and it ran: far more device time than wall time
+    s1, s2 = pump_checking_the_clock(c, 0.8, speed=25)
+    assert (s2.uptime_ms - s1.uptime_ms) / 1000 > 10 * 0.8  # and it ran: far more device time than wall time
 
 
 def test_realtime_is_the_default(tmp_path: Path) -> None:
     c = Client(f"sim://?flash=none&name=rt{id(tmp_path)}")
     c.request(Hello(proto_major=1))
     c.request(StreamStart(streams=1))
-    a1, s1, b1 = status_bracketed(c)
-    c.pump_for(0.5)
-    a2, s2, b2 = status_bracketed(c)
-    up1, up2 = s1.uptime_ms / 1000, s2.uptime_ms / 1000
-    produced1, produced2 = s1.samples_produced, s2.samples_produced
-    # the board's clock is the wall clock (bracketed as in the test above), and it samples at 100 Hz of it
-    assert (a2 - b1) - 0.002 <= up2 - up1 <= (b2 - a1) + 0.002, (a1, b1, a2, b2, up1, up2)
-    assert abs((produced2 - produced1) - 100 * (up2 - up1)) <= 2, (produced1, produced2, up1, up2)
+    s1, s2 = pump_checking_the_clock(c, 0.5, speed=1)  # the board's clock is the wall clock
+    up_s = (s2.uptime_ms - s1.uptime_ms) / 1000
+    assert abs((s2.samples_produced - s1.samples_produced) - 100 * up_s) <= 2, (s1, s2)  # 100 Hz of it
     assert c.seen.samples  # and streams them
 
 

@@ -47,8 +47,10 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
-.venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e '.[dev]'
+# uv installs the same resolution as pip (pyproject.toml's bounds) in a few seconds from its cache, where pip
+# unpacks every wheel again (37 s of each CI run here); pip brings uv itself
+.venv/bin/python -m pip install -q --upgrade pip uv
+.venv/bin/uv pip install -q --python .venv/bin/python -e '.[dev]'
 
 # Qt (pyqtgraph's binding, for the figures) needs a few system libraries even offscreen
 if ! .venv/bin/python -c "import PySide6.QtGui" 2>/dev/null; then

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -24,21 +27,35 @@ HEAVY = (
 )
 
 
+# runs `hilstation ARGS` as its console script does, and at exit writes the names of every module loaded
+_RUN = """
+import atexit, json, runpy, sys
+out = sys.argv.pop(1)
+atexit.register(lambda: open(out, "w").write(json.dumps(sorted(sys.modules))))
+sys.argv[0] = "hilstation"
+runpy.run_module("hilstation", run_name="__main__")
+"""
+
+
+def modules(*args: str, cwd: Path | None = None) -> set[str]:
+    """Every module a real `hilstation ARGS` run loaded, as sys.modules held them at its exit."""
+    with tempfile.TemporaryDirectory() as scratch:
+        out = Path(scratch) / "modules.json"
+        proc = subprocess.run(
+            [sys.executable, "-c", _RUN, str(out), *args],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+            cwd=cwd,
+        )
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        return set(json.loads(out.read_text()))
+
+
 def imported(*args: str) -> set[str]:
-    """Top-level packages a real `hilstation ARGS` run imported (from python -X importtime)."""
-    proc = subprocess.run(
-        [sys.executable, "-X", "importtime", "-m", "hilstation", *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    names = set()
-    for line in proc.stderr.splitlines():
-        if line.startswith("import time:") and "|" in line:
-            names.add(line.rsplit("|", 1)[1].strip().split(".")[0])
-    return names
+    """Top-level packages a real `hilstation ARGS` run imported."""
+    return {name.split(".")[0] for name in modules(*args)}
 
 
 @pytest.mark.parametrize(
@@ -61,6 +78,17 @@ def imported(*args: str) -> set[str]:
 def test_a_command_loads_only_what_it_needs(args: tuple[str, ...], allowed: set[str]) -> None:
     loaded = imported(*args) & set(HEAVY)
     assert loaded <= allowed, f"hilstation {' '.join(args)} loaded {sorted(loaded - allowed)}"
+
+
+def test_calibrate_and_export_load_the_parameters_without_the_filter_chain(tmp_path: Path) -> None:
+    """The chain's complementary filter brings scipy.signal (and scipy.stats with it, about 0.6 s); a calibration
+    and an export only read and write the chain's parameters (hilstation/filters/params.py)."""
+    record = tmp_path / "r.json"
+    chain = {"scipy.signal", "scipy.stats", "hilstation.filters.chain"}
+    calibrated = modules("calibrate", str(PAPER_10MIN), "--out", str(record), cwd=tmp_path)
+    assert "hilstation.filters.params" in calibrated and not chain & calibrated, sorted(chain & calibrated)
+    exported = modules("export", str(record), "--format", "c-header", "-o", "p.h", cwd=tmp_path)
+    assert (tmp_path / "p.h").stat().st_size > 0 and not chain & exported, sorted(chain & exported)
 
 
 @pytest.mark.slow

@@ -8,11 +8,31 @@ Every stage is streaming: feed blocks of any length and the output equals one pa
 record. See docs/filter-chain.md for the exact arithmetic the C firmware must match.
 """
 
-from hilstation.filters.chain import ChainOutput, FilterChain, FilterParams, run_chain
-from hilstation.filters.complementary import ComplementaryFilter
-from hilstation.filters.moving import CausalAverage, CausalMedian
-from hilstation.filters.tilt import accel_pitch_roll_deg
+from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from hilstation.filters.chain import ChainOutput, FilterChain, run_chain
+    from hilstation.filters.complementary import ComplementaryFilter
+    from hilstation.filters.moving import CausalAverage, CausalMedian
+    from hilstation.filters.params import FilterParams
+    from hilstation.filters.tilt import accel_pitch_roll_deg
+
+# Each name is imported from its module when first asked for (PEP 562): the chain's complementary filter needs
+# scipy.signal, whose import (scipy.stats with it) is about 0.6 s, and a command that only reads or writes the
+# parameters (calibrate, export, report) should not pay it.
+_HOME = {
+    "CausalAverage": "moving",
+    "CausalMedian": "moving",
+    "ChainOutput": "chain",
+    "ComplementaryFilter": "complementary",
+    "FilterChain": "chain",
+    "FilterParams": "params",
+    "accel_pitch_roll_deg": "tilt",
+    "run_chain": "chain",
+}
 __all__ = [
     "CausalAverage",
     "CausalMedian",
@@ -23,3 +43,16 @@ __all__ = [
     "accel_pitch_roll_deg",
     "run_chain",
 ]
+
+
+def __getattr__(name: str) -> object:
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_HOME))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from hilstation.filters.chain import FilterParams
+from hilstation.filters.params import FilterParams
 from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, from_bits, to_bits
 
 

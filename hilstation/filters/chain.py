@@ -9,27 +9,10 @@ import numpy.typing as npt
 
 from hilstation.filters.complementary import ComplementaryFilter
 from hilstation.filters.moving import CausalAverage, CausalMedian
+from hilstation.filters.params import FilterParams
 from hilstation.filters.tilt import accel_pitch_roll_deg
 
 F32Array = npt.NDArray[np.float32]
-
-
-@dataclass(frozen=True, slots=True)
-class FilterParams:
-    """Everything the chain needs. Lengths in samples, b dimensionless, Ts in seconds."""
-
-    b: float = 0.985
-    gyro_median_len: int = 5
-    gyro_avg_len: int = 5
-    accel_median_len: int = 5
-    accel_avg_len: int = 5
-    gyro_bias_dps: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    accel_offset_g: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    ts_s: float = 0.01
-    gyro_lsb_per_dps: float = 14.375
-    accel_lsb_per_g: float = 256.0
-    fusion: int = 0  # 0: the paper's complementary filter; 1: with the gyro-bias integrator (params.toml)
-    cf_ki: float = 0.0  # fusion 1's integrator gain, 1/s^2
 
 
 @dataclass(frozen=True, slots=True)

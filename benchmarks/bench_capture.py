@@ -8,8 +8,9 @@ Runs the real `hilstation capture` on a pty (medians of --repeats):
    and the capture's CPU time a sample after start-up (the difference from a 10 s capture);
 2. the same against `hilstation sim --speed max`, whose sensor and filter simulation sets the pace on
    this 2-core machine;
-3. in real time at 100 Hz against `hilstation sim`: the capture's CPU time over its wall time after
-   start-up (the difference between a short and a long capture).
+3. in real time at 100 Hz against `hilstation sim`: the capture's CPU time over its wall time from its
+   first chunk of samples in the file to its end (one process read twice: a difference of two captures
+   came out below zero on a busy machine, where the start-up's own CPU varies by more than 10 s of 100 Hz).
 
     .venv/bin/python benchmarks/bench_capture.py [--quick] [--repeats N]
 """
@@ -87,6 +88,40 @@ def run_capture(link: Path, out: Path, duration: str) -> tuple[float, float, str
     return wall, usage.ru_utime + usage.ru_stime, stdout
 
 
+def cpu_so_far_s(pid: int) -> float:
+    """User + system CPU time of a running process, every thread, from /proc/PID/stat (clock ticks)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def steady_capture_cpu(link: Path, out: Path, duration: str) -> float:
+    """A capture's CPU over its wall time (share of one core) from the moment its file first grows past its header
+    and metadata (the first chunk of samples, a second in: start-up, imports and the handshake are behind it) to
+    its end."""
+    out.unlink(missing_ok=True)
+    proc = subprocess.Popen(
+        [*HILSTATION, "capture", "--port", str(link), "--duration", duration, "--out", str(out), "--quiet"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    opened = 0  # the file's size once its header and metadata are in (it is created empty)
+    while proc.poll() is None:
+        size = out.stat().st_size if out.exists() else 0
+        if 0 < opened < size:
+            break
+        opened = opened or size
+        time.sleep(0.02)
+    else:
+        raise SystemExit(f"capture ended before its first chunk: {proc.stderr.read() if proc.stderr else ''}")
+    wall0, cpu0 = time.perf_counter(), cpu_so_far_s(proc.pid)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - wall0
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"capture failed: {proc.stderr.read() if proc.stderr else ''}")
+    return (usage.ru_utime + usage.ru_stime - cpu0) / wall
+
+
 def samples_in(out: str) -> int:
     return int(re.search(r"(\d+) samples", out).group(1))  # type: ignore[union-attr]
 
@@ -113,7 +148,7 @@ def fast_source(tmp: Path, label: str, repeats: int, duration: str, **source: in
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="10 min of device time, 2 and 12 s real time")
+    parser.add_argument("--quick", action="store_true", help="10 min of device time, 12 s real time")
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     duration, samples = ("10m", 60_000) if args.quick else ("1h", 360_000)
@@ -122,16 +157,14 @@ def main() -> int:
         tmp = Path(d)
         fast_source(tmp, "replay board", args.repeats, duration, replay_samples=samples + 5_000)
         fast_source(tmp, "hilstation sim --speed max", args.repeats, duration)
-        short_s, long_s = (2, 12) if args.quick else (3, 33)
+        long_s = 12 if args.quick else 33
         steady = []
         for _ in range(args.repeats if not args.quick else 1):
             with board(tmp) as link:
-                wall0, cpu0, _ = run_capture(link, tmp / "rt0.mcap", f"{short_s}s")
-                wall, cpu, _ = run_capture(link, tmp / "rt.mcap", f"{long_s}s")
-            steady.append((cpu - cpu0) / (wall - wall0))
+                steady.append(steady_capture_cpu(link, tmp / "rt.mcap", f"{long_s}s"))
         print(
             f"at 100 Hz in real time: capture CPU after start-up {100 * statistics.median(steady):.1f}% of one core "
-            f"(required: at most 2%; {long_s} s less {short_s} s of capture)"
+            f"(required: at most 2%; a {long_s} s capture from its first chunk of samples on)"
         )
     return 0
 

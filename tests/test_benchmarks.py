@@ -60,8 +60,9 @@ def test_bench_decode_prints_ratios() -> None:
 
 def test_bench_allan_prints_ratios() -> None:
     # an hour, as a full run: six minutes (--quick) measure the FFT path in 3 ms, 1.1-2.4x ahead of the previous
-    # every-tau sums on an idle machine and behind it on a busy one (0.2x seen); an hour measures 5x and more
-    out = run("bench_allan.py")
+    # every-tau sums on an idle machine and behind it on a busy one (0.2x seen); an hour measures 5x and more.
+    # Medians of 3 (the script's default is 5): the direct sums alone are 7 s a run
+    out = run("bench_allan.py", "--repeats", "3")
     assert re.search(r"allantools\.oadev\s+[\d.]+ ms\s+ratio\s+[\d.]+x\s+max rel diff [\d.e+-]+", out), out
     assert _ratio(r"allantools\.oadev", out) > 2, out  # the compiled pass against allantools
     assert _ratio(r"the previous every-tau sums", out) > 1, out

@@ -47,10 +47,12 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
-# uv installs the same resolution as pip (pyproject.toml's bounds) in a few seconds from its cache, where pip
-# unpacks every wheel again (37 s of each CI run here); pip brings uv itself
+# uv installs the same resolution as pip (pyproject.toml's bounds) in about 11 s from its cache, where pip
+# unpacks every wheel again (37 s of each CI run here); pip brings uv itself. --compile-bytecode as pip does:
+# with PYTHONDONTWRITEBYTECODE set (this machine and CI set it) nothing else ever writes the .pyc files, and every
+# process the tests start would compile scipy again (a full run took 890 s instead of about 700 without them)
 .venv/bin/python -m pip install -q --upgrade pip uv
-.venv/bin/uv pip install -q --python .venv/bin/python -e '.[dev]'
+.venv/bin/uv pip install -q --compile-bytecode --python .venv/bin/python -e '.[dev]'
 
 # Qt (pyqtgraph's binding, for the figures) needs a few system libraries even offscreen
 if ! .venv/bin/python -c "import PySide6.QtGui" 2>/dev/null; then

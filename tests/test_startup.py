@@ -105,3 +105,18 @@ def test_the_full_parser_of_every_command_still_builds() -> None:
             check=False,
         )
         assert proc.returncode == 0 and proc.stdout.startswith(f"usage: hilstation {name}"), (name, proc.stderr)
+
+
+def test_every_name_of_the_filters_package_is_its_modules_own() -> None:
+    """hilstation.filters loads each name from its module when first asked (PEP 562): every name in __all__ has
+    a home, each resolves to that module's object, and a name it does not have is an AttributeError."""
+    import importlib
+
+    from hilstation import filters
+
+    assert sorted(filters.__all__) == sorted(filters._HOME)
+    for name, home in filters._HOME.items():
+        assert getattr(filters, name) is getattr(importlib.import_module(f"hilstation.filters.{home}"), name)
+    assert set(filters.__all__) <= set(dir(filters))
+    with pytest.raises(AttributeError, match="no attribute 'FilterParam'"):
+        _ = filters.FilterParam  # type: ignore[attr-defined]

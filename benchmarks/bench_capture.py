@@ -9,8 +9,9 @@ Runs the real `hilstation capture` on a pty (medians of --repeats):
 2. the same against `hilstation sim --speed max`, whose sensor and filter simulation sets the pace on
    this 2-core machine;
 3. in real time at 100 Hz against `hilstation sim`: the capture's CPU time over its wall time from its
-   first chunk of samples in the file to its end (one process read twice: a difference of two captures
-   came out below zero on a busy machine, where the start-up's own CPU varies by more than 10 s of 100 Hz).
+   first chunk of samples in the file to 2 s before its end (one running process read twice: a difference
+   of two captures came out below zero on a busy machine, where the start-up's own CPU varies by more than
+   10 s at 100 Hz costs).
 
     .venv/bin/python benchmarks/bench_capture.py [--quick] [--repeats N]
 """
@@ -94,17 +95,19 @@ def cpu_so_far_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def steady_capture_cpu(link: Path, out: Path, duration: str) -> float:
-    """A capture's CPU over its wall time (share of one core) from the moment its file first grows past its header
-    and metadata (the first chunk of samples, a second in: start-up, imports and the handshake are behind it) to
-    its end."""
+def steady_capture_cpu(link: Path, out: Path, duration_s: float) -> float:
+    """A capture's CPU over its wall time (share of one core) while it streams: from the moment its file first
+    grows past its header and metadata (the first chunk of samples, a second in: start-up, imports and the
+    handshake are behind it) to 2 s before its end (closing the file, its index and summary, is not the steady
+    cost), both read from the running process."""
     out.unlink(missing_ok=True)
     proc = subprocess.Popen(
-        [*HILSTATION, "capture", "--port", str(link), "--duration", duration, "--out", str(out), "--quiet"],
+        [*HILSTATION, "capture", "--port", str(link), "--duration", f"{duration_s}s", "--out", str(out), "--quiet"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
     )
+    started = time.perf_counter()
     opened = 0  # the file's size once its header and metadata are in (it is created empty)
     while proc.poll() is None:
         size = out.stat().st_size if out.exists() else 0
@@ -112,14 +115,12 @@ def steady_capture_cpu(link: Path, out: Path, duration: str) -> float:
             break
         opened = opened or size
         time.sleep(0.02)
-    else:
-        raise SystemExit(f"capture ended before its first chunk: {proc.stderr.read() if proc.stderr else ''}")
-    wall0, cpu0 = time.perf_counter(), cpu_so_far_s(proc.pid)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - wall0
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"capture failed: {proc.stderr.read() if proc.stderr else ''}")
-    return (usage.ru_utime + usage.ru_stime - cpu0) / wall
+    wall0, cpu0 = time.perf_counter(), cpu_so_far_s(proc.pid) if proc.poll() is None else 0.0
+    time.sleep(max(0.0, started + duration_s - 2.0 - wall0))  # the window: a fixed span of the capture's run
+    wall1, cpu1 = time.perf_counter(), cpu_so_far_s(proc.pid) if proc.poll() is None else -1.0
+    if proc.wait() != 0 or cpu1 < 0 or wall1 - wall0 < duration_s / 2:
+        raise SystemExit(f"capture ended before its window was measured: {proc.stderr.read() if proc.stderr else ''}")
+    return (cpu1 - cpu0) / (wall1 - wall0)
 
 
 def samples_in(out: str) -> int:
@@ -161,10 +162,10 @@ def main() -> int:
         steady = []
         for _ in range(args.repeats if not args.quick else 1):
             with board(tmp) as link:
-                steady.append(steady_capture_cpu(link, tmp / "rt.mcap", f"{long_s}s"))
+                steady.append(steady_capture_cpu(link, tmp / "rt.mcap", long_s))
         print(
             f"at 100 Hz in real time: capture CPU after start-up {100 * statistics.median(steady):.1f}% of one core "
-            f"(required: at most 2%; a {long_s} s capture from its first chunk of samples on)"
+            f"(required: at most 2%; a {long_s} s capture, from its first chunk of samples to 2 s before its end)"
         )
     return 0
 

@@ -6,7 +6,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hilstation.capture.loss import SequenceTracker
@@ -16,6 +16,7 @@ from hilstation.protocol.plausible import (
     PERIOD_EVIDENCE,
     PERIOD_MAX_US,
     PERIOD_MIN_US,
+    PERIOD_TOLERANCE,
     Implausible,
     StreamPlausibility,
     check_device_info,
@@ -137,6 +138,8 @@ def test_a_sample_seq_that_runs_ahead_of_the_device_time_is_a_fault_at_that_samp
 
 @settings(max_examples=100)
 @given(st.integers(1, 100).map(lambda d: d * 1000), st.integers(1, 100).map(lambda d: d * 1000))
+@example(100_000, 99_000)  # 1% apart: the tolerance's edge, allowed
+@example(100_000, 98_000)  # 2% apart: caught
 def test_a_claimed_period_the_stream_contradicts_is_caught_once_enough_samples_came(claim: int, real: int) -> None:
     seqs = list(range(50))
     times = [300_000 + i * real for i in range(50)]
@@ -145,6 +148,8 @@ def test_a_claimed_period_the_stream_contradicts_is_caught_once_enough_samples_c
     found = _feed(check, seqs, times)
     if claim == real:
         assert found is None and check.period_us == claim
+    elif abs(real - claim) <= PERIOD_TOLERANCE * claim:  # a timer this close to its claim is jitter, not a lie
+        assert found is None, (claim, real)
     else:
         assert found is not None and found[0] == PERIOD_EVIDENCE and found[1].field == "sample_period_us"
         assert f"sample_period_us = {claim} but its samples are {real} us apart" in found[1].message

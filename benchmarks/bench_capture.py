@@ -72,15 +72,20 @@ def stop(sim: subprocess.Popen[str]) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def run_capture(link: Path, out: Path, duration: str) -> tuple[float, float, str]:
-    """(wall s, CPU s of the capture process, its stdout)."""
-    start = time.perf_counter()
-    proc = subprocess.Popen(
+def start_capture(link: Path, out: Path, duration: str) -> subprocess.Popen[str]:
+    """`hilstation capture` of `duration` from link into out (replacing it), quiet; stdout and stderr piped."""
+    return subprocess.Popen(
         [*HILSTATION, "capture", "--port", str(link), "--duration", duration, "--out", str(out), "--quiet", "--force"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
+
+
+def run_capture(link: Path, out: Path, duration: str) -> tuple[float, float, str]:
+    """(wall s, CPU s of the capture process, its stdout)."""
+    start = time.perf_counter()
+    proc = start_capture(link, out, duration)
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
     stdout = proc.stdout.read() if proc.stdout else ""
@@ -101,12 +106,7 @@ def steady_capture_cpu(link: Path, out: Path, duration_s: float) -> float:
     handshake are behind it) to 2 s before its end (closing the file, its index and summary, is not the steady
     cost), both read from the running process."""
     out.unlink(missing_ok=True)
-    proc = subprocess.Popen(
-        [*HILSTATION, "capture", "--port", str(link), "--duration", f"{duration_s}s", "--out", str(out), "--quiet"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    proc = start_capture(link, out, f"{duration_s}s")
     started = time.perf_counter()
     opened = 0  # the file's size once its header and metadata are in (it is created empty)
     while proc.poll() is None:
@@ -115,11 +115,16 @@ def steady_capture_cpu(link: Path, out: Path, duration_s: float) -> float:
             break
         opened = opened or size
         time.sleep(0.02)
-    wall0, cpu0 = time.perf_counter(), cpu_so_far_s(proc.pid) if proc.poll() is None else 0.0
-    time.sleep(max(0.0, started + duration_s - 2.0 - wall0))  # the window: a fixed span of the capture's run
-    wall1, cpu1 = time.perf_counter(), cpu_so_far_s(proc.pid) if proc.poll() is None else -1.0
-    if proc.wait() != 0 or cpu1 < 0 or wall1 - wall0 < duration_s / 2:
-        raise SystemExit(f"capture ended before its window was measured: {proc.stderr.read() if proc.stderr else ''}")
+    else:
+        raise SystemExit(f"capture ended before its first chunk of samples: {proc.communicate()[1]}")
+    wall0, cpu0 = time.perf_counter(), cpu_so_far_s(proc.pid)
+    time.sleep(max(0.0, started + duration_s - 2.0 - wall0))
+    # read before poll() reaps it: an ended process's /proc entry stays until then, so this never fails
+    wall1, cpu1 = time.perf_counter(), cpu_so_far_s(proc.pid)
+    if proc.poll() is not None or wall1 - wall0 < duration_s / 2:
+        raise SystemExit(f"capture ended before its window was measured: {proc.communicate()[1]}")
+    if proc.wait() != 0:
+        raise SystemExit(f"capture failed: {proc.communicate()[1]}")
     return (cpu1 - cpu0) / (wall1 - wall0)
 
 

@@ -47,10 +47,9 @@ PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
-# uv installs the same resolution as pip (pyproject.toml's bounds) in about 11 s from its cache, where pip
-# unpacks every wheel again (37 s of each CI run here); pip brings uv itself. --compile-bytecode as pip does:
-# with PYTHONDONTWRITEBYTECODE set (this machine and CI set it) nothing else ever writes the .pyc files, and every
-# process the tests start would compile scipy again (a full run took 890 s instead of about 700 without them)
+# uv installs the same resolution as pip (pyproject.toml's bounds) from its cache, without unpacking every wheel
+# again as pip does; pip brings uv itself. --compile-bytecode as pip does: where PYTHONDONTWRITEBYTECODE is set
+# (here and in CI) nothing else writes the .pyc files, and every process the tests start would compile scipy again
 .venv/bin/python -m pip install -q --upgrade pip uv
 .venv/bin/uv pip install -q --compile-bytecode --python .venv/bin/python -e '.[dev]'
 

@@ -135,3 +135,12 @@ def pump_checking_the_clock(c: Client, seconds: float, speed: float) -> tuple[St
     up_s = (s2.uptime_ms - s1.uptime_ms) / 1000
     assert speed * (a2 - b1) - 0.002 <= up_s <= speed * (b2 - a1) + 0.002, (a1, b1, a2, b2, up_s)
     return s1, s2
+
+
+def pump_checking_real_time(c: Client, seconds: float) -> None:
+    """pump_checking_the_clock at speed 1 (the board's clock is the wall clock), and the board made 100 samples
+    for each second of its uptime between the two replies (2 for their rounding), and streamed them."""
+    s1, s2 = pump_checking_the_clock(c, seconds, speed=1)
+    up_s = (s2.uptime_ms - s1.uptime_ms) / 1000
+    assert abs((s2.samples_produced - s1.samples_produced) - 100 * up_s) <= 2, (s1, s2)
+    assert c.seen.samples

@@ -13,7 +13,7 @@ from hilstation.errors import UsageError
 from hilstation.protocol.messages import DeviceInfo, Hello, NackReason, Status, StatusRequest, StreamStart
 from hilstation.sim.options import parse_sim_url
 from tests.helpers import unplug_all
-from tests.sim.client import Client, pump_checking_the_clock
+from tests.sim.client import Client, pump_checking_real_time, pump_checking_the_clock
 from tests.sim.conftest import sim_url
 
 
@@ -123,10 +123,7 @@ def test_realtime_is_the_default(tmp_path: Path) -> None:
     c = Client(f"sim://?flash=none&name=rt{id(tmp_path)}")
     c.request(Hello(proto_major=1))
     c.request(StreamStart(streams=1))
-    s1, s2 = pump_checking_the_clock(c, 0.5, speed=1)  # the board's clock is the wall clock
-    up_s = (s2.uptime_ms - s1.uptime_ms) / 1000
-    assert abs((s2.samples_produced - s1.samples_produced) - 100 * up_s) <= 2, (s1, s2)  # 100 Hz of it
-    assert c.seen.samples  # and streams them
+    pump_checking_real_time(c, 0.5)
 
 
 def test_same_seed_same_bytes(tmp_path: Path) -> None:

@@ -14,7 +14,7 @@ import serial
 
 from hilstation.protocol.messages import DeviceInfo, Hello, Status, StatusRequest, StreamStart, StreamStop
 from tests.conftest import SimProcess, poll_until
-from tests.sim.client import Client, pump_checking_the_clock
+from tests.sim.client import Client, pump_checking_real_time
 
 pytestmark = pytest.mark.slow  # the simulator's process over a real pty, in real and accelerated time
 
@@ -46,10 +46,7 @@ def test_pty_realtime_rate(sim_factory: type[SimProcess]) -> None:
     c = Client(serial.Serial(sim.next_path(), 115200, timeout=0.05))
     c.request(Hello(proto_major=1))
     c.request(StreamStart(streams=1))
-    s1, s2 = pump_checking_the_clock(c, 1.0, speed=1)  # real time: the board's clock is the wall clock
-    up_s = (s2.uptime_ms - s1.uptime_ms) / 1000
-    assert abs((s2.samples_produced - s1.samples_produced) - 100 * up_s) <= 2, (s1, s2)  # 100 samples a second
-    assert c.seen.samples  # and streams them
+    pump_checking_real_time(c, 1.0)
 
 
 def test_pty_disconnect_and_stable_link(sim_factory: type[SimProcess], tmp_path: Path) -> None:

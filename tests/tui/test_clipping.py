@@ -15,6 +15,7 @@ from textual.widgets import DataTable, Footer, Input, Label, RichLog, Static
 from textual.widgets._footer import FooterKey
 
 from hilstation.tui.app import BenchApp
+from tests.tui.settle import settled_screenshot
 from tests.tui.test_snapshots import DEVICE, PORTS, SCREENS, SIZES, _in_tmp  # noqa: F401 (the fixture)
 
 pytestmark = pytest.mark.slow  # every state at both sizes, each a whole app started and walked through every tab
@@ -141,15 +142,13 @@ def test_nothing_is_clipped(screen: str, size: tuple[int, int]) -> None:
             await pilot.pause()
             if setup is not None:
                 setup(app)
-            await pilot.pause()
-            await pilot.pause()
+            await settled_screenshot(app, pilot)
             found.extend(clipped(app))
             for other in TABS:  # what a tab says is still there, whole, after a switch
                 app.action_show_tab(other)
                 await pilot.pause()
             app.action_show_tab(tab)
-            await pilot.pause()
-            await pilot.pause()
+            await settled_screenshot(app, pilot)
             found.extend(f"after a tab switch: {f}" for f in clipped(app) if f not in found)
             await pilot.press("q")
 

@@ -38,6 +38,7 @@ from hilstation.tui.panes.params import ParamsPane
 from hilstation.tui.panes.push import PushPane
 from hilstation.tui.panes.tumble import TumblePane
 from hilstation.tui.panes.tune import TunePane
+from tests.tui.settle import settled_screenshot
 
 ROOT = Path(__file__).resolve().parents[2]
 SNAPSHOTS = ROOT / "docs" / "tui"
@@ -190,12 +191,10 @@ def test_screen_snapshot(screen: str, size: tuple[int, int]) -> None:
                 setup(app)
             await pilot.pause()  # what the tab said of it (a message to the app) is in: the line is cleared after
             app.say("")
-            await pilot.pause()
-            await pilot.pause()
+            svg["text"] = await settled_screenshot(app, pilot, f"hilstation {screen} {size[0]}x{size[1]}")
             clipped.extend(
                 f"#{t.id} scrolls sideways" for t in app.active_pane.query(DataTable) if t.show_horizontal_scrollbar
             )
-            svg["text"] = app.export_screenshot(title=f"hilstation {screen} {size[0]}x{size[1]}")
             await pilot.press("q")
 
     _run(scenario)
@@ -222,8 +221,7 @@ def test_snapshots_are_deterministic() -> None:
             app.action_show_tab("live")
             await pilot.pause()
             _live(app)
-            await pilot.pause()
-            out.append(app.export_screenshot())
+            out.append(await settled_screenshot(app, pilot))
             await pilot.press("q")
 
     _run(scenario)

@@ -74,7 +74,9 @@ class LivePane(Pane):
         table.add_column("unit", key="unit", width=7)
         for name, unit in FIGURES:
             table.add_row(name, "-", unit, key=name)
-        self.query_one("#logs", RichLog).border_title = "board LOG"
+        logs = self.query_one("#logs", RichLog)
+        logs.border_title = "board LOG"
+        logs.anchor()  # the newest line stays in sight when the window or the side column changes size
 
     def action_freeze(self) -> None:
         self.frozen = not self.frozen

@@ -67,7 +67,10 @@ class PushPane(Pane):
 
     def on_mount(self) -> None:
         self.query_one("#push-diff", DataTable).add_columns("parameter", "unit", "board", "->", "record")
-        self.query_one("#push-log", RichLog).border_title = "push log"
+        log = self.query_one("#push-log", RichLog)
+        log.border_title = "push log"
+        # at its last line whatever its box does: it shrinks as the diff table fills, after the lines are in
+        log.anchor()
 
     def _request(self, **kw: object) -> PushRequest:
         text = self.query_one("#push-record", Input).value.strip()

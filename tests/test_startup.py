@@ -89,6 +89,24 @@ def test_calibrate_and_export_load_the_parameters_without_the_filter_chain(tmp_p
     assert "hilstation.filters.params" in calibrated and not chain & calibrated, sorted(chain & calibrated)
     exported = modules("export", str(record), "--format", "c-header", "-o", "p.h", cwd=tmp_path)
     assert (tmp_path / "p.h").stat().st_size > 0 and not chain & exported, sorted(chain & exported)
+    # a page without its capture draws no chain's output (the angle figure needs the capture)
+    reported = modules("report", str(record), "-o", "r.html", cwd=tmp_path)
+    assert (tmp_path / "r.html").stat().st_size > 0 and not chain & reported, sorted(chain & reported)
+
+
+def test_a_tuned_configurations_response_is_drawn_without_the_filtering() -> None:
+    """The report draws the tuned paths' frequency responses from their coefficients (tune/response.py): the
+    filtering of the paths, and scipy.signal with it, is loaded only where a signal is filtered."""
+    script = (
+        "import sys, json, numpy as np\n"
+        "from hilstation.tune.response import response\n"
+        "r = response(0.98, (1, 3, 1, 5), 0.01, np.array([0.1, 1.0]), 0.5)\n"
+        "print(json.dumps([float(r.total_db[0]), sorted(m for m in sys.modules if m.startswith('scipy.s'))]))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    gain, scipy_s = json.loads(proc.stdout)
+    assert abs(gain) < 0.5 and scipy_s == [], (gain, scipy_s)  # a complementary filter passes the angle: 0 dB
 
 
 @pytest.mark.slow

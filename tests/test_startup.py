@@ -81,17 +81,27 @@ def test_a_command_loads_only_what_it_needs(args: tuple[str, ...], allowed: set[
 
 
 def test_calibrate_and_export_load_the_parameters_without_the_filter_chain(tmp_path: Path) -> None:
-    """The chain's complementary filter brings scipy.signal (and scipy.stats with it, about 0.6 s); a calibration
-    and an export only read and write the chain's parameters (hilstation/filters/params.py)."""
+    """A calibration and an export only read and write the chain's parameters (hilstation/filters/params.py):
+    neither the chain nor scipy.signal (scipy.stats with it, about a second), which a report never needs either."""
     record = tmp_path / "r.json"
     chain = {"scipy.signal", "scipy.stats", "hilstation.filters.chain"}
     calibrated = modules("calibrate", str(PAPER_10MIN), "--out", str(record), cwd=tmp_path)
     assert "hilstation.filters.params" in calibrated and not chain & calibrated, sorted(chain & calibrated)
     exported = modules("export", str(record), "--format", "c-header", "-o", "p.h", cwd=tmp_path)
     assert (tmp_path / "p.h").stat().st_size > 0 and not chain & exported, sorted(chain & exported)
-    # a page without its capture draws no chain's output (the angle figure needs the capture)
+    # a page imports the chain (its angle figure runs it on a capture) but neither of those
     reported = modules("report", str(record), "-o", "r.html", cwd=tmp_path)
-    assert (tmp_path / "r.html").stat().st_size > 0 and not chain & reported, sorted(chain & reported)
+    scipy_s = {"scipy.signal", "scipy.stats"}
+    assert (tmp_path / "r.html").stat().st_size > 0 and not scipy_s & reported, sorted(scipy_s & reported)
+
+
+def test_the_simulated_board_and_the_filter_chain_run_without_scipy_signal(tmp_path: Path) -> None:
+    """The board's sensors (their DLPF, their noise processes) and its firmware's chain filter through
+    filters/iir.py, scipy's lfilter bit for bit without scipy.signal's import (about a second a process): a
+    probe of the simulated board streams, and verifies what the chain makes, without it."""
+    loaded = modules("probe", "--port", "sim://?speed=max&flash=none", cwd=tmp_path)
+    assert "hilstation.sim.sensors" in loaded and "hilstation.filters.complementary" in loaded
+    assert not {m for m in loaded if m.startswith(("scipy.signal", "scipy.stats"))}
 
 
 def test_a_tuned_configurations_response_is_drawn_without_the_filtering() -> None:

@@ -20,9 +20,9 @@ if TYPE_CHECKING:
     from hilstation.filters.params import FilterParams
     from hilstation.filters.tilt import accel_pitch_roll_deg
 
-# Each name is imported from its module when first asked for (PEP 562): the chain's complementary filter needs
-# scipy.signal, whose import (scipy.stats with it) is about 0.6 s, and a command that only reads or writes the
-# parameters (calibrate, export, report) should not pay it.
+# Each name is imported from its module when first asked for (PEP 562): a command that only reads or writes the
+# parameters (calibrate, export) loads the parameters' module and not the chain's (nor numba, which the chain's
+# recursions compile on, filters/iir.py).
 _HOME = {
     "CausalAverage": "moving",
     "CausalMedian": "moving",

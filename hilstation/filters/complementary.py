@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import lfilter, lfiltic
+
+from hilstation.filters.iir import lfilter, lfiltic_outputs
 
 F32Array = npt.NDArray[np.float32]
 
@@ -18,7 +19,7 @@ class ComplementaryFilter:
     """One angle. After a reset the filter starts at the first accelerometer angle (no settling from 0).
 
     Time constant tau = b*Ts/(1-b): 0.657 s for b = 0.985 at Ts = 0.01 s.
-    The recurrence runs in float64 (scipy's lfilter); the firmware runs it in float32, and the two agree
+    The recurrence runs in float64 (lfilter, filters/iir.py); the firmware runs it in float32, and the two agree
     to well under 1e-4 deg over an hour (docs/filter-chain.md).
     """
 
@@ -74,7 +75,7 @@ class ComplementaryFilter:
             return self._process_bias(w, a, self._alpha)
         b = self.b
         drive = b * w * self.ts_s + (1.0 - b) * a
-        out, _ = lfilter([1.0], [1.0, -b], drive, zi=[b * self._alpha])
+        out, _ = lfilter([1.0], [1.0, -b], drive, [b * self._alpha])
         self._alpha = float(out[-1])
         result: F32Array = out.astype(np.float32)
         return result
@@ -87,13 +88,15 @@ class ComplementaryFilter:
         c = self.ki * ts
         den = [1.0, -(1.0 + b - b * ts * c), b]
         beta0 = self._bias_dps
-        out = lfilter([b * ts, -b * ts], den, w) + lfilter([1.0 - b, b * ts * c - (1.0 - b)], den, a)
+        at_rest = np.zeros(2)
+        gyro_path = lfilter([b * ts, -b * ts], den, w, at_rest)[0]
+        out = gyro_path + lfilter([1.0 - b, b * ts * c - (1.0 - b)], den, a, at_rest)[0]
         free0 = b * alpha0 - b * ts * beta0  # the state's own next output, inputs aside
         free = np.empty(w.shape[0])
         free[0] = free0
         if w.shape[0] > 1:  # the free response follows the denominator's recurrence from (free0, alpha0)
-            zi = lfiltic([1.0], den, [free0, alpha0])
-            free[1:] = lfilter([1.0], den, np.zeros(w.shape[0] - 1), zi=zi)[0]
+            zi = lfiltic_outputs(den, [free0, alpha0])
+            free[1:] = lfilter([1.0], den, np.zeros(w.shape[0] - 1), zi)[0]
         out += free
         self._alpha = float(out[-1])
         self._bias_dps = beta0 + c * float(np.sum(out - a))

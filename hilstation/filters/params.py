@@ -1,5 +1,5 @@
 """The filter chain's parameters, on their own: the commands that only read, write or push them (calibrate,
-export, report, verify) import this without the chain, whose complementary filter brings scipy.signal."""
+export, report, verify) import this without the chain and the compiled recursions it runs on (filters/iir.py)."""
 
 from __future__ import annotations
 

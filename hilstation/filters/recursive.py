@@ -19,8 +19,8 @@ from typing import cast
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import lfilter
 
+from hilstation.filters.iir import lfilter
 from hilstation.jit import load_numba
 
 F64 = npt.NDArray[np.float64]
@@ -155,8 +155,9 @@ def _kernel(order: int) -> Kernel:
 def _run(num: tuple[float, ...], den: tuple[float, ...], x: F64, zi: F64, sums: bool) -> tuple[F64, F64, F64, F64]:
     order = len(den) - 1
     if order not in KERNEL_ORDERS or len(num) > order + 1 or x.ndim != 2:
-        out, zf = lfilter(num, den, x, axis=1, zi=zi)
-        y = np.asarray(out, dtype=np.float64)
+        out, zf = lfilter(num, den, np.asarray(x, dtype=np.float64).T, np.asarray(zi, dtype=np.float64).T)
+        y = np.asarray(out.T, dtype=np.float64)
+        zf = zf.T
         total, square = (y.sum(axis=1), np.einsum("ij,ij->i", y, y)) if sums else (np.zeros(0), np.zeros(0))
         return y, np.asarray(zf, dtype=np.float64), total, square
     a0 = float(den[0])
@@ -169,7 +170,8 @@ def _run(num: tuple[float, ...], den: tuple[float, ...], x: F64, zi: F64, sums: 
 
 def lfilter_rows(num: tuple[float, ...], den: tuple[float, ...], x: F64, zi: F64) -> tuple[F64, F64]:
     """scipy.signal.lfilter(num, den, x, axis=1, zi=zi) for x (R, B) float64 and zi (R, order): (y (R, B),
-    final state (R, order)). Orders 1 and 2 run compiled; any other order goes to lfilter itself."""
+    final state (R, order)). Orders 1 and 2 run four rows at a time; any other order
+    goes to filters/iir.py's lfilter, one row at a time."""
     y, zf, _, _ = _run(num, den, x, zi, False)
     return y, zf
 

@@ -13,7 +13,7 @@ import numpy.typing as npt
 import pyqtgraph as pg
 
 from hilstation.calib.calibrate import Stationary
-from hilstation.filters import FilterParams
+from hilstation.filters import FilterParams, run_chain
 from hilstation.filters.tilt import accel_pitch_roll_deg
 from hilstation.plots.allan import AXIS_COLOURS
 from hilstation.plots.envelope import envelope
@@ -98,8 +98,6 @@ def angle_figure(
 ) -> list[Path]:
     """Figure 6: pitch and roll from the accelerometer alone (grey) and out of the filter chain with params
     (blue), deg, each with its sigma in the legend. Counts (N, 3) of the still stretches."""
-    from hilstation.filters import run_chain  # noqa: PLC0415 (the chain brings scipy.signal; only a page with a capture runs it)
-
     gyro = np.asarray(gyro_raw_lsb)
     accel = np.asarray(accel_raw_lsb)
     out = run_chain(params, gyro.astype(np.int64), accel.astype(np.int64))

@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from hilstation.filters.iir import compile_kernel
 from hilstation.sim import flash as flashlib
 from hilstation.sim.firmware import Counters, Firmware
 from hilstation.sim.identity import device_uid
@@ -42,6 +43,9 @@ class SimDevice:
         """count_delivered: count the samples the host reads even without faults (the served board's summary)."""
         self.options = options
         self.lock = threading.RLock()
+        # the filters' compiled recursion is loaded (or compiled) now, before the board's clock starts: on first
+        # use it stalled the first samples, and the board caught up on them in a burst
+        compile_kernel()
         self._t0 = time.monotonic()
         self._sim_us = 0
         self.flash: flashlib.FlashStore

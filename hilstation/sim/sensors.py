@@ -1,4 +1,4 @@
-"""The simulated ITG-3200 gyro and ADXL345 accelerometer of the mbed board (pure: numpy/scipy, no I/O).
+"""The simulated ITG-3200 gyro and ADXL345 accelerometer of the mbed board (pure: numpy, no I/O).
 
     gyro, 1 kHz internal:  true body rate (motion) -> scale/cross-axis -> + bias(t) + white noise
                            -> DLPF (Butterworth, per DLPF_CFG) -> every `divider`-th sample read
@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import butter, lfilter, lfilter_zi
 
 from hilstation.errors import UsageError
+from hilstation.filters.iir import butter_lowpass, lfilter, lfilter_zi
 from hilstation.sim.motion import parse_motion
 from hilstation.sim.profile import SensorProfile
 
@@ -150,7 +150,7 @@ class _AR1:
         if not self._active:
             return np.zeros((n, self._q.shape[0]))
         drive = self._q * self._gen.standard_normal((n, self._q.shape[0]))
-        out, _ = lfilter([1.0], [1.0, -self._phi], drive, axis=0, zi=(self._phi * self._x)[None, :])
+        out, _ = lfilter([1.0], [1.0, -self._phi], drive, (self._phi * self._x)[None, :])
         self._x = out[-1]
         return np.asarray(out)
 
@@ -304,7 +304,7 @@ class SensorSimulator:
             bw = self.profile.gyro.dlpf_bandwidth_hz[cfg]
             if bw >= self.base_rate_hz / 2:
                 raise UsageError(f"DLPF_CFG {cfg}: bandwidth {bw:g} Hz is not below half of {self.base_rate_hz} Hz")
-            b, a = butter(self.profile.gyro.dlpf_order, bw, btype="low", fs=self.base_rate_hz)
+            b, a = butter_lowpass(self.profile.gyro.dlpf_order, bw, self.base_rate_hz)
             self._dlpf_cache[cfg] = (np.asarray(b), np.asarray(a), np.asarray(lfilter_zi(b, a)))
         return self._dlpf_cache[cfg]
 
@@ -390,7 +390,7 @@ class SensorSimulator:
         b, a, zi_unit = self._dlpf
         if self._zi is None:
             self._zi = zi_unit[:, None] * seg[0][None, :]  # start at rest: no power-up transient
-        y, self._zi = lfilter(b, a, seg, axis=0, zi=self._zi)
+        y, self._zi = lfilter(b, a, seg, self._zi)
         self._y_last = y[-1]
         self._filt_pos = end
         return np.asarray(y)

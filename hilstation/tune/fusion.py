@@ -15,9 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-# The paths' filtering (hilstation.filters.recursive) and their rest state (scipy.signal.lfilter_zi) are imported
-# where they run: scipy.signal's import is about a second of CPU, and a report draws the paths'
-# frequency responses (tune/response.py) from their coefficients alone, without filtering anything.
+from hilstation.filters.iir import lfilter_zi
+from hilstation.filters.recursive import lfilter_rows, lfilter_rows_sums
 
 F64 = npt.NDArray[np.float64]
 
@@ -33,7 +32,6 @@ class PathFilter:
     def gyro(self, rate_dps: F64, zi: F64 | None = None) -> tuple[F64, F64]:
         """rate_dps (R, B) through the gyro path from state zi (R, order; None = at rest at zero): (output deg,
         final state)."""
-        from hilstation.filters.recursive import lfilter_rows  # noqa: PLC0415 (see the note above F64)
 
         if zi is None:
             zi = np.zeros((rate_dps.shape[0], len(self.den) - 1))
@@ -42,13 +40,11 @@ class PathFilter:
     def accel(self, angle_deg: F64, zi: F64 | None = None) -> tuple[F64, F64]:
         """angle_deg (R, B) through the accelerometer path from state zi (None = at rest on each row's first
         angle, as the firmware starts): (output deg, final state)."""
-        from hilstation.filters.recursive import lfilter_rows  # noqa: PLC0415 (see the note above F64)
 
         return lfilter_rows(self.num_accel, self.den, angle_deg, self._accel_start(angle_deg, zi))
 
     def accel_sums(self, angle_deg: F64, zi: F64 | None = None) -> tuple[F64, F64, F64, F64]:
         """accel, and each row's sum of the output and of its square (R,), deg and deg^2, in the same pass."""
-        from hilstation.filters.recursive import lfilter_rows_sums  # noqa: PLC0415
 
         return lfilter_rows_sums(self.num_accel, self.den, angle_deg, self._accel_start(angle_deg, zi))
 
@@ -64,8 +60,6 @@ class PathFilter:
 
     def rest_state(self) -> F64:
         """The accelerometer path's state at rest on a unit angle (its DC gain is 1)."""
-        from scipy.signal import lfilter_zi  # noqa: PLC0415
-
         num = np.asarray(self.num_accel + (0.0,) * (len(self.den) - len(self.num_accel)))
         return np.asarray(lfilter_zi(num, self.den), dtype=np.float64)
 

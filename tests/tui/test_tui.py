@@ -66,7 +66,8 @@ def test_connect_lists_ports_presets_and_recent_ones_and_connects(tmp_path: Path
             url.value = sim("tui-connect")
             url.focus()
             await press(pilot, "enter")
-            await until(lambda: connected(app), what="the handshake", app=app)
+            # the line that says so comes as a message after the link is up: wait for both
+            await until(lambda: connected(app) and "connecting" not in message(app), what="the handshake", app=app)
             assert "mbed-LPC1768-sim" in text(app, "#device") and "connected" in message(app)
             assert app.query_one("TabbedContent").active == "live"  # type: ignore[attr-defined]
             await press(pilot, "q")

@@ -3,8 +3,8 @@
 scipy.signal's import costs about a second of CPU (it brings scipy.stats with it), and every process that
 runs the simulated board or the filter chain paid it before its first sample: `hilstation capture --port sim://`,
 `hilstation sim`, a probe, a push. What those need of it is small: lfilter, and the three designs here. Each is
-scipy's own algorithm, step for step in the same order, so the results are scipy's to the last bit (tests/filters/
-test_iir.py holds them equal): lfilter is the direct form II transposed of scipy's _lfilter.c.in, compiled by
+scipy's own algorithm, step for step in the same order, so the results are scipy's to the last bit (tests/test_iir.py
+holds them equal): lfilter is the direct form II transposed of scipy's _lfilter.c.in, compiled by
 numba (its import is a third of scipy.signal's; the kernel is cached on disk, hilstation/jit.py); butter_lowpass,
 lfilter_zi and lfiltic are the formulas of scipy.signal's butter, lfilter_zi and lfiltic in numpy.
 """
@@ -138,7 +138,7 @@ def butter_lowpass(order: int, cutoff_hz: float, fs_hz: float) -> tuple[F64, F64
     fs2 = 2.0 * fs
     p_z = (fs2 + p_lp) / (fs2 - p_lp)
     z_z = -np.ones(order)
-    k_z = k_lp * np.real(np.prod(fs2 - np.zeros(0, dtype=np.complex128)) / np.prod(fs2 - p_lp))
+    k_z = k_lp * np.real(1.0 / np.prod(fs2 - p_lp))  # over the product of (fs2 - zero): none, so 1
     # zpk2tf
     return np.asarray(k_z * _poly(z_z), dtype=np.float64), _poly(p_z)
 

@@ -51,14 +51,16 @@ def test_pty_realtime_rate(sim_factory: type[SimProcess]) -> None:
 
 def test_pty_disconnect_and_stable_link(sim_factory: type[SimProcess], tmp_path: Path) -> None:
     link = tmp_path / "imu0"
-    sim = sim_factory("--speed", "5", "--flash", "none", "--disconnect", "4:3", "--link", str(link))
+    # the outage 20 s into the board's clock (4 s of wall time at speed 5): the handshake and the stream's start
+    # come well before it on a busy machine too (at 4 s, 0.8 s of wall time, a slow HELLO landed in it)
+    sim = sim_factory("--speed", "5", "--flash", "none", "--disconnect", "20:3", "--link", str(link))
     first = sim.next_path()
     assert os.path.realpath(link) == first
     c = Client(serial.Serial(str(link), 115200, timeout=0.05))
     c.request(Hello(proto_major=1))
     c.request(StreamStart(streams=3))
     with pytest.raises(serial.SerialException):
-        c.pump_for(10.0)
+        c.pump_for(30.0)  # a bound: the outage ends it at about 4 s
         c.poll()
     before = c.seen.samples[-1].sample_seq
     second = sim.next_path()  # the board is back on a new pty; the link follows it
@@ -81,7 +83,8 @@ def test_what_a_host_never_read_is_not_counted_delivered(sim_factory: type[SimPr
     # discipline's 4 KiB; the flip buffers hold the rest): the cable pull loses all of it, and the simulator's
     # ground truth must say so, or a capture's exact loss accounting reads as wrong
     stats_path = tmp_path / "stats.json"
-    sim = sim_factory("--speed", "5", "--flash", "none", "--disconnect", "8:1", "--stats-json", str(stats_path))
+    # the outage at 4 s of wall time, after the handshake and 20 samples however busy the machine (as above)
+    sim = sim_factory("--speed", "5", "--flash", "none", "--disconnect", "20:1", "--stats-json", str(stats_path))
     first = sim.next_path()
     c = Client(serial.Serial(first, 115200, timeout=0.05))
     c.request(Hello(proto_major=1))

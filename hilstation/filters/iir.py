@@ -86,15 +86,10 @@ def lfilter_zi(b: Sequence[float] | F64, a: Sequence[float] | F64) -> F64:
     steady-state step response). scipy's formula: zi solves (I - A^T) zi = b[1:] - a[1:] b[0], A the companion
     matrix of a."""
     aa = np.atleast_1d(np.asarray(a, dtype=np.float64))
-    bb = np.atleast_1d(np.asarray(b, dtype=np.float64))
     while aa.shape[0] > 1 and aa[0] == 0.0:
         aa = aa[1:]
-    if aa[0] != 1.0:
-        bb = bb / aa[0]
-        aa = aa / aa[0]
-    n = max(aa.shape[0], bb.shape[0])
-    aa = np.concatenate((aa, np.zeros(n - aa.shape[0])))
-    bb = np.concatenate((bb, np.zeros(n - bb.shape[0])))
+    bb, aa = _normalized(b, aa)  # padded, then divided: the same values as scipy's divided, then padded
+    n = aa.shape[0]
     companion = np.zeros((n - 1, n - 1))
     companion[0, :] = -aa[1:] / (1.0 * aa[0:1])  # scipy.linalg.companion
     companion[np.arange(1, n - 1), np.arange(0, n - 2)] = 1

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import shutil
@@ -154,11 +155,32 @@ def sim_capture(out: Path, profile: str, duration: str, seed: int = 1) -> Path:
     return out
 
 
+def made_once(tmp_path_factory: pytest.TempPathFactory, name: str, make: Callable[[Path], object]) -> Path:
+    """The folder `name`, filled by make(folder) once for the whole run and shared by every xdist worker: the first
+    to ask makes it while the others wait on a lock, then all read it (a capture, a build: seconds of CPU each
+    that every worker made again). A make that fails leaves no mark, so the next to ask tries again. What is in
+    the folder is read, never written, by the tests that share it."""
+    base = tmp_path_factory.getbasetemp()
+    shared = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "made-once"
+    shared.mkdir(exist_ok=True)
+    folder, done = shared / name, shared / f"{name}.done"
+    with (shared / f"{name}.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            shutil.rmtree(folder, ignore_errors=True)  # what a failed make left
+            folder.mkdir()
+            make(folder)
+            done.touch()
+    return folder
+
+
 @pytest.fixture(scope="session")
 def paper_hour(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """One accelerated hour of the simulated paper board (seed 1), captured once for the whole run: calibrate
     and tune read it, and nothing writes to it."""
-    return sim_capture(tmp_path_factory.mktemp("paper") / "paper-1h.mcap", "paper", "1h")
+    return made_once(tmp_path_factory, "paper", lambda d: sim_capture(d / "paper-1h.mcap", "paper", "1h")) / (
+        "paper-1h.mcap"
+    )
 
 
 @pytest.fixture(scope="session")

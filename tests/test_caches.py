@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 KERNELS = """
 import numpy as np
 from hilstation.calib import allan_sums
-from hilstation.filters import recursive, window_sums
+from hilstation.filters import iir, recursive, window_sums
+iir.compile_kernel()
 recursive.compile_kernels()
 window_sums.compile_kernel()
 theta = np.cumsum(np.random.default_rng(1).normal(size=4096))
@@ -37,4 +38,4 @@ def test_the_compiled_kernels_are_cached_in_the_users_cache_directory(tmp_path: 
     subprocess.run([sys.executable, "-c", KERNELS], cwd=ROOT, env=env, check=True, timeout=600)
     assert _tree() == before
     cached = {p.name.split(".")[0] for p in (tmp_path / "hilstation" / "numba").rglob("*.nbi")}
-    assert {"recursive", "window_sums", "allan_sums"} <= cached, cached
+    assert {"iir", "recursive", "window_sums", "allan_sums"} <= cached, cached

@@ -52,6 +52,9 @@ fi
 # (here and in CI) nothing else writes the .pyc files, and every process the tests start would compile scipy again
 .venv/bin/python -m pip install -q --upgrade pip uv
 .venv/bin/uv pip install -q --compile-bytecode --python .venv/bin/python -e '.[dev]'
+# and hilstation's own modules, which an editable install leaves as source: without this every CLI process the
+# tests start compiled what it imports again (a tenth of a second or more each, some 600 processes a run)
+.venv/bin/python -m compileall -q -j 0 hilstation tests >/dev/null
 
 # Qt (pyqtgraph's binding, for the figures) needs a few system libraries even offscreen
 if ! .venv/bin/python -c "import PySide6.QtGui" 2>/dev/null; then

@@ -26,6 +26,9 @@ from hilstation.errors import UsageError
 from hilstation.sim.device import SimDevice
 
 _IDLE_S = 0.01  # longest wait between looks at the clock
+# Shortest wait: the board's USB bridge hands the host what the UART brought in once per 1 ms USB frame, not byte
+# by byte. Woken at each byte's time (87 us at 115200 baud), the loop took a fifth of a core at real time.
+_USB_FRAME_S = 0.001
 _RECENT_BYTES = 1 << 17  # more than a pty buffers
 
 
@@ -240,7 +243,7 @@ def serve(
                 continue
             fd = endpoint.fileno()
             want_write = bool(pending) or not realtime
-            timeout = min(_IDLE_S, device.seconds_until_next_event()) if realtime else 0.05
+            timeout = min(_IDLE_S, max(_USB_FRAME_S, device.seconds_until_next_event())) if realtime else 0.05
             readable, writable, _ = select.select([fd], [fd] if want_write else [], [], timeout)
             if readable:
                 data = endpoint.recv()

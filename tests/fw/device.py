@@ -35,7 +35,7 @@ from hilstation.sim.feed import encode_records
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorBlock, SensorSimulator
 from hilstation.transport import open_port
-from tests.conftest import PROTO
+from tests.conftest import PROTO, made_once
 
 HANDSHAKE_S = 10.0  # generous: the device boots for 300 ms, and the machine may be loaded
 START_S = 30.0  # until hs_fw_host prints its pty
@@ -97,7 +97,11 @@ def start_fw_host(
     link drops for S s at the N-th request of TYPE (a new pty follows: read_pty_line). wait_ready: return
     only once the device answers a HELLO (see wait_until_ready).
     """
-    binary = build_fw_host(build_dir, defaults_header)
+    binary = build_dir / "hs_fw_host"
+    if defaults_header is not None or not binary.is_file():
+        # not again where it was built: the shared build (fw_host_build) is only read, and two makes in one
+        # folder race on its config stamp
+        binary = build_fw_host(build_dir, defaults_header)
     args = [str(binary), "--speed", repr(float(speed))]
     if isinstance(sensors, Path):
         args += ["--sensors", str(sensors)]
@@ -210,12 +214,15 @@ def stop_fw_host(proc: subprocess.Popen[bytes]) -> int:
     return proc.returncode
 
 
+def fw_host_build(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The build directory holding hs_fw_host with its compiled-in defaults, built once for the whole run."""
+    return made_once(tmp_path_factory, "fw-host-build", build_fw_host)
+
+
 @pytest.fixture(scope="session")
 def fw_host_binary(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The build directory holding a freshly built hs_fw_host (compiled-in defaults)."""
-    build_dir = tmp_path_factory.mktemp("fw-host-build")
-    build_fw_host(build_dir)
-    return build_dir
+    return fw_host_build(tmp_path_factory)
 
 
 @pytest.fixture

@@ -30,9 +30,9 @@ TUNED = {
 
 @pytest.fixture(scope="session")
 def fw_host_binary(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from tests.fw.device import build_fw_host
+    from tests.fw.device import fw_host_build
 
-    return build_fw_host(tmp_path_factory.mktemp("fw-build"))
+    return fw_host_build(tmp_path_factory) / "hs_fw_host"
 
 
 @pytest.fixture

@@ -18,7 +18,7 @@ from hilstation.tui.app import BenchApp
 from tests.tui.settle import settled_screenshot
 from tests.tui.test_snapshots import DEVICE, PORTS, SCREENS, SIZES, _in_tmp  # noqa: F401 (the fixture)
 
-pytestmark = pytest.mark.slow  # every state at both sizes, each a whole app started and walked through every tab
+pytestmark = pytest.mark.slow  # every state at both sizes, each a whole app started, its tab shown, hidden, shown
 
 
 def clipped(app: BenchApp) -> list[str]:
@@ -144,9 +144,10 @@ def test_nothing_is_clipped(screen: str, size: tuple[int, int]) -> None:
                 setup(app)
             await settled_screenshot(app, pilot)
             found.extend(clipped(app))
-            for other in TABS:  # what a tab says is still there, whole, after a switch
-                app.action_show_tab(other)
-                await pilot.pause()
+            # what a tab says is still there, whole, after a switch away and back (a tab hidden and shown again
+            # is laid out again; which tab it was hidden behind does not matter to it)
+            app.action_show_tab(TABS[(TABS.index(tab) + 1) % len(TABS)])
+            await pilot.pause()
             app.action_show_tab(tab)
             await settled_screenshot(app, pilot)
             found.extend(f"after a tab switch: {f}" for f in clipped(app) if f not in found)

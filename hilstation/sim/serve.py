@@ -26,9 +26,11 @@ from hilstation.errors import UsageError
 from hilstation.sim.device import SimDevice
 
 _IDLE_S = 0.01  # longest wait between looks at the clock
-# Shortest wait: the board's USB bridge hands the host what the UART brought in once per 1 ms USB frame, not byte
-# by byte. Woken at each byte's time (87 us at 115200 baud), the loop took a fifth of a core at real time.
-_USB_FRAME_S = 0.001
+# Shortest wait while the UART drains: the board's USB bridge hands the host what the UART brought in a few
+# milliseconds late, in packets, not byte by byte (an FTDI bridge's latency timer is 16 ms by default; DAPLink
+# sends once per 1 ms USB frame at best). Woken at each byte's time (87 us at 115200 baud), the loop ran the
+# firmware one sample at a time and took a fifth of a core at real time, half a core at 10x.
+_BRIDGE_LATENCY_S = 0.004
 _RECENT_BYTES = 1 << 17  # more than a pty buffers
 
 
@@ -243,7 +245,7 @@ def serve(
                 continue
             fd = endpoint.fileno()
             want_write = bool(pending) or not realtime
-            timeout = min(_IDLE_S, max(_USB_FRAME_S, device.seconds_until_next_event())) if realtime else 0.05
+            timeout = min(_IDLE_S, max(_BRIDGE_LATENCY_S, device.seconds_until_next_event())) if realtime else 0.05
             readable, writable, _ = select.select([fd], [fd] if want_write else [], [], timeout)
             if readable:
                 data = endpoint.recv()

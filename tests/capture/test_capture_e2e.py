@@ -68,9 +68,16 @@ def test_one_accelerated_hour_with_zero_loss_and_flat_memory(tmp_path: Path, sim
     assert c.lost_samples == 0
     assert c.meta("hilstation.summary")["reason"] == "complete"
     assert c.meta("hilstation.capture")["label"] == "e2e hour"
-    steady = rss[len(rss) // 4 :]
-    growth_mib = (max(steady) - min(steady)) / 1024
-    assert growth_mib < 20, rss  # nothing accumulates per sample
+    # nothing accumulates per sample: what grows with the samples captured shows between the second quarter of the
+    # run and the last one (medians; 10 MiB between them is 55 bytes a sample, a tighter bound than the 20 MiB over
+    # the last three quarters it replaces). A moment's backlog is not that: at max speed the board sends as fast as the
+    # capture reads, and where its writer waits on a busy machine the queue holds what came meanwhile (losing
+    # nothing) and the writer takes it back; a writer that fell behind for good shows in the last quarter.
+    quarter = len(rss) // 4
+    second, last = rss[quarter : 2 * quarter], rss[3 * quarter :]
+    growth_mib = (float(np.median(last)) - float(np.median(second))) / 1024
+    assert second and growth_mib < 10, f"RSS KiB every 0.5 s: {' '.join(map(str, rss))}"
+    steady = rss[quarter:]
     SUMMARY.append(
         f"capture e2e: one hour (360,000 samples) over a pty in {wall:.1f} s, 0 lost, "
         f"RSS {min(steady) / 1024:.0f}-{max(steady) / 1024:.0f} MiB over the last 3/4 of the run, "

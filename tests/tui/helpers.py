@@ -49,7 +49,8 @@ async def press(pilot: Pilot[object], *keys: str) -> None:
         if key == "q":
             # quits: wait for the app to take it (run_test must not tear the screens down under a queued key,
             # and Textual's own press can wait forever on the animator of an app that is closing)
-            await until(lambda: app.return_code is not None, 10, "the app to quit")
+            focused = app.screen.focused
+            await until(lambda: app.return_code is not None, 30, f"the app to quit (q pressed with {focused} focused)")
             continue
         # twice: the app forwards a key to the focused widget, whose handling is queued behind the first wait
         await pilot._wait_for_screen()

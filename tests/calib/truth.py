@@ -13,6 +13,7 @@ record of length T has about the variance (2 ln 2 / pi) B^2 the Allan model give
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -53,6 +54,14 @@ class GyroTruth:
         return 1.959964 * math.sqrt(float(self.avar(duration_s)))
 
 
+@functools.cache
+def _root_j(size: int) -> F64:
+    """sqrt(1 .. size - 1), the same for every axis of a population's length (read-only)."""
+    root = np.sqrt(np.arange(1, size))
+    root.flags.writeable = False
+    return root
+
+
 def flicker(n: int, ts_s: float, b: float, rng: np.random.Generator) -> F64:
     """n samples of flicker rate noise whose Allan deviation is flat at 0.6643 b."""
     if b == 0.0:
@@ -67,7 +76,7 @@ def flicker(n: int, ts_s: float, b: float, rng: np.random.Generator) -> F64:
     amplitude = np.empty(size)
     amplitude[0] = 0.0  # no mean
     # sqrt(m S1(f) / (4 ts)) with S1 = b^2 / (pi f), f = j / (m ts)
-    amplitude[1:] = b * np.sqrt(m / (4 * ts_s * math.pi) * (m * ts_s)) / np.sqrt(np.arange(1, size))
+    amplitude[1:] = b * np.sqrt(m / (4 * ts_s * math.pi) * (m * ts_s)) / _root_j(size)
     spectrum *= amplitude.astype(np.float32)
     x = scipy.fft.irfft(spectrum, m)
     start = int(rng.integers(0, m - n + 1))

@@ -174,13 +174,16 @@ def made_once(tmp_path_factory: pytest.TempPathFactory, name: str, make: Callabl
     return folder
 
 
+def sim_capture_once(tmp_path_factory: pytest.TempPathFactory, name: str, profile: str, duration: str) -> Path:
+    """sim_capture to `name`, made once for the whole run (made_once) and read by every worker."""
+    return made_once(tmp_path_factory, name, lambda folder: sim_capture(folder / name, profile, duration)) / name
+
+
 @pytest.fixture(scope="session")
 def paper_hour(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """One accelerated hour of the simulated paper board (seed 1), captured once for the whole run: calibrate
     and tune read it, and nothing writes to it."""
-    return made_once(tmp_path_factory, "paper", lambda d: sim_capture(d / "paper-1h.mcap", "paper", "1h")) / (
-        "paper-1h.mcap"
-    )
+    return sim_capture_once(tmp_path_factory, "paper-1h.mcap", "paper", "1h")
 
 
 @pytest.fixture(scope="session")

@@ -17,7 +17,7 @@ from hilstation.tune.fusion import Fusion
 from hilstation.tune.grid import parse_grid
 from hilstation.tune.response import paths
 from hilstation.tune.search import candidates, evaluate, prefilter_manoeuvres, settings_of
-from tests.conftest import SUMMARY, hilstation, made_once, sim_capture
+from tests.conftest import SUMMARY, hilstation, sim_capture_once
 from tests.tune.test_tune import white_record
 
 GRID = {
@@ -61,8 +61,7 @@ def test_the_pareto_sweep_is_the_definition(rows: list[tuple[int, int, int]]) ->
 def warming_board(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """20 minutes of the datasheet ITG-3200 + ADXL345 board from power-up: its die warms 4 degC with a 300 s
     time constant and its gyro bias moves with it (0.03, -0.02, 0.045 deg/s per degC)."""
-    capture = made_once(tmp_path_factory, "warm", lambda d: sim_capture(d / "itg-20min.mcap", "itg3200-adxl345", "20m"))
-    return capture / "itg-20min.mcap"
+    return sim_capture_once(tmp_path_factory, "itg-20min.mcap", "itg3200-adxl345", "20m")
 
 
 def _fusion_grid(tmp_path: Path) -> Path:

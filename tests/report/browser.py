@@ -1,15 +1,21 @@
-"""Headless Chromium for the report's browser test: the page's layout facts as the browser computes them
-(a small script added to a copy of the page writes them into the DOM, which --dump-dom prints) and a
-screenshot, both at the same window width with scrollbars hidden (the layout does not change with the
-window's height)."""
+"""Headless Chromium for the report's browser test, one browser a test worker driven over the DevTools protocol
+on a pipe (--remote-debugging-pipe: JSON messages ended by a NUL, commands on the child's fd 3, answers on its
+fd 4; no port, no extra library). For each page: the layout facts as the browser computes them, from a script
+evaluated once the page and its images have loaded, and a screenshot of all of it, both at the same viewport
+width with scrollbars hidden (the layout does not change with the viewport's height).
+
+One browser serves every page: a launch costs about a CPU-second of Chromium's own start, two a page before."""
 
 from __future__ import annotations
 
-import html
+import base64
+import fcntl
 import json
-import re
+import os
+import select
 import shutil
 import subprocess
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,14 +25,14 @@ import pytest
 
 WIDTH_PX = 1280
 MAX_HEIGHT_PX = 16_000  # below Chromium's largest surface (16,384 px)
+TIMEOUT_S = 120.0  # bounds a hang: no page takes more than a few seconds
 
-# Runs after the page and its images have loaded. For every image: loaded and decoded (naturalWidth > 0);
+# Evaluated after the page and its images have loaded. For every image: loaded and decoded (naturalWidth > 0);
 # for every element: its box within the page, and its content within its box (scrollWidth <= clientWidth, for
 # boxes that are not inline); for every run of text: its lines within its block's box. Rectangles are in
 # page coordinates (the page is not scrolled).
-_SCRIPT = r"""
-<script>
-window.addEventListener("load", () => {
+_FACTS_JS = r"""
+(() => {
   const de = document.documentElement, body = document.body;
   const W = de.clientWidth;
   const name = (el) => el.tagName.toLowerCase() + (el.id ? "#" + el.id : "") +
@@ -69,14 +75,9 @@ window.addEventListener("load", () => {
       }
     }
   }
-  const out = document.createElement("pre");
-  out.id = "hs-layout-facts";
-  out.textContent = JSON.stringify(facts);
-  body.appendChild(out);
-});
-</script>
+  return facts;
+})()
 """
-_FACTS = re.compile(r'<pre id="hs-layout-facts">(.*?)</pre>', re.S)
 
 
 def chromium() -> str:
@@ -88,54 +89,148 @@ def chromium() -> str:
     return found
 
 
-def _run(browser: str, profile: Path, *args: str) -> str:
-    cmd = [
-        browser,
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-quic",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        "--hide-scrollbars",
-        "--force-device-scale-factor=1",
-        f"--user-data-dir={profile}",
-        *args,
-    ]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    return proc.stdout
-
-
 @dataclass(frozen=True)
 class Rendered:
     facts: dict[str, Any]
     screenshot: Path
 
 
-def render(page: Path, work: Path) -> Rendered:
-    """The page's layout facts and a screenshot of all of it, at WIDTH_PX."""
-    browser = chromium()
-    work.mkdir(parents=True, exist_ok=True)
-    probe = work / f"{page.stem}-probe.html"
-    probe.write_text(page.read_text().replace("</body>", _SCRIPT + "</body>"))
-    dom = _run(
-        browser,
-        work / "profile",
-        f"--window-size={WIDTH_PX},1000",
-        "--virtual-time-budget=10000",  # the load handler runs before the DOM is printed
-        "--dump-dom",
-        probe.as_uri(),
-    )
-    found = _FACTS.search(dom)
-    assert found, "the layout script left no facts in the DOM"
-    facts: dict[str, Any] = json.loads(html.unescape(found.group(1)))
-    height = min(int(facts["height"]), MAX_HEIGHT_PX)
-    shot = work / f"{page.stem}.png"
-    _run(browser, work / "profile", f"--window-size={WIDTH_PX},{height}", f"--screenshot={shot}", page.as_uri())
-    return Rendered(facts, shot)
+class Browser:
+    """One headless Chromium and its DevTools pipe; `render` opens each page in a tab of its own."""
+
+    def __init__(self, profile: Path) -> None:
+        # to a file: a pipe nobody reads would stall Chromium once full
+        profile.mkdir(parents=True, exist_ok=True)
+        self._stderr_path = profile / "chromium-stderr.txt"
+        self._stderr = self._stderr_path.open("wb")
+        commands_r, self._commands = os.pipe()
+        self._answers, answers_w = os.pipe()
+        # bash puts the child's ends on fds 3 and 4, where --remote-debugging-pipe looks, and becomes Chromium;
+        # from copies above 9 first, so that neither end is itself 3 or 4 when the other is moved there
+        child_r, child_w = (fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, 10) for fd in (commands_r, answers_w))
+        os.close(commands_r)
+        os.close(answers_w)
+        onto_3_and_4 = f'exec "$0" "$@" 3<&{child_r} 4>&{child_w} {child_r}<&- {child_w}>&-'
+        self._proc = subprocess.Popen(
+            [
+                "/bin/bash",  # dash takes single-digit fds only
+                "-c",
+                onto_3_and_4,
+                chromium(),
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--hide-scrollbars",
+                "--force-device-scale-factor=1",
+                f"--user-data-dir={profile}",
+                "--remote-debugging-pipe",
+                "about:blank",
+            ],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=self._stderr,
+            pass_fds=(child_r, child_w),
+        )
+        os.close(child_r)
+        os.close(child_w)
+        self._buffer = b""
+        self._next_id = 0
+        self._events: list[dict[str, Any]] = []
+
+    def _send(self, method: str, session: str | None = None, **params: Any) -> int:
+        self._next_id += 1
+        message: dict[str, Any] = {"id": self._next_id, "method": method, "params": params}
+        if session is not None:
+            message["sessionId"] = session
+        data = json.dumps(message).encode() + b"\0"
+        while data:
+            data = data[os.write(self._commands, data) :]
+        return self._next_id
+
+    def _receive(self, deadline: float) -> dict[str, Any]:
+        while b"\0" not in self._buffer:
+            left = deadline - time.monotonic()
+            ready, _, _ = select.select([self._answers], [], [], max(left, 0.0))
+            if not ready:
+                pytest.fail(f"Chromium gave no answer in {TIMEOUT_S:.0f} s")
+            chunk = os.read(self._answers, 1 << 20)
+            if not chunk:
+                err = self._stderr_path.read_text(errors="replace")
+                pytest.fail(f"Chromium closed its DevTools pipe: {err[-2000:]}")
+            self._buffer += chunk
+        message, _, self._buffer = self._buffer.partition(b"\0")
+        answer: dict[str, Any] = json.loads(message)
+        return answer
+
+    def call(self, method: str, session: str | None = None, **params: Any) -> dict[str, Any]:
+        """The result of one DevTools command (events that come before it are kept for `wait_for`)."""
+        sent = self._send(method, session, **params)
+        deadline = time.monotonic() + TIMEOUT_S
+        while True:
+            message = self._receive(deadline)
+            if message.get("id") == sent:
+                assert "error" not in message, (method, message["error"])
+                result: dict[str, Any] = message["result"]
+                return result
+            if "method" in message:
+                self._events.append(message)
+
+    def wait_for(self, event: str, session: str) -> None:
+        deadline = time.monotonic() + TIMEOUT_S
+        while True:
+            for i, message in enumerate(self._events):
+                if message["method"] == event and message.get("sessionId") == session:
+                    del self._events[: i + 1]
+                    return
+            message = self._receive(deadline)
+            if "method" in message:
+                self._events.append(message)
+
+    def render(self, page: Path, work: Path) -> Rendered:
+        """The page's layout facts and a screenshot of all of it, WIDTH_PX wide."""
+        work.mkdir(parents=True, exist_ok=True)
+        target = self.call("Target.createTarget", url="about:blank")["targetId"]
+        session = self.call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
+        try:
+            self.call("Page.enable", session)
+            self._viewport(session, 1000)
+            self.call("Page.navigate", session, url=page.as_uri())
+            self.wait_for("Page.loadEventFired", session)
+            shown = self.call("Runtime.evaluate", session, expression=_FACTS_JS, returnByValue=True)
+            assert "exceptionDetails" not in shown, shown["exceptionDetails"]
+            facts: dict[str, Any] = shown["result"]["value"]
+            self._viewport(session, min(int(facts["height"]), MAX_HEIGHT_PX))
+            png = self.call("Page.captureScreenshot", session, format="png")["data"]
+        finally:
+            self.call("Target.closeTarget", targetId=target)
+        shot = work / f"{page.stem}.png"
+        shot.write_bytes(base64.b64decode(png))
+        return Rendered(facts, shot)
+
+    def _viewport(self, session: str, height_px: int) -> None:
+        self.call(
+            "Emulation.setDeviceMetricsOverride",
+            session,
+            width=WIDTH_PX,
+            height=height_px,
+            deviceScaleFactor=1,
+            mobile=False,
+        )
+
+    def close(self) -> None:
+        try:
+            self.call("Browser.close")
+        except BaseException:
+            self._proc.kill()
+        self._proc.wait(timeout=TIMEOUT_S)
+        os.close(self._commands)
+        os.close(self._answers)
+        self._stderr.close()
 
 
 def pixels(path: Path) -> np.ndarray:

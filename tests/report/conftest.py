@@ -5,12 +5,14 @@ report pages of each (with and without its capture), made once per test run and 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
 from tests.conftest import hilstation
+from tests.report.browser import Browser
 from tests.sample_logs import MPU_10MIN, PAPER_10MIN, PAPER_FAULTS, PAPER_TUMBLE, SAMPLE_LOGS, XSENS
 
 
@@ -174,3 +176,11 @@ def same_worker(kind: str) -> pytest.MarkDecorator:
 @pytest.fixture(scope="session")
 def pages(tmp_path_factory: pytest.TempPathFactory) -> Pages:
     return Pages(tmp_path_factory.mktemp("report-kinds"))
+
+
+@pytest.fixture(scope="session")
+def browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Browser]:
+    """One headless Chromium a test worker, for every page it renders."""
+    shown = Browser(tmp_path_factory.mktemp("chromium-profile"))
+    yield shown
+    shown.close()

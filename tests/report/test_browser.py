@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.report.browser import WIDTH_PX, pixels, render
+from tests.report.browser import WIDTH_PX, Browser, pixels
 from tests.report.conftest import KINDS, Pages, same_worker
 
 PAGES = [
@@ -21,10 +21,10 @@ PAGES = [
 @pytest.mark.browser
 @pytest.mark.parametrize(("kind", "with_capture"), PAGES)
 def test_chromium_renders_the_page_at_1280_px_with_every_figure_and_nothing_outside_its_box(
-    kind: str, with_capture: bool, pages: Pages, tmp_path: Path
+    kind: str, with_capture: bool, pages: Pages, browser: Browser, tmp_path: Path
 ) -> None:
     page = pages.page(kind, with_capture)
-    shown = render(page.html, tmp_path)
+    shown = browser.render(page.html, tmp_path)
     facts = shown.facts
     assert facts["width"] == WIDTH_PX
     assert facts["scroll_width"] <= WIDTH_PX, "the page scrolls sideways"

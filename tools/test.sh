@@ -66,7 +66,21 @@ fi
 .venv/bin/python firmware_proto/gen/make_filter_vectors.py --check
 .venv/bin/ruff check .
 .venv/bin/ruff format --check hilstation tests
-.venv/bin/mypy
+# mypy (one core, some 13 s from a cold cache) beside the tests rather than before them: its report follows the
+# tests', and either failing fails the run
+mypy_log=$(mktemp)
+trap 'rm -f "$mypy_log"' EXIT
+.venv/bin/mypy >"$mypy_log" 2>&1 &
+mypy_pid=$!
 # the full tier (every test, in parallel workers: pyproject.toml's addopts); more arguments go to pytest. The
 # slowest listed, for keeping CI under 10 minutes
-.venv/bin/python -m pytest --full --durations=15 "$@"
+tests_rc=0
+.venv/bin/python -m pytest --full --durations=15 "$@" || tests_rc=$?
+mypy_rc=0
+wait "$mypy_pid" || mypy_rc=$?
+echo "mypy:"
+cat "$mypy_log"
+if [ "$mypy_rc" != 0 ]; then
+  echo "tools/test.sh: mypy failed (above)" >&2
+fi
+exit $((tests_rc != 0 ? tests_rc : mypy_rc))

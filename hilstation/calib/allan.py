@@ -33,6 +33,7 @@ from hilstation.calib.allan_sums import (
     second_difference_sums,
     second_difference_sums_rows,
 )
+from hilstation.calib.nnls_rows import weighted_nnls_rows
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -421,7 +422,7 @@ def _bootstrap_interval(curve: AllanCurve, coef: F64, k: int) -> tuple[float, fl
     fitted = [TERMS.index(t) for t in FITTED]
     basis = basis_of(np.asarray(ms * bin_s, dtype=np.float64))[:, fitted]
     j = fitted.index(k)
-    values = np.sqrt([weighted_nnls(basis, avar[:, r], edf)[j] for r in range(BOOTSTRAP_REPLICAS)])
+    values = np.sqrt(weighted_nnls_rows(basis, avar, edf)[:, j])  # every replica's refit at once
     lo, hi = np.quantile(values, [0.025, 0.975])
     return float(lo), float(hi)
 

@@ -177,6 +177,52 @@ def test_every_figure_is_written_as_png_and_svg(tmp_path: Path) -> None:
     assert len([e for e in root.iter() if e.tag.endswith("path")]) > 20  # the curves, lines and markers
 
 
+def _pyqtgraphs_own_svg(item: Any, path: Path) -> None:
+    """item as SVG with every path mapped by pyqtgraph itself, point by point (only the Qt >= 6.7 fix applied)."""
+    from hilstation.plots import svg
+
+    def normalised_only(node: Any, defs: Any, item: Any, options: Any) -> Any:
+        for p in node.getElementsByTagName("path"):
+            p.setAttribute("d", " ".join(t for t in p.getAttribute("d").split() if t not in ("Z", "z")))
+        return svg._original(node, defs, item, options)
+
+    svg._module.correctCoordinates = normalised_only
+    try:
+        svg.export_svg(item, path)
+    finally:
+        svg._module.correctCoordinates = svg._corrected
+
+
+def test_the_svg_is_byte_for_byte_what_pyqtgraphs_point_by_point_mapping_writes(tmp_path: Path) -> None:
+    from hilstation.plots import svg
+
+    # curves with gaps (nan), markers, a legend, a title, log axes, and a figure of several plots (a scene)
+    rng = np.random.default_rng(3)
+    w = allan_plot("gappy", "deg/s", [_white_axis(n=50_000)], GYRO_READOUT)
+    curve = np.cumsum(rng.normal(size=400))
+    curve[100:110] = np.nan
+    w.plotItem.plot(np.arange(400.0), curve, pen={"color": "#d62728", "width": 2.5}, symbol="o", symbolSize=4)
+    mapped_here: list[str] = []
+    mapped_path = svg._mapped_path
+
+    def counted(d: str, tr: Any) -> str:
+        mapped_here.append(d)
+        return mapped_path(d, tr)
+
+    for name, item in (("plot", w.plotItem), ("scene", w.plotItem.scene())):
+        ours, theirs = tmp_path / f"{name}-ours.svg", tmp_path / f"{name}-theirs.svg"
+        svg._mapped_path = counted
+        try:
+            svg.export_svg(item, ours)
+        finally:
+            svg._mapped_path = mapped_path
+        assert len(mapped_here) > 10, name  # the curves' paths were mapped here, not by pyqtgraph
+        mapped_here.clear()
+        _pyqtgraphs_own_svg(item, theirs)
+        assert ours.read_bytes() == theirs.read_bytes(), name
+        assert ours.read_text().count("<path") > 20 and "transform" in ours.read_text()  # text keeps its own
+
+
 def test_axis_from_a_record_reads_the_stored_curve_and_reported_terms() -> None:
     axis = _white_axis(n=50_000)
     c = axis.curve

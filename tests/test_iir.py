@@ -4,6 +4,9 @@ again must be the same bytes (tests/test_sample_logs.py)."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 import scipy.signal as ss
@@ -62,6 +65,39 @@ def test_lfilter_is_scipys_to_the_last_bit(
     assert mine_y.shape == y.shape and mine_zf.shape == zf.shape
     # the same bits: a sign of zero or a last-place rounding would differ in a float32 frame's bytes
     assert mine_y.tobytes() == np.asarray(y).tobytes() and mine_zf.tobytes() == np.asarray(zf).tobytes()
+
+
+@settings(max_examples=200, deadline=None)
+@given(order=st.integers(1, 8), n=st.integers(1, 300), columns=st.integers(1, 3), seed=st.integers(0, 2**32 - 1))
+def test_the_interpreted_and_the_compiled_recursion_are_both_scipys_to_the_last_bit(
+    *, order: int, n: int, columns: int, seed: int
+) -> None:
+    """lfilter runs short blocks interpreted until numba is loaded, longer ones compiled: either gives the bits."""
+    rng = np.random.default_rng(seed)
+    b, a = ss.butter(order, rng.uniform(0.01, 0.49) * 1000.0, fs=1000.0)
+    x = rng.normal(size=(n, columns))
+    zi = rng.normal(size=(order, columns))
+    y, zf = ss.lfilter(b, a, x, axis=0, zi=zi)
+    want = np.asarray(y).tobytes(), np.asarray(zf).tobytes()
+    bb, aa = np.asarray(b, dtype=np.float64), np.asarray(a, dtype=np.float64)
+    for run in (iir._df2t_interpreted, iir._kernel()):
+        mine_y, mine_zf = run(bb, aa, np.ascontiguousarray(x), np.ascontiguousarray(zi))
+        assert (mine_y.tobytes(), mine_zf.tobytes()) == want, run
+
+
+def test_a_short_process_filters_without_loading_numba() -> None:
+    # a fresh interpreter: a minute of a max-speed board's blocks, then a long signal (which loads the kernel)
+    script = (
+        "import sys, numpy as np\n"
+        "from hilstation.filters import iir\n"
+        "x = np.ones((78, 3))\n"
+        "for _ in range(77): iir.lfilter([0.5, 0.5], [1.0, -0.2], x, np.zeros((1, 3)))\n"
+        "print('numba' in sys.modules)\n"
+        "iir.lfilter([0.5, 0.5], [1.0, -0.2], np.ones((100_000, 3)), np.zeros((1, 3)))\n"
+        "print('numba' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.split() == ["False", "True"], out
 
 
 @given(

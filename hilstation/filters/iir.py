@@ -12,6 +12,7 @@ lfilter_zi and lfiltic are the formulas of scipy.signal's butter, lfilter_zi and
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Sequence
 from typing import cast
 
@@ -42,10 +43,59 @@ def _df2t_columns(b: F64, a: F64, x: F64, zi: F64) -> tuple[F64, F64]:
     return y, z
 
 
+def _df2t_interpreted(b: F64, a: F64, x: F64, zi: F64) -> tuple[F64, F64]:
+    """_df2t_columns in Python floats, the same operations in the same order (the same bits): for the short
+    blocks of a process that would spend longer loading the compiler than filtering."""
+    n, columns = x.shape
+    order = b.shape[0] - 1
+    bl, al = b.tolist(), a.tolist()
+    b0 = bl[0]
+    y = np.empty((n, columns))
+    z = zi.copy()
+    for j, (xs, state) in enumerate(zip(x.T.tolist(), z.T.tolist(), strict=True)):
+        ys = [0.0] * n
+        for k, xk in enumerate(xs):
+            yk = state[0] + b0 * xk
+            for i in range(order - 1):
+                state[i] = state[i + 1] + xk * bl[i + 1] - yk * al[i + 1]
+            state[order - 1] = xk * bl[order] - yk * al[order]
+            ys[k] = yk
+        y[:, j] = ys
+        z[:, j] = state
+    return y, z
+
+
 @functools.cache
 def _kernel() -> Kernel:
     numba = load_numba()  # on first use: the module's docstring says why not at import
     return cast(Kernel, numba.njit(cache=True, nogil=True)(_df2t_columns))
+
+
+# numba's import and its first kernel cost a process about 0.6 s of CPU; interpreted, a step (one sample of one
+# column through one order) costs 0.1-1 us. So until the kernel is loaded, calls of at most INTERPRETED_CALL_STEPS
+# steps run interpreted, up to INTERPRETED_BUDGET_STEPS in all (a few tenths of a second): a short process (a
+# probe, a push, a minute's capture from a board at max speed) never loads numba, a long one loads it once the
+# interpreter has cost it about what the load does. A board that follows a clock lifts the budget
+# (keep_short_calls_interpreted): its blocks are a few samples, and loading numba mid-stream would stall it.
+INTERPRETED_CALL_STEPS = 4096
+INTERPRETED_BUDGET_STEPS = 1_000_000
+_budget = {"steps": float(INTERPRETED_BUDGET_STEPS)}  # what this process may still run interpreted
+
+
+def keep_short_calls_interpreted() -> None:
+    """For a process that runs a board on a clock: short calls stay interpreted however many there are (at
+    100 Hz a few milliseconds of CPU a second), so that numba's load never stalls the board mid-stream; a long
+    call (a host-side analysis) still loads it."""
+    _budget["steps"] = math.inf
+
+
+def _run(b: F64, a: F64, x: F64, zi: F64) -> tuple[F64, F64]:
+    steps = x.shape[0] * x.shape[1] * (b.shape[0] - 1)
+    loaded = _kernel.cache_info().currsize > 0
+    if not loaded and steps <= INTERPRETED_CALL_STEPS and steps <= _budget["steps"]:
+        _budget["steps"] -= steps
+        return _df2t_interpreted(b, a, x, zi)
+    return _kernel()(b, a, x, zi)
 
 
 def _normalized(b: npt.ArrayLike, a: npt.ArrayLike) -> tuple[F64, F64]:
@@ -77,7 +127,7 @@ def lfilter(b: npt.ArrayLike, a: npt.ArrayLike, x: npt.ArrayLike, zi: npt.ArrayL
     if order == 0:
         return (bb[0] * xs).astype(np.float64), np.zeros(np.shape(zi))
     z2 = np.ascontiguousarray(np.asarray(zi, dtype=np.float64).reshape(order, columns))
-    y, zf = _kernel()(bb, aa, x2, z2)
+    y, zf = _run(bb, aa, x2, z2)
     return (y[:, 0] if one_d else y), (zf[:, 0] if one_d else zf)
 
 
@@ -154,5 +204,5 @@ def _poly(roots: npt.NDArray[np.float64] | npt.NDArray[np.complex128]) -> F64:
 
 
 def compile_kernel() -> None:
-    """Compile (or load from the disk cache) the kernel now, e.g. before forking workers."""
-    lfilter([1.0, 0.5], [1.0, 0.25], np.zeros(1), np.zeros(1))
+    """Compile (or load from the disk cache) the kernel now, e.g. before forking workers or starting a clock."""
+    _kernel()(np.array([1.0, 0.5]), np.array([1.0, 0.25]), np.zeros((1, 1)), np.zeros((1, 1)))

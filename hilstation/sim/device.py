@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from hilstation.filters.iir import compile_kernel
+from hilstation.filters.iir import keep_short_calls_interpreted
 from hilstation.sim import flash as flashlib
 from hilstation.sim.firmware import Counters, Firmware
 from hilstation.sim.identity import device_uid
@@ -43,9 +43,12 @@ class SimDevice:
         """count_delivered: count the samples the host reads even without faults (the served board's summary)."""
         self.options = options
         self.lock = threading.RLock()
-        # the filters' compiled recursion is loaded (or compiled) now, before the board's clock starts: on first
-        # use it stalled the first samples, and the board caught up on them in a burst
-        compile_kernel()
+        # a board that follows a clock keeps its filters' short blocks interpreted: loading the compiled recursion
+        # on first use stalled the first samples and the board caught up on them in a burst, and loading it before
+        # the clock started cost every such process 0.6 s of CPU. A board at max speed has no clock to keep: its
+        # process loads numba only once it has run long enough to gain from it (filters/iir.py)
+        if options.realtime:
+            keep_short_calls_interpreted()
         self._t0 = time.monotonic()
         self._sim_us = 0
         self.flash: flashlib.FlashStore

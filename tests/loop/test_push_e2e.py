@@ -18,10 +18,7 @@ from tests.conftest import hilstation
 from tests.loop.boards import Board
 from tests.loop.conftest import KINDS, TUNED, write_record
 
-# push against both devices over ptys, faults and reconnects included.
-# One worker runs them one after another: mostly waiting on the boards' clocks, three at once left the
-# machine idle (the other workers' tests fill it)
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("realtime-push")]
+pytestmark = pytest.mark.slow  # push against both devices over ptys, faults and reconnects included
 
 
 def push(board: Board, *args: str, cwd: Path) -> tuple[int, str, str]:

@@ -14,10 +14,7 @@ from tests.conftest import SUMMARY, hilstation
 from tests.loop.boards import Board
 from tests.loop.conftest import KINDS, TUNED, write_record
 
-# push and verify against both devices over ptys, in real time.
-# One worker runs them one after another: mostly waiting on the boards' clocks, three at once left the
-# machine idle (the other workers' tests fill it)
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("realtime-verify")]
+pytestmark = pytest.mark.slow  # push and verify against both devices over ptys, in real time
 
 
 def push_and_verify(board: Board, params: dict[str, object], tmp_path: Path) -> dict[str, Any]:

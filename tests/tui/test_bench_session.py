@@ -24,10 +24,7 @@ from tests.fw.device import start_fw_host, stop_fw_host
 from tests.loop.boards import sensor_file
 from tests.tui.helpers import confirm, connected, idle, message, press, rows, until
 
-# a whole bench session against both boards at 5x real time.
-# One worker runs them one after another: mostly waiting on the boards' clocks, three at once left the
-# machine idle (the other workers' tests fill it)
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("realtime-bench-session")]
+pytestmark = pytest.mark.slow  # a whole bench session against both boards at 5x real time
 
 
 @pytest.fixture(params=["sim", "fw-host"])

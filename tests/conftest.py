@@ -16,6 +16,11 @@ from typing import Any, TypeVar
 
 import pytest
 
+# Textual's animations (a tab's underline, a scroll) jump to their end: what a test asserts is the state they end
+# in, and run_test's pilot waited out every one (a tenth of the TUI tests' CPU, a third of their time). Set before
+# Textual is imported (it reads the variable once); the TUI run by hand still animates
+os.environ.setdefault("TEXTUAL_ANIMATIONS", "none")
+
 from tests.sim_process import SimProcess, StartSim
 
 T = TypeVar("T")

@@ -66,12 +66,12 @@ fi
 .venv/bin/python firmware_proto/gen/make_filter_vectors.py --check
 .venv/bin/ruff check .
 .venv/bin/ruff format --check hilstation tests
-# mypy (one core, some 13 s from a cold cache) beside the tests rather than before them: its report follows the
-# tests', and either failing fails the run
+# mypy (one core, some 15 s from a cold cache) beside the tests rather than before them: its report follows the
+# tests', and either failing fails the run (stopped with the script if the tests are interrupted)
 mypy_log=$(mktemp)
-trap 'rm -f "$mypy_log"' EXIT
 .venv/bin/mypy >"$mypy_log" 2>&1 &
 mypy_pid=$!
+trap 'kill "$mypy_pid" 2>/dev/null || true; rm -f "$mypy_log"' EXIT
 # the full tier (every test, in parallel workers: pyproject.toml's addopts); more arguments go to pytest. The
 # slowest listed, for keeping CI under 10 minutes
 tests_rc=0

@@ -53,9 +53,50 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     )
 
 
+# A test that mostly waits on a board's clock (real time over a pty) leaves its core idle; xdist hands out
+# tests in collection order, so a module of them ran on every worker at once and left the 2-core machine up to
+# 88% idle for half a minute (vmstat beside a per-test timeline). Marked per module, they are spread evenly
+# through the run instead. Only for modules without module-scoped fixtures (a module split up sets those up
+# again).
+WAITS_MARKER = "waits: mostly waits on a board's clock; spread through the run (tests/conftest.py)"
+
+
+def _round_robin_by_module(items: list[pytest.Item]) -> list[pytest.Item]:
+    """One of each module's in turn (each module's in its order): a module's last test is not left for the end of
+    the run, where a long one would be all that runs."""
+    by_module: dict[str, list[pytest.Item]] = {}
+    for item in items:
+        by_module.setdefault(item.nodeid.split("::")[0], []).append(item)
+    queues = list(by_module.values())
+    return [q[k] for k in range(max(map(len, queues), default=0)) for q in queues if k < len(q)]
+
+
+def spread_waiting(items: list[pytest.Item]) -> list[pytest.Item]:
+    """items with those marked `waits` placed evenly among the others, the others in their order, the waiting
+    ones taken a module at a time in turn."""
+    waiting = _round_robin_by_module([item for item in items if item.get_closest_marker("waits")])
+    others = [item for item in items if not item.get_closest_marker("waits")]
+    if not waiting or not others:
+        return items
+    out: list[pytest.Item] = []
+    step = len(others) / len(waiting)
+    w = 0
+    for k, item in enumerate(others):
+        out.append(item)
+        while w < len(waiting) and (w + 0.5) * step <= k + 1:
+            out.append(waiting[w])
+            w += 1
+    return out + waiting[w:]
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """The fast tier: deselect the costly tests unless --full, or a -m expression chooses by marker itself (a test
-    named on the command line, PATH::NAME, runs whatever it costs)."""
+    named on the command line, PATH::NAME, runs whatever it costs). Then the waiting tests spread out."""
+    _choose_tier(config, items)
+    items[:] = spread_waiting(items)
+
+
+def _choose_tier(config: pytest.Config, items: list[pytest.Item]) -> None:
     if config.getoption("--full") or config.getoption("markexpr"):
         return
     named = {arg.split("[")[0] for arg in config.args if "::" in arg}  # a test asked for by name always runs
@@ -89,6 +130,7 @@ def pytest_configure(config: pytest.Config) -> None:
     worker has its own. And the cost markers, declared here once (--strict-markers refuses any other)."""
     for name, why in COSTLY_MARKERS.items():
         config.addinivalue_line("markers", f"{name}: {why} (the full tier only: pytest --full)")
+    config.addinivalue_line("markers", WAITS_MARKER)
     home = Path(tempfile.mkdtemp(prefix="hilstation-test-home-"))
     os.environ["XDG_CONFIG_HOME"] = str(home / "config")
     os.environ["XDG_STATE_HOME"] = str(home / "state")

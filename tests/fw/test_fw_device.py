@@ -60,6 +60,8 @@ from tests.fw.device import (
 )
 from tests.sim.client import Client
 
+pytestmark = pytest.mark.waits  # the C device on a pty streams in real time
+
 DEFAULT_UID = bytes.fromhex("485346572d484f535400000000000001")
 
 

@@ -18,7 +18,8 @@ from tests.conftest import hilstation
 from tests.loop.boards import Board
 from tests.loop.conftest import KINDS, TUNED, write_record
 
-pytestmark = pytest.mark.slow  # push against both devices over ptys, faults and reconnects included
+# push against both devices over ptys, faults and reconnects included
+pytestmark = [pytest.mark.slow, pytest.mark.waits]
 
 
 def push(board: Board, *args: str, cwd: Path) -> tuple[int, str, str]:

@@ -14,7 +14,7 @@ from tests.conftest import SUMMARY, hilstation
 from tests.loop.boards import Board
 from tests.loop.conftest import KINDS, TUNED, write_record
 
-pytestmark = pytest.mark.slow  # push and verify against both devices over ptys, in real time
+pytestmark = [pytest.mark.slow, pytest.mark.waits]  # push and verify against both devices over ptys, in real time
 
 
 def push_and_verify(board: Board, params: dict[str, object], tmp_path: Path) -> dict[str, Any]:

@@ -21,7 +21,7 @@ from tests.loop.boards import Board
 from tests.loop.conftest import KINDS, TUNED, write_record
 from tests.loop.test_push_e2e import board_values, push
 
-pytestmark = pytest.mark.slow  # boards over ptys with outages: the full tier
+pytestmark = [pytest.mark.slow, pytest.mark.waits]  # boards over ptys with outages: the full tier
 
 OTHER = {"cf_b": 0.97, "gyro_avg_len": 3}  # the other board's parameters, unlike the pushed board's
 

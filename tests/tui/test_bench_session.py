@@ -24,7 +24,7 @@ from tests.fw.device import start_fw_host, stop_fw_host
 from tests.loop.boards import sensor_file
 from tests.tui.helpers import confirm, connected, idle, message, press, rows, until
 
-pytestmark = pytest.mark.slow  # a whole bench session against both boards at 5x real time
+pytestmark = [pytest.mark.slow, pytest.mark.waits]  # a whole bench session against both boards at 5x real time
 
 
 @pytest.fixture(params=["sim", "fw-host"])

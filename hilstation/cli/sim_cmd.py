@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     require_file(args.link, "--link", "the link is a symlink to the board's pty")
     options = options_from_pairs(_pairs(args))
     duration = parse_duration_s(args.duration) if args.duration else None
-    device = SimDevice(options, count_delivered=True)  # the exit line reports what the host read
+    device = SimDevice(options, count_delivered=True, served=True)  # the exit line reports what the host read
     cls, kwargs = _endpoint_factory(args)
     stop = {"flag": False}
 

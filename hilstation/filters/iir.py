@@ -12,7 +12,6 @@ lfilter_zi and lfiltic are the formulas of scipy.signal's butter, lfilter_zi and
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Callable, Sequence
 from typing import cast
 
@@ -75,18 +74,11 @@ def _kernel() -> Kernel:
 # column through one order) costs 0.1-1 us. So until the kernel is loaded, calls of at most INTERPRETED_CALL_STEPS
 # steps run interpreted, up to INTERPRETED_BUDGET_STEPS in all (a few tenths of a second): a short process (a
 # probe, a push, a minute's capture from a board at max speed) never loads numba, a long one loads it once the
-# interpreter has cost it about what the load does. A board that follows a clock lifts the budget
-# (keep_short_calls_interpreted): its blocks are a few samples, and loading numba mid-stream would stall it.
+# interpreter has cost it about what the load does. A board that follows a clock loads the kernel before its
+# clock starts (sim/device.py): the load must not stall it mid-stream.
 INTERPRETED_CALL_STEPS = 4096
 INTERPRETED_BUDGET_STEPS = 1_000_000
-_budget = {"steps": float(INTERPRETED_BUDGET_STEPS)}  # what this process may still run interpreted
-
-
-def keep_short_calls_interpreted() -> None:
-    """For a process that runs a board on a clock: short calls stay interpreted however many there are (at
-    100 Hz a few milliseconds of CPU a second), so that numba's load never stalls the board mid-stream; a long
-    call (a host-side analysis) still loads it."""
-    _budget["steps"] = math.inf
+_budget = {"steps": INTERPRETED_BUDGET_STEPS}  # what this process may still run interpreted
 
 
 def _run(b: F64, a: F64, x: F64, zi: F64) -> tuple[F64, F64]:

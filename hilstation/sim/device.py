@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from hilstation.filters.iir import keep_short_calls_interpreted
+from hilstation.filters.iir import compile_kernel
 from hilstation.sim import flash as flashlib
 from hilstation.sim.firmware import Counters, Firmware
 from hilstation.sim.identity import device_uid
@@ -39,16 +39,18 @@ class SimStats:
 class SimDevice:
     """One simulated board, powered on at construction."""
 
-    def __init__(self, options: SimOptions, *, count_delivered: bool = False) -> None:
-        """count_delivered: count the samples the host reads even without faults (the served board's summary)."""
+    def __init__(self, options: SimOptions, *, count_delivered: bool = False, served: bool = False) -> None:
+        """count_delivered: count the samples the host reads even without faults (the served board's summary).
+        served: a board on a port until it is stopped (hilstation sim), which runs long at any speed."""
         self.options = options
         self.lock = threading.RLock()
-        # a board that follows a clock keeps its filters' short blocks interpreted: loading the compiled recursion
-        # on first use stalled the first samples and the board caught up on them in a burst, and loading it before
-        # the clock started cost every such process 0.6 s of CPU. A board at max speed has no clock to keep: its
-        # process loads numba only once it has run long enough to gain from it (filters/iir.py)
-        if options.realtime:
-            keep_short_calls_interpreted()
+        # a board that follows a clock loads the filters' compiled recursion (or compiles it) now, before its clock
+        # starts: on first use it stalled the first samples, and the board caught up on them in a burst; a served
+        # board too, at any speed (it runs long, and its sustained rate is what it is measured by). A board in a
+        # command's own process at max speed has no clock to keep: the process loads numba only once it has run
+        # long enough to gain from it (filters/iir.py), and a short run (a probe, a push) never does
+        if options.realtime or served:
+            compile_kernel()
         self._t0 = time.monotonic()
         self._sim_us = 0
         self.flash: flashlib.FlashStore

@@ -87,10 +87,15 @@ def _map_path_groups(node: Any) -> list[Any]:
     return renamed
 
 
-def _corrected(node: Any, defs: Any, item: Any, options: Any) -> Any:
+def normalise_paths(node: Any) -> None:
+    """Every path's data as pyqtgraph can read it: single spaces, no "Z" (the Qt >= 6.7 fix above)."""
     for path in node.getElementsByTagName("path"):
         tokens = [t for t in path.getAttribute("d").split() if t not in ("Z", "z")]
         path.setAttribute("d", " ".join(tokens))
+
+
+def _corrected(node: Any, defs: Any, item: Any, options: Any) -> Any:
+    normalise_paths(node)
     renamed = _map_path_groups(node)
     try:
         return _original(node, defs, item, options)

@@ -182,8 +182,7 @@ def _pyqtgraphs_own_svg(item: Any, path: Path) -> None:
     from hilstation.plots import svg
 
     def normalised_only(node: Any, defs: Any, item: Any, options: Any) -> Any:
-        for p in node.getElementsByTagName("path"):
-            p.setAttribute("d", " ".join(t for t in p.getAttribute("d").split() if t not in ("Z", "z")))
+        svg.normalise_paths(node)
         return svg._original(node, defs, item, options)
 
     svg._module.correctCoordinates = normalised_only

@@ -16,12 +16,19 @@ from typing import Any, TypeVar
 
 import pytest
 
+from hilstation.cli.main import BLAS_THREADS_ENV
+
 # Textual's animations (a tab's underline, a scroll) jump to their end: what a test asserts is the state they end
 # in, and run_test's pilot waited out every one (a tenth of the TUI tests' CPU, a third of their time). Set before
 # Textual is imported (it reads the variable once); the TUI run by hand still animates
 os.environ.setdefault("TEXTUAL_ANIMATIONS", "none")
+# The tests' own numerics (the workers, and every process they start) with the BLAS threads a hilstation command
+# runs with (hilstation/cli/main.py): three workers on two cores, each with a spinning thread pool, lost an eighth
+# of their CPU to them
+for _name, _value in BLAS_THREADS_ENV.items():
+    os.environ.setdefault(_name, _value)
 
-from tests.sim_process import SimProcess, StartSim
+from tests.sim_process import SimProcess, StartSim  # noqa: E402 (it loads numpy: after the settings above)
 
 T = TypeVar("T")
 

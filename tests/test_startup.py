@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -148,3 +149,33 @@ def test_every_name_of_the_filters_package_is_its_modules_own() -> None:
     assert set(filters.__all__) <= set(dir(filters))
     with pytest.raises(AttributeError, match="no attribute 'FilterParam'"):
         _ = filters.FilterParam  # type: ignore[attr-defined]
+
+
+# a hilstation command, then numpy's and scipy's linear algebra loaded in its process: the threads it then has
+_THREADS = """
+import os
+from hilstation.cli.main import main
+try:
+    main(["--version"])
+except SystemExit:
+    pass
+import numpy, scipy.linalg
+print(len(os.listdir("/proc/self/task")))
+"""
+
+
+def _threads_after_a_command(env_blas: str | None) -> int:
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if env_blas is not None:
+        env["OPENBLAS_NUM_THREADS"] = env_blas
+    proc = subprocess.run(
+        [sys.executable, "-c", _THREADS], capture_output=True, text=True, timeout=120, check=True, env=env
+    )
+    return int(proc.stdout.split()[-1])
+
+
+def test_a_command_runs_its_linear_algebra_on_one_thread_unless_the_user_says_otherwise() -> None:
+    # numpy's and scipy's OpenBLAS each start a pool at import; a command's process keeps only its own thread
+    assert _threads_after_a_command(None) == 1
+    # the user's own setting wins: two threads a pool, one of them the main thread, the other a worker each
+    assert _threads_after_a_command("2") == 3

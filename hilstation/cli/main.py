@@ -121,7 +121,17 @@ def _unraisable(hook: Callable[[Any], object]) -> Callable[[Any], object]:
     return on_unraisable
 
 
+# OpenBLAS (numpy's and scipy's, one pool each) starts a thread per core at import, and its idle threads spin:
+# hilstation's linear algebra is a few small matrices, while its processes run side by side (the tuner's pool, a
+# board's sim beside a capture, several boards at once), so more threads only take cores from each other. One
+# thread: numpy's import 0.22 -> 0.08 s of CPU, the calibration and tuning tests 12-25% less CPU on 2 cores.
+# Set before the subcommand imports numpy; a user's own setting wins.
+BLAS_THREADS_ENV = {"OPENBLAS_NUM_THREADS": "1"}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    for name, value in BLAS_THREADS_ENV.items():
+        os.environ.setdefault(name, value)
     args = list(sys.argv[1:] if argv is None else argv)
     command = chosen_command(args)
     debug = "--debug" in (args[: args.index(command)] if command else args)

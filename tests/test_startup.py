@@ -88,6 +88,9 @@ def test_calibrate_and_export_load_the_parameters_without_the_filter_chain(tmp_p
     chain = {"scipy.signal", "scipy.stats", "hilstation.filters.chain"}
     calibrated = modules("calibrate", str(PAPER_10MIN), "--out", str(record), cwd=tmp_path)
     assert "hilstation.filters.params" in calibrated and not chain & calibrated, sorted(chain & calibrated)
+    # nor scipy.optimize (a third of a second): the Allan fit's NNLS is calib/nnls_rows.py's, and only a tumble's
+    # pose fit takes scipy's least_squares
+    assert "hilstation.calib.allan" in calibrated and "scipy.optimize" not in calibrated
     exported = modules("export", str(record), "--format", "c-header", "-o", "p.h", cwd=tmp_path)
     assert (tmp_path / "p.h").stat().st_size > 0 and not chain & exported, sorted(chain & exported)
     # a page imports the chain (its angle figure runs it on a capture) but neither of those

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import least_squares
 
 from hilstation.calib.stationary import Interval, intervals_from_windows, static_windows
 from hilstation.errors import HilstationError
@@ -112,6 +111,9 @@ def _fit(means: F64, nominal_lsb_per_g: float, with_angles: bool) -> tuple[F64, 
     k0 = 1.0 / nominal_lsb_per_g
     p0 = np.array([0.0, 0.0, 0.0, k0, k0, k0] + ([0.0, 0.0, 0.0] if with_angles else []))
     scale = np.array([nominal_lsb_per_g * 0.01] * 3 + [k0 * 0.01] * 3 + ([1e-3] * 3 if with_angles else []))
+    # scipy.optimize (a third of a second to import) only where poses are fitted, not in every calibration
+    from scipy.optimize import least_squares  # noqa: PLC0415
+
     fit = least_squares(lambda p: _residual(means, p), p0, x_scale=scale)
     natural = np.array([nominal_lsb_per_g] * 3 + [k0] * 3 + ([1.0] * 3 if with_angles else []))
     return np.asarray(fit.x, dtype=np.float64), np.asarray(fit.jac, dtype=np.float64) * natural

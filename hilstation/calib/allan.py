@@ -17,13 +17,12 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 from numpy.polynomial import chebyshev
-from scipy.optimize import nnls
 from scipy.special import chdtrc, chdtri  # chi2.sf(x, df) = chdtrc(df, x); chi2.ppf(q, df) = chdtri(df, 1 - q)
 
 from hilstation.calib.allan_sums import (
@@ -33,7 +32,7 @@ from hilstation.calib.allan_sums import (
     second_difference_sums,
     second_difference_sums_rows,
 )
-from hilstation.calib.nnls_rows import weighted_nnls_rows
+from hilstation.calib.nnls_rows import nnls_rows, weighted_nnls_rows
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -280,13 +279,26 @@ def weighted_nnls(basis: F64, avar: F64, edf: F64, iterations: int = 5) -> F64:
     sd = model * sqrt(2 / edf) (chi-square with edf degrees of freedom). The weights use the model, not the
     data, so that points which came out low do not pull the fit down (a model a quarter of the point's value
     at the least); iterated from the data."""
+    solve = _nnls_of(basis)
     model = avar.copy()
     coef = np.zeros(basis.shape[1])
     for _ in range(iterations):
         w = np.sqrt(edf / 2) / np.maximum(model, 0.25 * avar)
-        coef, _ = nnls(basis * w[:, None], avar * w)
+        coef = solve(basis * w[:, None], avar * w)
         model = basis @ coef
     return np.asarray(coef, dtype=np.float64)
+
+
+def _nnls_of(basis: F64) -> Callable[[F64, F64], F64]:
+    """The exact solver of calib/nnls_rows.py (the bootstrap's) where the basis has full column rank, as distinct
+    power laws over as many taus do; else scipy's active-set nnls. The exact one saves a command scipy.optimize's
+    import (a third of a second of CPU, most of a calibration's start-up)."""
+    scaled = basis / np.maximum(np.linalg.norm(basis, axis=0), 1e-300)
+    if basis.shape[0] >= basis.shape[1] and np.linalg.matrix_rank(scaled) == basis.shape[1]:
+        return lambda a, b: nnls_rows(a[None], b[None])[0]
+    from scipy.optimize import nnls  # noqa: PLC0415 (a basis short of rank only: see above)
+
+    return lambda a, b: np.asarray(nnls(a, b)[0], dtype=np.float64)
 
 
 def fit_noise(curve: AllanCurve, *, min_decades: float = 0.5) -> NoiseFit:

@@ -68,8 +68,9 @@ def interrupt_when(args: list[str], loaded: int, cwd: Path) -> subprocess.Comple
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
-# numpy alone maps about 5 libraries, scipy's optimize and special bring the count to about 70 (calibrate)
-@pytest.mark.parametrize("loaded", [1, 4, 12, 25, 40, 55, 68])
+# numpy alone maps about 5 libraries, scipy's special and fft bring the count to about 42 (calibrate), the last
+# of them about a second before the command ends
+@pytest.mark.parametrize("loaded", [1, 4, 12, 25, 34, 40])
 def test_ctrl_c_while_calibrate_starts_or_works(loaded: int, tmp_path: Path) -> None:
     proc = interrupt_when(["calibrate", str(PAPER_10MIN), "--out", str(tmp_path / "r.json")], loaded, tmp_path)
     assert (proc.returncode, proc.stderr) == (130, "hilstation: interrupted\n"), proc.stderr

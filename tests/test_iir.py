@@ -100,6 +100,27 @@ def test_a_short_process_filters_without_loading_numba() -> None:
     assert out.stdout.split() == ["False", "True"], out
 
 
+def test_a_process_that_defers_the_load_filters_interpreted_past_the_budget_until_it_loads_the_kernel() -> None:
+    # a board on a clock (sim/device.py): no call may stall on numba's import; kernel_due() at half the budget
+    script = (
+        "import sys, numpy as np\n"
+        "from hilstation.filters import iir\n"
+        "iir.defer_kernel_load()\n"
+        "x = np.ones((1000, 3))\n"
+        "due = []\n"
+        "for i in range(2 * iir.INTERPRETED_BUDGET_STEPS // 3000):\n"
+        "    y, _ = iir.lfilter([0.5, 0.5], [1.0, -0.2], x, np.zeros((1, 3)))\n"
+        "    due.append(iir.kernel_due())\n"
+        "first = due.index(True) + 1  # calls of 3,000 steps each\n"
+        "print('numba' in sys.modules, round(first * 3000 / iir.INTERPRETED_BUDGET_STEPS, 2), all(due[first:]))\n"
+        "iir.compile_kernel()\n"
+        "z, _ = iir.lfilter([0.5, 0.5], [1.0, -0.2], x, np.zeros((1, 3)))\n"
+        "print(iir.kernel_due(), z.tobytes() == y.tobytes())\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.split() == ["False", "0.5", "True", "False", "True"], out
+
+
 @given(
     a=st.lists(st.floats(-2.0, 2.0, allow_nan=False), min_size=1, max_size=4).map(lambda r: [1.0, *r]),
     y=st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=1, max_size=5),

@@ -74,17 +74,33 @@ def _kernel() -> Kernel:
 # column through one order) costs 0.1-1 us. So until the kernel is loaded, calls of at most INTERPRETED_CALL_STEPS
 # steps run interpreted, up to INTERPRETED_BUDGET_STEPS in all (a few tenths of a second): a short process (a
 # probe, a push, a minute's capture from a board at max speed) never loads numba, a long one loads it once the
-# interpreter has cost it about what the load does. A board that follows a clock loads the kernel before its
-# clock starts (sim/device.py): the load must not stall it mid-stream.
+# interpreter has cost it about what the load does. A board that follows a clock must not stall on the load
+# mid-stream: it defers it (defer_kernel_load), and its own thread loads the kernel when kernel_due() says so,
+# half-way through the budget, while its calls go on interpreted (sim/device.py).
 INTERPRETED_CALL_STEPS = 4096
 INTERPRETED_BUDGET_STEPS = 1_000_000
 _budget = {"steps": INTERPRETED_BUDGET_STEPS}  # what this process may still run interpreted
+_deferred = {"load": False}  # a caller loads the kernel itself: short calls stay interpreted past the budget
+
+
+def defer_kernel_load() -> None:
+    """From now on this process's short calls run interpreted until someone calls compile_kernel(), however many
+    they are: the caller promises to load the kernel itself (off its clock's thread) once kernel_due()."""
+    _deferred["load"] = True
+
+
+def kernel_due() -> bool:
+    """The interpreted calls have run half their budget and the kernel is not loaded yet."""
+    return _budget["steps"] <= INTERPRETED_BUDGET_STEPS // 2 and not _loaded()
+
+
+def _loaded() -> bool:
+    return _kernel.cache_info().currsize > 0
 
 
 def _run(b: F64, a: F64, x: F64, zi: F64) -> tuple[F64, F64]:
     steps = x.shape[0] * x.shape[1] * (b.shape[0] - 1)
-    loaded = _kernel.cache_info().currsize > 0
-    if not loaded and steps <= INTERPRETED_CALL_STEPS and steps <= _budget["steps"]:
+    if not _loaded() and steps <= INTERPRETED_CALL_STEPS and (steps <= _budget["steps"] or _deferred["load"]):
         _budget["steps"] -= steps
         return _df2t_interpreted(b, a, x, zi)
     return _kernel()(b, a, x, zi)

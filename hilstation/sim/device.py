@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from hilstation.filters.iir import compile_kernel
+from hilstation.filters.iir import compile_kernel, defer_kernel_load, kernel_due
 from hilstation.sim import flash as flashlib
 from hilstation.sim.firmware import Counters, Firmware
 from hilstation.sim.identity import device_uid
@@ -44,12 +44,17 @@ class SimDevice:
         served: a board on a port until it is stopped (hilstation sim), which runs long at any speed."""
         self.options = options
         self.lock = threading.RLock()
-        # a board that follows a clock loads the filters' compiled recursion (or compiles it) now, before its clock
-        # starts: on first use it stalled the first samples, and the board caught up on them in a burst; a served
-        # board too, at any speed (it runs long, and its sustained rate is what it is measured by). A board in a
-        # command's own process at max speed has no clock to keep: the process loads numba only once it has run
-        # long enough to gain from it (filters/iir.py), and a short run (a probe, a push) never does
-        if options.realtime or served:
+        # The filters' compiled recursion (numba, about 0.6 s of CPU to load) only where it pays (filters/iir.py).
+        # A board that follows a clock must not stall on the load: loaded on first use, it stalled the first
+        # samples and the board caught up on them in a burst. So its filters run interpreted, and a thread of its
+        # own loads the kernel once they have run half the interpreter's budget (sync); a push, a probe or a
+        # minute's capture never loads it. A served board at max speed is measured by its sustained rate, which a
+        # load mid-run would dent: it loads the kernel now. A board in a command's own process at max speed has no
+        # clock to keep: the process loads numba once it has run long enough to gain from it.
+        self._load_kernel_when_due = options.realtime
+        if options.realtime:
+            defer_kernel_load()
+        elif served:
             compile_kernel()
         self._t0 = time.monotonic()
         self._sim_us = 0
@@ -77,6 +82,9 @@ class SimDevice:
         with self.lock:
             now = self.now_us()
             self.link.advance(now)
+            if self._load_kernel_when_due and kernel_due():
+                self._load_kernel_when_due = False
+                threading.Thread(target=compile_kernel, name="hilstation-sim-kernel", daemon=True).start()
             return now
 
     def seconds_until_next_event(self) -> float:

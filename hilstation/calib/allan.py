@@ -290,11 +290,10 @@ def weighted_nnls(basis: F64, avar: F64, edf: F64, iterations: int = 5) -> F64:
 
 
 def _nnls_of(basis: F64) -> Callable[[F64, F64], F64]:
-    """The exact solver of calib/nnls_rows.py (the bootstrap's) where the basis has full column rank, as distinct
-    power laws over as many taus do; else scipy's active-set nnls. The exact one saves a command scipy.optimize's
-    import (a third of a second of CPU, most of a calibration's start-up)."""
-    scaled = basis / np.maximum(np.linalg.norm(basis, axis=0), 1e-300)
-    if basis.shape[0] >= basis.shape[1] and np.linalg.matrix_rank(scaled) == basis.shape[1]:
+    """The exact solver of calib/nnls_rows.py (the bootstrap's) where there are at least as many taus as terms (the
+    terms' distinct power laws then have full column rank); else scipy's active-set nnls. The exact one saves a
+    command scipy.optimize's import (a third of a second of CPU, most of a calibration's start-up)."""
+    if basis.shape[0] >= basis.shape[1]:
         return lambda a, b: nnls_rows(a[None], b[None])[0]
     from scipy.optimize import nnls  # noqa: PLC0415 (a basis short of rank only: see above)
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -278,26 +278,18 @@ def weighted_nnls(basis: F64, avar: F64, edf: F64, iterations: int = 5) -> F64:
     """Non-negative least squares of the Allan variances, each weighted by its own uncertainty,
     sd = model * sqrt(2 / edf) (chi-square with edf degrees of freedom). The weights use the model, not the
     data, so that points which came out low do not pull the fit down (a model a quarter of the point's value
-    at the least); iterated from the data."""
-    solve = _nnls_of(basis)
-    model = avar.copy()
-    coef = np.zeros(basis.shape[1])
-    for _ in range(iterations):
-        w = np.sqrt(edf / 2) / np.maximum(model, 0.25 * avar)
-        coef = solve(basis * w[:, None], avar * w)
-        model = basis @ coef
-    return np.asarray(coef, dtype=np.float64)
+    at the least); iterated from the data. The iteration is the bootstrap's (calib/nnls_rows.py) on one row."""
+    solve = nnls_rows if basis.shape[0] >= basis.shape[1] else _scipy_nnls_rows
+    return np.asarray(weighted_nnls_rows(basis, avar[:, None], edf, iterations, solve)[0], dtype=np.float64)
 
 
-def _nnls_of(basis: F64) -> Callable[[F64, F64], F64]:
-    """The exact solver of calib/nnls_rows.py (the bootstrap's) where there are at least as many taus as terms (the
-    terms' distinct power laws then have full column rank); else scipy's active-set nnls. The exact one saves a
-    command scipy.optimize's import (a third of a second of CPU, most of a calibration's start-up)."""
-    if basis.shape[0] >= basis.shape[1]:
-        return lambda a, b: nnls_rows(a[None], b[None])[0]
+def _scipy_nnls_rows(a: F64, b: F64) -> F64:
+    """scipy's active-set nnls, row by row, for a basis with fewer taus than terms: nnls_rows's exact solver (the
+    one taken otherwise, which saves a command scipy.optimize's import, a third of a second of CPU) needs full
+    column rank."""
     from scipy.optimize import nnls  # noqa: PLC0415 (a basis short of rank only: see above)
 
-    return lambda a, b: np.asarray(nnls(a, b)[0], dtype=np.float64)
+    return np.array([nnls(a[r], b[r])[0] for r in range(a.shape[0])], dtype=np.float64)
 
 
 def fit_noise(curve: AllanCurve, *, min_decades: float = 0.5) -> NoiseFit:

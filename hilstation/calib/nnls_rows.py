@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -57,14 +58,16 @@ def nnls_rows(a: F64, b: F64) -> F64:
     return np.asarray(x[np.arange(rows), best] * scale, dtype=np.float64)
 
 
-def weighted_nnls_rows(basis: F64, avar: F64, edf: F64, iterations: int = 5) -> F64:
-    """calib.allan.weighted_nnls for every column of avar (T, R) at once: (R, k) coefficients. The same weights,
-    sqrt(edf / 2) / max(model, avar / 4), iterated from the data."""
+def weighted_nnls_rows(
+    basis: F64, avar: F64, edf: F64, iterations: int = 5, solve: Callable[[F64, F64], F64] = nnls_rows
+) -> F64:
+    """calib.allan.weighted_nnls for every column of avar (T, R) at once: (R, k) coefficients. The weights,
+    sqrt(edf / 2) / max(model, avar / 4), iterated from the data; solve is nnls_rows or a solver of its shapes."""
     data = np.ascontiguousarray(avar.T)  # (R, T)
     model = data.copy()
     coef = np.zeros((data.shape[0], basis.shape[1]))
     for _ in range(iterations):
         w = np.sqrt(edf / 2) / np.maximum(model, 0.25 * data)  # (R, T)
-        coef = nnls_rows(basis[None, :, :] * w[:, :, None], data * w)
+        coef = solve(basis[None, :, :] * w[:, :, None], data * w)
         model = coef @ basis.T
     return coef

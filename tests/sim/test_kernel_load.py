@@ -8,8 +8,9 @@ import json
 import subprocess
 import sys
 
-# a board at 50 times real time in a fresh interpreter, brought up to the present until its kernel is loaded: what
-# was loaded, and by which thread, at each change, with the interpreter's budget then
+# a board at 50 times real time in a fresh interpreter, brought up to the present again and again until the thread
+# that loads its kernel starts (what was loaded, and by which thread, at each change, with the interpreter's budget
+# then), and then until that thread ends
 _SCRIPT = """
 import json, sys, threading, time
 from hilstation.filters import iir
@@ -17,13 +18,16 @@ from hilstation.sim.device import SimDevice
 from hilstation.sim.options import parse_sim_url
 device = SimDevice(parse_sim_url("sim://?speed=50&flash=none"))
 seen = []
-deadline = time.monotonic() + 100  # bounds a hang; the load is what ends the loop
-while not iir._loaded() and time.monotonic() < deadline:
+loader = None
+deadline = time.monotonic() + 100  # bounds a hang; the loader's start is what ends the loop
+while loader is None and time.monotonic() < deadline:
     device.sync()
-    state = ["numba" in sys.modules, any(t.name == "hilstation-sim-kernel" for t in threading.enumerate())]
+    loader = next((t for t in threading.enumerate() if t.name == "hilstation-sim-kernel"), None)
+    state = ["numba" in sys.modules, loader is not None]
     if not seen or seen[-1][:2] != state:
         seen.append([*state, iir._budget["steps"] / iir.INTERPRETED_BUDGET_STEPS])
-    time.sleep(0.005)
+if loader is not None:
+    loader.join(100)
 print(json.dumps({"seen": seen, "loaded": iir._loaded()}))
 """
 

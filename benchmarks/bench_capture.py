@@ -5,7 +5,9 @@ Runs the real `hilstation capture` on a pty (medians of --repeats):
 1. against the replay board (benchmarks/replay_board.py: the simulated board's protocol, a prepared
    sample stream sent as fast as the pty takes it), an hour of device time: samples per second of wall
    time through the whole path (pty read, decode, loss accounting, MCAP write, a flush every second),
-   and the capture's CPU time a sample after start-up (the difference from a 10 s capture);
+   and the capture's CPU time a sample after start-up (the difference from a 10 s capture); and the rate
+   while it streams, from the file's receive times of its first and last sample (the difference of two
+   captures' wall times moves with anything that shifts the start-up's cost, by 20% between runs here);
 2. the same against `hilstation sim --speed max`, whose sensor and filter simulation sets the pace on
    this 2-core machine;
 3. in real time at 100 Hz against `hilstation sim`: the capture's CPU time over its wall time from its
@@ -30,6 +32,8 @@ import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
+
+from hilstation.log.reader import load_capture
 
 HILSTATION = [sys.executable, "-m", "hilstation"]
 
@@ -134,12 +138,13 @@ def samples_in(out: str) -> int:
 
 def fast_source(tmp: Path, label: str, repeats: int, duration: str, **source: int) -> list[float]:
     """Captures of `duration` against one board: prints the medians; returns [samples/s]."""
-    rates, per_sample, cpus = [], [], []
+    rates, per_sample, cpus, streaming = [], [], [], []
     for _ in range(repeats):
         with board(tmp, "--speed", "max", **source) as link:
             wall0, cpu0, out0 = run_capture(link, tmp / "short.mcap", "10s")  # start-up and handshake
             wall, cpu, out = run_capture(link, tmp / "max.mcap", duration)
         samples, more = samples_in(out), samples_in(out) - samples_in(out0)
+        streaming.append(streaming_rate(tmp / "max.mcap"))
         rates.append(more / (wall - wall0))
         per_sample.append((cpu - cpu0) / more * 1e6)
         cpus.append((cpu - cpu0) / (wall - wall0))
@@ -147,9 +152,16 @@ def fast_source(tmp: Path, label: str, repeats: int, duration: str, **source: in
     print(
         f"sustained ({label}): {samples} samples, after start-up {rate:,.0f} samples/s = {rate / 100:.0f}x the "
         f"paper's 100 Hz (required: 100,000 samples/s), capture CPU {100 * statistics.median(cpus):.0f}% of one "
-        f"core, {us:.1f} us a sample = {1e6 / us:,.0f} samples per second of one core"
+        f"core, {us:.1f} us a sample = {1e6 / us:,.0f} samples per second of one core; while streaming "
+        f"{statistics.median(streaming):,.0f} samples/s (receive times, first sample to last)"
     )
     return rates
+
+
+def streaming_rate(path: Path) -> float:
+    """Samples per second of wall time between the first and the last sample the capture received."""
+    received_ns = load_capture(path).host_time_ns
+    return (len(received_ns) - 1) / ((int(received_ns[-1]) - int(received_ns[0])) / 1e9)
 
 
 def main() -> int:

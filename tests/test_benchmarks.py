@@ -48,6 +48,8 @@ def test_bench_capture_prints_rates() -> None:
     for source in ("replay board", "hilstation sim --speed max"):
         m = re.search(rf"sustained \({source}\): \d+ samples, after start-up ([\d,]+) samples/s", out)
         assert m and int(m.group(1).replace(",", "")) > 2_000, out  # 20x the board's 100 Hz, on a busy machine
+        m = re.search(rf"sustained \({source}\): .*; while streaming ([\d,]+) samples/s \(receive times", out)
+        assert m and int(m.group(1).replace(",", "")) > 2_000, out
     assert re.search(r"at 100 Hz in real time: capture CPU after start-up [\d.]+% of one core", out), out
     SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
 

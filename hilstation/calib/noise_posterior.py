@@ -103,10 +103,13 @@ def mean_half_width(
 ) -> float:
     """Half-width (rate units) of the `level` interval of a duration_s-long mean about the bias; q2, n2 the
     fitted Q^2 and N^2; b, k log-spaced grids of B and K for another prior (posterior_weights)."""
-    return _half_width(posterior_weights(curve, q2, n2, b, k), q2, n2, duration_s, level)
+    return mixture_half_width(posterior_weights(curve, q2, n2, b, k), q2, n2, duration_s, level)
 
 
-def _half_width(grid: tuple[F64, F64, F64], q2: float, n2: float, duration_s: float, level: float) -> float:
+def mixture_half_width(grid: tuple[F64, F64, F64], q2: float, n2: float, duration_s: float, level: float) -> float:
+    """Half-width (rate units) of the `level` interval of a duration_s-long mean whose error is normal given
+    (B^2, K^2) and the grid's points weigh as given: grid = (B^2, K^2, weights), arrays of one shape, in squared
+    rate units, squared rate units per second and summing to 1; q2, n2 the fitted Q^2 and N^2."""
     b2, k2, w = grid
     t = float(duration_s)
     var = (3 * q2 / t**2 + n2 / t + FLICKER_AVAR * b2 + k2 * t / 3).ravel()
@@ -142,11 +145,11 @@ def bias_interval(curve: AllanCurve, q2: float, n2: float, duration_s: float, *,
     as large as the curve allows (Jeffreys' prior for K) where no excess shows."""
     seen = evidence(curve)
     reading = seen.reading
-    both = _half_width(posterior_weights(curve, q2, n2), q2, n2, duration_s, level)
+    both = mixture_half_width(posterior_weights(curve, q2, n2), q2, n2, duration_s, level)
     if reading is BiasReading.FLICKER:
         return BiasInterval(both, reading, seen)
     if reading is BiasReading.EITHER:
-        walk = _half_width(posterior_weights(curve, q2, n2, b=np.zeros(1)), q2, n2, duration_s, level)
+        walk = mixture_half_width(posterior_weights(curve, q2, n2, b=np.zeros(1)), q2, n2, duration_s, level)
         return BiasInterval(max(both, walk), reading, seen)
-    hidden = _half_width(_weights(curve, q2, n2, None, None, jeffreys_k=True), q2, n2, duration_s, level)
+    hidden = mixture_half_width(_weights(curve, q2, n2, None, None, jeffreys_k=True), q2, n2, duration_s, level)
     return BiasInterval(max(both, hidden), reading, seen)

@@ -15,7 +15,13 @@ axis, the same tempered Allan likelihood over a grid of B and K under two priors
 Each prints coverage, median half-width / correct and the share below half the correct width, per
 population and seed, beside the product's.
 
-    .venv/bin/python tools/bias_readings_oracle.py [--seeds 1 2 3] [--records 200]
+With --theo1: whether the longest taus tell a walk from flicker where the product's readings cannot, with Theo1
+(NIST SP 1065, 5.2.14), which reaches 0.75 T where the Allan variance stops at T / 4. For the flicker and walk
+populations' axes of each reading, how well four statistics tell the walk population's axes from the
+flicker one's (the AUC: 0.5 not at all, 1 always): the Allan variance at T/4 over the white level there, its
+rise from T/16, Theo1 at 0.75 T over the white level, its rise from 0.25 T (1 s bin means).
+
+    .venv/bin/python tools/bias_readings_oracle.py [--seeds 1 2 3] [--records 200] [--theo1]
 """
 
 from __future__ import annotations
@@ -31,10 +37,10 @@ import numpy.typing as npt
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from hilstation.calib.allan import FLICKER_AVAR, AllanCurve
-from hilstation.calib.gyro import GyroAxis
+from hilstation.calib.gyro import GyroAxis, gyro_axes
 from hilstation.calib.noise_posterior import mixture_half_width
 from hilstation.calib.readings import points_per_octave
-from tests.calib.populations import DRAW, DURATION_S, figures, population
+from tests.calib.populations import DRAW, DURATION_S, LSB_PER_DPS, TS_S, figures, population, records
 from tests.calib.truth import GyroTruth
 
 F64 = npt.NDArray[np.float64]
@@ -94,11 +100,72 @@ def oracle_axes(axes: list[tuple[GyroAxis, GyroTruth]], kind: str, mixture: bool
     return out
 
 
+def theo1(phase_s: F64, m: int) -> float:
+    """Theo1 (squared rate units) of phase_s (rate x s, one point a second) at tau = 0.75 m s, m even."""
+    n, half = phase_s.size, m // 2
+    i = np.arange(0, n - m)
+    total = 0.0
+    for d in range(half):
+        a = (phase_s[i] - phase_s[i - d + half]) + (phase_s[i + m] - phase_s[i + d + half])
+        total += float(np.dot(a, a)) / (half - d)
+    return total / (0.75 * (n - m) * m * m)
+
+
+def allan(phase_s: F64, m: int) -> float:
+    """Overlapping Allan variance of phase_s (one point a second) at tau = m s."""
+    d = phase_s[2 * m :] - 2 * phase_s[m:-m] + phase_s[: -2 * m]
+    return float(np.mean(d * d)) / (2 * m * m)
+
+
+def long_tau_statistics(rates_dps: F64, n2: F64) -> list[tuple[float, float, float, float]]:
+    """Per axis of rates_dps (N, 3) at TS_S, with its fitted N^2: the Allan variance at T/4 over the white
+    level, its rise from T/16, Theo1 at 0.75 T over the white level, its rise from 0.25 T."""
+    per_s = round(1 / TS_S)
+    bins = rates_dps[: rates_dps.shape[0] // per_s * per_s].reshape(-1, per_s, 3).mean(axis=1)
+    t_s = bins.shape[0]
+    out = []
+    for j in range(3):
+        phase = np.concatenate([[0.0], np.cumsum(bins[:, j] - bins[:, j].mean())])
+        a_long, a_short = allan(phase, t_s // 4), allan(phase, t_s // 16)
+        th_long, th_short = theo1(phase, t_s), theo1(phase, t_s // 3 // 2 * 2)
+        out.append(
+            (a_long / (n2[j] / (t_s // 4)), a_long / a_short, th_long / (n2[j] / (0.75 * t_s)), th_long / th_short)
+        )
+    return out
+
+
+def auc(low: F64, high: F64) -> float:
+    """The chance that a draw of `high` exceeds one of `low` (ties half)."""
+    return float(np.mean(low[:, None] < high[None, :]) + 0.5 * np.mean(low[:, None] == high[None, :]))
+
+
+def theo1_table(seed: int, count: int) -> None:
+    stats: dict[tuple[str, str], list[tuple[float, float, float, float]]] = {}
+    for kind in ("flicker", "walk"):
+        for rates, _ in records(kind, seed, count):
+            axes = gyro_axes(rates, TS_S, LSB_PER_DPS)
+            n2 = np.array([g.fit.coefficients["N"] ** 2 for g in axes])
+            for g, row in zip(axes, long_tau_statistics(rates, n2), strict=True):
+                stats.setdefault((kind, g.bias_reading.value), []).append(row)
+    names = ("Allan T/4 over white", "Allan T/16 -> T/4", "Theo1 0.75 T over white", "Theo1 0.25 T -> 0.75 T")
+    for reading in sorted({r for _, r in stats}):
+        flick, walk = (np.array(stats.get((k, reading), [])) for k in ("flicker", "walk"))
+        if not len(flick) or not len(walk):
+            continue
+        cells = [f"{name} {auc(flick[:, i], walk[:, i]):.2f}" for i, name in enumerate(names)]
+        print(f"seed {seed}, read '{reading}' ({len(flick)} flicker, {len(walk)} walk axes), AUC: " + "; ".join(cells))
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     parser.add_argument("--records", type=int, default=200)
+    parser.add_argument("--theo1", action="store_true", help="the long-tau statistics' table instead")
     args = parser.parse_args()
+    if args.theo1:
+        for seed in args.seeds:
+            theo1_table(seed, args.records)
+        return 0
     print("coverage / median half-width over correct / below 0.5; table: flicker 93-97% / 0.8-1.3 / <= 2%, walk")
     print("and mixed 92-97% / 0.8-1.5 / <= 2%")
     for kind in DRAW:

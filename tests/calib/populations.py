@@ -12,9 +12,10 @@ plus, by population:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
+import numpy.typing as npt
 
 from hilstation.calib.gyro import GyroAxis, gyro_axes
 from tests.calib.truth import GyroTruth, gyro_axis
@@ -58,14 +59,20 @@ def _truth(rng: np.random.Generator, *, b: float, k: float) -> GyroTruth:
 DRAW: dict[str, Callable[[np.random.Generator], GyroTruth]] = {"flicker": _flicker, "walk": _walk, "mixed": _mixed}
 
 
-def population(kind: str, seed: int, records: int) -> list[tuple[GyroAxis, GyroTruth]]:
-    """`records` one-hour records of three independent axes each, calibrated as hilstation calibrates."""
+def records(kind: str, seed: int, count: int) -> Iterator[tuple[npt.NDArray[np.float64], list[GyroTruth]]]:
+    """`count` one-hour records of three independent axes each: the rates (deg/s, shape (360000, 3)) and each
+    axis's truth."""
     rng = np.random.default_rng(seed)
     n = round(DURATION_S / TS_S)
-    out: list[tuple[GyroAxis, GyroTruth]] = []
-    for _ in range(records):
+    for _ in range(count):
         truths = [DRAW[kind](rng) for _ in range(3)]
-        rates = np.column_stack([gyro_axis(t, n, rng) for t in truths])
+        yield np.column_stack([gyro_axis(t, n, rng) for t in truths]), truths
+
+
+def population(kind: str, seed: int, count: int) -> list[tuple[GyroAxis, GyroTruth]]:
+    """`count` one-hour records of three independent axes each, calibrated as hilstation calibrates."""
+    out: list[tuple[GyroAxis, GyroTruth]] = []
+    for rates, truths in records(kind, seed, count):
         out += list(zip(gyro_axes(rates, TS_S, LSB_PER_DPS), truths, strict=True))
     return out
 

@@ -16,7 +16,7 @@ Each prints coverage, median half-width / correct and the share below half the c
 population and seed, beside the product's.
 
 With --theo1: whether the longest taus tell a walk from flicker where the product's readings cannot, with Theo1
-(NIST SP 1065, 5.2.14), which reaches 0.75 T where the Allan variance stops at T / 4. For the flicker and walk
+(Howe and Tasset; NIST SP 1065), which reaches 0.75 T where the Allan variance stops at T / 4. For the flicker and walk
 populations' axes of each reading, how well four statistics tell the walk population's axes from the
 flicker one's (the AUC: 0.5 not at all, 1 always): the Allan variance at T/4 over the white level there, its
 rise from T/16, Theo1 at 0.75 T over the white level, its rise from 0.25 T (1 s bin means).

@@ -36,10 +36,9 @@ import numpy.typing as npt
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from hilstation.calib.allan import FLICKER_AVAR, AllanCurve
+from hilstation.calib.allan import FLICKER_AVAR, AllanCurve, overlapping_avar
 from hilstation.calib.gyro import GyroAxis, gyro_axes
-from hilstation.calib.noise_posterior import mixture_half_width
-from hilstation.calib.readings import points_per_octave
+from hilstation.calib.noise_posterior import mixture_half_width, posterior_weights
 from tests.calib.populations import DRAW, DURATION_S, LSB_PER_DPS, TS_S, figures, population, records
 from tests.calib.truth import GyroTruth
 
@@ -72,20 +71,12 @@ def prior(kind: str, n2: float) -> F64:
     return np.asarray(p / total if total > 0 else p, dtype=np.float64)
 
 
-def log_likelihood(curve: AllanCurve, q2: float, n2: float) -> F64:
-    """The posterior's tempered Allan likelihood (calib/noise_posterior.py) over the grid, Q and N at the fit."""
-    tau, avar = curve.tau_s, curve.adev**2
-    b2, k2 = np.meshgrid(B_GRID**2, K_GRID**2, indexing="ij")
-    model = (3 * q2 / tau**2 + n2 / tau)[None, None, :] + FLICKER_AVAR * b2[..., None] + k2[..., None] * (tau / 3)
-    model = np.maximum(model, 1e-300)
-    shape = curve.edf / (2 * points_per_octave(tau))
-    return np.asarray(np.sum(shape * (-np.log(model) - avar / model), axis=-1), dtype=np.float64)
-
-
-def half_width(log_l: F64, weights: F64, q2: float, n2: float) -> float:
-    b2, k2 = np.meshgrid(B_GRID**2, K_GRID**2, indexing="ij")
-    log_post = np.where(weights > 0, log_l + np.log(np.maximum(weights, 1e-300)), -np.inf)
-    post = np.exp(log_post - log_post.max())
+def half_width(curve: AllanCurve, prior_weights: F64, q2: float, n2: float) -> float:
+    """The interval's half-width under the product's own tempered Allan likelihood over the grid (posterior_weights
+    of calib/noise_posterior.py, Q and N at the fit) times prior_weights (the grid's shape)."""
+    b2, k2, likelihood = posterior_weights(curve, q2, n2, B_GRID, K_GRID)
+    # floored: a prior whose whole support the curve rules out still gives a (wide) interval, not 0 / 0
+    post = np.maximum(likelihood, 1e-300) * prior_weights
     return mixture_half_width((b2, k2, post / post.sum()), q2, n2, DURATION_S, 0.95)
 
 
@@ -95,7 +86,7 @@ def oracle_axes(axes: list[tuple[GyroAxis, GyroTruth]], kind: str, mixture: bool
     for g, t in axes:
         q2, n2 = g.fit.coefficients["Q"] ** 2, g.fit.coefficients["N"] ** 2
         w = np.mean([prior(k, n2) for k in DRAW], axis=0) if mixture else prior(kind, n2)
-        h = half_width(log_likelihood(g.curve, q2, n2), w, q2, n2)
+        h = half_width(g.curve, w, q2, n2)
         out.append((replace(g, bias_ci95_dps=h), t))
     return out
 
@@ -111,12 +102,6 @@ def theo1(phase_s: F64, m: int) -> float:
     return total / (0.75 * (n - m) * m * m)
 
 
-def allan(phase_s: F64, m: int) -> float:
-    """Overlapping Allan variance of phase_s (one point a second) at tau = m s."""
-    d = phase_s[2 * m :] - 2 * phase_s[m:-m] + phase_s[: -2 * m]
-    return float(np.mean(d * d)) / (2 * m * m)
-
-
 def long_tau_statistics(rates_dps: F64, n2: F64) -> list[tuple[float, float, float, float]]:
     """Per axis of rates_dps (N, 3) at TS_S, with its fitted N^2: the Allan variance at T/4 over the white
     level, its rise from T/16, Theo1 at 0.75 T over the white level, its rise from 0.25 T."""
@@ -124,9 +109,10 @@ def long_tau_statistics(rates_dps: F64, n2: F64) -> list[tuple[float, float, flo
     bins = rates_dps[: rates_dps.shape[0] // per_s * per_s].reshape(-1, per_s, 3).mean(axis=1)
     t_s = bins.shape[0]
     out = []
+    allan = overlapping_avar(bins, 1.0, np.array([t_s // 4, t_s // 16]))  # (2, 3)
     for j in range(3):
         phase = np.concatenate([[0.0], np.cumsum(bins[:, j] - bins[:, j].mean())])
-        a_long, a_short = allan(phase, t_s // 4), allan(phase, t_s // 16)
+        a_long, a_short = float(allan[0, j]), float(allan[1, j])
         th_long, th_short = theo1(phase, t_s), theo1(phase, t_s // 3 // 2 * 2)
         out.append(
             (a_long / (n2[j] / (t_s // 4)), a_long / a_short, th_long / (n2[j] / (0.75 * t_s)), th_long / th_short)

@@ -13,6 +13,8 @@
 #   make fw-test      firmware core unit tests (tests/test_fw.c) under ASan/UBSan
 #   make fw-arm-size  the firmware core + codec + filter linked for the LPC1768 (Cortex-M3): flash/RAM/stack
 #   make lpc1768-bin  $(BUILD)/hs_fw_lpc1768.bin, the image to copy onto the mbed LPC1768's USB drive
+#   make lpc1768-emu-run [SENSORS=records.bin]  that very .bin on the emulated LPC1768 (hilstation emu), UART0
+#                     on a pty; make emu-models builds the sensor models it reads
 #   make qemu-elf     the same core for QEMU's mps2-an385 (emulated Cortex-M3): $(BUILD)/fwarm/hs_fw_mps2.elf
 #   make qemu-run [SENSORS=records.bin]  runs it in qemu-system-arm with its UART on a pty
 #   make drivers-test the ITG-3200 and ADXL345 drivers (fw/drivers/) against register-level sensor models
@@ -44,7 +46,7 @@ ARM_OBJCOPY ?= arm-none-eabi-objcopy
 comma := ,
 ARM_FLAGS := -mcpu=cortex-m3 -mthumb -Os -ffunction-sections -fdata-sections -fstack-usage
 
-.PHONY: test vectors random-stream fuzz fuzz-build fuzz-smoke fuzz-merge fuzz-coverage decode-dump filter arm-size fw-host fw-test fw-arm-size lpc1768-bin qemu-elf qemu-run drivers-test \
+.PHONY: emu-models lpc1768-emu-run test vectors random-stream fuzz fuzz-build fuzz-smoke fuzz-merge fuzz-coverage decode-dump filter arm-size fw-host fw-test fw-arm-size lpc1768-bin qemu-elf qemu-run drivers-test \
 	drivers-arm-size clean FORCE
 
 test: vectors random-stream filter fw-test drivers-test
@@ -220,6 +222,11 @@ qemu-run: $(BUILD)/fwarm/hs_fw_mps2.elf
 	$(QEMU) -M mps2-an385 -nographic -monitor none -serial pty -kernel $< -chardev stdio,id=semi \
 		-semihosting-config enable=on,target=native,chardev=semi,arg=hs_fw_mps2$(if $(SENSORS),$(comma)arg=--sensors$(comma)arg=$(abspath $(SENSORS)))
 
+# the very .bin a user drags onto the mbed, run on the emulated LPC1768 (hilstation/emu/; `pip install
+# hilstation[emu]`): its UART0 on a pty the host tools open; SENSORS=feed.bin for what the sensors measure
+lpc1768-emu-run: $(BUILD)/hs_fw_lpc1768.bin $(EMU_MODELS)
+	$(PYTHON) -m hilstation emu $(abspath $<) --models $(abspath $(EMU_MODELS))$(if $(SENSORS), --sensors $(abspath $(SENSORS)))
+
 fw-arm-size: $(BUILD)/fwarm/hs_fw_lpc1768.elf
 	$(ARM_SIZE) $<
 	@$(ARM_SIZE) $< | awk 'NR == 2 { printf "fw core for Cortex-M3: flash %d B (text+data), RAM %d B (data+bss)\n", $$1 + $$2, $$2 + $$3 }'
@@ -234,6 +241,13 @@ $(BUILD)/test_drivers: tests/test_drivers.c fw/models/sensor_models.c fw/models/
 
 drivers-test: $(BUILD)/test_drivers
 	$(BUILD)/test_drivers
+
+# the same register models as a shared library: the LPC1768 emulator's I2C slaves (hilstation/emu/)
+EMU_MODELS := $(BUILD)/libhs_sensor_models.so
+$(EMU_MODELS): fw/models/sensor_bus_lib.c fw/models/sensor_models.c fw/models/sensor_models.h $(DRIVER_HDR) | $(BUILD)
+	$(CC) $(WARN) -O2 -fPIC -shared -Ifw/drivers -Ifw/models fw/models/sensor_bus_lib.c fw/models/sensor_models.c -o $@
+
+emu-models: $(EMU_MODELS)
 
 # the drivers as the LPC1768 build compiles them (-Werror, Cortex-M3): code size and deepest frame
 drivers-arm-size: $(patsubst %.c,$(BUILD)/fwarm/%.o,$(DRIVER_SRC))

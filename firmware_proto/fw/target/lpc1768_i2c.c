@@ -94,11 +94,13 @@ void lpc1768_i2c_recover(void)
 void lpc1768_i2c_init(void)
 {
     PCONP |= PCONP_PCI2C1;
-    pins_i2c();
     I2C1SCLH = PCLK_HZ / BUS_HZ / 2u;
     I2C1SCLL = PCLK_HZ / BUS_HZ / 2u;
+    /* A sensor in the middle of a byte when the MCU was reset (the watchdog, a REBOOT: the sensors keep their
+     * power) still holds SDA low: free the bus before the first transfer, or that transfer times out and the
+     * part is taken for absent (found on the emulated board, tests/emu). Costs nothing on a free bus. */
+    lpc1768_i2c_recover(); /* ends with the pins on I2C1 and the interface enabled */
     I2C1CONCLR = CON_STA | CON_SI | CON_AA;
-    I2C1CONSET = CON_EN;
 }
 
 /* Wait for SI: the next state, or 0xFF after I2C_WAIT_US (or WAIT_POLLS polls, should TIMER0 not run). */

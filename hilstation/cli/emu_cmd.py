@@ -42,6 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--uid", help="the part's serial number (IAP command 58) as 32 hex digits")
     parser.add_argument("--speed", default="1", help="1 = real time, N = N times, max = as fast as it runs [1]")
     parser.add_argument("--link", type=Path, help="keep a symlink at this path to the pty")
+    parser.add_argument(
+        "--drive", type=Path, help="a folder standing for the mbed's USB drive: a .bin copied there is programmed"
+    )
     parser.add_argument("--fault", action="append", default=[], help=f"board faults: {FAULTS}; repeat")
     parser.add_argument("--for", dest="duration", help="stop after this much emulated time (e.g. 30s)")
     parser.add_argument("--models", type=Path, default=DEFAULT_MODELS, help="the sensor models' shared library")
@@ -116,7 +119,8 @@ def _flash_path(option: str | None, serial: tuple[int, ...]) -> Path | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hilstation.emu.lpc1768.board import Lpc1768  # noqa: PLC0415 (unicorn loads only for emu)
+    from hilstation.emu.drive import InterfaceDrive  # noqa: PLC0415
+    from hilstation.emu.lpc1768.board import Lpc1768, period_figures  # noqa: PLC0415 (unicorn loads for emu only)
     from hilstation.emu.lpc1768.sensors import SensorFeed  # noqa: PLC0415
     from hilstation.emu.run import Runner  # noqa: PLC0415
     from hilstation.sim.serve import PtyEndpoint  # noqa: PLC0415
@@ -126,8 +130,13 @@ def run(args: argparse.Namespace) -> int:
     serial = _serial(args.uid)
     faults = _faults(args.fault)
     until_s = parse_duration_s(args.duration) if args.duration else None
+    drive = None
+    if args.drive is not None:
+        if not args.drive.is_dir():
+            raise UsageError(f"--drive {args.drive}: not a folder")
+        drive = InterfaceDrive(args.drive)
     try:
-        image = args.image.read_bytes()
+        image = (drive.initial() if drive else None) or args.image.read_bytes()
     except OSError as exc:
         raise UsageError(
             f"cannot read the image {args.image}: {exc.strerror or exc} (make -C firmware_proto lpc1768-bin)"
@@ -135,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.models.exists():
         raise UsageError(f"no sensor models at {args.models}: make -C firmware_proto emu-models builds them")
     endpoint = PtyEndpoint(args.link)
-    runner = Runner(endpoint, speed)
+    runner = Runner(endpoint, speed, drive)
     extra = {"serial": serial} if serial is not None else {}
     board = Lpc1768(
         image,
@@ -174,6 +183,7 @@ def run(args: argparse.Namespace) -> int:
             "i2c_transfers": board.dev.i2c1.transfers,
             "uart_overruns": board.dev.uart0.overruns,
             "uart_lost": board.dev.uart0.lost,
+            "periods": period_figures(list(board.periods)),
         }
         write_text(args.stats_json, json.dumps(out, indent=1) + "\n")
     return 0

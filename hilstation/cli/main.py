@@ -39,6 +39,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("report_cmd", "one HTML page of a board: device, capture, figures, calibration, tuning, pushes"),
     "probe": ("probe_cmd", "connect to a board, show what it is and a short look at its data"),
     "sim": ("sim_cmd", "run a simulated board on a pty or TCP port"),
+    "flash": ("flash_cmd", "copy the LPC1768 image onto the mbed's USB drive, wait for the board, probe it"),
     "emu": ("emu_cmd", "run the LPC1768 image on an emulated mbed, its UART on a pty"),
     "sensor-feed": ("feed_cmd", "write raw sensor records for the C firmware's host build"),
     "protocol": ("protocol_cmd", "show the wire protocol or decode captured bytes"),

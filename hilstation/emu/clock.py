@@ -17,6 +17,7 @@ class Clock:
         self._ns_at_mark = 0.0
         self._cycles_at_mark = 0
         self.skipped_ns = 0.0
+        self.waited_ns = 0.0  # of which awake: the CPU polling a peripheral (a busy wait)
 
     @property
     def now_ns(self) -> float:
@@ -27,13 +28,20 @@ class Clock:
         self._mark()
         self.cclk_hz = hz
 
-    def skip_to(self, t_ns: float) -> None:
-        """Time passes to t_ns without instructions (asleep, or waiting on a peripheral)."""
+    def skip_to(self, t_ns: float, *, asleep: bool = False) -> None:
+        """Time passes to t_ns without instructions: asleep in WFI, or (asleep=False) polling a peripheral, which
+        counts as busy time, the cycles the CPU spins there."""
         now = self.now_ns
         if t_ns > now:
             self._mark()
             self._ns_at_mark = t_ns
             self.skipped_ns += t_ns - now
+            if not asleep:
+                self.waited_ns += t_ns - now
+
+    def busy_cycles(self) -> float:
+        """Cycles awake: the instructions and the busy waits at the clock of the moment (approximately)."""
+        return self.cycles + self.waited_ns * self.cclk_hz / 1e9
 
     def cycles_until(self, t_ns: float) -> int:
         """Instructions that take the clock to t_ns (at least 1)."""

@@ -85,6 +85,7 @@ class CortexM3:
         self.active: list[int] = []  # exception numbers, innermost last
         self.sleeping = False
         self._resume = 0
+        self._watching: list[int] = []
         self.stop_at = 0  # clock.cycles at which the running slice ends
         self.reset_request: str | None = None
         self.error: BaseException | None = None
@@ -125,13 +126,18 @@ class CortexM3:
     def watch(self, image: bytes) -> None:
         """Hooks every halfword of the image that reads as WFI or CPSIE I (a hook on a literal or half of a
         32-bit instruction never fires): the core sleeps at a WFI, and an interrupt pending at a CPSIE I is
-        taken right after it, where the architecture takes it (ARMv7-M ARM B5.2.1), not a slice later."""
+        taken right after it, where the architecture takes it (ARMv7-M ARM B5.2.1), not a slice later. A new
+        image (unwatch first) gets its own hooks."""
         for offset in range(0, len(image) - 1, 2):
             hw = image[offset] | (image[offset + 1] << 8)
-            if hw == WFI:
-                self.uc.hook_add(UC_HOOK_CODE, self._on_wfi, begin=offset, end=offset)
-            elif hw == CPSIE_I:
-                self.uc.hook_add(UC_HOOK_CODE, self._on_cpsie, begin=offset, end=offset)
+            hook = {WFI: self._on_wfi, CPSIE_I: self._on_cpsie}.get(hw)
+            if hook is not None:
+                self._watching.append(self.uc.hook_add(UC_HOOK_CODE, hook, begin=offset, end=offset))
+
+    def unwatch(self) -> None:
+        for handle in self._watching:
+            self.uc.hook_del(handle)
+        self._watching.clear()
 
     def pc(self) -> int:
         return int(self.uc.reg_read(UC_ARM_REG_PC))

@@ -14,7 +14,9 @@ import time
 from collections import deque
 from dataclasses import dataclass
 
+from hilstation.emu.drive import InterfaceDrive
 from hilstation.emu.lpc1768.board import Lpc1768
+from hilstation.emu.mmio import EmulatorError
 from hilstation.sim.serve import Endpoint
 
 MAX_SLICE_CYCLES = 200_000  # about 2 ms at 96 MHz between looks at the host
@@ -39,8 +41,8 @@ class RunStats:
 class Runner:
     """Runs a board against a host endpoint until stop() or until_s of emulated time."""
 
-    def __init__(self, endpoint: Endpoint, speed: float) -> None:
-        self.endpoint, self.speed = endpoint, speed
+    def __init__(self, endpoint: Endpoint, speed: float, drive: InterfaceDrive | None = None) -> None:
+        self.endpoint, self.speed, self.drive = endpoint, speed, drive
         self.board: Lpc1768 | None = None
         self._out: deque[bytes] = deque()
         self._out_bytes = 0
@@ -76,6 +78,8 @@ class Runner:
 
     def _pass(self, board: Lpc1768) -> None:
         core = board.core
+        if self.drive is not None and (image := self.drive.poll()) is not None:
+            self._reprogram(board, self.drive, image)
         board.service()
         if board.hung:
             self._idle(board)  # no instructions: time goes on to the watchdog
@@ -96,6 +100,18 @@ class Runner:
             budget = min(budget, MASKED_SLICE_CYCLES)
         core.run_slice(budget)
 
+    @staticmethod
+    def _reprogram(board: Lpc1768, drive: InterfaceDrive, image: bytes) -> None:
+        """A .bin copied onto the drive: the interface chip programs it, or says why not in FAIL.TXT (as the
+        mbed's does) and the board runs on what it had."""
+        try:
+            board.reprogram(image)
+        except EmulatorError as exc:
+            (drive.folder / "FAIL.TXT").write_text(f"{exc}\n")
+            board.notice(f"the image copied onto the drive was not programmed: {exc}")
+            return
+        board.notice(f"programmed {len(image):,} bytes from the drive, reset")
+
     def _idle(self, board: Lpc1768) -> None:
         """Asleep: to the next event, in step with the wall clock, taking the host's bytes as they come (they
         start to arrive at the moment they came, not at the moment the wait began)."""
@@ -103,11 +119,11 @@ class Runner:
         target_ns = event if event is not None else board.clock.now_ns + MAX_WAIT_S * 1e9
         if self.speed <= 0:
             self._receive(board, self._poll_host(0.0))
-            board.clock.skip_to(target_ns)
+            board.clock.skip_to(target_ns, asleep=True)
             return
         wall_due = self._t0_wall + target_ns / 1e9 / self.speed
         data = self._poll_host(min(MAX_WAIT_S, wall_due - time.monotonic()))
-        board.clock.skip_to(min(target_ns, (time.monotonic() - self._t0_wall) * self.speed * 1e9))
+        board.clock.skip_to(min(target_ns, (time.monotonic() - self._t0_wall) * self.speed * 1e9), asleep=True)
         self._receive(board, data)
 
     def _poll_host(self, wait_s: float) -> bytes:

@@ -48,11 +48,13 @@ class EmuBoard:
         speed: str = "1",
         ready: bool = True,
         name: str = "emu",
+        drive: Path | None = None,
     ) -> EmuBoard:
         link, stats = folder / f"{name}-pty", folder / f"{name}-stats.json"
         cmd = [sys.executable, "-m", "hilstation", "emu", str(image), "--models", str(models), "--link", str(link)]
         cmd += ["--flash", str(flash or folder / f"{name}.flash"), "--speed", speed, "--stats-json", str(stats)]
         cmd += ["--sensors", str(sensors)] if sensors else []
+        cmd += ["--drive", str(drive)] if drive else []
         for fault in faults:
             cmd += ["--fault", fault]
         proc = subprocess.Popen(

@@ -110,6 +110,18 @@ def test_the_image_answers_probe_capture_push_save_reboot_verify_and_conform(
     # the REBOOTs (push --reboot, conform's) through SCB_AIRCR; never the watchdog
     assert stats["resets"] and set(stats["resets"]) == {"software"}, stats
     assert [c for c, status in stats["iap_calls"] if status != 0] == [], stats["iap_calls"]
+    # the CPU budget of a 10 ms period (960,000 cycles at 96 MHz): instructions, and cycles awake with the busy
+    # waits on the I2C wire, with the stream on and off (docs/firmware.md, beside QEMU's figures)
+    periods = stats["periods"]
+    on, off = periods["streaming"], periods["stream_off"]
+    assert on["periods"] >= 900 and off["periods"] >= 100, periods
+    assert off["median_instructions"] < on["median_instructions"] < 20_000, periods
+    assert on["median_busy_cycles"] < 0.1 * 960_000, periods
+    SUMMARY.append(
+        f"LPC1768 image on the emulator, a 10 ms period: {off['median_instructions']:,.0f} instructions with the "
+        f"stream off, {on['median_instructions']:,.0f} streaming (median), largest {on['max_instructions']:,.0f}; "
+        f"awake {on['median_busy_cycles']:,.0f} cycles of 960,000 streaming (the I2C wire's waits included)"
+    )
     SUMMARY.append(
         f"LPC1768 image on the emulator: capture of {len(s)} samples, 0 lost, counts = the feed's records, "
         f"pitch/roll vs the Python chain within {worst:.1e} deg; push --save --reboot read back all "

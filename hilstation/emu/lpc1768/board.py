@@ -9,7 +9,8 @@ private peripherals from 0xE0000000. Anything else stops the run (cortex_m3.py).
 from __future__ import annotations
 
 import os
-import struct
+import statistics
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +21,7 @@ from hilstation.emu.clock import Clock
 from hilstation.emu.cortex_m3 import CortexM3
 from hilstation.emu.lpc1768.i2c1 import I2c1
 from hilstation.emu.lpc1768.iap import AHB_SRAM, FLASH_BYTES, SRAM_BASE, SRAM_BYTES, Flash, IapRom
+from hilstation.emu.lpc1768.image import check_image
 from hilstation.emu.lpc1768.pins import Gpio0, PinConnect
 from hilstation.emu.lpc1768.sensors import ADXL345_ADDR, ITG3200_ADDR, SensorBus, SensorFeed
 from hilstation.emu.lpc1768.syscon import IRC_HZ, SystemControl
@@ -28,24 +30,11 @@ from hilstation.emu.lpc1768.timer0 import Timer0
 from hilstation.emu.lpc1768.uart0 import IRQ as UART0_IRQ
 from hilstation.emu.lpc1768.uart0 import Uart0
 from hilstation.emu.lpc1768.wdt import Watchdog
-from hilstation.emu.mmio import EmulatorError, Peripheral
+from hilstation.emu.mmio import Peripheral
 from hilstation.emu.ppb import DataWatchpoint, SystemControlSpace
 
+PERIODS_KEPT = 6000  # the last minute at 100 Hz
 SENSORS = {"gyro": ITG3200_ADDR, "accel": ADXL345_ADDR}
-
-
-def check_image(image: bytes) -> None:
-    """What the boot ROM checks before it runs user code (UM10360 32.3.1.1): the first eight words sum to zero
-    (word 7 holds the checksum); otherwise it stays in its ISP mode and the board never answers."""
-    if len(image) < 32:
-        raise EmulatorError(f"the image is {len(image)} bytes: too short to hold a vector table")
-    if len(image) > FLASH_BYTES:
-        raise EmulatorError(f"the image is {len(image)} bytes: more than the LPC1768's 512 KiB of flash")
-    if sum(struct.unpack_from("<8I", image)) & 0xFFFFFFFF:
-        raise EmulatorError(
-            "the vector table's checksum (word 7) is wrong: the boot ROM would stay in ISP mode (UM10360 32.3.1.1);"
-            " the .bin `make lpc1768-bin` writes has it"
-        )
 
 
 @dataclass(frozen=True)
@@ -59,6 +48,34 @@ class Faults:
     no_crystal: bool = False
     hang_at_s: float | None = None  # the CPU stops executing once, at this emulated time: the watchdog's test
     power_cycles_at_s: tuple[float, ...] = ()  # power off and on: RAM lost, flash kept
+
+
+@dataclass(frozen=True)
+class Period:
+    """One sample period of the firmware: instructions, cycles awake (instructions and busy waits on the I2C
+    wire), bytes the UART sent (a SAMPLE frame and more when streaming)."""
+
+    instructions: int
+    busy_cycles: float
+    tx_bytes: int
+
+
+def period_figures(periods: list[Period]) -> dict[str, dict[str, float]]:
+    """Median and largest instructions and busy cycles a period, with the stream on (a frame sent in the period)
+    and off; what the firmware costs the CPU, beside the QEMU board's figures (docs/firmware.md)."""
+    out: dict[str, dict[str, float]] = {}
+    for name, chosen in (
+        ("streaming", [p for p in periods if p.tx_bytes >= 20]),
+        ("stream_off", [p for p in periods if p.tx_bytes == 0]),
+    ):
+        if chosen:
+            out[name] = {
+                "periods": len(chosen),
+                "median_instructions": statistics.median(p.instructions for p in chosen),
+                "max_instructions": max(p.instructions for p in chosen),
+                "median_busy_cycles": statistics.median(p.busy_cycles for p in chosen),
+            }
+    return out
 
 
 @dataclass
@@ -96,7 +113,11 @@ class Lpc1768:
         notice: Callable[[str], None] = lambda line: None,
     ) -> None:
         check_image(image)
-        self.out, self.link_baud, self.faults, self.notice = out, link_baud, faults, notice
+        self.link_baud, self.faults, self.notice = link_baud, faults, notice
+        self._host_out = out
+        self.tx_bytes = 0
+        self.periods: deque[Period] = deque(maxlen=PERIODS_KEPT)
+        self._mark: tuple[int, float, int] | None = None
         self.clock = Clock(IRC_HZ)
         self.core = CortexM3(self.clock)
         self.core.add_memory(0, FLASH_BYTES, prot=UC_PROT_READ | UC_PROT_EXEC)
@@ -107,6 +128,7 @@ class Lpc1768:
         self.flash.load(image)
         self.iap = IapRom(self.core, self.clock, self.flash, serial)
         self.sensors = SensorBus(models, feed)
+        self.sensors.on_sample = self._sample_period
         for part in faults.absent:
             self.sensors.fault(SENSORS[part], absent=True)
         for part in faults.nack_writes:
@@ -123,6 +145,19 @@ class Lpc1768:
         self.dev.gpio.stuck_clocks = faults.sda_stuck_clocks
         self.core.watch(image)
         self._boot()
+
+    def out(self, data: bytes) -> None:
+        """UART0's transmitted bytes, to the host."""
+        self.tx_bytes += len(data)
+        self._host_out(data)
+
+    def _sample_period(self) -> None:
+        """A sample's read begins: the period since the last one is complete (its instructions, its cycles
+        awake, the bytes the UART sent meanwhile)."""
+        mark = (self.clock.cycles, self.clock.busy_cycles(), self.tx_bytes)
+        if self._mark is not None:
+            self.periods.append(Period(mark[0] - self._mark[0], mark[1] - self._mark[1], mark[2] - self._mark[2]))
+        self._mark = mark
 
     def _peripherals(self, *, watchdog_reset: bool) -> Peripherals:
         syscon = SystemControl(self.clock, crystal=not self.faults.no_crystal)
@@ -153,6 +188,15 @@ class Lpc1768:
         self.clock.set_cclk(IRC_HZ)  # the part starts on the IRC (UM10360 4.1)
         self.core.boot()
         self.boots += 1
+
+    def reprogram(self, image: bytes) -> None:
+        """A new image through the interface chip: programmed over the sectors it covers, the part reset."""
+        check_image(image)
+        self.flash.load(image)
+        self.core.unwatch()
+        self.core.watch(image)
+        self.core.uc.ctl_remove_cache(0, FLASH_BYTES)  # the old code's translations
+        self.reset("interface")
 
     def power_cycle(self) -> None:
         """Power off and on: RAM comes up in a new pattern, flash keeps what it held."""

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ctypes
 import struct
+from collections.abc import Callable
 from pathlib import Path
 
 from hilstation.emu.mmio import EmulatorError
@@ -80,6 +81,7 @@ class SensorBus:
     def __init__(self, library: Path, feed: SensorFeed) -> None:
         self.lib = _library(library)
         self.feed = feed
+        self.on_sample: Callable[[], None] = lambda: None  # the firmware began to read a sample
         self._bus = self.lib.hs_bench_bus_new()
         if not self._bus:
             raise EmulatorError("the sensor models could not be allocated")
@@ -109,6 +111,7 @@ class SensorBus:
     def read(self, addr: int, reg: int, n: int) -> bytes:
         """START, addr+W, reg, repeated START, addr+R, n bytes: what the part sends."""
         if addr == ITG3200_ADDR and reg == GYRO_DATA_REG:
+            self.on_sample()
             r = self.feed.next()
             i16x3 = ctypes.c_int16 * 3
             self.lib.hs_bench_bus_measure(self._bus, i16x3(*r[0:3]), i16x3(*r[3:6]), r[6])

@@ -52,6 +52,7 @@ class Uart0(Peripheral):
         self.tx_done_ns = 0.0
         self.thre_pending = False
         self.lost = 0
+        self.configured = False  # the divisor was written
         self._warned = False
         ref = "UM10360 14.4"
         self.add("U0RBR/THR/DLL", 0x00, f"{ref}.1-14.4.3", self._read_0, self._write_0, widths=(1, 4))
@@ -80,7 +81,7 @@ class Uart0(Peripheral):
     def _link_ok(self) -> bool:
         baud = self.baud()
         ok = self.syscon.powered("UART0") and abs(baud / self.link_baud - 1) <= BAUD_TOLERANCE
-        if not ok and not self._warned:
+        if not ok and self.configured and not self._warned:  # before its set-up, bytes are lost without a word
             self._warned = True
             self.notice(f"UART0 at {baud:,.0f} baud, the link at {self.link_baud:,}: bytes are lost")
         return ok
@@ -171,6 +172,7 @@ class Uart0(Peripheral):
     def _write_0(self, value: int) -> None:
         if self._dlab():
             self.dll = value & 0xFF
+            self.configured = True
             return
         self.update()
         if len(self.tx) >= (FIFO_BYTES if self.fifo_on else 1):

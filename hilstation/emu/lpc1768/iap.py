@@ -12,7 +12,7 @@ import struct
 from enum import IntEnum
 from pathlib import Path
 
-from unicorn.arm_const import UC_ARM_REG_LR, UC_ARM_REG_PC, UC_ARM_REG_R0, UC_ARM_REG_R1, UC_ARM_REG_SP
+from unicorn.arm_const import UC_ARM_REG_R0, UC_ARM_REG_R1, UC_ARM_REG_SP
 
 from hilstation.emu.clock import Clock
 from hilstation.emu.cortex_m3 import CortexM3
@@ -117,10 +117,7 @@ class IapRom:
         command = struct.unpack("<5I", uc.mem_read(command_at, 20))
         status, out = self._run(command)
         uc.mem_write(result_at, struct.pack(f"<{1 + len(out)}I", int(status), *out))
-        self.calls.append((command[0], int(status)))
-        if int(uc.reg_read(UC_ARM_REG_PC)) != ENTRY:
-            raise EmulatorError("IAP entry reached other than by a call")
-        _ = UC_ARM_REG_LR  # the bx lr at ENTRY returns to the caller
+        self.calls.append((command[0], int(status)))  # the bx lr at ENTRY then returns to the caller
 
     def _run(self, c: tuple[int, ...]) -> tuple[Iap, tuple[int, ...]]:
         code = c[0]
@@ -167,7 +164,7 @@ class IapRom:
             return Iap.SRC_ADDR_NOT_MAPPED
         if count not in COPY_SIZES:
             return Iap.COUNT_ERROR
-        if not dst >= 0 and dst + count <= FLASH_BYTES:
+        if dst < 0 or dst + count > FLASH_BYTES:
             return Iap.DST_ADDR_NOT_MAPPED
         sectors = {sector_of(dst), sector_of(dst + count - 1)}
         if not sectors <= self.prepared:

@@ -86,6 +86,7 @@ class CortexM3:
         self.sleeping = False
         self._resume = 0
         self._watching: list[int] = []
+        self._block: tuple[int, int] | None = None  # the translated block running
         self.stop_at = 0  # clock.cycles at which the running slice ends
         self.reset_request: str | None = None
         self.error: BaseException | None = None
@@ -115,6 +116,9 @@ class CortexM3:
         try:
             return access()
         except BaseException as exc:
+            if isinstance(exc, UnmodelledAccessError) and self._block is not None:
+                start, size = self._block
+                exc = exc.within(start, start + size - 1)
             self.error = self.error or exc
             self.uc.emu_stop()
             return default
@@ -151,7 +155,7 @@ class CortexM3:
         if self.clock.cycles >= self.stop_at:
             uc.emu_stop()  # before this block runs: it is counted when it does
             return
-        key = (address, size)
+        key = self._block = (address, size)
         n = self._blocks.get(key)
         if n is None:
             n = self._blocks[key] = instructions_in(bytes(uc.mem_read(address, size)))

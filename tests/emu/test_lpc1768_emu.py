@@ -211,15 +211,17 @@ def _image(code: bytes) -> bytes:
 
 
 @pytest.mark.parametrize(
-    ("address", "message"),
+    ("address", "message", "where"),
     [
-        (0x4000C020, "read of an unmodelled UART0 register at 0x4000C020"),  # U0ICR (IrDA): not in the models
-        (0x40010000, "access to an unmapped address at 0x40010000"),  # UART1: no model at all
-        (0x400FC180, "read of an unmodelled SYSCON register at 0x400FC180"),  # RSID
+        # U0ICR (IrDA), RSID: in a modelled block, not modelled; placed in the block of instructions that ran
+        # it, bytes 0x100 (ldr r0) to 0x105 (b .)
+        (0x4000C020, "read of an unmodelled UART0 register at 0x4000C020", "(PC in 0x00000100-0x00000105"),
+        (0x400FC180, "read of an unmodelled SYSCON register at 0x400FC180", "(PC in 0x00000100-0x00000105"),
+        (0x40010000, "access to an unmapped address at 0x40010000", "(PC 0x00000102)"),  # UART1: the exact PC
     ],
 )
 def test_a_register_outside_the_models_stops_the_run_with_its_address_and_pc(
-    build: tuple[Path, Path], tmp_path: Path, address: int, message: str
+    build: tuple[Path, Path], tmp_path: Path, address: int, message: str, where: str
 ) -> None:
     _, models = build
     # ldr r0, [pc, #4]; ldr r1, [r0]; b . ; (pad) ; .word address
@@ -229,7 +231,7 @@ def test_a_register_outside_the_models_stops_the_run_with_its_address_and_pc(
     proc = hilstation("emu", str(path), "--models", str(models), "--flash", "none", "--speed", "max", "--for", "1s")
     assert proc.returncode == 3, proc.stdout + proc.stderr
     line = proc.stderr.strip().splitlines()[-1]
-    assert line.startswith("hilstation: error: ") and message in line and "(PC 0x0000010" in line, line
+    assert line.startswith("hilstation: error: ") and message in line and where in line, line
     assert "Traceback" not in proc.stderr
 
 

@@ -224,8 +224,10 @@ qemu-run: $(BUILD)/fwarm/hs_fw_mps2.elf
 
 # the very .bin a user drags onto the mbed, run on the emulated LPC1768 (hilstation/emu/; `pip install
 # hilstation[emu]`): its UART0 on a pty the host tools open; SENSORS=feed.bin for what the sensors measure
+# the checkout's venv (./tools/test.sh or the README's first command made it) when there is one
+EMU_PYTHON ?= $(if $(wildcard ../.venv/bin/python),$(abspath ../.venv/bin/python),$(PYTHON))
 lpc1768-emu-run: $(BUILD)/hs_fw_lpc1768.bin $(EMU_MODELS)
-	$(PYTHON) -m hilstation emu $(abspath $<) --models $(abspath $(EMU_MODELS))$(if $(SENSORS), --sensors $(abspath $(SENSORS)))
+	$(EMU_PYTHON) -m hilstation emu $(abspath $<) --models $(abspath $(EMU_MODELS))$(if $(SENSORS), --sensors $(abspath $(SENSORS)))
 
 fw-arm-size: $(BUILD)/fwarm/hs_fw_lpc1768.elf
 	$(ARM_SIZE) $<

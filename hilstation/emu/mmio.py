@@ -27,7 +27,9 @@ class UnmodelledAccessError(EmulatorError):
     """The image accessed an address or a register in a way no model covers."""
 
     def __init__(self, what: str, address: int, pc: int, pc_end: int | None = None) -> None:
-        where = f"PC 0x{pc:08X}" if pc_end is None else f"PC in 0x{pc:08X}-0x{pc_end:08X}, the block that made the access"
+        where = (
+            f"PC 0x{pc:08X}" if pc_end is None else f"PC in 0x{pc:08X}-0x{pc_end:08X}, the block that made the access"
+        )
         super().__init__(f"{what} at 0x{address:08X} ({where})")
         self.what, self.address, self.pc = what, address, pc
 

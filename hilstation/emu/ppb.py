@@ -24,35 +24,17 @@ class SystemControlSpace(Peripheral):
         super().__init__(0xE000E000, 0x1000)
         self.core = core
         self.demcr = 0
-        for word in (0, 1):
-            self.add(
-                f"NVIC_ISER{word}",
-                0x100 + 4 * word,
-                "ARMv7-M ARM B3.4.4",
-                self._bits(core.enabled, word),
-                self._set(core.enabled, word),
-            )
-            self.add(
-                f"NVIC_ICER{word}",
-                0x180 + 4 * word,
-                "ARMv7-M ARM B3.4.5",
-                self._bits(core.enabled, word),
-                self._clear(core.enabled, word),
-            )
-            self.add(
-                f"NVIC_ISPR{word}",
-                0x200 + 4 * word,
-                "ARMv7-M ARM B3.4.6",
-                self._bits(core.pending, word),
-                self._set(core.pending, word),
-            )
-            self.add(
-                f"NVIC_ICPR{word}",
-                0x280 + 4 * word,
-                "ARMv7-M ARM B3.4.7",
-                self._bits(core.pending, word),
-                self._clear(core.pending, word),
-            )
+        # (name, offset, section, the set it shows, whether a 1 written sets or clears)
+        nvic = (
+            ("ISER", 0x100, "B3.4.4", core.enabled, self._set),
+            ("ICER", 0x180, "B3.4.5", core.enabled, self._clear),
+            ("ISPR", 0x200, "B3.4.6", core.pending, self._set),
+            ("ICPR", 0x280, "B3.4.7", core.pending, self._clear),
+        )
+        for name, offset, section, irqs, change in nvic:
+            for word in (0, 1):
+                ref = f"ARMv7-M ARM {section}"
+                self.add(f"NVIC_{name}{word}", offset + 4 * word, ref, self._bits(irqs, word), change(irqs, word))
         self.add("SCB_AIRCR", 0xD0C, "ARMv7-M ARM B3.2.6", lambda: 0xFA050000, self._aircr)
         self.add("DEMCR", 0xDFC, "ARMv7-M ARM C1.6.5", lambda: self.demcr, self._demcr)
 
@@ -67,8 +49,7 @@ class SystemControlSpace(Peripheral):
 
         return write
 
-    @staticmethod
-    def _clear(irqs: set[int], word: int) -> Callable[[int], None]:
+    def _clear(self, irqs: set[int], word: int) -> Callable[[int], None]:
         return lambda value: irqs.difference_update(32 * word + b for b in range(32) if value >> b & 1)
 
     def _aircr(self, value: int) -> None:

@@ -106,3 +106,12 @@ def test_bench_view_prints_ratios() -> None:
     out = run("bench_view.py", "--quick", "--repeats", "1")
     assert re.search(r"whole capture\s+downsampled, clipped\s+[\d.]+ ms\s+ratio\s+[\d.]+x", out), out
     assert re.search(r"10 s\s+every point \(baseline\)\s+[\d.]+ ms\s+ratio\s+1\.00x", out), out
+
+
+def test_bench_emu_prints_ratios() -> None:
+    out = run("bench_emu.py", "--quick", "--repeats", "1")
+    ratios = re.findall(r"(stream off \(no host\)|streaming into a capture)\s+ratio ([\d.]+)x real time", out)
+    assert [name for name, _ in ratios] == ["stream off (no host)", "streaming into a capture"], out
+    # an idle machine measures 7x and 2x; beside two busy test workers the stream may fall to about real time
+    assert all(float(r) > 0.5 for _, r in ratios), out
+    SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())

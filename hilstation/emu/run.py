@@ -66,13 +66,15 @@ class Runner:
 
     def run(self, board: Lpc1768, until_s: float | None = None) -> RunStats:
         self.board = board
-        self._t0_wall = time.monotonic()
+        started = time.monotonic()
+        # the wall time at which the board's time was 0: its time now is now (a second run goes on from there)
+        self._t0_wall = started - (board.clock.now_ns / 1e9 / self.speed if self.speed > 0 else 0.0)
         while not self._stop and (until_s is None or board.clock.now_ns < until_s * 1e9):
             self._pass(board)
         self._flush()
         self.stats.emulated_s = board.clock.now_ns / 1e9
         self.stats.instructions = board.clock.cycles
-        self.stats.wall_s = time.monotonic() - self._t0_wall
+        self.stats.wall_s += time.monotonic() - started
         self.stats.boots = board.boots
         return self.stats
 

@@ -20,6 +20,7 @@ from hilstation.filters.board import params_from_board
 from hilstation.filters.chain import run_chain
 from hilstation.log.reader import load_capture
 from hilstation.protocol import PARAM_SPECS
+from hilstation.protocol.messages import SampleFlag
 from hilstation.sim.identity import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS
 from tests.conftest import SUMMARY, hilstation
 from tests.emu.board import EmuBoard, lpc1768_build
@@ -138,27 +139,33 @@ def _info(path: str, timeout_s: float = HANDSHAKE_S) -> tuple[int, int, int]:
 
 
 @pytest.mark.parametrize(
-    ("fault", "gyro_id", "accel_id"),
-    [("absent=gyro", 0, 0xE5), ("absent=accel", 0x69, 0), ("nack-writes=accel", 0x69, 0), ("sda-stuck=5", 0x69, 0xE5)],
+    ("fault", "ids", "stale"),
+    [
+        ("absent=gyro", (0, 0xE5), SampleFlag.GYRO_STALE),
+        ("absent=accel", (0x69, 0), SampleFlag.ACCEL_STALE),
+        ("nack-writes=accel", (0x69, 0), SampleFlag.ACCEL_STALE),  # its set-up refused: never measuring
+        ("sda-stuck=5", (0x69, 0xE5), 0),  # the bus freed before the first transfer: both parts found
+    ],
 )
 def test_a_board_fault_is_met_as_the_hal_says(
-    build: tuple[Path, Path], tmp_path: Path, fault: str, gyro_id: int, accel_id: int
+    build: tuple[Path, Path], tmp_path: Path, fault: str, ids: tuple[int, int], stale: int
 ) -> None:
     image, models = build
     board = EmuBoard.start(image, models, tmp_path, faults=(fault,))
+    out = tmp_path / "fault.mcap"
     try:
         _, gyro, accel = _info(board.path)
-        proc = hilstation("probe", "--port", board.path, cwd=tmp_path)
+        proc = hilstation("capture", "--port", board.path, "--duration", "2s", "--out", str(out), cwd=tmp_path)
     finally:
         board.stop()
-    assert (gyro, accel) == (gyro_id, accel_id), (fault, hex(gyro), hex(accel))
-    stats = board.stats()
-    if fault == "sda-stuck=5":
-        # the first transfer timed out, the recovery clocked the sensor free, and the board streams
-        assert proc.returncode == 0 and "0 lost" in proc.stdout, proc.stdout + proc.stderr
-    else:
-        assert "sensor" in (proc.stdout + proc.stderr).lower(), proc.stdout + proc.stderr
-    assert stats["resets"] == [], stats
+    assert (gyro, accel) == ids, (fault, hex(gyro), hex(accel))  # DEVICE_INFO's chip ids: 0 for a part not found
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    s = load_capture(out).samples
+    # every sample says which part failed (its value repeated, stale), and streams on: the main loop never stops
+    assert len(s) >= 190 and set(np.unique(s["sample_flags"]).tolist()) == {int(stale)}, np.unique(s["sample_flags"])
+    if not stale:
+        assert (s["accel_raw_lsb"] == [0, 0, 256]).all()  # the level board at rest the feedless parts measure
+    assert board.stats()["resets"] == [], board.stats()
 
 
 def test_a_hung_cpu_is_reset_by_the_watchdog_and_boots_with_a_new_boot_id(
@@ -244,3 +251,16 @@ def test_an_image_without_the_boot_roms_checksum_is_refused(build: tuple[Path, P
     proc = hilstation("emu", str(path), "--models", str(models), "--flash", "none", "--for", "1s")
     assert proc.returncode == 3 and "checksum" in proc.stderr and "ISP mode" in proc.stderr, proc.stderr
     assert proc.stderr.count("\n") == 1, proc.stderr
+
+
+def test_power_cycles_in_a_run_boot_the_board_again_with_its_flash(build: tuple[Path, Path], tmp_path: Path) -> None:
+    image, models = build
+    stats = tmp_path / "stats.json"
+    cmd = ["emu", str(image), "--models", str(models), "--flash", str(tmp_path / "f.flash"), "--speed", "max"]
+    cmd += ["--fault", "power-cycle-at-s=2", "--fault", "power-cycle-at-s=3", "--for", "4s", "--stats-json", str(stats)]
+    proc = hilstation(*cmd)
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(stats.read_text())
+    assert s["resets"] == ["power-on", "power-on"] and s["boots"] == 3, s
+    # every boot samples at 100 Hz from 0.3 s on: three boots in 4 s
+    assert 0.9 * (4 - 3 * 0.3) * 100 <= s["samples_read"] <= 4 * 100, s

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import signal
 import sys
 from dataclasses import asdict
@@ -109,18 +108,19 @@ def _faults(items: list[str]):  # type: ignore[no-untyped-def]  # -> board.Fault
 
 
 def _flash_path(option: str | None, serial: tuple[int, ...]) -> Path | None:
+    from hilstation.sim.flash import state_dir  # noqa: PLC0415 (with the emulator's own lazy imports)
+
     if option == "none":
         return None
     if option:
         return Path(option)
-    base = Path(os.environ.get("XDG_STATE_HOME") or Path.home() / ".local" / "state")
     uid = "".join(f"{w:08x}" for w in serial)
-    return base / "hilstation" / "emu" / f"lpc1768-{uid}.flash"
+    return state_dir("emu") / f"lpc1768-{uid}.flash"
 
 
 def run(args: argparse.Namespace) -> int:
     from hilstation.emu.drive import InterfaceDrive  # noqa: PLC0415
-    from hilstation.emu.lpc1768.board import Lpc1768, period_figures  # noqa: PLC0415 (unicorn loads for emu only)
+    from hilstation.emu.lpc1768.board import DEFAULT_SERIAL, Lpc1768, period_figures  # noqa: PLC0415 (unicorn)
     from hilstation.emu.lpc1768.sensors import SensorFeed  # noqa: PLC0415
     from hilstation.emu.run import Runner  # noqa: PLC0415
     from hilstation.sim.serve import PtyEndpoint  # noqa: PLC0415
@@ -151,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
         out=runner.to_host,
         models=args.models,
         feed=SensorFeed(args.sensors),
-        flash_file=_flash_path(args.flash, serial or (0x4C504331, 0x37363845, 0x4D554C41, 0x544F5231)),
+        flash_file=_flash_path(args.flash, serial or DEFAULT_SERIAL),
         faults=faults,
         notice=lambda line: print(f"hilstation emu: {line}", file=sys.stderr, flush=True),
         **extra,  # type: ignore[arg-type]

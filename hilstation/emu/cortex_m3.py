@@ -53,7 +53,6 @@ from hilstation.emu.mmio import EmulatorError, Peripheral, UnmodelledAccessError
 
 FRAME_REGS = (UC_ARM_REG_R0, UC_ARM_REG_R1, UC_ARM_REG_R2, UC_ARM_REG_R3, UC_ARM_REG_R12, UC_ARM_REG_LR)
 EXC_RETURN_THREAD_MSP = 0xFFFFFFF9
-EXC_RETURN_HANDLER_MSP = 0xFFFFFFF1
 EXCP_EXCEPTION_EXIT = 8  # QEMU's exception number for a branch to EXC_RETURN in handler mode
 WFI = 0xBF30
 CPSIE_I = 0xB662
@@ -197,10 +196,6 @@ class CortexM3:
     def stop_soon(self) -> None:
         """Ends the running slice at the next block: an interrupt became pending, a reset was asked for."""
         self.stop_at = self.clock.cycles
-
-    def set_pending(self, irq: int) -> None:
-        self.pending.add(irq)
-        self.stop_soon()
 
     def deliverable(self) -> int | None:
         """The IRQ the core would take now (enabled, pending, not active; one priority level: no nesting)."""

@@ -43,7 +43,6 @@ class Runner:
 
     def __init__(self, endpoint: Endpoint, speed: float, drive: InterfaceDrive | None = None) -> None:
         self.endpoint, self.speed, self.drive = endpoint, speed, drive
-        self.board: Lpc1768 | None = None
         self._out: deque[bytes] = deque()
         self._out_bytes = 0
         self.stats = RunStats()
@@ -65,7 +64,6 @@ class Runner:
         self._stop = True
 
     def run(self, board: Lpc1768, until_s: float | None = None) -> RunStats:
-        self.board = board
         started = time.monotonic()
         # the wall time at which the board's time was 0: its time now is now (a second run goes on from there)
         self._t0_wall = started - (board.clock.now_ns / 1e9 / self.speed if self.speed > 0 else 0.0)

@@ -136,7 +136,12 @@ def save(store: FlashStore, schema_hash: int, values: dict[int, int], *, cut: bo
     return slot, image
 
 
+def state_dir(kind: str) -> Path:
+    """Where a kind of board ("sim", "emu") keeps its flash between processes: $XDG_STATE_HOME/hilstation/KIND/."""
+    base = Path(os.environ.get("XDG_STATE_HOME") or Path.home() / ".local" / "state")
+    return base / "hilstation" / kind
+
+
 def default_flash_path(device_uid: bytes) -> Path:
     """Where a simulated board keeps its flash between processes: $XDG_STATE_HOME/hilstation/sim/."""
-    base = Path(os.environ.get("XDG_STATE_HOME") or Path.home() / ".local" / "state")
-    return base / "hilstation" / "sim" / f"{device_uid.hex()}.flash"
+    return state_dir("sim") / f"{device_uid.hex()}.flash"

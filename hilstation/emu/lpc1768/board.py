@@ -34,6 +34,7 @@ from hilstation.emu.mmio import Peripheral
 from hilstation.emu.ppb import DataWatchpoint, SystemControlSpace
 
 PERIODS_KEPT = 6000  # the last minute at 100 Hz
+DEFAULT_SERIAL = (0x4C504331, 0x37363845, 0x4D554C41, 0x544F5231)  # IAP 58's answer unless --uid says otherwise
 SENSORS = {"gyro": ITG3200_ADDR, "accel": ADXL345_ADDR}
 
 
@@ -96,8 +97,40 @@ class Peripherals:
         return [self.syscon, self.timer0, self.uart0, self.wdt, self.pins, self.gpio, self.i2c1, self.scs, self.dwt]
 
 
+def make_peripherals(
+    clock: Clock,
+    core: CortexM3,
+    sensors: SensorBus,
+    *,
+    out: Callable[[bytes], None],
+    link_baud: int,
+    notice: Callable[[str], None],
+    crystal: bool = True,
+    watchdog_reset: bool = False,
+) -> Peripherals:
+    """Every model as at a reset, wired to each other, the core and the sensors."""
+    syscon = SystemControl(clock, crystal=crystal)
+    pins = PinConnect()
+    gpio = Gpio0(pins)
+    wdt = Watchdog(clock)
+    wdt.after_reset(watchdog_reset)
+    scs = SystemControlSpace(core)
+    return Peripherals(
+        syscon,
+        Timer0(clock, syscon),
+        Uart0(clock, syscon, out, link_baud, notice),
+        wdt,
+        pins,
+        gpio,
+        I2c1(clock, syscon, pins, gpio, sensors),
+        scs,
+        DataWatchpoint(core, scs),
+    )
+
+
 class Lpc1768:
-    """The board: power on with `Lpc1768(...)`, then the run loop (run.py) calls step() and reads events."""
+    """The board: power on with `Lpc1768(...)`; the run loop (run.py) calls service() and next_event_ns() between
+    the core's slices."""
 
     def __init__(
         self,
@@ -107,7 +140,7 @@ class Lpc1768:
         models: Path,
         feed: SensorFeed,
         flash_file: Path | None = None,
-        serial: tuple[int, int, int, int] = (0x4C504331, 0x37363845, 0x4D554C41, 0x544F5231),
+        serial: tuple[int, int, int, int] = DEFAULT_SERIAL,
         link_baud: int = 115200,
         faults: Faults = Faults(),
         notice: Callable[[str], None] = lambda line: None,
@@ -121,9 +154,9 @@ class Lpc1768:
         self.clock = Clock(IRC_HZ)
         self.core = CortexM3(self.clock)
         self.core.add_memory(0, FLASH_BYTES, prot=UC_PROT_READ | UC_PROT_EXEC)
-        self.core.add_memory(SRAM_BASE, SRAM_BYTES, os.urandom(SRAM_BYTES))  # SRAM powers up in no set pattern
-        for base, size in AHB_SRAM:
-            self.core.add_memory(base, size, os.urandom(size))
+        for base, size in ((SRAM_BASE, SRAM_BYTES), *AHB_SRAM):
+            self.core.add_memory(base, size)
+        self._power_on_ram()
         self.flash = Flash(self.core, flash_file)
         self.flash.load(image)
         self.iap = IapRom(self.core, self.clock, self.flash, serial)
@@ -160,22 +193,15 @@ class Lpc1768:
         self._mark = mark
 
     def _peripherals(self, *, watchdog_reset: bool) -> Peripherals:
-        syscon = SystemControl(self.clock, crystal=not self.faults.no_crystal)
-        pins = PinConnect()
-        gpio = Gpio0(pins)
-        wdt = Watchdog(self.clock)
-        wdt.after_reset(watchdog_reset)
-        scs = SystemControlSpace(self.core)
-        return Peripherals(
-            syscon,
-            Timer0(self.clock, syscon),
-            Uart0(self.clock, syscon, self.out, self.link_baud, self.notice),
-            wdt,
-            pins,
-            gpio,
-            I2c1(self.clock, syscon, pins, gpio, self.sensors),
-            scs,
-            DataWatchpoint(self.core, scs),
+        return make_peripherals(
+            self.clock,
+            self.core,
+            self.sensors,
+            out=self.out,
+            link_baud=self.link_baud,
+            notice=self.notice,
+            crystal=not self.faults.no_crystal,
+            watchdog_reset=watchdog_reset,
         )
 
     def _map(self, block: Peripheral) -> None:
@@ -198,11 +224,14 @@ class Lpc1768:
         self.core.uc.ctl_remove_cache(0, FLASH_BYTES)  # the old code's translations
         self.reset("interface")
 
+    def _power_on_ram(self) -> None:
+        """SRAM powers up in no set pattern (what the boot_id at power-on is drawn from)."""
+        for base, size in ((SRAM_BASE, SRAM_BYTES), *AHB_SRAM):
+            self.core.uc.mem_write(base, os.urandom(size))
+
     def power_cycle(self) -> None:
         """Power off and on: RAM comes up in a new pattern, flash keeps what it held."""
-        self.core.uc.mem_write(SRAM_BASE, os.urandom(SRAM_BYTES))
-        for base, size in AHB_SRAM:
-            self.core.uc.mem_write(base, os.urandom(size))
+        self._power_on_ram()
         self.reset("power-on")
 
     def reset(self, cause: str) -> None:

@@ -7,43 +7,26 @@ printed, so the list and the models cannot drift apart. An access to any other a
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 from hilstation.emu.clock import Clock
 from hilstation.emu.cortex_m3 import CortexM3
-from hilstation.emu.lpc1768.i2c1 import I2c1
-from hilstation.emu.lpc1768.pins import Gpio0, PinConnect
-from hilstation.emu.lpc1768.syscon import IRC_HZ, SystemControl
-from hilstation.emu.lpc1768.timer0 import Timer0
-from hilstation.emu.lpc1768.uart0 import Uart0
-from hilstation.emu.lpc1768.wdt import Watchdog
+from hilstation.emu.lpc1768.board import make_peripherals
+from hilstation.emu.lpc1768.syscon import IRC_HZ
 from hilstation.emu.mmio import Peripheral
-from hilstation.emu.ppb import DataWatchpoint, SystemControlSpace
 
 
 def modelled() -> list[Peripheral]:
-    """One of each model, unconnected (what registers they hold does not depend on the board)."""
+    """One of each model, as the board makes them (what registers they hold does not depend on the board)."""
     clock = Clock(IRC_HZ)
-    core = CortexM3(clock)
-    syscon = SystemControl(clock)
-    pins = PinConnect()
-    gpio = Gpio0(pins)
-    scs = SystemControlSpace(core)
-    return [
-        syscon,
-        Watchdog(clock),
-        Timer0(clock, syscon),
-        Uart0(clock, syscon, lambda data: None, 115200, lambda line: None),
-        pins,
-        I2c1(clock, syscon, pins, gpio, bus=None),  # type: ignore[arg-type]  # the listing reads no sensor
-        gpio,
-        scs,
-        DataWatchpoint(core, scs),
-    ]
+    no_sensors: Any = None  # the listing reads no sensor
+    p = make_peripherals(clock, CortexM3(clock), no_sensors, out=lambda data: None, link_baud=115200, notice=print)
+    return p.blocks()
 
 
 def markdown_table() -> str:
     lines = ["| block | address | register | reference |", "|---|---|---|---|"]
-    for block in modelled():
+    for block in sorted(modelled(), key=lambda b: b.base):  # by address
         for address, name, ref in block.listing():
             lines.append(f"| {block.name} | `0x{address:08X}` | {name} | {ref} |")
     return "\n".join(lines) + "\n"

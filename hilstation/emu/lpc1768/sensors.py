@@ -12,16 +12,17 @@ at rest (accel 0 0 256, temperature raw -16000), as the QEMU board.
 from __future__ import annotations
 
 import ctypes
-import struct
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from hilstation.emu.mmio import EmulatorError
+from hilstation.sim.feed import RECORD
 
 ITG3200_ADDR = 0x69  # AD0 high: the paper board
 ADXL345_ADDR = 0x53  # ALT low
 GYRO_DATA_REG = 0x1B
-RECORD = struct.Struct("<7h")
 AT_REST = (0, 0, 0, 0, 0, 256, -16000)
 
 
@@ -29,24 +30,24 @@ class SensorFeed:
     """The records, in order and rewound at the end; `taken` counts the records measured."""
 
     def __init__(self, path: Path | None) -> None:
-        self.records: list[tuple[int, ...]] = []
+        self.records = np.empty(0, dtype=RECORD)
         if path is not None:
             try:
                 data = path.read_bytes()
             except OSError as exc:
                 raise EmulatorError(f"cannot read the sensor feed {path}: {exc.strerror or exc}") from None
-            if not data or len(data) % RECORD.size:
-                raise EmulatorError(f"{path}: not a whole number of {RECORD.size}-byte sensor-feed records")
-            self.records = [RECORD.unpack_from(data, i) for i in range(0, len(data), RECORD.size)]
+            if not data or len(data) % RECORD.itemsize:
+                raise EmulatorError(f"{path}: not a whole number of {RECORD.itemsize}-byte sensor-feed records")
+            self.records = np.frombuffer(data, dtype=RECORD)
         self.taken = 0
 
     def next(self) -> tuple[int, ...]:
-        if not self.records:
+        if not len(self.records):
             self.taken += 1
             return AT_REST
-        record = self.records[self.taken % len(self.records)]
+        r = self.records[self.taken % len(self.records)]
         self.taken += 1
-        return record
+        return (*(int(v) for v in r["gyro"]), *(int(v) for v in r["accel"]), int(r["temp"]))
 
 
 def _library(path: Path) -> ctypes.CDLL:

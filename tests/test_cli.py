@@ -18,7 +18,7 @@ def test_protocol_show_lists_every_type() -> None:
     proc = run("protocol", "show")
     assert proc.returncode == 0
     out = proc.stdout.decode()
-    assert "hilstation protocol 1.1" in out
+    assert "hilstation protocol 1.2" in out
     assert "0x18  SAMPLE" in out and "38" in out
 
 

@@ -26,7 +26,7 @@ def test_probe_over_a_real_pty(sim_factory: type[SimProcess]) -> None:
     proc = hilstation("probe", "--port", path, "--duration", "30s", "--json")
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
-    assert report["device"]["protocol"] == "1.1"
+    assert report["device"]["protocol"] == "1.2"
     assert report["stream"]["lost_samples"] == 0 and report["stream"]["link_errors"] == 0
     assert report["stream"]["samples"] >= 3000
     assert {p["name"] for p in report["parameters"]} >= {"cf_b", "gyro_median_len", "sample_rate_divider"}

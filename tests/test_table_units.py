@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from hilstation.protocol import PARAM_SPECS
 from tests.conftest import ROOT, hilstation
 
 SAMPLE = ROOT / "sample_logs" / "paper-10min.mcap"
@@ -51,7 +52,8 @@ def test_every_parameter_info_and_probe_print_carries_its_unit() -> None:
     probe = hilstation("probe", "--port", "sim://?speed=max")
     assert probe.returncode == 0, probe.stderr
     rows_probe = _table_after([f"  {line}" for line in probe.stdout.splitlines()], "  parameters")
-    assert len(rows) == len(rows_probe) == 16
+    assert len(rows) == 16  # the sample capture was made before the thermal parameters (schema 0xA23D40C2)
+    assert len(rows_probe) == len(PARAM_SPECS)
     for row in rows + rows_probe:
         fields = row.split()
         assert len(fields) == 3 and fields[2] in PARAM_UNITS, row

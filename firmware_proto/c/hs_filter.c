@@ -108,15 +108,40 @@ void hs_chain_init(hs_chain_t *c, const hs_chain_params_t *p)
     hs_cf_init(&c->roll, p->b, p->ts_s, p->fusion, p->cf_ki);
 }
 
-void hs_chain_step(hs_chain_t *c, const int16_t gyro_raw[3], const int16_t accel_raw[3], hs_chain_out_t *out)
+/* ((c3 d + c2) d + c1) d, the polynomial without its constant, in float32 and in this order */
+static float hs_thermal_poly(const float c[3][3], uint8_t axis, float d)
+{
+    return ((c[2][axis] * d + c[1][axis]) * d + c[0][axis]) * d;
+}
+
+void hs_chain_step(hs_chain_t *c, const int16_t gyro_raw[3], const int16_t accel_raw[3], int16_t temp_raw,
+                   hs_chain_out_t *out)
 {
     uint8_t i;
     float ax, ay, az;
+    float d = 0.0f;
+    const hs_thermal_params_t *th = &c->p.thermal;
+    out->thermal_clipped = false;
+    if (th->enable) {
+        float t = (float)temp_raw / c->p.temp_lsb_per_degc + c->p.temp_offset_degc;
+        if (t < th->t_min_c) {
+            t = th->t_min_c;
+            out->thermal_clipped = true;
+        } else if (t > th->t_max_c) {
+            t = th->t_max_c;
+            out->thermal_clipped = true;
+        }
+        d = t - th->t_ref_c;
+    }
     for (i = 0; i < 3u; ++i) {
         float g = hs_avg_push(&c->gyro_avg[i], hs_median_push(&c->gyro_median[i], gyro_raw[i]));
         float a = hs_avg_push(&c->accel_avg[i], hs_median_push(&c->accel_median[i], accel_raw[i]));
         out->rate_dps[i] = g / c->p.gyro_lsb_per_dps - c->p.gyro_bias_dps[i];
         out->accel_g[i] = a / c->p.accel_lsb_per_g - c->p.accel_offset_g[i];
+        if (th->enable) {
+            out->rate_dps[i] -= hs_thermal_poly(th->gyro_c, i, d);
+            out->accel_g[i] -= hs_thermal_poly(th->accel_c, i, d);
+        }
     }
     ax = out->accel_g[0];
     ay = out->accel_g[1];

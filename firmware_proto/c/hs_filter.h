@@ -7,6 +7,10 @@
  *   alpha(k) = b * (alpha(k-1) + (omega(k) - beta(k-1)) * Ts) + (1 - b) * alpha_A(k)
  *   beta(k)  = beta(k-1) + ki * Ts * (alpha(k) - alpha_A(k))
  * Pitch fuses gyro Y with the accelerometer pitch, roll gyro X with the accelerometer roll.
+ * Thermal compensation (thermal.enable): the bias and offsets become polynomials of the die temperature,
+ *   T = raw / temp_lsb_per_degc + temp_offset_degc, d = clip(T, t_min, t_max) - t_ref,
+ *   rate = g / scale - bias - ((c3 d + c2) d + c1) d,   accel = a / scale - offset - ((a3 d + a2) d + a1) d
+ * (float32, in this order; docs/thermal.md). A sample outside [t_min, t_max] is flagged thermal_clipped.
  * The Python chain (hilstation/filters) computes the same; docs/filter-chain.md states the tolerance.
  */
 #ifndef HS_FILTER_H
@@ -48,6 +52,14 @@ typedef struct {
     bool primed;     /* starts at the first accelerometer angle */
 } hs_cf_t;
 
+/* Thermal compensation (params.toml thermal_*): coefficient [k][axis] multiplies d^(k+1). */
+typedef struct {
+    bool enable;
+    float t_ref_c, t_min_c, t_max_c;
+    float gyro_c[3][3];  /* deg/s per degC^(k+1) */
+    float accel_c[3][3]; /* g per degC^(k+1) */
+} hs_thermal_params_t;
+
 typedef struct {
     float b;
     uint8_t fusion; /* HS_FUSION_* */
@@ -58,6 +70,9 @@ typedef struct {
     float ts_s;
     float gyro_lsb_per_dps;
     float accel_lsb_per_g;
+    float temp_lsb_per_degc; /* the die temperature's scale and offset (DEVICE_INFO) */
+    float temp_offset_degc;
+    hs_thermal_params_t thermal;
 } hs_chain_params_t;
 
 typedef struct {
@@ -72,6 +87,7 @@ typedef struct {
     float accel_g[3];
     float accel_pitch_deg, accel_roll_deg;
     float pitch_deg, roll_deg;
+    bool thermal_clipped; /* compensation on and the die temperature outside [t_min, t_max] */
 } hs_chain_out_t;
 
 void hs_median_init(hs_median_t *f, uint8_t len);
@@ -83,6 +99,8 @@ float hs_cf_step(hs_cf_t *f, float rate_dps, float accel_angle_deg);
 
 /* Lengths are clamped to 1..HS_MEDIAN_MAX / 1..HS_AVG_MAX (the parameter table refuses others anyway). */
 void hs_chain_init(hs_chain_t *c, const hs_chain_params_t *p);
-void hs_chain_step(hs_chain_t *c, const int16_t gyro_raw[3], const int16_t accel_raw[3], hs_chain_out_t *out);
+/* temp_raw: the die temperature's counts read with the gyro (used only with thermal.enable). */
+void hs_chain_step(hs_chain_t *c, const int16_t gyro_raw[3], const int16_t accel_raw[3], int16_t temp_raw,
+                   hs_chain_out_t *out);
 
 #endif /* HS_FILTER_H */

@@ -256,6 +256,7 @@ hs_status_t hs_msg_status_encode(const hs_msg_status_t *msg, uint8_t *buf, size_
     hs_put_u8(&w, msg->status_flags);
     hs_put_u8(&w, msg->flash_slot);
     hs_put_u32(&w, msg->rx_malformed);
+    hs_put_u32(&w, msg->samples_out_of_cal);
     return hs_writer_finish(&w, len);
 }
 
@@ -280,6 +281,7 @@ hs_status_t hs_msg_status_decode(const uint8_t *buf, size_t len, hs_msg_status_t
     msg->status_flags = hs_get_u8(&r);
     msg->flash_slot = hs_get_u8(&r);
     msg->rx_malformed = hs_get_u32(&r);
+    msg->samples_out_of_cal = hs_get_u32(&r);
     return r.status;
 }
 

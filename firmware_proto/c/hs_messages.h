@@ -8,7 +8,7 @@
 #include "hs_status.h"
 
 #define HS_PROTOCOL_MAJOR 1u
-#define HS_PROTOCOL_MINOR 1u
+#define HS_PROTOCOL_MINOR 2u
 #define HS_MAX_FRAME 254u /* decoded bytes: header + payload + CRC */
 #define HS_HEADER_SIZE 7u
 #define HS_CRC_SIZE 4u
@@ -112,6 +112,7 @@ typedef enum {
     HS_SAMPLE_FLAG_ACCEL_STALE = 8, /* Accelerometer read failed; the previous value is repeated */
     HS_SAMPLE_FLAG_PARAMS_DIRTY = 16, /* Active parameters differ from flash */
     HS_SAMPLE_FLAG_FILTER_RESET = 32, /* The filter chain restarted at this sample (boot, parameter change of a window length) */
+    HS_SAMPLE_FLAG_THERMAL_CLIPPED = 64, /* Thermal compensation is on and the die temperature is outside [thermal_t_min_c, thermal_t_max_c]: compensated as at the nearer end */
 } hs_sample_flag_t;
 
 /* STATUS status_flags bits. */
@@ -121,6 +122,7 @@ typedef enum {
     HS_STATUS_FLAG_TXN_OPEN = 4, /* A transaction is open */
     HS_STATUS_FLAG_FLASH_ERROR = 8, /* The last flash operation failed, or no valid slot was found at boot */
     HS_STATUS_FLAG_SENSOR_ERROR = 16, /* A sensor failed to answer at boot or since */
+    HS_STATUS_FLAG_OUT_OF_CAL = 32, /* The latest sample was outside the thermal calibration's range (its THERMAL_CLIPPED was set) */
 } hs_status_flag_t;
 
 /* LOG level. */
@@ -266,11 +268,12 @@ typedef struct {
     uint32_t nacks_sent; /* NACK frames sent */
     uint16_t tx_highwater_bytes; /* Highest transmit-buffer fill seen since boot [bytes] */
     uint16_t param_generation; /* Generation of the active parameter set */
-    uint8_t status_flags; /* StatusFlag bits (1 = parameters differ from flash, 2 = sampling, 4 = transaction open, 8 = flash error, 16 = sensor error) */
+    uint8_t status_flags; /* StatusFlag bits (1 = parameters differ from flash, 2 = sampling, 4 = transaction open, 8 = flash error, 16 = sensor error, 32 = outside the thermal calibration) */
     uint8_t flash_slot; /* Flash slot the active parameters were loaded from or last saved to (0 or 1; 255 = none, defaults) */
     uint32_t rx_malformed; /* Valid frames whose payload could not be decoded */
+    uint32_t samples_out_of_cal; /* Samples since boot whose die temperature was outside [thermal_t_min_c, thermal_t_max_c] while thermal compensation was on (compensated as at the nearer end; 0 from a 1.1 device) */
 } hs_msg_status_t;
-#define HS_MSG_STATUS_MAX_SIZE 54u
+#define HS_MSG_STATUS_MAX_SIZE 58u
 HS_MUST_CHECK hs_status_t hs_msg_status_encode(const hs_msg_status_t *msg, uint8_t *buf, size_t cap, size_t *len);
 HS_MUST_CHECK hs_status_t hs_msg_status_decode(const uint8_t *buf, size_t len, hs_msg_status_t *msg);
 

@@ -4,8 +4,8 @@
 
 #include <stdint.h>
 
-#define HS_SCHEMA_HASH 0xA23D40C2u /* CRC-32 of the canonical schema */
-#define HS_PARAM_COUNT 16u
+#define HS_SCHEMA_HASH 0x7201BC55u /* CRC-32 of the canonical schema */
+#define HS_PARAM_COUNT 38u
 
 /* Stable parameter ids. */
 typedef enum {
@@ -25,6 +25,28 @@ typedef enum {
     HS_PARAM_BASE_RATE_HZ = 14, /* u32, Hz */
     HS_PARAM_FUSION = 15, /* u32, 1 */
     HS_PARAM_CF_KI = 16, /* f32, 1/s^2 */
+    HS_PARAM_THERMAL_ENABLE = 17, /* u32, 1 */
+    HS_PARAM_THERMAL_T_REF_C = 18, /* f32, degC */
+    HS_PARAM_THERMAL_T_MIN_C = 19, /* f32, degC */
+    HS_PARAM_THERMAL_T_MAX_C = 20, /* f32, degC */
+    HS_PARAM_GYRO_TC1_X_DPS_PER_C = 21, /* f32, dps/C */
+    HS_PARAM_GYRO_TC1_Y_DPS_PER_C = 22, /* f32, dps/C */
+    HS_PARAM_GYRO_TC1_Z_DPS_PER_C = 23, /* f32, dps/C */
+    HS_PARAM_GYRO_TC2_X_DPS_PER_C2 = 24, /* f32, dps/C^2 */
+    HS_PARAM_GYRO_TC2_Y_DPS_PER_C2 = 25, /* f32, dps/C^2 */
+    HS_PARAM_GYRO_TC2_Z_DPS_PER_C2 = 26, /* f32, dps/C^2 */
+    HS_PARAM_GYRO_TC3_X_DPS_PER_C3 = 27, /* f32, dps/C^3 */
+    HS_PARAM_GYRO_TC3_Y_DPS_PER_C3 = 28, /* f32, dps/C^3 */
+    HS_PARAM_GYRO_TC3_Z_DPS_PER_C3 = 29, /* f32, dps/C^3 */
+    HS_PARAM_ACCEL_TC1_X_G_PER_C = 30, /* f32, g/C */
+    HS_PARAM_ACCEL_TC1_Y_G_PER_C = 31, /* f32, g/C */
+    HS_PARAM_ACCEL_TC1_Z_G_PER_C = 32, /* f32, g/C */
+    HS_PARAM_ACCEL_TC2_X_G_PER_C2 = 33, /* f32, g/C^2 */
+    HS_PARAM_ACCEL_TC2_Y_G_PER_C2 = 34, /* f32, g/C^2 */
+    HS_PARAM_ACCEL_TC2_Z_G_PER_C2 = 35, /* f32, g/C^2 */
+    HS_PARAM_ACCEL_TC3_X_G_PER_C3 = 36, /* f32, g/C^3 */
+    HS_PARAM_ACCEL_TC3_Y_G_PER_C3 = 37, /* f32, g/C^3 */
+    HS_PARAM_ACCEL_TC3_Z_G_PER_C3 = 38, /* f32, g/C^3 */
 } hs_param_id_t;
 
 /* One schema entry; values are the 4 value bytes of the parameter's type. */
@@ -93,6 +115,72 @@ extern const hs_param_spec_t hs_param_specs[HS_PARAM_COUNT];
 #endif
 #ifndef HS_DEFAULT_CF_KI_BITS
 #define HS_DEFAULT_CF_KI_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_THERMAL_ENABLE_BITS
+#define HS_DEFAULT_THERMAL_ENABLE_BITS 0x00000000u /* 0 */
+#endif
+#ifndef HS_DEFAULT_THERMAL_T_REF_C_BITS
+#define HS_DEFAULT_THERMAL_T_REF_C_BITS 0x41C80000u /* 25.0 */
+#endif
+#ifndef HS_DEFAULT_THERMAL_T_MIN_C_BITS
+#define HS_DEFAULT_THERMAL_T_MIN_C_BITS 0xC2200000u /* -40.0 */
+#endif
+#ifndef HS_DEFAULT_THERMAL_T_MAX_C_BITS
+#define HS_DEFAULT_THERMAL_T_MAX_C_BITS 0x42AA0000u /* 85.0 */
+#endif
+#ifndef HS_DEFAULT_GYRO_TC1_X_DPS_PER_C_BITS
+#define HS_DEFAULT_GYRO_TC1_X_DPS_PER_C_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_GYRO_TC1_Y_DPS_PER_C_BITS
+#define HS_DEFAULT_GYRO_TC1_Y_DPS_PER_C_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_GYRO_TC1_Z_DPS_PER_C_BITS
+#define HS_DEFAULT_GYRO_TC1_Z_DPS_PER_C_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_GYRO_TC2_X_DPS_PER_C2_BITS
+#define HS_DEFAULT_GYRO_TC2_X_DPS_PER_C2_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_GYRO_TC2_Y_DPS_PER_C2_BITS
+#define HS_DEFAULT_GYRO_TC2_Y_DPS_PER_C2_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_GYRO_TC2_Z_DPS_PER_C2_BITS
+#define HS_DEFAULT_GYRO_TC2_Z_DPS_PER_C2_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_GYRO_TC3_X_DPS_PER_C3_BITS
+#define HS_DEFAULT_GYRO_TC3_X_DPS_PER_C3_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_GYRO_TC3_Y_DPS_PER_C3_BITS
+#define HS_DEFAULT_GYRO_TC3_Y_DPS_PER_C3_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_GYRO_TC3_Z_DPS_PER_C3_BITS
+#define HS_DEFAULT_GYRO_TC3_Z_DPS_PER_C3_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_ACCEL_TC1_X_G_PER_C_BITS
+#define HS_DEFAULT_ACCEL_TC1_X_G_PER_C_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_ACCEL_TC1_Y_G_PER_C_BITS
+#define HS_DEFAULT_ACCEL_TC1_Y_G_PER_C_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_ACCEL_TC1_Z_G_PER_C_BITS
+#define HS_DEFAULT_ACCEL_TC1_Z_G_PER_C_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_ACCEL_TC2_X_G_PER_C2_BITS
+#define HS_DEFAULT_ACCEL_TC2_X_G_PER_C2_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_ACCEL_TC2_Y_G_PER_C2_BITS
+#define HS_DEFAULT_ACCEL_TC2_Y_G_PER_C2_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_ACCEL_TC2_Z_G_PER_C2_BITS
+#define HS_DEFAULT_ACCEL_TC2_Z_G_PER_C2_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_ACCEL_TC3_X_G_PER_C3_BITS
+#define HS_DEFAULT_ACCEL_TC3_X_G_PER_C3_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_ACCEL_TC3_Y_G_PER_C3_BITS
+#define HS_DEFAULT_ACCEL_TC3_Y_G_PER_C3_BITS 0x00000000u /* 0.0 */
+#endif
+#ifndef HS_DEFAULT_ACCEL_TC3_Z_G_PER_C3_BITS
+#define HS_DEFAULT_ACCEL_TC3_Z_G_PER_C3_BITS 0x00000000u /* 0.0 */
 #endif
 
 #endif /* HS_PARAMS_H */

@@ -172,6 +172,7 @@ static uint8_t hs_active_len(const hs_fw_t *fw, hs_param_id_t id)
 
 static void hs_chain_params(const hs_fw_t *fw, hs_chain_params_t *p)
 {
+    unsigned k, i;
     p->b = hs_active_f32(fw, HS_PARAM_CF_B) + fw->cfg.test_cf_b_offset;
     p->fusion = (uint8_t)hs_active(fw, HS_PARAM_FUSION); /* the table keeps it within 0..1 */
     p->cf_ki = hs_active_f32(fw, HS_PARAM_CF_KI);
@@ -190,6 +191,19 @@ static void hs_chain_params(const hs_fw_t *fw, hs_chain_params_t *p)
     p->ts_s = (float)fw->period_us / 1000000.0f;
     p->gyro_lsb_per_dps = HS_FW_GYRO_LSB_PER_DPS;
     p->accel_lsb_per_g = HS_FW_ACCEL_LSB_PER_G;
+    p->temp_lsb_per_degc = HS_FW_TEMP_LSB_PER_DEGC;
+    p->temp_offset_degc = HS_FW_TEMP_OFFSET_DEGC;
+    p->thermal.enable = hs_active(fw, HS_PARAM_THERMAL_ENABLE) != 0u;
+    p->thermal.t_ref_c = hs_active_f32(fw, HS_PARAM_THERMAL_T_REF_C);
+    p->thermal.t_min_c = hs_active_f32(fw, HS_PARAM_THERMAL_T_MIN_C);
+    p->thermal.t_max_c = hs_active_f32(fw, HS_PARAM_THERMAL_T_MAX_C);
+    /* params.toml numbers the coefficients order by order, x y z within an order */
+    for (k = 0; k < 3u; ++k) {
+        for (i = 0; i < 3u; ++i) {
+            p->thermal.gyro_c[k][i] = hs_active_f32(fw, (hs_param_id_t)(HS_PARAM_GYRO_TC1_X_DPS_PER_C + 3u * k + i));
+            p->thermal.accel_c[k][i] = hs_active_f32(fw, (hs_param_id_t)(HS_PARAM_ACCEL_TC1_X_G_PER_C + 3u * k + i));
+        }
+    }
 }
 
 static void hs_apply_sensor_params(hs_fw_t *fw)
@@ -201,7 +215,7 @@ static void hs_apply_sensor_params(hs_fw_t *fw)
 
 static hs_param_mask_t hs_bit(hs_param_id_t id)
 {
-    return (hs_param_mask_t)(1uL << (unsigned)hs_ptable_index((uint16_t)id));
+    return (hs_param_mask_t)1u << (unsigned)hs_ptable_index((uint16_t)id);
 }
 
 /* Puts an applied change into effect before the next sample. Stages whose window length is unchanged
@@ -365,6 +379,9 @@ static void hs_fill_status(const hs_fw_t *fw, hs_msg_t *msg, uint64_t at_us)
     if (fw->flash_error) {
         flags |= HS_STATUS_FLAG_FLASH_ERROR;
     }
+    if (fw->out_of_cal) {
+        flags |= HS_STATUS_FLAG_OUT_OF_CAL;
+    }
     if (fw->sensor_error) {
         flags |= HS_STATUS_FLAG_SENSOR_ERROR;
     }
@@ -384,6 +401,7 @@ static void hs_fill_status(const hs_fw_t *fw, hs_msg_t *msg, uint64_t at_us)
     s->status_flags = flags;
     s->flash_slot = fw->flash_slot;
     s->rx_malformed = fw->dec.stats.malformed;
+    s->samples_out_of_cal = fw->counters.samples_out_of_cal;
 }
 
 static void hs_produce(hs_fw_t *fw, uint64_t t_us)
@@ -416,7 +434,12 @@ static void hs_produce(hs_fw_t *fw, uint64_t t_us)
     fw->sample_seq = fw->sample_seq + 1u;
     ++fw->counters.samples_produced;
     /* the chain runs on every sample, streamed or not, so the streamed angles are continuous */
-    hs_chain_step(&fw->chain, fw->gyro, fw->accel, &out);
+    hs_chain_step(&fw->chain, fw->gyro, fw->accel, fw->temp, &out);
+    fw->out_of_cal = out.thermal_clipped;
+    if (out.thermal_clipped) {
+        flags |= HS_SAMPLE_FLAG_THERMAL_CLIPPED;
+        ++fw->counters.samples_out_of_cal;
+    }
     if (fw->filter_reset) {
         flags |= HS_SAMPLE_FLAG_FILTER_RESET; /* "restarted at this sample": the flag belongs here */
         fw->filter_reset = false;

@@ -79,6 +79,7 @@ typedef struct {
     uint32_t samples_dropped;
     uint32_t frames_dropped;
     uint32_t nacks_sent;
+    uint32_t samples_out_of_cal; /* compensated at a clipped temperature (thermal_t_min_c/max_c) */
 } hs_fw_counters_t;
 
 typedef struct {
@@ -119,6 +120,7 @@ typedef struct {
     hs_ptable_t params;
     hs_chain_t chain;
     bool filter_reset; /* the next sample is the first of a restarted chain */
+    bool out_of_cal;   /* the latest sample's die temperature was outside the thermal calibration */
     uint32_t period_us;
     uint64_t next_sample_us;
     uint64_t next_status_us;

@@ -5,7 +5,7 @@
 #include "hs_schema.h"
 
 /* A change mask must hold every index. */
-typedef char hs_ptable_mask_fits[(HS_PARAM_COUNT <= 32u) ? 1 : -1];
+typedef char hs_ptable_mask_fits[(HS_PARAM_COUNT <= 64u) ? 1 : -1];
 
 static bool hs_persistent(unsigned i)
 {
@@ -74,7 +74,7 @@ uint8_t hs_ptable_value_flags(const hs_ptable_t *t, unsigned index)
     if (index >= HS_PARAM_COUNT) {
         return 0u;
     }
-    if ((t->staged_mask & (1uL << index)) != 0u && t->staged[index] != t->active[index]) {
+    if ((t->staged_mask & ((hs_param_mask_t)1u << index)) != 0u && t->staged[index] != t->active[index]) {
         flags |= HS_VALUE_FLAG_STAGED;
     }
     if (t->active[index] != t->flash[index]) {
@@ -89,7 +89,7 @@ uint32_t hs_ptable_staged_crc(const hs_ptable_t *t)
     unsigned i;
     /* ascending by id because hs_param_specs is; a parameter staged twice holds only its last value */
     for (i = 0; i < HS_PARAM_COUNT; ++i) {
-        if ((t->staged_mask & (1uL << i)) != 0u) {
+        if ((t->staged_mask & ((hs_param_mask_t)1u << i)) != 0u) {
             crc = hs_staged_crc_add(crc, hs_param_specs[i].id, hs_param_specs[i].type, t->staged[i]);
         }
     }
@@ -101,7 +101,7 @@ uint8_t hs_ptable_staged_count(const hs_ptable_t *t)
     uint8_t n = 0u;
     unsigned i;
     for (i = 0; i < HS_PARAM_COUNT; ++i) {
-        if ((t->staged_mask & (1uL << i)) != 0u) {
+        if ((t->staged_mask & ((hs_param_mask_t)1u << i)) != 0u) {
             ++n;
         }
     }
@@ -114,9 +114,9 @@ static hs_param_mask_t hs_apply(hs_ptable_t *t, hs_param_mask_t mask, const uint
     hs_param_mask_t changed = 0u;
     unsigned i;
     for (i = 0; i < HS_PARAM_COUNT; ++i) {
-        if ((mask & (1uL << i)) != 0u && t->active[i] != values[i]) {
+        if ((mask & ((hs_param_mask_t)1u << i)) != 0u && t->active[i] != values[i]) {
             t->active[i] = values[i];
-            changed |= (hs_param_mask_t)(1uL << i);
+            changed |= ((hs_param_mask_t)1u << i);
         }
     }
     if (changed != 0u) {
@@ -141,7 +141,7 @@ hs_set_outcome_t hs_ptable_set(hs_ptable_t *t, uint16_t id, uint8_t type, uint32
     spec = &hs_param_specs[i];
     o.param_type = spec->type;
     /* a refusal reports the value in effect: the staged one if this parameter is staged */
-    o.value_bits = (t->staged_mask & (1uL << i)) != 0u ? t->staged[i] : t->active[i];
+    o.value_bits = (t->staged_mask & ((hs_param_mask_t)1u << i)) != 0u ? t->staged[i] : t->active[i];
     if ((spec->flags & HS_PARAM_FLAG_READ_ONLY) != 0u) {
         o.result = HS_RESULT_CODE_READ_ONLY;
         return o;
@@ -158,12 +158,12 @@ hs_set_outcome_t hs_ptable_set(hs_ptable_t *t, uint16_t id, uint8_t type, uint32
     o.value_bits = bits;
     if (hs_ptable_txn_open(t)) {
         t->staged[i] = bits;
-        t->staged_mask |= (hs_param_mask_t)(1uL << i);
+        t->staged_mask |= ((hs_param_mask_t)1u << i);
         o.staged = true;
         return o;
     }
     one[i] = bits;
-    o.changed = hs_apply(t, (hs_param_mask_t)(1uL << i), one);
+    o.changed = hs_apply(t, ((hs_param_mask_t)1u << i), one);
     return o;
 }
 
@@ -244,7 +244,7 @@ hs_param_mask_t hs_ptable_load_defaults(hs_ptable_t *t)
     for (i = 0; i < HS_PARAM_COUNT; ++i) {
         defaults[i] = hs_param_specs[i].default_bits;
         if (hs_persistent(i)) {
-            mask |= (hs_param_mask_t)(1uL << i);
+            mask |= ((hs_param_mask_t)1u << i);
         }
     }
     return hs_apply(t, mask, defaults);

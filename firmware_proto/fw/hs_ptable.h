@@ -14,7 +14,7 @@
 #include "hs_params.h"
 
 /* A change mask has one bit per table index. */
-typedef uint32_t hs_param_mask_t;
+typedef uint64_t hs_param_mask_t;
 
 /* PARAM_VALUE value_flags bits. */
 #define HS_VALUE_FLAG_STAGED 1u      /* a different value is staged in the open transaction */

@@ -59,12 +59,14 @@ void hs_hal_sensors_configure(uint32_t divider, uint32_t gyro_dlpf_cfg)
     (void)gyro_dlpf_cfg;
 }
 
+static int16_t sensor_temp_raw = -13200; /* 35 degC on the ITG-3200's scale */
+
 unsigned hs_hal_read_sensors(int16_t gyro[3], int16_t accel[3], int16_t *temp)
 {
     gyro[0] = gyro[1] = gyro[2] = 0;
     accel[0] = accel[1] = 0;
     accel[2] = 256;
-    *temp = -13200;
+    *temp = sensor_temp_raw;
     return 0u;
 }
 
@@ -339,6 +341,7 @@ static void test_store(void)
 static hs_fw_t fw;
 static const hs_fw_config_t cfg = {300000u, "test-board", 0x3Fu, 0.0f};
 static uint16_t host_seq = 100;
+static unsigned clipped_samples; /* SAMPLEs read_uart saw with THERMAL_CLIPPED */
 
 static void send_msg(const hs_msg_t *msg, uint16_t seq, uint64_t now)
 {
@@ -371,6 +374,7 @@ static unsigned read_uart(hs_msg_t *reply, hs_header_t *reply_header, unsigned *
                 *reply_header = f.header;
             } else if (m.type == HS_MSG_SAMPLE) {
                 ++*samples;
+                clipped_samples += (m.u.sample.sample_flags & HS_SAMPLE_FLAG_THERMAL_CLIPPED) != 0u;
             }
         }
     }
@@ -515,6 +519,94 @@ static void test_core_protocol(void)
     CHECK(fw.counters.samples_produced == 0u && fw.boot_at_us == now + 20000u);
 }
 
+static void set_param(uint16_t id, uint8_t type, uint32_t bits, uint64_t now)
+{
+    hs_msg_t msg;
+    memset(&msg, 0, sizeof msg);
+    msg.type = HS_MSG_PARAM_SET;
+    msg.u.param_set.param_id = id;
+    msg.u.param_set.param_type = type;
+    msg.u.param_set.value_bits = bits;
+    send_msg(&msg, ++host_seq, now);
+}
+
+/* Runs the firmware from *now for us microseconds, draining its UART as a host reading it would. */
+static void run_for(uint64_t *now, uint64_t us)
+{
+    uint64_t end = *now + us;
+    while (*now < end) {
+        *now += 10000u;
+        while (!hs_fw_poll(&fw, *now)) {
+        }
+        hs_fw_tx_drain(&fw);
+    }
+}
+
+static hs_msg_status_t status_now(uint64_t now)
+{
+    hs_msg_t msg, reply;
+    hs_header_t rh;
+    unsigned samples;
+    memset(&msg, 0, sizeof msg);
+    msg.type = HS_MSG_STATUS_REQUEST;
+    send_msg(&msg, ++host_seq, now);
+    hs_fw_tx_drain(&fw);
+    (void)read_uart(&reply, &rh, &samples);
+    CHECK(reply.type == HS_MSG_STATUS);
+    return reply.u.status;
+}
+
+/* A board at 35 degC calibrated over 5..30 degC: every sample says it is outside (THERMAL_CLIPPED), STATUS says
+ * so (OUT_OF_CAL) and counts them; widened to 45 degC the flags stop and the counter stays. */
+static void test_thermal_range(void)
+{
+    hs_msg_t msg, reply;
+    hs_header_t rh;
+    unsigned samples;
+    uint64_t now = 0;
+    hs_msg_status_t st;
+    uint32_t counted;
+
+    blank_flash();
+    uart_len = 0;
+    uart_room = sizeof uart;
+    hs_fw_init(&fw, &cfg, now);
+    now = 300000u;
+    CHECK(hs_fw_poll(&fw, now));
+    memset(&msg, 0, sizeof msg);
+    msg.type = HS_MSG_HELLO;
+    msg.u.hello.proto_major = 1u;
+    send_msg(&msg, ++host_seq, now);
+    hs_fw_tx_drain(&fw);
+    (void)read_uart(&reply, &rh, &samples);
+    set_param(HS_PARAM_THERMAL_T_MAX_C, HS_PARAM_TYPE_F32, f32_bits(30.0f), now);
+    set_param(HS_PARAM_THERMAL_T_MIN_C, HS_PARAM_TYPE_F32, f32_bits(5.0f), now);
+    set_param(HS_PARAM_GYRO_TC1_X_DPS_PER_C, HS_PARAM_TYPE_F32, f32_bits(0.1f), now);
+    memset(&msg, 0, sizeof msg);
+    msg.type = HS_MSG_STREAM_START;
+    msg.u.stream_start.streams = HS_STREAM_MASK_SAMPLE;
+    send_msg(&msg, ++host_seq, now);
+    run_for(&now, 500000u);
+    st = status_now(now);
+    CHECK(st.samples_out_of_cal == 0u && (st.status_flags & HS_STATUS_FLAG_OUT_OF_CAL) == 0u); /* not enabled */
+    CHECK(fw.chain.p.thermal.t_max_c == 30.0f && fw.chain.p.thermal.gyro_c[0][0] == 0.1f);
+
+    clipped_samples = 0;
+    set_param(HS_PARAM_THERMAL_ENABLE, HS_PARAM_TYPE_U32, 1u, now);
+    run_for(&now, 1000000u);
+    st = status_now(now);
+    CHECK((st.status_flags & HS_STATUS_FLAG_OUT_OF_CAL) != 0u);
+    CHECK(st.samples_out_of_cal >= 99u && st.samples_out_of_cal == clipped_samples);
+    counted = st.samples_out_of_cal;
+
+    set_param(HS_PARAM_THERMAL_T_MAX_C, HS_PARAM_TYPE_F32, f32_bits(45.0f), now);
+    clipped_samples = 0;
+    run_for(&now, 1000000u);
+    st = status_now(now);
+    CHECK((st.status_flags & HS_STATUS_FLAG_OUT_OF_CAL) == 0u && clipped_samples == 0u);
+    CHECK(st.samples_out_of_cal == counted);
+}
+
 static uint32_t rng_state = 12345u;
 static uint32_t rng(void)
 {
@@ -605,6 +697,7 @@ int main(void)
     test_store();
     test_core_protocol();
     test_core_survives_garbage();
+    test_thermal_range();
     printf("fw: %u passed, %u failed\n", passed, failed);
     return failed == 0u ? 0 : 1;
 }

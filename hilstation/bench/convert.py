@@ -31,6 +31,7 @@ from hilstation.convert.orientation import (
 )
 from hilstation.convert.ros_messages import imu_cdr, imu_ros1, temperature_cdr, temperature_ros1
 from hilstation.errors import UsageError
+from hilstation.filters.board import params_from_values
 from hilstation.log import bags, layout, tables
 from hilstation.log.reader import Capture, Damage, accept_damage, load_capture
 from hilstation.records import default_record_path, read_record
@@ -95,12 +96,20 @@ def _calibration(req: ConvertRequest, c: Capture) -> tuple[Calibration, str | No
     offset = _triple({a: params.get(f"accel_offset_{a}_g") for a in "xyz"})
     if req.calibrated and (bias is None or offset is None):
         raise UsageError(f"{path} holds no gyro bias and accelerometer offsets to apply: run calibrate first")
+    # the record's thermal compensation as the board would run it (the schema's defaults for what it lacks)
+    thermal = params_from_values(params, ts_s=0.01, gyro_lsb_per_dps=1.0, accel_lsb_per_g=1.0).thermal
+    if req.calibrated and thermal.enable and not c.has_temperature:
+        raise UsageError(
+            f"{path} compensates the bias for temperature, but {c.path.name} carries no die temperature: "
+            "convert without --calibrated, or with a record without thermal compensation"
+        )
     cal = Calibration(
         gyro_bias_dps=bias or (0.0, 0.0, 0.0),
         accel_offset_g=offset or (0.0, 0.0, 0.0),
         applied=req.calibrated,
         gyro_sigma_dps=gyro_sigma,
         accel_sigma_g=accel_sigma,
+        thermal=thermal,
     )
     return cal, str(path), record
 
@@ -196,6 +205,7 @@ def convert(req: ConvertRequest, progress: ProgressFn = ignore_progress) -> Conv
         "calibration_applied": cal.applied,
         "gyro_bias_dps_subtracted": list(cal.gyro_bias_dps) if cal.applied else None,
         "accel_offset_g_subtracted": list(cal.accel_offset_g) if cal.applied else None,
+        "thermal_compensation_applied": cal.applied and cal.thermal.enable,
         "orientation": "the board's pitch and roll, yaw unknown" if req.orientation else "none",
         "orientation_covariance": None if source is None else source.about,
         "truncated": c.truncated,

@@ -27,7 +27,7 @@ from hilstation.device import DeviceSession
 from hilstation.device.params import read_values
 from hilstation.errors import InternalError, UsageError
 from hilstation.filters import FilterChain, FilterParams
-from hilstation.filters.board import params_from_board
+from hilstation.filters.board import params_of_device
 from hilstation.protocol import Received
 from hilstation.protocol.messages import DeviceInfo, Sample, Status, StreamStart, StreamStop
 
@@ -108,12 +108,7 @@ class ScopeFeed:
     def _read_params(self, session: DeviceSession, info: DeviceInfo) -> FilterParams:
         values = read_values(session)
         self._generation = values.generation
-        return params_from_board(
-            values.bits,
-            ts_s=info.sample_period_us / 1e6,
-            gyro_lsb_per_dps=info.gyro_lsb_per_dps,
-            accel_lsb_per_g=info.accel_lsb_per_g,
-        )
+        return params_of_device(values.bits, info)
 
     def _sink(self, item: Received) -> None:
         msg = item.message
@@ -155,10 +150,11 @@ class ScopeFeed:
             chain.retune(self._read_params(self._session, info))
         gyro = np.array([s.gyro_raw_lsb for s in rows], dtype=np.int64).reshape(n, 3)
         accel = np.array([s.accel_raw_lsb for s in rows], dtype=np.int64).reshape(n, 3)
+        temp = np.fromiter((s.temp_raw_lsb for s in rows), dtype=np.int64, count=n)
         if n == 0:
             empty = np.zeros(0)
             return ScopeBatch(empty, np.zeros((0, 3)), np.zeros((0, 3)), empty, empty, empty, empty)
-        out = chain.process(gyro, accel)
+        out = chain.process(gyro, accel, temp)
         return ScopeBatch(
             np.fromiter((s.device_time_us for s in rows), dtype=np.float64, count=n) / 1e6,
             gyro / info.gyro_lsb_per_dps,

@@ -23,6 +23,8 @@ from hilstation.bench.tune_pool import measure_grid
 from hilstation.calib.record_check import record_parameters
 from hilstation.calib.record_model import tuning_section
 from hilstation.errors import UsageError
+from hilstation.filters.board import params_from_values
+from hilstation.filters.params import ITG3200_TEMP_LSB_PER_DEGC, ITG3200_TEMP_OFFSET_DEGC, ThermalParams
 from hilstation.log.counts import CaptureCounts, CaptureScan, scan_capture
 from hilstation.log.reader import Damage, accept_damage
 from hilstation.protocol import SCHEMA_HASH
@@ -59,6 +61,7 @@ class TuneRequest:
     max_gyro_delay_ms: float | None = None
     max_accel_delay_ms: float | None = None
     allow_damaged: bool = False  # go on with a capture some of whose data could not be read (DamagedCaptureError)
+    thermal: bool = True  # apply the record's thermal compensation when it turns it on (False: as if off)
 
 
 @dataclass(frozen=True)
@@ -118,10 +121,28 @@ _GYRO_BIAS = tuple(f"gyro_bias_{a}_dps" for a in "xyz")
 _ACCEL_OFFSET = tuple(f"accel_offset_{a}_g" for a in "xyz")
 
 
-def _calibration(record_path: Path, c: CaptureScan) -> tuple[Vec3, Vec3, str]:
-    """The gyro bias (deg/s) and accelerometer offsets (g) to apply, and where they come from: the record's
-    calibration where it has one, else the capture's means (+z up). A record that holds only what a tune
-    wrote into it (no calibration) is not taken for a zero bias."""
+def _thermal(params: dict[str, float], c: CaptureScan, *, wanted: bool) -> tuple[ThermalParams, str]:
+    """The record's thermal compensation (off when it has none or it is not wanted) and a note on it."""
+    thermal = params_from_values(params, ts_s=0.01, gyro_lsb_per_dps=1.0, accel_lsb_per_g=1.0).thermal
+    if not thermal.enable:
+        return ThermalParams(), ""
+    if not wanted:
+        return ThermalParams(), "; its thermal compensation left out (--no-thermal)"
+    if not c.has_temperature:
+        raise UsageError(
+            f"the record compensates the bias for temperature, but {c.path.name} carries no die temperature: "
+            "tune with --no-thermal"
+        )
+    return thermal, (
+        f"; compensated for temperature about {thermal.t_ref_c:g} degC over "
+        f"{thermal.t_min_c:g}..{thermal.t_max_c:g} degC, as the board does"
+    )
+
+
+def _calibration(record_path: Path, c: CaptureScan) -> tuple[Vec3, Vec3, str, dict[str, float]]:
+    """The gyro bias (deg/s) and accelerometer offsets (g) to apply, where they come from, and the record's
+    parameters: the record's calibration where it has one, else the capture's means (+z up). A record that
+    holds only what a tune wrote into it (no calibration) is not taken for a zero bias."""
     params: dict[str, float] = {}
     if record_path.exists():
         params = record_parameters(read_record(record_path), source=str(record_path), required=False).values
@@ -144,7 +165,7 @@ def _calibration(record_path: Path, c: CaptureScan) -> tuple[Vec3, Vec3, str]:
         source = f"{record_path} holds no calibration: bias and offsets estimated from this capture (+z up)"
     else:
         source = f"no record at {record_path}: bias and offsets estimated from this capture (+z up)"
-    return _vec3(bias), _vec3(offset), source
+    return _vec3(bias), _vec3(offset), source, params
 
 
 OBJECTIVES = {
@@ -265,7 +286,9 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         raise UsageError(f"{req.capture} holds {c.samples} samples ({device_s:.1f} s); tuning wants at least a minute")
     uid = c.device.get("device_uid", "unknown")
     record_path: Path = req.record or default_record_path(uid)
-    bias, offset, source = _calibration(record_path, c)
+    bias, offset, source, params = _calibration(record_path, c)
+    thermal, thermal_note = _thermal(params, c, wanted=req.thermal)
+    source += thermal_note
     grid = load_grid(req.grid)
     inputs = TuneInputs(
         CaptureCounts(c),
@@ -274,6 +297,9 @@ def tune(req: TuneRequest, progress: ProgressFn = ignore_progress, cancel: Cance
         c.scale("accel_lsb_per_g"),
         bias,
         offset,
+        thermal,
+        c.scale("temp_lsb_per_degc") if thermal.enable else ITG3200_TEMP_LSB_PER_DEGC,
+        c.temp_offset_degc if thermal.enable else ITG3200_TEMP_OFFSET_DEGC,
     )
     jobs = max(1, min(req.jobs, len(AXES)))  # the record's work splits by axis (tune_pool.stationary_work)
     results, variants = measure_grid(settings_of(grid), inputs, grid, jobs, progress, cancel)

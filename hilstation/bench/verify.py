@@ -20,7 +20,7 @@ from hilstation.device.params import read_values, sample_stream
 from hilstation.device.session import StreamSink
 from hilstation.errors import UsageError
 from hilstation.filters import FilterParams
-from hilstation.filters.board import params_from_board
+from hilstation.filters.board import params_of_device
 from hilstation.protocol import Received
 from hilstation.protocol.messages import Sample
 from hilstation.verify.replay import DEFAULT_TOLERANCE_DEG, BoardStream, Comparison, compare, warmup
@@ -51,14 +51,7 @@ class Verification:
 
 def _params(session: DeviceSession) -> tuple[FilterParams, int]:
     values = read_values(session)
-    info = session.info
-    params = params_from_board(
-        values.bits,
-        ts_s=info.sample_period_us / 1e6,
-        gyro_lsb_per_dps=info.gyro_lsb_per_dps,
-        accel_lsb_per_g=info.accel_lsb_per_g,
-    )
-    return params, values.generation
+    return params_of_device(values.bits, session.info), values.generation
 
 
 def _stream(rows: list[Sample]) -> BoardStream:
@@ -67,6 +60,7 @@ def _stream(rows: list[Sample]) -> BoardStream:
         sample_flags=np.array([r.sample_flags for r in rows], dtype=np.int64),
         gyro_raw_lsb=np.array([r.gyro_raw_lsb for r in rows], dtype=np.int64).reshape(-1, 3),
         accel_raw_lsb=np.array([r.accel_raw_lsb for r in rows], dtype=np.int64).reshape(-1, 3),
+        temp_raw_lsb=np.array([r.temp_raw_lsb for r in rows], dtype=np.int64),
         pitch_deg=np.array([r.pitch_deg for r in rows], dtype=np.float64),
         roll_deg=np.array([r.roll_deg for r in rows], dtype=np.float64),
     )

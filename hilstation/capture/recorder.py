@@ -10,6 +10,7 @@ watchdog or a brown-out and wants a new HELLO) is asked what happened and its st
 from __future__ import annotations
 
 import contextlib
+import math
 import queue
 import sys
 import time
@@ -40,6 +41,7 @@ from hilstation.log.capture_events import (
     OutageStart,
     ParamChange,
     StreamRestarted,
+    ThermalRange,
     WrongBoard,
     event_json,
 )
@@ -50,6 +52,7 @@ from hilstation.protocol.messages import (
     Log,
     NackReason,
     Sample,
+    SampleFlag,
     Status,
     StatusFlag,
     StatusRequest,
@@ -143,6 +146,7 @@ class CaptureResult:
     device_dropped: int | None = None  # STATUS samples_dropped at the end (the board's own count)
     lost_at_end: int = 0  # of `lost`: the run's last samples, never received (an outage past the end)
     fault: str = ""  # DEVICE_FAULT: the one line saying what the board claimed or streamed
+    out_of_cal: int = 0  # samples the board flagged THERMAL_CLIPPED (outside its thermal calibration)
 
 
 class Recorder:
@@ -177,6 +181,8 @@ class Recorder:
         self._done = False
         self._tail_after_outage = False  # the run's end fell in an outage (_count_tail)
         self._lost_at_end = 0
+        self._out_of_cal = 0  # samples flagged THERMAL_CLIPPED: outside the thermal calibration's range
+        self._outside_cal = False  # the last sample kept was one
         self._last_sample_wall = time.monotonic()
         # one stream check across the reconnects: a jump of sample_seq over an outage is checked too
         self._plausibility = StreamPlausibility()
@@ -355,6 +361,10 @@ class Recorder:
         self._generation = s.param_generation
         self._run_us = run_us
         self.progress.device_s = (run_us + self._period_us) / 1e6
+        outside = bool(s.sample_flags & SampleFlag.THERMAL_CLIPPED)
+        self._out_of_cal += outside
+        if outside != self._outside_cal:
+            self._thermal_event(writer, host_ns, s.sample_seq, outside, s.temp_raw_lsb)
         payload = layout.pack_sample_cdr(
             s.device_time_us,
             s.sample_seq,
@@ -398,6 +408,7 @@ class Recorder:
         if self.options.device_clock and self._clock_anchor_ns is not None:  # _plain_run: set by an earlier sample
             device_ns = self._clock_anchor_ns + run_us * 1000
             self._last_log_ns = int(device_ns[-1])
+        self._note_thermal(writer, host_ns, rows)
         writer.samples(
             layout.pack_samples_cdr(rows),
             host_time_ns=host_ns,
@@ -405,6 +416,22 @@ class Recorder:
             seq=rows["sample_seq"].astype(np.int64),
             device_log_time_ns=device_ns,
         )
+
+    def _note_thermal(self, writer: CaptureWriter, host_ns: int, rows: npt.NDArray[np.void]) -> None:
+        """Count the block's samples outside the thermal calibration and note each entry and exit (an event)."""
+        outside = (rows["sample_flags"] & int(SampleFlag.THERMAL_CLIPPED)) != 0
+        self._out_of_cal += int(np.count_nonzero(outside))
+        before = np.concatenate([[self._outside_cal], outside[:-1]])
+        for i in np.flatnonzero(outside != before):
+            self._thermal_event(
+                writer, host_ns, int(rows["sample_seq"][i]), bool(outside[i]), int(rows["temp_raw_lsb"][i])
+            )
+
+    def _thermal_event(self, writer: CaptureWriter, host_ns: int, seq: int, outside: bool, temp_raw: int) -> None:
+        info = self.session.info
+        temp_c = temp_raw / info.temp_lsb_per_degc + info.temp_offset_degc if info.temp_lsb_per_degc else math.nan
+        self._event(writer, ThermalRange(host_ns, seq, outside, round(temp_c, 3)))
+        self._outside_cal = outside
 
     def _plain_run(self, block: SampleBlock) -> npt.NDArray[np.int64] | None:
         """The run times of a block that continues the stream with nothing to decide (no loss, restart,
@@ -564,6 +591,8 @@ class Recorder:
             "wall_s": wall_s,
             "device_dropped": None if self._last_status is None else self._last_status.samples_dropped,
             "lost_at_end": self._lost_at_end,
+            "out_of_cal_samples": self._out_of_cal,
+            "device_out_of_cal": None if self._last_status is None else self._last_status.samples_out_of_cal,
         }
         if self._fault is not None:
             summary["fault"] = str(self._fault)  # what the board claimed or streamed, as the CLI said it
@@ -588,4 +617,5 @@ class Recorder:
             device_dropped=None if self._last_status is None else self._last_status.samples_dropped,
             lost_at_end=self._lost_at_end,
             fault="" if self._fault is None else str(self._fault),
+            out_of_cal=self._out_of_cal,
         )

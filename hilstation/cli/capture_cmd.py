@@ -119,6 +119,12 @@ def run(args: argparse.Namespace) -> int:
         f"{format_duration_s(result.wall_s)}; {result.lost} lost in {result.gaps} gaps, "
         f"{result.link_errors} link errors, {outages} outage{'s' * (outages != 1)}; {result.reason}"
     )
+    if result.out_of_cal:
+        print(
+            f"hilstation: warning: {result.out_of_cal} samples were outside the board's thermal calibration "
+            f"(THERMAL_CLIPPED: compensated as at the nearer end of its range); `hilstation info {out}` says when",
+            file=sys.stderr,
+        )
     if result.reason is CaptureEnd.INTERRUPTED:
         return EXIT_INTERRUPTED
     ended_badly = {

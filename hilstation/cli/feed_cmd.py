@@ -1,6 +1,7 @@
 """`hilstation sensor-feed`: raw sensor records for the C firmware core's host build (hs_fw_host --sensors).
 
   hilstation sensor-feed paper-10m.bin --profile paper --seed 1 --duration 10m     from the sensor models
+  hilstation sensor-feed warm.bin --profile itg3200-adxl345 --thermal heat-cool --duration 55m   a chamber run
   hilstation sensor-feed mpu.bin --capture mpu.mcap                               a recording, replayed
   hilstation sensor-feed - --duration 1h | firmware_proto/build/hs_fw_host --sensors -
 
@@ -38,6 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=1, help="random seed [1]")
     parser.add_argument("--orientation", default="+z", help="which board axis points up [+z]")
     parser.add_argument("--motion", help="scripted motion, as for `hilstation sim`")
+    parser.add_argument("--thermal", help="the die temperature's program, as for `hilstation sim --thermal`")
     parser.add_argument("--duration", default="10m", help="length at 100 Hz (models only) [10m]")
     add_allow_damaged(parser)
     parser.set_defaults(run=run)
@@ -85,7 +87,11 @@ def run(args: argparse.Namespace) -> int:
         if n < 1:
             raise UsageError(f"--duration {args.duration} gives no samples")
         sim = SensorSimulator(
-            load_profile(args.profile), seed=args.seed, orientation=args.orientation, motion=args.motion
+            load_profile(args.profile),
+            seed=args.seed,
+            orientation=args.orientation,
+            motion=args.motion,
+            thermal=args.thermal,
         )
         if is_stdout(args.out):
             return _stream(sim, n)

@@ -88,6 +88,7 @@ def _print(info: dict[str, Any]) -> None:
         print(f"    {summary['fault']}")
     for o in info["outages"]:
         print(f"    outage {_outage(o)} (back on {o['port']})")
+    _print_thermal(info)
     print("  parameters at start:")
     for name, value in info["parameters"].items():
         shown = f"{value:.6g}" if isinstance(value, float) else str(value)
@@ -96,6 +97,22 @@ def _print(info: dict[str, Any]) -> None:
     print("  channels:")
     for topic, count in sorted(info["channels"].items()):
         print(f"    {topic:<16} {count} messages")
+
+
+def _print_thermal(info: dict[str, Any]) -> None:
+    """The thermal compensation in force at the start and what the board said of its range (THERMAL_CLIPPED)."""
+    params, thermal = info["parameters"], info.get("thermal") or {}
+    if params.get("thermal_enable"):
+        print(
+            f"  thermal compensation: on, about {params.get('thermal_t_ref_c', '?')} degC, calibrated over "
+            f"{params.get('thermal_t_min_c', '?')}..{params.get('thermal_t_max_c', '?')} degC"
+        )
+    out = thermal.get("out_of_cal_samples")
+    if out:
+        print(f"  OUTSIDE THE THERMAL CALIBRATION: {out} samples (THERMAL_CLIPPED: compensated as at the range's end)")
+    for change in thermal.get("range_changes", []):
+        where = "left the calibrated range" if change["outside"] else "came back into the calibrated range"
+        print(f"    sample {change['sample_seq']}: {where} at {change['temp_c']:.2f} degC")
 
 
 def _outage(o: dict[str, Any]) -> str:

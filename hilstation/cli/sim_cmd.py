@@ -4,6 +4,7 @@ hilstation sim --profile paper --seed 1               prints the pty path; open 
 hilstation sim --speed max --link /tmp/imu0            a stable symlink that survives disconnects
 hilstation sim --tcp 127.0.0.1:5760                    socket://127.0.0.1:5760 (loopback only)
 hilstation sim --corrupt 1e-4 --disconnect 600:5       faults (also --reset 1200: the MCU resets)
+hilstation sim --profile itg3200-adxl345 --thermal heat-cool --speed max   a chamber run: 5 -> 45 -> 5 degC
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ _OPTION_FLAGS = {
     "speed": "1 = real time, N = N times real time, max = as fast as the host reads [1]",
     "orientation": "which board axis points up: +z -z +x -x +y -y [+z]",
     "motion": "scripted motion, e.g. steps:axis=pitch,amp=10,dwell=5 or ramp:axis=roll,rate=5,amp=20,hold=4",
+    "thermal": "die temperature program: warmup, heat-cool, cool, ramp or TEMP_C@TIME,... (5@0,45@30m) [warm-up]",
     "name": "board name (part of its unique id and flash file)",
     "flash": "flash file (default: per board under $XDG_STATE_HOME/hilstation/sim/; 'none': RAM only)",
     "baud": "UART rate that bounds the link in real time [115200]",

@@ -55,6 +55,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-sigma", type=float, help="tracking: stationary sigma limit in deg [the paper's]")
     parser.add_argument("--max-gyro-delay", type=float, help="tracking: gyro pre-filter delay in ms [the paper's]")
     parser.add_argument("--max-accel-delay", type=float, help="tracking: accelerometer delay in ms [the paper's]")
+    parser.add_argument(
+        "--no-thermal",
+        action="store_true",
+        help="leave out the record's thermal compensation (tune as if the board ran without it)",
+    )
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="processes [all cores]")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     parser.add_argument("--plot", type=Path, metavar="PNG", help="draw the trade-off and the Pareto front to this PNG")
@@ -78,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
         max_gyro_delay_ms=args.max_gyro_delay,
         max_accel_delay_ms=args.max_accel_delay,
         allow_damaged=args.allow_damaged,
+        thermal=not args.no_thermal,
     )
     line = StepLine("tune", always=args.progress)
     try:

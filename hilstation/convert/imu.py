@@ -10,11 +10,13 @@ REP-145: the per-sample variances on the diagonal where a calibration record mea
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
+from hilstation.filters.params import ThermalParams
+from hilstation.filters.thermal import thermal_offsets
 from hilstation.units import G_MPS2, RAD_PER_DEG
 
 F64 = npt.NDArray[np.float64]
@@ -34,6 +36,7 @@ class Calibration:
     applied: bool = False
     gyro_sigma_dps: tuple[float, float, float] | None = None
     accel_sigma_g: tuple[float, float, float] | None = None
+    thermal: ThermalParams = field(default_factory=ThermalParams)  # enabled: bias(T), offset(T) as the board's
 
 
 @dataclass(frozen=True)
@@ -99,14 +102,18 @@ def imu_series(  # noqa: PLR0917 (one column each of a capture's samples)
     attitude_sigma_deg: F64 | None = None,
 ) -> ImuSeries:
     """The samples (N, 3) counts and (N,) columns as SI measurements. With cal.applied the bias and
-    offsets are subtracted in the sensors' units first. attitude_sigma_deg: (N, 2) the stationary roll and
-    pitch sigma (deg) of the filter that made each sample's orientation, NaN where not known (None: none
-    known): its variances and yaw's YAW_VARIANCE_RAD2 on the diagonal, all zeros (unknown) where NaN."""
+    offsets are subtracted in the sensors' units first, as functions of the die temperature temp_degc (N,)
+    when cal.thermal is enabled (the board's compensation, filters/thermal.py). attitude_sigma_deg: (N, 2) the
+    stationary roll and pitch sigma (deg) of the filter that made each sample's orientation, NaN where not known
+    (None: none known): its variances and yaw's YAW_VARIANCE_RAD2 on the diagonal, all zeros (unknown) where NaN."""
     gyro_dps = np.asarray(gyro_raw, dtype=np.float64) / gyro_lsb_per_dps
     accel_g = np.asarray(accel_raw, dtype=np.float64) / accel_lsb_per_g
     if cal.applied:
         gyro_dps -= np.asarray(cal.gyro_bias_dps)
         accel_g -= np.asarray(cal.accel_offset_g)
+        gyro_tc, accel_tc, _ = thermal_offsets(cal.thermal, temp_degc)
+        gyro_dps -= gyro_tc
+        accel_g -= accel_tc
     t0 = stamp_ns[0] if stamp_ns.size else 0
     attitude = None
     n = np.asarray(stamp_ns).size

@@ -10,6 +10,7 @@ import numpy.typing as npt
 from hilstation.filters.complementary import ComplementaryFilter
 from hilstation.filters.moving import CausalAverage, CausalMedian
 from hilstation.filters.params import FilterParams
+from hilstation.filters.thermal import ThermalCompensation
 from hilstation.filters.tilt import accel_pitch_roll_deg
 
 F32Array = npt.NDArray[np.float32]
@@ -25,6 +26,7 @@ class ChainOutput:
     accel_roll_deg: F32Array
     pitch_deg: F32Array  # complementary-filtered
     roll_deg: F32Array
+    thermal_clipped: npt.NDArray[np.bool_]  # (B,): compensation on, die temperature outside [t_min, t_max]
 
 
 class FilterChain:
@@ -46,6 +48,7 @@ class FilterChain:
         self._accel_scale = f32(params.accel_lsb_per_g)
         self._bias = np.asarray(params.gyro_bias_dps, dtype=np.float32)
         self._offset = np.asarray(params.accel_offset_g, dtype=np.float32)
+        self._thermal = ThermalCompensation(params)
 
     def retune(self, params: FilterParams) -> bool:
         """Switch to new parameters between two samples, as the firmware does on a parameter change.
@@ -71,18 +74,27 @@ class FilterChain:
         for stage in (self._gyro_median, self._gyro_avg, self._accel_median, self._accel_avg, self._pitch, self._roll):
             stage.reset()
 
-    def process(self, gyro_raw_lsb: npt.ArrayLike, accel_raw_lsb: npt.ArrayLike) -> ChainOutput:
-        """gyro_raw_lsb, accel_raw_lsb: integer counts, shape (B, 3)."""
+    def process(
+        self, gyro_raw_lsb: npt.ArrayLike, accel_raw_lsb: npt.ArrayLike, temp_raw_lsb: npt.ArrayLike | None = None
+    ) -> ChainOutput:
+        """gyro_raw_lsb, accel_raw_lsb: integer counts, shape (B, 3); temp_raw_lsb: the die temperature's counts,
+        shape (B,), needed when the parameters turn thermal compensation on (ValueError without it)."""
         gyro_avg = self._gyro_avg.process(self._gyro_median.process(gyro_raw_lsb))
         accel_avg = self._accel_avg.process(self._accel_median.process(accel_raw_lsb))
         rate_dps = (gyro_avg / self._gyro_scale - self._bias).astype(np.float32)
         accel_g = (accel_avg / self._accel_scale - self._offset).astype(np.float32)
+        clipped = self._thermal.apply(temp_raw_lsb, rate_dps, accel_g)
         acc_pitch, acc_roll = accel_pitch_roll_deg(accel_g)
         pitch = self._pitch.process(rate_dps[:, 1], acc_pitch)
         roll = self._roll.process(rate_dps[:, 0], acc_roll)
-        return ChainOutput(rate_dps, accel_g, acc_pitch, acc_roll, pitch, roll)
+        return ChainOutput(rate_dps, accel_g, acc_pitch, acc_roll, pitch, roll, clipped)
 
 
-def run_chain(params: FilterParams, gyro_raw_lsb: npt.ArrayLike, accel_raw_lsb: npt.ArrayLike) -> ChainOutput:
+def run_chain(
+    params: FilterParams,
+    gyro_raw_lsb: npt.ArrayLike,
+    accel_raw_lsb: npt.ArrayLike,
+    temp_raw_lsb: npt.ArrayLike | None = None,
+) -> ChainOutput:
     """The chain over a whole record at once (same result as streaming it block by block)."""
-    return FilterChain(params).process(gyro_raw_lsb, accel_raw_lsb)
+    return FilterChain(params).process(gyro_raw_lsb, accel_raw_lsb, temp_raw_lsb)

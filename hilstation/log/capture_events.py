@@ -39,6 +39,7 @@ class EventKind(StrEnum):
     WRONG_BOARD = "wrong_board"
     GAVE_UP = "gave_up"
     DEVICE_FAULT = "device_fault"
+    THERMAL_RANGE = "thermal_range"
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,6 +150,18 @@ class DeviceFault:
 
 
 @dataclass(frozen=True, slots=True)
+class ThermalRange:
+    """The board's die temperature left (outside) or came back into (not outside) its thermal calibration's
+    range at sample_seq: the samples between carry THERMAL_CLIPPED and were compensated as at the nearer end."""
+
+    kind: ClassVar[EventKind] = EventKind.THERMAL_RANGE
+    host_time_ns: int
+    sample_seq: int
+    outside: bool
+    temp_c: float  # the die temperature of that sample
+
+
+@dataclass(frozen=True, slots=True)
 class UnknownEvent:
     """An event this version cannot read as a kind it knows: kind as the message gives it ("" if none) and
     its other fields as read."""
@@ -175,6 +188,7 @@ KnownEvent = (
     | WrongBoard
     | GaveUp
     | DeviceFault
+    | ThermalRange
 )
 CaptureEvent = KnownEvent | UnknownEvent
 
@@ -192,6 +206,7 @@ _KINDS: dict[str, type[KnownEvent]] = {
         WrongBoard,
         GaveUp,
         DeviceFault,
+        ThermalRange,
     )
 }
 

@@ -79,8 +79,16 @@ class CaptureCounts:
         return np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3), dtype=np.int64)
 
     def blocks(self, size: int) -> Iterator[tuple[Counts, Counts]]:
-        gyro: list[npt.NDArray[np.integer]] = []
-        accel: list[npt.NDArray[np.integer]] = []
+        for g, a in self._columns(size, ("gyro_raw_lsb", "accel_raw_lsb")):  # noqa: UP028 (unpacked: two columns)
+            yield g, a
+
+    def temperature_blocks(self, size: int) -> Iterator[Counts]:
+        for (t,) in self._columns(size, ("temp_raw_lsb",)):
+            yield t
+
+    def _columns(self, size: int, names: tuple[str, ...]) -> Iterator[tuple[Counts, ...]]:
+        """The first `samples` rows of the named columns in blocks of `size`, int64."""
+        held_rows: list[list[npt.NDArray[np.integer]]] = [[] for _ in names]
         held = 0
         left = self.samples
         if left == 0:
@@ -88,15 +96,14 @@ class CaptureCounts:
         for rows, _host_ns in CaptureStream(self._scan.path).chunks():
             take = rows[:left]
             left -= take.size
-            gyro.append(take["gyro_raw_lsb"])
-            accel.append(take["accel_raw_lsb"])
+            for column, name in zip(held_rows, names, strict=True):
+                column.append(take[name])
             held += take.size
             while held >= size or (left == 0 and held):
-                g = np.concatenate(gyro).astype(np.int64)
-                a = np.concatenate(accel).astype(np.int64)
-                yield g[:size], a[:size]
-                gyro, accel = [g[size:]], [a[size:]]
-                held = g.shape[0] - min(size, g.shape[0])
+                joined = [np.concatenate(column).astype(np.int64) for column in held_rows]
+                yield tuple(c[:size] for c in joined)
+                held_rows = [[c[size:]] for c in joined]
+                held = joined[0].shape[0] - min(size, joined[0].shape[0])
             if left == 0:
                 return
         raise CaptureFormatError(

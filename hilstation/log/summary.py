@@ -30,10 +30,12 @@ from hilstation.log.capture_events import (
     Gap,
     OutageEnd,
     OutageStart,
+    ThermalRange,
     UnknownEvent,
     parse_event,
 )
 from hilstation.log.reader import Capture, decode_meta, load_capture, open_capture, verify_capture
+from hilstation.protocol.messages import SampleFlag
 from hilstation.user_files import try_json
 
 _DEVICE_KEYS = (
@@ -112,6 +114,17 @@ def _outage_gap_s(gap: Gap, last_seq: int | None, period_s: float) -> float | No
     return gap.lost * period_s
 
 
+def thermal_of(events: Sequence[CaptureEvent], out_of_cal: int) -> dict[str, Any]:
+    """The board's runs outside its thermal calibration: the samples flagged THERMAL_CLIPPED and each entry and
+    exit (sample_seq, outside, temp_c)."""
+    changes = [
+        {"sample_seq": e.sample_seq, "outside": e.outside, "temp_c": e.temp_c}
+        for e in events
+        if isinstance(e, ThermalRange)
+    ]
+    return {"out_of_cal_samples": out_of_cal, "range_changes": changes}
+
+
 def _summary_intact(path: Path) -> bool:
     """Whether the footer's summary CRC (MCAP: the summary section and the footer's fields before it) holds; True
     for a file without a footer or a CRC (0), which the summary reader then judges."""
@@ -154,11 +167,18 @@ def summarise(c: Capture) -> dict[str, Any]:
         "largest_gap": int(lost.max()) if n else 0,
         "outages": outages_of(c.events, period),
         "restarts": sum(1 for e in c.events if isinstance(e, DeviceRestart)),
+        "thermal": thermal_of(
+            c.events, int(np.count_nonzero(s["sample_flags"] & int(SampleFlag.THERMAL_CLIPPED))) if n else 0
+        ),
         "parameters": params,
         "channels": c.channels,
         "summary": c.meta(layout.META_SUMMARY) or None,
         "truncated": c.truncated,
     }
+
+
+def _count(value: object) -> int | None:
+    return value if isinstance(value, int) and not isinstance(value, bool) and value >= 0 else None
 
 
 def _from_summary(path: Path) -> dict[str, Any] | None:
@@ -198,6 +218,10 @@ def _from_summary(path: Path) -> dict[str, Any] | None:
     except (TypeError, ValueError):
         return None  # damaged figures in the summary or an event: the full load counts from the samples
     span_s = duration_s - period_s
+    # 0 in a capture made before they were counted: a board without thermal compensation flags none
+    out_of_cal = _count(end.get("out_of_cal_samples", 0))
+    if out_of_cal is None:
+        return None  # a damaged figure: the full load counts from the samples
     params = {k: v for k, v in meta.get(layout.META_PARAMETERS, {}).items() if not k.startswith("_")}
     return {
         "file": str(path),
@@ -212,6 +236,7 @@ def _from_summary(path: Path) -> dict[str, Any] | None:
         "largest_gap": max((e.lost for e in gaps), default=0),
         "outages": outages_of(events, period_s),
         "restarts": sum(1 for e in events if isinstance(e, DeviceRestart)),
+        "thermal": thermal_of(events, out_of_cal),
         "parameters": params,
         "channels": counts,
         "summary": end,

@@ -9,7 +9,7 @@ from typing import ClassVar
 from hilstation.protocol.layout import Direction, FieldSpec
 
 PROTOCOL_MAJOR = 1
-PROTOCOL_MINOR = 1
+PROTOCOL_MINOR = 2
 MAX_FRAME = 254  # decoded bytes: header + payload + CRC
 HEADER_SIZE = 7
 CRC_SIZE = 4
@@ -124,6 +124,7 @@ class SampleFlag(enum.IntFlag):
     ACCEL_STALE = 8  # Accelerometer read failed; the previous value is repeated
     PARAMS_DIRTY = 16  # Active parameters differ from flash
     FILTER_RESET = 32  # The filter chain restarted at this sample (boot, parameter change of a window length)
+    THERMAL_CLIPPED = 64  # Thermal compensation is on and the die temperature is outside [thermal_t_min_c, thermal_t_max_c]: compensated as at the nearer end
 
 
 class StatusFlag(enum.IntFlag):
@@ -134,6 +135,7 @@ class StatusFlag(enum.IntFlag):
     TXN_OPEN = 4  # A transaction is open
     FLASH_ERROR = 8  # The last flash operation failed, or no valid slot was found at boot
     SENSOR_ERROR = 16  # A sensor failed to answer at boot or since
+    OUT_OF_CAL = 32  # The latest sample was outside the thermal calibration's range (its THERMAL_CLIPPED was set)
 
 
 class LogLevel(enum.IntEnum):
@@ -390,6 +392,7 @@ class Status:
         FieldSpec("status_flags", "u8", 1, 0),
         FieldSpec("flash_slot", "u8", 1, 0),
         FieldSpec("rx_malformed", "u32", 1, 0),
+        FieldSpec("samples_out_of_cal", "u32", 1, 0),
     )
 
     uptime_ms: int = 0  # Milliseconds since boot [ms]
@@ -405,9 +408,10 @@ class Status:
     nacks_sent: int = 0  # NACK frames sent
     tx_highwater_bytes: int = 0  # Highest transmit-buffer fill seen since boot [bytes]
     param_generation: int = 0  # Generation of the active parameter set
-    status_flags: int = 0  # StatusFlag bits (1 = parameters differ from flash, 2 = sampling, 4 = transaction open, 8 = flash error, 16 = sensor error)
+    status_flags: int = 0  # StatusFlag bits (1 = parameters differ from flash, 2 = sampling, 4 = transaction open, 8 = flash error, 16 = sensor error, 32 = outside the thermal calibration)
     flash_slot: int = 0  # Flash slot the active parameters were loaded from or last saved to (0 or 1; 255 = none, defaults)
     rx_malformed: int = 0  # Valid frames whose payload could not be decoded
+    samples_out_of_cal: int = 0  # Samples since boot whose die temperature was outside [thermal_t_min_c, thermal_t_max_c] while thermal compensation was on (compensated as at the nearer end; 0 from a 1.1 device)
 
 
 @dataclass(frozen=True, slots=True)

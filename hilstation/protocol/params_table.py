@@ -5,7 +5,7 @@ from __future__ import annotations
 from hilstation.protocol.messages import ParamFlag, ParamType
 from hilstation.protocol.paramspec import ParamSpec
 
-SCHEMA_HASH = 0xA23D40C2  # CRC-32 of the canonical schema (PROTOCOL.md)
+SCHEMA_HASH = 0x7201BC55  # CRC-32 of the canonical schema (PROTOCOL.md)
 
 PARAM_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec(
@@ -183,5 +183,247 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
         default_bits=0x00000000,  # 0.0
         flags=ParamFlag.PERSIST,
         doc="Gain of fusion 1's gyro-bias integrator: how fast beta follows a lasting difference between the fused and the accelerometer angle (deg/s per deg per s). Its time constant is about (1-b)/(b*cf_ki*Ts) seconds (150 s for 0.01 at b 0.985, 100 Hz). Unused by fusion 0.",
+    ),
+    ParamSpec(
+        id=17,
+        name="thermal_enable",
+        type=ParamType.U32,
+        unit="1",
+        min_bits=0x00000000,  # 0
+        max_bits=0x00000001,  # 1
+        default_bits=0x00000000,  # 0
+        flags=ParamFlag.PERSIST,
+        doc='Thermal compensation: 0 = off (the bias and offsets are constants); 1 = bias(T) = gyro_bias + c1*d + c2*d^2 + c3*d^3 and offset(T) = accel_offset + a1*d + a2*d^2 + a3*d^3 with d = clip(T, thermal_t_min_c, thermal_t_max_c) - thermal_t_ref_c, T the die temperature of the sample (docs/thermal.md).',
+    ),
+    ParamSpec(
+        id=18,
+        name="thermal_t_ref_c",
+        type=ParamType.F32,
+        unit="degC",
+        min_bits=0xC2200000,  # -40.0
+        max_bits=0x42AA0000,  # 85.0
+        default_bits=0x41C80000,  # 25.0
+        flags=ParamFlag.PERSIST,
+        doc='Reference temperature of the thermal polynomials: gyro_bias_*_dps and accel_offset_*_g are the bias and offsets at this temperature when thermal_enable is 1.',
+    ),
+    ParamSpec(
+        id=19,
+        name="thermal_t_min_c",
+        type=ParamType.F32,
+        unit="degC",
+        min_bits=0xC2200000,  # -40.0
+        max_bits=0x42AA0000,  # 85.0
+        default_bits=0xC2200000,  # -40.0
+        flags=ParamFlag.PERSIST,
+        doc='Lower end of the calibrated range: a colder sample is compensated as at this temperature and flagged THERMAL_CLIPPED.',
+    ),
+    ParamSpec(
+        id=20,
+        name="thermal_t_max_c",
+        type=ParamType.F32,
+        unit="degC",
+        min_bits=0xC2200000,  # -40.0
+        max_bits=0x42AA0000,  # 85.0
+        default_bits=0x42AA0000,  # 85.0
+        flags=ParamFlag.PERSIST,
+        doc='Upper end of the calibrated range: a warmer sample is compensated as at this temperature and flagged THERMAL_CLIPPED.',
+    ),
+    ParamSpec(
+        id=21,
+        name="gyro_tc1_x_dps_per_c",
+        type=ParamType.F32,
+        unit="dps/C",
+        min_bits=0xC1200000,  # -10.0
+        max_bits=0x41200000,  # 10.0
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Gyro X bias temperature coefficient of order 1 (thermal_enable 1), in deg/s per degC.',
+    ),
+    ParamSpec(
+        id=22,
+        name="gyro_tc1_y_dps_per_c",
+        type=ParamType.F32,
+        unit="dps/C",
+        min_bits=0xC1200000,  # -10.0
+        max_bits=0x41200000,  # 10.0
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Gyro Y bias temperature coefficient of order 1 (thermal_enable 1), in deg/s per degC.',
+    ),
+    ParamSpec(
+        id=23,
+        name="gyro_tc1_z_dps_per_c",
+        type=ParamType.F32,
+        unit="dps/C",
+        min_bits=0xC1200000,  # -10.0
+        max_bits=0x41200000,  # 10.0
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Gyro Z bias temperature coefficient of order 1 (thermal_enable 1), in deg/s per degC.',
+    ),
+    ParamSpec(
+        id=24,
+        name="gyro_tc2_x_dps_per_c2",
+        type=ParamType.F32,
+        unit="dps/C^2",
+        min_bits=0xBF800000,  # -1.0
+        max_bits=0x3F800000,  # 1.0
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Gyro X bias temperature coefficient of order 2 (thermal_enable 1), in deg/s per degC^2.',
+    ),
+    ParamSpec(
+        id=25,
+        name="gyro_tc2_y_dps_per_c2",
+        type=ParamType.F32,
+        unit="dps/C^2",
+        min_bits=0xBF800000,  # -1.0
+        max_bits=0x3F800000,  # 1.0
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Gyro Y bias temperature coefficient of order 2 (thermal_enable 1), in deg/s per degC^2.',
+    ),
+    ParamSpec(
+        id=26,
+        name="gyro_tc2_z_dps_per_c2",
+        type=ParamType.F32,
+        unit="dps/C^2",
+        min_bits=0xBF800000,  # -1.0
+        max_bits=0x3F800000,  # 1.0
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Gyro Z bias temperature coefficient of order 2 (thermal_enable 1), in deg/s per degC^2.',
+    ),
+    ParamSpec(
+        id=27,
+        name="gyro_tc3_x_dps_per_c3",
+        type=ParamType.F32,
+        unit="dps/C^3",
+        min_bits=0xBDCCCCCD,  # -0.1
+        max_bits=0x3DCCCCCD,  # 0.1
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Gyro X bias temperature coefficient of order 3 (thermal_enable 1), in deg/s per degC^3.',
+    ),
+    ParamSpec(
+        id=28,
+        name="gyro_tc3_y_dps_per_c3",
+        type=ParamType.F32,
+        unit="dps/C^3",
+        min_bits=0xBDCCCCCD,  # -0.1
+        max_bits=0x3DCCCCCD,  # 0.1
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Gyro Y bias temperature coefficient of order 3 (thermal_enable 1), in deg/s per degC^3.',
+    ),
+    ParamSpec(
+        id=29,
+        name="gyro_tc3_z_dps_per_c3",
+        type=ParamType.F32,
+        unit="dps/C^3",
+        min_bits=0xBDCCCCCD,  # -0.1
+        max_bits=0x3DCCCCCD,  # 0.1
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Gyro Z bias temperature coefficient of order 3 (thermal_enable 1), in deg/s per degC^3.',
+    ),
+    ParamSpec(
+        id=30,
+        name="accel_tc1_x_g_per_c",
+        type=ParamType.F32,
+        unit="g/C",
+        min_bits=0xBDCCCCCD,  # -0.1
+        max_bits=0x3DCCCCCD,  # 0.1
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Accelerometer X offset temperature coefficient of order 1 (thermal_enable 1), in g per degC.',
+    ),
+    ParamSpec(
+        id=31,
+        name="accel_tc1_y_g_per_c",
+        type=ParamType.F32,
+        unit="g/C",
+        min_bits=0xBDCCCCCD,  # -0.1
+        max_bits=0x3DCCCCCD,  # 0.1
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Accelerometer Y offset temperature coefficient of order 1 (thermal_enable 1), in g per degC.',
+    ),
+    ParamSpec(
+        id=32,
+        name="accel_tc1_z_g_per_c",
+        type=ParamType.F32,
+        unit="g/C",
+        min_bits=0xBDCCCCCD,  # -0.1
+        max_bits=0x3DCCCCCD,  # 0.1
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Accelerometer Z offset temperature coefficient of order 1 (thermal_enable 1), in g per degC.',
+    ),
+    ParamSpec(
+        id=33,
+        name="accel_tc2_x_g_per_c2",
+        type=ParamType.F32,
+        unit="g/C^2",
+        min_bits=0xBC23D70A,  # -0.01
+        max_bits=0x3C23D70A,  # 0.01
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Accelerometer X offset temperature coefficient of order 2 (thermal_enable 1), in g per degC^2.',
+    ),
+    ParamSpec(
+        id=34,
+        name="accel_tc2_y_g_per_c2",
+        type=ParamType.F32,
+        unit="g/C^2",
+        min_bits=0xBC23D70A,  # -0.01
+        max_bits=0x3C23D70A,  # 0.01
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Accelerometer Y offset temperature coefficient of order 2 (thermal_enable 1), in g per degC^2.',
+    ),
+    ParamSpec(
+        id=35,
+        name="accel_tc2_z_g_per_c2",
+        type=ParamType.F32,
+        unit="g/C^2",
+        min_bits=0xBC23D70A,  # -0.01
+        max_bits=0x3C23D70A,  # 0.01
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Accelerometer Z offset temperature coefficient of order 2 (thermal_enable 1), in g per degC^2.',
+    ),
+    ParamSpec(
+        id=36,
+        name="accel_tc3_x_g_per_c3",
+        type=ParamType.F32,
+        unit="g/C^3",
+        min_bits=0xBA83126F,  # -0.001
+        max_bits=0x3A83126F,  # 0.001
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Accelerometer X offset temperature coefficient of order 3 (thermal_enable 1), in g per degC^3.',
+    ),
+    ParamSpec(
+        id=37,
+        name="accel_tc3_y_g_per_c3",
+        type=ParamType.F32,
+        unit="g/C^3",
+        min_bits=0xBA83126F,  # -0.001
+        max_bits=0x3A83126F,  # 0.001
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Accelerometer Y offset temperature coefficient of order 3 (thermal_enable 1), in g per degC^3.',
+    ),
+    ParamSpec(
+        id=38,
+        name="accel_tc3_z_g_per_c3",
+        type=ParamType.F32,
+        unit="g/C^3",
+        min_bits=0xBA83126F,  # -0.001
+        max_bits=0x3A83126F,  # 0.001
+        default_bits=0x00000000,  # 0.0
+        flags=ParamFlag.PERSIST,
+        doc='Accelerometer Z offset temperature coefficient of order 3 (thermal_enable 1), in g per degC^3.',
     ),
 )

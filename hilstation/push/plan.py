@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from hilstation.errors import SchemaError, UsageError
-from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, SCHEMA_HASH, from_bits, staged_crc
+from hilstation.protocol import PARAMS_BY_ID, PARAMS_BY_NAME, SCHEMA_HASH, from_bits, schema_lineage, staged_crc
 from hilstation.protocol.paramspec import ParamSpec, format_bits
 
 
@@ -43,12 +43,13 @@ def target_bits(
 
     parameters: name -> value, in the units of firmware_proto/params.toml (deg/s, g, samples, ...).
     Raises PlanError naming the first parameter that is unknown, read-only, of the wrong type or out of range,
-    or when the record was made for another parameter schema.
+    or when the record was made for a parameter schema this one does not extend (a schema before parameters
+    were added is fine: protocol/schema_lineage.py).
     """
-    if record_schema_hash is not None and record_schema_hash != SCHEMA_HASH:
+    if record_schema_hash is not None and not schema_lineage.extends(record_schema_hash):
         raise PlanError(
             f"{source} was made for parameter schema 0x{record_schema_hash:08X}, this hilstation has "
-            f"0x{SCHEMA_HASH:08X}: re-run calibrate/tune with this version"
+            f"0x{SCHEMA_HASH:08X} (which does not extend it): re-run calibrate/tune with this version"
         )
     out: dict[int, int] = {}
     for name, value in sorted(parameters.items()):

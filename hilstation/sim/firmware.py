@@ -72,6 +72,8 @@ from hilstation.sim.identity import (
     ACCEL_LSB_PER_G,
     FW_VERSION,
     GYRO_LSB_PER_DPS,
+    TEMP_LSB_PER_DEGC,
+    TEMP_OFFSET_DEGC,
     RawPayload,
     boot_id,
     device_info,
@@ -92,7 +94,19 @@ STATUS_PERIOD_US = 1_000_000
 SAMPLE_FRAME_BYTES = len(
     encode_frame_fields(MsgType.SAMPLE, 0, 0, 0, pack_sample(0, 0, (0, 0, 0), (0, 0, 0), 0, 0, 0, 0.0, 0.0))
 )
-STATUS_FRAME_BYTES = len(encode_frame(Header(MsgType.STATUS, 0, 0, FrameFlag(0)), encode_payload(Status())))
+STATUS_1_1_BYTES = len(encode_payload(Status())) - 4  # before 1.2 appended samples_out_of_cal
+
+
+def status_frame_bytes(minor: int) -> int:
+    """A STATUS frame's bytes on the wire from a firmware of protocol 1.`minor`."""
+    payload = encode_payload(Status())
+    return len(encode_frame(Header(MsgType.STATUS, 0, 0, FrameFlag(0)), payload[: _status_bytes(minor)]))
+
+
+def _status_bytes(minor: int) -> int:
+    return len(encode_payload(Status())) if minor >= 2 else STATUS_1_1_BYTES
+
+
 UNSEEN_BLOCK = 60_000  # samples made at once while nobody sees them: ten minutes at 100 Hz, 10 MB of arrays
 _ID = {name: spec.id for name, spec in PARAMS_BY_NAME.items()}
 _LENGTH_NAMES = ("gyro_median_len", "gyro_avg_len", "accel_median_len", "accel_avg_len")
@@ -107,6 +121,7 @@ class Counters:
     frames_dropped: int = 0
     nacks_sent: int = 0
     device_dropped: int = 0  # of samples_dropped, those the device_drop fault removed
+    samples_out_of_cal: int = 0  # compensated at a clipped die temperature (thermal_t_min_c/max_c)
 
 
 class Firmware:
@@ -122,6 +137,7 @@ class Firmware:
             seed=options.seed,
             orientation=options.orientation,
             motion=options.motion,
+            thermal=options.thermal,
             divider=from_bits(ParamType.U32, PARAMS_BY_NAME["sample_rate_divider"].default_bits),  # type: ignore[arg-type]
         )
         self._fault_rng = np.random.default_rng([options.seed, 0xFA17])
@@ -158,7 +174,7 @@ class Firmware:
         self.sample_seq = 0
         self.streams = StreamMask(0)
         self.hello_seen = False
-        self._cache: tuple[tuple[int, int, bytes], Message] | None = None
+        self._cache: tuple[tuple[int, int, bytes], Message | RawPayload] | None = None
         self._reboot_at: int | None = None
         self._save_stall_until = 0
         self._last_request_us = now_us
@@ -177,6 +193,7 @@ class Firmware:
         self.table = ParamTable(None if newest is None else newest[1].values)
         self._apply_sensor_params()
         self.chain = FilterChain(self._filter_params())
+        self.out_of_cal = False  # the latest sample's die temperature was outside the thermal calibration
         self._filter_reset = True
         self.next_sample_us = self.ready_us
         # STATUS goes out at every whole second of uptime
@@ -238,7 +255,7 @@ class Firmware:
                 self._log(LogLevel.WARNING, f"transaction aborted: no request for {TXN_TIMEOUT_US // 1000000} s")
             if self.next_status_us <= min(now_us, self.next_sample_us):
                 if self.streams & StreamMask.STATUS:
-                    self._send(self._status(), unsolicited=True)
+                    self._send(self._status_message(), unsolicited=True)
                 self.next_status_us += STATUS_PERIOD_US
                 continue
             while self._seq_jumps and self._seq_jumps[0][0] <= self.next_sample_us:
@@ -260,7 +277,10 @@ class Firmware:
     def _produce(self, n: int) -> None:
         period = self.sensors.sample_period_us
         block = self.sensors.next_block(n)
-        out = self.chain.process(block.gyro_raw_lsb, block.accel_raw_lsb)
+        out = self.chain.process(block.gyro_raw_lsb, block.accel_raw_lsb, block.temp_raw_lsb)
+        self.counters.samples_out_of_cal += int(np.count_nonzero(out.thermal_clipped))
+        if n:
+            self.out_of_cal = bool(out.thermal_clipped[-1])
         faults = self._fault_rng.random(n) < self.options.device_drop if self.options.device_drop else None
         t_us = self.next_sample_us + np.arange(n, dtype=np.int64) * period
         lost = t_us < self._save_stall_until
@@ -295,6 +315,7 @@ class Firmware:
         flags[(np.abs(block.accel_raw_lsb.astype(np.int32)) >= 4095).any(axis=1)] |= int(SampleFlag.ACCEL_SATURATED)
         if self._filter_reset:
             flags[0] |= int(SampleFlag.FILTER_RESET)  # the restart happened at this block's first sample
+        flags[out.thermal_clipped] |= int(SampleFlag.THERMAL_CLIPPED)
         rows = np.empty(len(sent), dtype=SAMPLE_ROW)
         rows["frame_seq"] = (self.seq + np.arange(len(sent))) & 0xFFFF
         rows["sample_seq"] = (self.sample_seq + sent) & 0xFFFFFFFF
@@ -317,7 +338,7 @@ class Firmware:
         if self.streams & StreamMask.STATUS:
             self.seq = (self.seq + due) & 0xFFFF
             if self.tx.sink is not None:
-                self.tx.sink(due * STATUS_FRAME_BYTES)
+                self.tx.sink(due * status_frame_bytes(self.minor))
         self.next_status_us += due * STATUS_PERIOD_US
 
     # -- sending ------------------------------------------------------------------------------------
@@ -354,6 +375,8 @@ class Firmware:
             flags |= StatusFlag.TXN_OPEN
         if self.flash_error:
             flags |= StatusFlag.FLASH_ERROR
+        if self.out_of_cal:
+            flags |= StatusFlag.OUT_OF_CAL
         c = self.counters
         return Status(
             uptime_ms=((self.next_status_us if now_us is None else now_us) - self.boot_us) // 1000,
@@ -372,7 +395,15 @@ class Firmware:
             status_flags=int(flags),
             flash_slot=self.flash_slot,
             rx_malformed=stats.malformed & 0xFFFFFFFF,
+            samples_out_of_cal=c.samples_out_of_cal & 0xFFFFFFFF,
         )
+
+    def _status_message(self, now_us: int | None = None) -> Status | RawPayload:
+        """STATUS in the layout of the protocol the firmware speaks (1.0 and 1.1: without samples_out_of_cal)."""
+        status = self._status(now_us)
+        if self.minor >= 2:
+            return status
+        return RawPayload(MsgType.STATUS, encode_payload(status)[:STATUS_1_1_BYTES])
 
     # -- receiving ----------------------------------------------------------------------------------
 
@@ -449,7 +480,7 @@ class Firmware:
         self._cache = (key, reply)
         self._send(reply, unsolicited=False, ack_seq=header.seq)
 
-    def _execute(self, msg: Message, now_us: int) -> Message | None:
+    def _execute(self, msg: Message, now_us: int) -> Message | RawPayload | None:
         if isinstance(msg, StreamStart | StreamStop):
             if msg.streams & ~0x03:
                 return Ack(request_type=msg.TYPE, result=ResultCode.BAD_ARGUMENT, detail=int(self.streams))
@@ -459,7 +490,7 @@ class Firmware:
                 self.streams &= ~StreamMask(msg.streams)
             return Ack(request_type=msg.TYPE, result=ResultCode.OK, detail=int(self.streams))
         if isinstance(msg, StatusRequest):
-            return self._status(now_us)
+            return self._status_message(now_us)
         if isinstance(msg, ParamDescribe):
             return self.table.describe(msg.index)
         if isinstance(msg, ParamGet):
@@ -541,6 +572,8 @@ class Firmware:
             ts_s=self.sensors.sample_period_us / 1e6,
             gyro_lsb_per_dps=GYRO_LSB_PER_DPS,
             accel_lsb_per_g=ACCEL_LSB_PER_G,
+            temp_lsb_per_degc=TEMP_LSB_PER_DEGC,
+            temp_offset_degc=TEMP_OFFSET_DEGC,
         )
         if self.options.filter_fault:  # the deliberate fault: a firmware whose constant is off by 0.01
             params = dataclasses.replace(params, b=max(0.0, params.b - 0.01))

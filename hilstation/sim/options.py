@@ -1,6 +1,7 @@
 """Options of a simulated device, from a sim:// URL query or the `hilstation sim` command line.
 
     sim://?profile=paper&seed=1&speed=max&orientation=+z&corrupt=1e-4&disconnect=600:5&reset=1200
+    sim://?profile=itg3200-adxl345&thermal=heat-cool&speed=max      (a chamber program for the die temperature)
 
 Every option has a default, so `sim://` alone is a paper-profile board in real time. Two kinds of option
 make a board that lies, for testing hosts (docs/simulator.md): `info.FIELD=VALUE` overrides a DEVICE_INFO
@@ -17,9 +18,10 @@ from dataclasses import dataclass, field, fields, replace
 from hilstation.errors import EncodeError, UsageError
 from hilstation.protocol.codec import encode_payload
 from hilstation.protocol.messages import DeviceInfo, MsgType
+from hilstation.sim.thermal import parse_program
 
 MAX_SPEED = math.inf  # speed=max: as fast as the host reads
-PROTOCOL_VERSIONS = ("1.0", "1.1")  # what a simulated firmware can speak: today's, and the one before it
+PROTOCOL_VERSIONS = ("1.0", "1.1", "1.2")  # what a simulated firmware can speak: today's, and the ones before it
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,6 +75,7 @@ class SimOptions:
     speed: float = 1.0  # 1 = real time, N = N times real time, MAX_SPEED = as fast as the host reads
     orientation: str = "+z"
     motion: str | None = None
+    thermal: str | None = None  # a thermal program for the die temperature (sim/thermal.py); None: the warm-up
     name: str = ""  # devices with the same name are the same board (reconnects find it again)
     flash: str | None = None  # flash file path; None = the default per-device file; "none" = RAM only
     baud: int = 115200  # the board's UART rate; bounds the link in real time
@@ -91,7 +94,7 @@ class SimOptions:
     reset_on: RequestReset | None = None  # the MCU resets a while after the Nth request of a type arrives
     filter_fault: bool = False  # a deliberately wrong firmware filter (b - 0.01), for hardware-in-the-loop tests
     boot_ms: float = 300.0  # time from reset to the firmware answering
-    protocol: str = "1.1"  # the protocol version the firmware speaks: "1.0" is an older firmware (PROTOCOL.md 2.3)
+    protocol: str = "1.2"  # what the firmware speaks: "1.0" and "1.1" are older firmwares (PROTOCOL.md 2.3)
     # lies, for testing hosts: DEVICE_INFO fields sent as given, and jumps of the sample counter
     info: tuple[tuple[str, InfoValue], ...] = field(default_factory=tuple)
     seq_jumps: tuple[SeqJump, ...] = field(default_factory=tuple)
@@ -249,6 +252,9 @@ def options_from_pairs(pairs: list[tuple[str, str]]) -> SimOptions:
                 values[key] = int(value)
             except ValueError:
                 raise UsageError(f"{key} must be an integer, got {value!r}") from None
+        elif key == "thermal":
+            # checked here, so that a bad program is one line when the URL is parsed, not at the board's power-on
+            values[key] = None if value.strip().lower() in ("", "none") else parse_program(value).text
         elif key == "protocol":
             if value not in PROTOCOL_VERSIONS:
                 raise UsageError(f"protocol must be one of {', '.join(PROTOCOL_VERSIONS)}, got {value!r}")

@@ -3,7 +3,9 @@
 A profile is a frozen value (SensorProfile). Its TOML file documents the schema at the top and the
 source of every number (datasheet section, the seed paper, or a derivation); docs/sim-sensor-models.md
 explains the models the numbers feed. Every key is required and unknown keys are refused, so a typo
-cannot silently fall back to a default.
+cannot silently fall back to a default. One table is optional as a whole: [thermal] (the bias's curvature,
+hysteresis and lag over temperature; hilstation/sim/thermal.py); a profile without it keeps a linear tempco,
+and when it is there every one of its keys is required.
 
 Search order for a bare name: hilstation/sim/profiles/<name>.toml (an installed wheel), then
 <repo>/calibration/profiles/<name>.toml (an editable checkout).
@@ -86,6 +88,24 @@ class TemperatureModel:
 
 
 @dataclass(frozen=True, slots=True)
+class ThermalModel:
+    """The bias's behaviour over temperature beyond the linear tempco (hilstation/sim/thermal.py): per axis,
+    bias = c0 + c1 d + c2 d^2 + c3 d^3 + h s with d = T_structure - temperature.reference_c, where T_structure
+    lags the die temperature by lag_s and s in [-1, 1] is the hysteresis branch (a play operator of width
+    hysteresis_width_c on T_structure). c0, c1 are [gyro] bias_dps, tempco_dps_per_c ([accel] offset_g,
+    offset_tempco_g_per_c)."""
+
+    gyro_c2_dps_per_c2: Vec3  # quadratic bias term about reference_c
+    gyro_c3_dps_per_c3: Vec3  # cubic bias term
+    accel_c2_g_per_c2: Vec3  # the same for the accelerometer's 0 g offset
+    accel_c3_g_per_c3: Vec3
+    gyro_hysteresis_dps: Vec3  # h: half the gap between the heating (s = +1) and the cooling (s = -1) branch
+    accel_hysteresis_g: Vec3
+    hysteresis_width_c: float  # degC of travel after a reversal for the branch to switch fully (s: -1 -> +1)
+    lag_s: float  # first-order lag of the MEMS structure behind the die sensor; 0 = none
+
+
+@dataclass(frozen=True, slots=True)
 class MountingModel:
     """How far the board sits from level on the bench (degrees, same convention as the tilt formulas)."""
 
@@ -104,6 +124,7 @@ class SensorProfile:
     accel: AccelModel
     temperature: TemperatureModel
     mounting: MountingModel
+    thermal: ThermalModel | None = None  # the optional [thermal] table; None: the bias is linear in temperature
 
 
 def available_profiles() -> list[str]:
@@ -220,10 +241,11 @@ def _parse(data: dict[str, Any], path: Path) -> SensorProfile:
     accel = _accel(_Table(top.raw("accel"), "accel", path))
     temperature = _temperature(_Table(top.raw("temperature"), "temperature", path))
     mounting = _mounting(_Table(top.raw("mounting"), "mounting", path))
+    thermal = _thermal(_Table(top.raw("thermal"), "thermal", path)) if "thermal" in top.data else None
     top.finish()
     if name != path.stem:
         raise top.fail("name", f"must match the file name {path.stem!r}, got {name!r}")
-    return SensorProfile(name, description, str(path), gyro, accel, temperature, mounting)
+    return SensorProfile(name, description, str(path), gyro, accel, temperature, mounting, thermal)
 
 
 def _gyro(t: _Table) -> GyroModel:
@@ -299,6 +321,23 @@ def _mounting(t: _Table) -> MountingModel:
     model = MountingModel(
         roll_deg=t.num("roll_deg", low=-45.0, high=45.0),
         pitch_deg=t.num("pitch_deg", low=-45.0, high=45.0),
+    )
+    t.finish()
+    return model
+
+
+def _thermal(t: _Table) -> ThermalModel:
+    # bounds: over the parts' whole -40..85 degC (|d| up to 125 degC about the reference) a term at its bound
+    # is of the order of the full scale (+-2000 deg/s, +-16 g): anything larger is a typo, not a part
+    model = ThermalModel(
+        gyro_c2_dps_per_c2=t.vec3("gyro_c2_dps_per_c2", low=-0.1, high=0.1),
+        gyro_c3_dps_per_c3=t.vec3("gyro_c3_dps_per_c3", low=-1e-3, high=1e-3),
+        accel_c2_g_per_c2=t.vec3("accel_c2_g_per_c2", low=-1e-3, high=1e-3),
+        accel_c3_g_per_c3=t.vec3("accel_c3_g_per_c3", low=-1e-5, high=1e-5),
+        gyro_hysteresis_dps=t.vec3("gyro_hysteresis_dps", low=-100.0, high=100.0),
+        accel_hysteresis_g=t.vec3("accel_hysteresis_g", low=-1.0, high=1.0),
+        hysteresis_width_c=t.num("hysteresis_width_c", low=0.0, high=100.0, low_open=True),
+        lag_s=t.num("lag_s", low=0.0, high=3600.0),
     )
     t.finish()
     return model

@@ -5,14 +5,16 @@
                            -> counts (14.375 LSB per deg/s, round half to even) -> saturate at +-32767
     accel, per read:       gravity rotated into the body -> scale/cross-axis -> + offset(T) + wander(t)
                            + white noise -> counts (256 LSB/g, round half to even) -> clamp to 13 bits
-    temperature, per read: die temperature (warm-up + wander) + reading noise -> counts
+    temperature, per read: die temperature (warm-up or a thermal program, + wander) + reading noise -> counts
     spikes, per read:      with a small probability one axis of a read is thrown off by an outlier (I2C glitch)
 
 The bias, temperature and accelerometer wander are slow processes evaluated on a fixed 100 Hz grid
-(held for the 10 internal samples of each grid step). Everything is generated in fixed chunks of
-CHUNK_S seconds of internal time, and every per-read random number comes from fixed-size blocks, so
-the output does not depend on how next_block() calls are split. Every noise source has its own
-PCG64 stream spawned from one SeedSequence: switching one source on or off leaves the others alone.
+(held for the 10 internal samples of each grid step); how the bias and the offset follow the temperature
+(linearly, or with a profile's [thermal] table a cubic with lag and hysteresis) is hilstation/sim/thermal.py.
+Everything is generated in fixed chunks of CHUNK_S seconds of internal time, and every per-read random
+number comes from fixed-size blocks, so the output does not depend on how next_block() calls are split.
+Every noise source has its own PCG64 stream spawned from one SeedSequence: switching one source on or off
+leaves the others alone.
 The models and their equations: docs/sim-sensor-models.md; every number comes from the SensorProfile.
 """
 
@@ -27,6 +29,14 @@ from hilstation.errors import UsageError
 from hilstation.filters.iir import butter_lowpass, lfilter, lfilter_zi
 from hilstation.sim.motion import parse_motion
 from hilstation.sim.profile import SensorProfile
+from hilstation.sim.thermal import (
+    Sensor,
+    StructureTracker,
+    ThermalProgram,
+    add_thermal_terms,
+    bias_at,
+    parse_program,
+)
 
 F64Array = npt.NDArray[np.float64]
 I16Array = npt.NDArray[np.int16]
@@ -72,6 +82,9 @@ class SensorBlock:
     true_rate_dps: F64Array  # (n, 3) true body rate in sensor axes (what an ideal gyro reads before its DLPF)
     true_pitch_deg: F64Array  # (n,) true tilt of the sensor axes, in the convention of filters/tilt.py
     true_roll_deg: F64Array  # (n,)
+    true_temp_c: F64Array  # (n,) die temperature without the reading noise, degC
+    true_gyro_bias_dps: F64Array  # (n, 3) the zero-rate bias at the DLPF input: thermal + instability + random walk
+    true_accel_offset_g: F64Array  # (n, 3) the 0 g offset: thermal + wander
     spikes: int  # spike reads injected in this block (gyro and accelerometer events counted separately)
 
 
@@ -163,6 +176,7 @@ class _Chunk:
     end: int
     gyro_in: F64Array  # (C, 3) deg/s at the DLPF input
     temp_c: F64Array  # (S,) true die temperature on the slow grid
+    gyro_bias_dps: F64Array  # (S, 3) the gyro's zero-rate bias on the slow grid
     accel_add_g: F64Array  # (S, 3) offset + offset tempco + wander on the slow grid
     pitch_deg: F64Array | None  # (C,) platform angles, None when stationary
     roll_deg: F64Array | None
@@ -180,6 +194,8 @@ class SensorSimulator:
         base_rate_hz: the ITG-3200's internal sampling rate (the firmware's base rate, 1000).
         divider: the firmware reads every divider-th internal sample (10 -> 100 Hz).
         gyro_dlpf_cfg: ITG-3200 DLPF_CFG, 0..6.
+        thermal: a thermal program (hilstation.sim.thermal.parse_program: a preset such as "heat-cool" or
+            "5@0,45@30m") that replaces the profile's warm-up as the die temperature; None: the warm-up.
     """
 
     def __init__(
@@ -192,6 +208,7 @@ class SensorSimulator:
         base_rate_hz: int = 1000,
         divider: int = 10,
         gyro_dlpf_cfg: int = 3,
+        thermal: str | ThermalProgram | None = None,
     ) -> None:
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
             raise UsageError(f"seed must be a non-negative integer, got {seed!r}")
@@ -208,6 +225,7 @@ class SensorSimulator:
         self.profile = profile
         self.orientation = orientation
         self.motion = parse_motion(motion)
+        self.thermal = parse_program(thermal) if isinstance(thermal, str) else thermal
         self.base_rate_hz = int(base_rate_hz)
         self.seed = int(seed)
         self._divider = _check_divider(divider)
@@ -248,12 +266,11 @@ class SensorSimulator:
         self._accel_rest_g = self._accel_m @ f_rest
         # per-chunk constants as arrays, so generation does no conversions
         self._bias_dps = np.asarray(g.bias_dps)
-        self._tempco_dps_per_c = np.asarray(g.tempco_dps_per_c)
-        self._offset_g = np.asarray(a.offset_g)
-        self._offset_tempco_g_per_c = np.asarray(a.offset_tempco_g_per_c)
         self._accel_white_sigma = np.asarray(a.vrw_g_rthz)  # times sqrt(read rate) at each read
         self._accel_white_on = bool(np.any(self._accel_white_sigma != 0.0))
         self._gyro_white_on = bool(np.any(self._gyro_white_sigma != 0.0))
+        # the MEMS structure's lag and hysteresis state, carried from chunk to chunk
+        self._structure = StructureTracker(profile, dt_s=dt_slow)
 
         self._chunk: _Chunk | None = None
         self._i_last: int | None = None  # internal index of the last read
@@ -321,6 +338,9 @@ class SensorSimulator:
         rate = np.empty((n, 3))
         pitch = np.empty(n)
         roll = np.empty(n)
+        temp_c = np.empty(n)
+        bias = np.empty((n, 3))
+        offset = np.empty((n, 3))
         spikes = 0
         k = 0
         d = self._divider
@@ -335,10 +355,12 @@ class SensorSimulator:
             out = slice(k, k + m)
             gyro[out], accel[out], temp[out] = reads.gyro, reads.accel, reads.temp
             rate[out], pitch[out], roll[out] = reads.rate_dps, reads.pitch_deg, reads.roll_deg
+            slow = (idx - chunk.c0) // self._decim
+            temp_c[out], bias[out], offset[out] = chunk.temp_c[slow], chunk.gyro_bias_dps[slow], chunk.accel_add_g[slow]
             spikes += reads.spikes
             self._i_last = int(idx[-1])
             k += m
-        return SensorBlock(gyro, accel, temp, rate, pitch, roll, spikes)
+        return SensorBlock(gyro, accel, temp, rate, pitch, roll, temp_c, bias, offset, spikes)
 
     def _next_chunk(self) -> None:
         if self._chunk is not None:
@@ -351,16 +373,19 @@ class SensorSimulator:
         n_int = self._chunk_len
         n_slow = n_int // self._decim
         t_slow = (c0 + self._decim * np.arange(n_slow)) / self.base_rate_hz
-        temp_c = (
-            t.start_c + t.warmup_rise_c * -np.expm1(-t_slow / t.warmup_tau_s) + self._temp_wander.step(n_slow)[:, 0]
-        )
-        dtemp = (temp_c - t.reference_c)[:, None]
+        if self.thermal is None:
+            warmup_c = t.start_c + t.warmup_rise_c * -np.expm1(-t_slow / t.warmup_tau_s)
+            temp_c = warmup_c + self._temp_wander.step(n_slow)[:, 0]
+        else:
+            temp_c = self.thermal.temperature_c(t_slow) + self._temp_wander.step(n_slow)[:, 0]
+        structure = self._structure.step(temp_c)
         bias = self._bias_dps + self._gyro_bi.step(n_slow) + self._gyro_rrw.step(n_slow)
-        bias += dtemp * self._tempco_dps_per_c
+        add_thermal_terms(bias, self.profile, Sensor.GYRO, structure.structure_c, structure.branch)
         gyro_in = np.repeat(bias, self._decim, axis=0)
         if self._gyro_white_on:
             gyro_in += self._gyro_white_sigma * self._gyro_white_gen.standard_normal((n_int, 3))
-        accel_add = self._offset_g + dtemp * self._offset_tempco_g_per_c + self._accel_wander.step(n_slow)
+        offset = bias_at(self.profile, Sensor.ACCEL, structure.structure_c, structure.branch)
+        accel_add = offset + self._accel_wander.step(n_slow)
 
         pitch = roll = platform = None
         if not self.motion.stationary:
@@ -380,7 +405,7 @@ class SensorSimulator:
             else:
                 platform[:, 1] = pitch_rate
             gyro_in += platform @ self._gyro_from_platform.T
-        return _Chunk(c0, c0 + n_int, gyro_in, temp_c, accel_add, pitch, roll, platform)
+        return _Chunk(c0, c0 + n_int, gyro_in, temp_c, bias, accel_add, pitch, roll, platform)
 
     def _filter_to(self, chunk: _Chunk, end: int) -> F64Array:
         """Run the DLPF over internal samples [filt_pos, end) of the chunk; returns them, shape (m, 3)."""

@@ -42,6 +42,10 @@ class CountsSource(Protocol):
         """All N samples in order, as consecutive (B, 3) int64 blocks of `size` (the last may be shorter)."""
         ...
 
+    def temperature_blocks(self, size: int) -> Iterator[Counts]:
+        """The die temperature's counts in the same blocks as blocks(size), (B,) int64 (ValueError: none)."""
+        ...
+
 
 @dataclass(frozen=True)
 class CountsInMemory:
@@ -49,6 +53,7 @@ class CountsInMemory:
 
     gyro_raw: npt.NDArray[np.integer]
     accel_raw: npt.NDArray[np.integer]
+    temp_raw: npt.NDArray[np.integer] | None = None  # (N,) the die temperature's counts, when there are any
 
     @property
     def samples(self) -> int:
@@ -68,6 +73,12 @@ class CountsInMemory:
                 np.asarray(self.gyro_raw[start : start + size], dtype=np.int64),
                 np.asarray(self.accel_raw[start : start + size], dtype=np.int64),
             )
+
+    def temperature_blocks(self, size: int) -> Iterator[Counts]:
+        if self.temp_raw is None:
+            raise ValueError("these counts carry no die temperature")
+        for start in range(0, self.samples, size):
+            yield np.asarray(self.temp_raw[start : start + size], dtype=np.int64)
 
 
 def _rounded_mean(raw: npt.NDArray[np.integer]) -> F64:

@@ -17,6 +17,7 @@ The known motions are in tune/manoeuvres.py, the choice among the candidates in 
 
 from __future__ import annotations
 
+import functools
 import gc
 import itertools
 from collections.abc import Callable, Iterator, Sequence
@@ -27,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from hilstation.filters import CausalAverage, CausalMedian, accel_pitch_roll_deg
+from hilstation.filters.params import ITG3200_TEMP_LSB_PER_DEGC, ITG3200_TEMP_OFFSET_DEGC, ThermalParams
 from hilstation.tune.counts_source import Counts, CountsSource
 from hilstation.tune.fusion import Fusion, PathFilter
 from hilstation.tune.grid import Grid
@@ -47,10 +49,51 @@ class TuneInputs:
     accel_lsb_per_g: float
     gyro_bias_dps: tuple[float, float, float]
     accel_offset_g: tuple[float, float, float]
+    # the board's thermal compensation (the bias and offsets above are then those at its t_ref_c) and the
+    # die temperature's scale (LSB/degC) and offset (degC at raw 0)
+    thermal: ThermalParams = field(default_factory=ThermalParams)
+    temp_lsb_per_degc: float = ITG3200_TEMP_LSB_PER_DEGC
+    temp_offset_degc: float = ITG3200_TEMP_OFFSET_DEGC
 
     @property
     def scales(self) -> Scales:
-        return Scales(self.gyro_lsb_per_dps, self.accel_lsb_per_g, self.gyro_bias_dps, self.accel_offset_g, self.ts_s)
+        return Scales(
+            self.gyro_lsb_per_dps,
+            self.accel_lsb_per_g,
+            self.gyro_bias_dps,
+            self.accel_offset_g,
+            self.ts_s,
+            self.thermal,
+            self.temp_lsb_per_degc,
+            self.temp_offset_degc,
+        )
+
+    def thermal_counts(self, n: int) -> tuple[F64, F64]:
+        """What the compensation subtracts from the first n samples, in counts (n, 3) gyro and accelerometer:
+        zeros without compensation."""
+        n = min(n, self.samples)
+        if not self.thermal.enable or n == 0:
+            return np.zeros((n, 3)), np.zeros((n, 3))
+        temp = next(iter(self.counts.temperature_blocks(n)))
+        gyro_tc, accel_tc, _ = self.scales.compensation().offsets(temp)
+        scale = np.float64
+        return gyro_tc.astype(scale) * self.gyro_lsb_per_dps, accel_tc.astype(scale) * self.accel_lsb_per_g
+
+    @functools.cached_property
+    def compensated_mean_counts(self) -> tuple[F64, F64]:
+        """The record's mean gyro and accelerometer counts (3,) each with the compensation taken out (one pass
+        over the temperatures); the plain means without compensation."""
+        gyro_mean, accel_mean = self.counts.mean_counts
+        if not self.thermal.enable or self.samples == 0:
+            return gyro_mean, accel_mean
+        comp = self.scales.compensation()
+        sum_g, sum_a = np.zeros(3), np.zeros(3)
+        for temp in self.counts.temperature_blocks(CHUNK_SAMPLES):
+            gyro_tc, accel_tc, _ = comp.offsets(temp)
+            sum_g += gyro_tc.sum(axis=0, dtype=np.float64)
+            sum_a += accel_tc.sum(axis=0, dtype=np.float64)
+        n = self.samples
+        return gyro_mean - sum_g / n * self.gyro_lsb_per_dps, accel_mean - sum_a / n * self.accel_lsb_per_g
 
     @property
     def samples(self) -> int:
@@ -110,9 +153,12 @@ def _moving_counts(
     ideal_g, ideal_a = ideal_counts(pitch_deg, roll_deg, inp.ts_s, inp.gyro_lsb_per_dps, inp.accel_lsb_per_g)
     head_g, head_a = head
     rows = np.arange(start, start + n) % inp.samples  # within the head: see noise_samples
-    gyro_mean, accel_mean = inp.counts.mean_counts
-    gyro_rows = head_g[rows]
-    accel_rows = head_a[rows]
+    gyro_mean, accel_mean = inp.compensated_mean_counts
+    # with thermal compensation the record's noise is what the compensation leaves: a warming board's drift
+    # taken out as the board takes it out
+    comp_g, comp_a = inp.thermal_counts(head_g.shape[0])
+    gyro_rows = head_g[rows] - comp_g[rows]
+    accel_rows = head_a[rows] - comp_a[rows]
     noise_g = gyro_rows - np.round(gyro_rows.mean(axis=0))
     noise_a = accel_rows - np.round(accel_rows.mean(axis=0))
     level = accel_mean - np.array([0, 0, inp.accel_lsb_per_g])  # offsets as recorded
@@ -320,6 +366,7 @@ def stationary_of(  # noqa: PLR0917
         inputs.scales,
         axes=axes,
         on_block=on_block,
+        temperatures=inputs.counts.temperature_blocks(CHUNK_SAMPLES) if inputs.thermal.enable else None,
     )
 
 

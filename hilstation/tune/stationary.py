@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
 from hilstation.filters import CausalAverage, CausalMedian, recursive
+from hilstation.filters.params import ITG3200_TEMP_LSB_PER_DEGC, ITG3200_TEMP_OFFSET_DEGC, FilterParams, ThermalParams
+from hilstation.filters.thermal import ThermalCompensation
 from hilstation.filters.tilt import accel_angle_deg
 from hilstation.filters.window_sums import compile_kernel, window_sums
 from hilstation.tune.fusion import PathFilter
@@ -45,6 +47,19 @@ class Scales:
     gyro_bias_dps: tuple[float, float, float]
     accel_offset_g: tuple[float, float, float]
     ts_s: float
+    # the board's thermal compensation (off: the bias and offsets above are constants) and the die
+    # temperature's counts it reads (LSB/degC, degC at raw 0)
+    thermal: ThermalParams = field(default_factory=ThermalParams)
+    temp_lsb_per_degc: float = ITG3200_TEMP_LSB_PER_DEGC
+    temp_offset_degc: float = ITG3200_TEMP_OFFSET_DEGC
+
+    def compensation(self) -> ThermalCompensation:
+        """The chain's thermal stage for these scales."""
+        return ThermalCompensation(
+            FilterParams(
+                thermal=self.thermal, temp_lsb_per_degc=self.temp_lsb_per_degc, temp_offset_degc=self.temp_offset_degc
+            )
+        )
 
 
 @dataclass(frozen=True)
@@ -80,19 +95,36 @@ class Prefilters:
         self._scale_a = np.float32(sc.accel_lsb_per_g)
         self._bias = float(np.float32(sc.gyro_bias_dps[column]))
         self._offset = np.asarray(sc.accel_offset_g, dtype=np.float32)
+        self._thermal = sc.compensation()
         self.angle_ref: F64 | None = None
 
-    def __call__(self, gyro_raw: npt.NDArray[np.int64], accel_raw: npt.NDArray[np.int64]) -> Signals:
-        """One block (B, 3) each -> its signals on this axis."""
+    def __call__(
+        self,
+        gyro_raw: npt.NDArray[np.int64],
+        accel_raw: npt.NDArray[np.int64],
+        temp_raw: npt.NDArray[np.int64] | None = None,
+    ) -> Signals:
+        """One block (B, 3) each -> its signals on this axis. temp_raw (B,): the die temperature's counts, needed
+        with thermal compensation, which is subtracted as the chain does (the gyro's before the average: the
+        temperature moves far less than a degree over a window, so where it is subtracted does not matter)."""
         n = gyro_raw.shape[0]
+        gyro_tc = accel_tc = None
+        if self._thermal.enable:
+            if temp_raw is None:
+                raise ValueError("thermal compensation is on: the stationary sigma needs the die temperature")
+            gyro_tc, accel_tc, _ = self._thermal.offsets(temp_raw)
         rates = np.empty((len(self.gyro_medians), n))
         gyro = gyro_raw[:, self._column]
         for i, m in enumerate(self.gyro_medians):
             np.subtract(self._gyro_median[m].process(gyro) / self._scale_g, self._bias, out=rates[i])
+            if gyro_tc is not None:
+                rates[i] -= gyro_tc[:, self._column]
         angles = np.empty((len(self.accel_keys), n))
         med_a = {m: f.process(accel_raw) for m, f in self._accel_median.items()}
         for j, key in enumerate(self.accel_keys):
             acc_g = (self._accel_avg[key].process(med_a[key[0]]) / self._scale_a - self._offset).astype(np.float32)
+            if accel_tc is not None:
+                acc_g -= accel_tc
             angles[j] = accel_angle_deg(acc_g, self.axis)
         if self.angle_ref is None:
             self.angle_ref = angles.mean(axis=1)
@@ -208,19 +240,22 @@ def stationary_sigmas(
     *,
     axes: Sequence[str] = AXES,
     on_block: Callable[[int], None] | None = None,
+    temperatures: Iterable[npt.NDArray[np.int64]] | None = None,
 ) -> StationarySigmas:
     """The stationary sigma of the chain's output on each of `axes` for every setting's paths and every pair
     of variants, over a record given as (gyro, accelerometer) count blocks (B, 3). on_block(samples so far)
-    runs after each block (progress, cancellation)."""
+    runs after each block (progress, cancellation). temperatures: the die temperature's counts in the same
+    blocks (B,), needed when sc turns thermal compensation on."""
     medians = sorted({m for m, _ in gyro_keys})
     pre = {axis: Prefilters(axis, medians, accel_keys, sc) for axis in axes}
     keys = list(itertools.product(range(len(paths)), axes))
     settings = {key: _Setting(paths[key[0]], list(gyro_keys), medians, len(accel_keys)) for key in keys}
     total = 0
-    for gyro_raw, accel_raw in record:
+    temps: Iterable[npt.NDArray[np.int64] | None] = itertools.repeat(None) if temperatures is None else temperatures
+    for (gyro_raw, accel_raw), temp_raw in zip(record, temps, strict=temperatures is not None):
         if gyro_raw.shape[0] == 0:
             continue
-        signals = {axis: pre[axis](gyro_raw, accel_raw) for axis in axes}
+        signals = {axis: pre[axis](gyro_raw, accel_raw, temp_raw) for axis in axes}
         for key, setting in settings.items():
             setting.add(signals[key[1]])
         total += gyro_raw.shape[0]

@@ -40,6 +40,7 @@ class BoardStream:
     sample_flags: npt.NDArray[np.int64]  # (N,)
     gyro_raw_lsb: npt.NDArray[np.int64]  # (N, 3)
     accel_raw_lsb: npt.NDArray[np.int64]  # (N, 3)
+    temp_raw_lsb: npt.NDArray[np.int64]  # (N,) the die temperature's counts (the thermal compensation's input)
     pitch_deg: npt.NDArray[np.float64]  # (N,) the board's filtered angles
     roll_deg: npt.NDArray[np.float64]
 
@@ -94,7 +95,7 @@ def compare(stream: BoardStream, params: FilterParams) -> Comparison:
         if b - a < w + 2:
             continue
         used += 1
-        out = FilterChain(params).process(stream.gyro_raw_lsb[a:b], stream.accel_raw_lsb[a:b])
+        out = FilterChain(params).process(stream.gyro_raw_lsb[a:b], stream.accel_raw_lsb[a:b], stream.temp_raw_lsb[a:b])
         for host, board, rate, acc in (
             (host_pitch, stream.pitch_deg, out.rate_dps[:, 1], out.accel_pitch_deg),
             (host_roll, stream.roll_deg, out.rate_dps[:, 0], out.accel_roll_deg),

@@ -140,7 +140,7 @@ def good_info() -> DeviceInfo:
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        ({"proto_major": 2, "proto_minor": 3}, r"speaks protocol 2\.3, this hilstation speaks 1\.1"),
+        ({"proto_major": 2, "proto_minor": 3}, r"speaks protocol 2\.3, this hilstation speaks 1\.2"),
         ({"schema_hash": 0x12345678}, r"parameter schema 0x12345678, this hilstation has 0x"),
     ],
 )
@@ -192,7 +192,7 @@ def test_a_board_whose_table_is_shorter_than_its_param_count_is_refused_naming_i
     try:
         with DeviceSession(path) as s, pytest.raises(DeviceClaimError) as e:
             describe_table(s)
-        assert "param_count = 16, but PARAM_DESCRIBE of index 0 answered UNKNOWN_PARAM" in str(e.value)
+        assert "param_count = 38, but PARAM_DESCRIBE of index 0 answered UNKNOWN_PARAM" in str(e.value)
         assert e.value.field == "param_count"
     finally:
         stop.set()

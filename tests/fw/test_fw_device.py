@@ -187,7 +187,7 @@ def test_frames_refused_before_hello_and_with_bad_headers(fw_host_binary: Path) 
         info = client.request(Hello(proto_major=1))
         assert isinstance(info, DeviceInfo)
         bad_version = client.request_raw_nack(bytes([2, 0x22, 0, 0x34, 0x12, 0, 0]) + b"\x01\x00")
-        assert bad_version.reason == NackReason.BAD_VERSION and bad_version.detail == 0x0101
+        assert bad_version.reason == NackReason.BAD_VERSION and bad_version.detail == 0x0102
         unknown = client.request_raw_nack(bytes([1, 0x7E, 0, 0x35, 0x12, 0, 0]))
         assert unknown.reason == NackReason.UNKNOWN_TYPE and unknown.request_type == 0x7E
         client.send_raw(bytes([0x0C, *range(1, 12), 0]))  # 11 bytes, CRC wrong: counted, never answered

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from hilstation.filters import FilterParams, run_chain
+from hilstation.filters.params import ThermalParams
 from hilstation.protocol import PARAMS_BY_NAME, staged_crc, to_bits
 from hilstation.protocol.messages import SampleFlag
 from hilstation.push.plan import PlanError, commit_crc, expected_values, mismatches, plan_changes, target_bits
@@ -38,19 +41,48 @@ def test_plan_refuses_nan_and_an_empty_record() -> None:
         target_bits({}, source="t")
 
 
-def board_stream(params: FilterParams, n: int, start: int, board_params: FilterParams | None = None) -> BoardStream:
+def board_stream(
+    params: FilterParams,
+    n: int,
+    start: int,
+    board_params: FilterParams | None = None,
+    temp_raw_lsb: np.ndarray | None = None,
+) -> BoardStream:
     """A board that has been running since sample 0; the host sees it from `start` on."""
     block = SensorSimulator(load_profile("paper"), seed=3).next_block(n)
-    out = run_chain(board_params or params, block.gyro_raw_lsb, block.accel_raw_lsb)
+    temp = block.temp_raw_lsb if temp_raw_lsb is None else temp_raw_lsb
+    out = run_chain(board_params or params, block.gyro_raw_lsb, block.accel_raw_lsb, temp)
     seq = np.arange(n, dtype=np.int64)
     return BoardStream(
         seq[start:],
         np.zeros(n - start, dtype=np.int64),
         block.gyro_raw_lsb[start:].astype(np.int64),
         block.accel_raw_lsb[start:].astype(np.int64),
+        np.asarray(temp[start:], dtype=np.int64),
         out.pitch_deg[start:].astype(np.float64),
         out.roll_deg[start:].astype(np.float64),
     )
+
+
+def test_replay_compares_the_thermally_compensated_chain() -> None:
+    # a board compensating a cubic bias(T) while its die warms from 10 to 40 degC: the host's replay with the
+    # board's thermal parameters matches it; one that leaves the compensation out does not
+    n = 6000
+    temp = np.rint(-13200 + (np.linspace(10.0, 40.0, n) - 35.0) * 280).astype(np.int64)
+    thermal = ThermalParams(
+        enable=True,
+        t_ref_c=25.0,
+        t_min_c=5.0,
+        t_max_c=45.0,
+        gyro_c=((0.03, -0.02, 0.045), (-4e-4, 2.5e-4, 6e-4), (1.2e-5, -8e-6, -2e-5)),
+        accel_c=((8e-4, -8e-4, 4.5e-3), (1e-5, 2e-5, -4e-5), (0.0, 0.0, 0.0)),
+    )
+    p = FilterParams(b=0.98, gyro_median_len=3, gyro_avg_len=5, thermal=thermal)
+    stream = board_stream(p, n, 100, temp_raw_lsb=temp)
+    same = compare(stream, p)
+    assert same.compared > 5000 and max(same.max_pitch_err_deg, same.max_roll_err_deg) < 1e-3
+    without = compare(stream, dataclasses.replace(p, thermal=ThermalParams()))
+    assert max(without.max_pitch_err_deg, without.max_roll_err_deg) > 0.05
 
 
 def test_replay_follows_a_board_joined_mid_run() -> None:

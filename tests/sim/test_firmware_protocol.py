@@ -106,7 +106,7 @@ def reconnect(url: str) -> Client:
 def test_handshake_describes_the_board(client: Client, url: str) -> None:
     info = client.request(Hello(proto_major=1))
     assert isinstance(info, DeviceInfo)
-    assert (info.proto_major, info.proto_minor) == (1, 1)
+    assert (info.proto_major, info.proto_minor) == (1, 2)
     assert info.boot_id != 0 and 300 <= info.uptime_ms < 60_000  # 1.1: this boot, and how long it has run
     assert info.schema_hash == SCHEMA_HASH
     assert info.sample_period_us == 10_000
@@ -402,7 +402,7 @@ def test_bad_frames_are_nacked_or_counted(client: Client) -> None:
     unknown = client.request_raw_nack(bytes([1, 0x7E, 0, 50, 0, 0, 0]))
     assert unknown.reason == NackReason.UNKNOWN_TYPE and unknown.request_type == 0x7E
     version = client.request_raw_nack(bytes([2, 0x01, 0, 51, 0, 0, 0]) + encode_payload(Hello(proto_major=2)))
-    assert version.reason == NackReason.BAD_VERSION and version.detail == 0x0101
+    assert version.reason == NackReason.BAD_VERSION and version.detail == 0x0102
     not_request = client.expect_nack(Log(text="hi"))
     assert not_request.reason == NackReason.NOT_A_REQUEST
     client.send_raw(b"\x13\x37garbage" + bytes(range(1, 200)) + b"\x00" + b"\x55" * 400 + b"\x00")

@@ -140,7 +140,7 @@ def test_an_mbed_is_named_as_such_by_its_usb_vendor_or_its_description() -> None
 @pytest.mark.parametrize(
     ("change", "refusal"),
     [
-        ({"proto_major": 2, "proto_minor": 3}, "speaks protocol 2.3, this hilstation speaks 1.1"),
+        ({"proto_major": 2, "proto_minor": 3}, "speaks protocol 2.3, this hilstation speaks 1.2"),
         ({"schema_hash": 0x12345678}, "parameter schema 0x12345678, this hilstation has 0x"),
     ],
 )

@@ -126,6 +126,19 @@ class Described:
         return float(value)
 
     @property
+    def has_temperature(self) -> bool:
+        """False when the samples carry no die temperature (an imported recording without one)."""
+        return bool(self.meta("hilstation.source").get("temperature", True))
+
+    @property
+    def temp_offset_degc(self) -> float:
+        """The device record's temperature at raw 0 (degC; 0 when it has none), or CaptureFormatError."""
+        offset = self.device.get("temp_offset_degc", 0.0)
+        if isinstance(offset, bool) or not isinstance(offset, int | float) or not math.isfinite(offset):
+            raise CaptureFormatError(f"{self.path}: the device record's temp_offset_degc is {offset!r}, not a number")
+        return float(offset)
+
+    @property
     def sample_period_s(self) -> float:
         """The device record's sample_period_us in seconds (10 ms when it has none)."""
         value = self.device.get("sample_period_us", 10_000)
@@ -191,12 +204,9 @@ class Capture(Described):
     @property
     def temp_degc(self) -> npt.NDArray[np.float64]:
         """Die temperature in degC, shape (N,)."""
-        offset = self.device.get("temp_offset_degc", 0.0)
-        if isinstance(offset, bool) or not isinstance(offset, int | float) or not math.isfinite(offset):
-            raise CaptureFormatError(f"{self.path}: the device record's temp_offset_degc is {offset!r}, not a number")
         out = self.samples["temp_raw_lsb"].astype(np.float64)
         out /= self.scale("temp_lsb_per_degc")
-        out += offset
+        out += self.temp_offset_degc
         return out
 
     @property

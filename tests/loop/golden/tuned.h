@@ -5,7 +5,7 @@
 #ifndef HS_EXPORTED_DEFAULTS_H
 #define HS_EXPORTED_DEFAULTS_H
 
-#define HS_EXPORT_SCHEMA_HASH 0xA23D40C2u /* firmware_proto/params.toml this was made for */
+#define HS_EXPORT_SCHEMA_HASH 0x7201BC55u /* firmware_proto/params.toml this was made for */
 
 #define HS_DEFAULT_CF_B_BITS 0x3F7C28F6u /* cf_b = 0.985 */
 #define HS_DEFAULT_GYRO_MEDIAN_LEN_BITS 0x00000001u /* gyro_median_len = 1 samples */
@@ -22,5 +22,27 @@
 #define HS_DEFAULT_GYRO_DLPF_CFG_BITS 0x00000003u /* gyro_dlpf_cfg = 3, default */
 #define HS_DEFAULT_FUSION_BITS 0x00000000u /* fusion = 0, default */
 #define HS_DEFAULT_CF_KI_BITS 0x00000000u /* cf_ki = 0 1/s^2, default */
+#define HS_DEFAULT_THERMAL_ENABLE_BITS 0x00000000u /* thermal_enable = 0, default */
+#define HS_DEFAULT_THERMAL_T_REF_C_BITS 0x41C80000u /* thermal_t_ref_c = 25 degC, default */
+#define HS_DEFAULT_THERMAL_T_MIN_C_BITS 0xC2200000u /* thermal_t_min_c = -4e+01 degC, default */
+#define HS_DEFAULT_THERMAL_T_MAX_C_BITS 0x42AA0000u /* thermal_t_max_c = 85 degC, default */
+#define HS_DEFAULT_GYRO_TC1_X_DPS_PER_C_BITS 0x00000000u /* gyro_tc1_x_dps_per_c = 0 dps/C, default */
+#define HS_DEFAULT_GYRO_TC1_Y_DPS_PER_C_BITS 0x00000000u /* gyro_tc1_y_dps_per_c = 0 dps/C, default */
+#define HS_DEFAULT_GYRO_TC1_Z_DPS_PER_C_BITS 0x00000000u /* gyro_tc1_z_dps_per_c = 0 dps/C, default */
+#define HS_DEFAULT_GYRO_TC2_X_DPS_PER_C2_BITS 0x00000000u /* gyro_tc2_x_dps_per_c2 = 0 dps/C^2, default */
+#define HS_DEFAULT_GYRO_TC2_Y_DPS_PER_C2_BITS 0x00000000u /* gyro_tc2_y_dps_per_c2 = 0 dps/C^2, default */
+#define HS_DEFAULT_GYRO_TC2_Z_DPS_PER_C2_BITS 0x00000000u /* gyro_tc2_z_dps_per_c2 = 0 dps/C^2, default */
+#define HS_DEFAULT_GYRO_TC3_X_DPS_PER_C3_BITS 0x00000000u /* gyro_tc3_x_dps_per_c3 = 0 dps/C^3, default */
+#define HS_DEFAULT_GYRO_TC3_Y_DPS_PER_C3_BITS 0x00000000u /* gyro_tc3_y_dps_per_c3 = 0 dps/C^3, default */
+#define HS_DEFAULT_GYRO_TC3_Z_DPS_PER_C3_BITS 0x00000000u /* gyro_tc3_z_dps_per_c3 = 0 dps/C^3, default */
+#define HS_DEFAULT_ACCEL_TC1_X_G_PER_C_BITS 0x00000000u /* accel_tc1_x_g_per_c = 0 g/C, default */
+#define HS_DEFAULT_ACCEL_TC1_Y_G_PER_C_BITS 0x00000000u /* accel_tc1_y_g_per_c = 0 g/C, default */
+#define HS_DEFAULT_ACCEL_TC1_Z_G_PER_C_BITS 0x00000000u /* accel_tc1_z_g_per_c = 0 g/C, default */
+#define HS_DEFAULT_ACCEL_TC2_X_G_PER_C2_BITS 0x00000000u /* accel_tc2_x_g_per_c2 = 0 g/C^2, default */
+#define HS_DEFAULT_ACCEL_TC2_Y_G_PER_C2_BITS 0x00000000u /* accel_tc2_y_g_per_c2 = 0 g/C^2, default */
+#define HS_DEFAULT_ACCEL_TC2_Z_G_PER_C2_BITS 0x00000000u /* accel_tc2_z_g_per_c2 = 0 g/C^2, default */
+#define HS_DEFAULT_ACCEL_TC3_X_G_PER_C3_BITS 0x00000000u /* accel_tc3_x_g_per_c3 = 0 g/C^3, default */
+#define HS_DEFAULT_ACCEL_TC3_Y_G_PER_C3_BITS 0x00000000u /* accel_tc3_y_g_per_c3 = 0 g/C^3, default */
+#define HS_DEFAULT_ACCEL_TC3_Z_G_PER_C3_BITS 0x00000000u /* accel_tc3_z_g_per_c3 = 0 g/C^3, default */
 
 #endif /* HS_EXPORTED_DEFAULTS_H */

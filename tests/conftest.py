@@ -240,6 +240,21 @@ def paper_hour(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return sim_capture_once(tmp_path_factory, "paper-1h.mcap", "paper", "1h")
 
 
+THERMAL_CHAMBER_PORT = "sim://?profile=itg3200-adxl345&thermal=heat-cool&seed=1&speed=max&flash=none"
+
+
+def thermal_chamber_capture(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """55 minutes of the itg3200-adxl345 board through the simulator's heat-cool program (5 -> 45 -> 5 degC), made
+    once for the whole run (about 16 s)."""
+
+    def make(folder: Path) -> None:
+        out = str(folder / "c.mcap")
+        proc = hilstation("capture", "--port", THERMAL_CHAMBER_PORT, "--duration", "55m", "--out", out, "--quiet")
+        assert proc.returncode == 0, proc.stderr
+
+    return made_once(tmp_path_factory, "heat-cool-55m", make) / "c.mcap"
+
+
 @pytest.fixture(scope="session")
 def root() -> Path:
     return ROOT

@@ -14,7 +14,23 @@ from tests.conftest import ROOT, hilstation
 SAMPLE = ROOT / "sample_logs" / "paper-10min.mcap"
 # the units a heading may end with (docs/calibration-record.md's), and the parameter table's (params.toml)
 HEADING_UNITS = ("deg/s", "LSB", "deg", "deg/rt(h)", "deg/h", "deg/h/rt(h)", "g", "m/s/rt(h)")
-PARAM_UNITS = {"1", "samples", "deg/s", "g", "Hz", "1/s^2"}
+PARAM_UNITS = {spec.unit for spec in PARAM_SPECS}  # params.toml's
+# the units a reader knows: a parameter with another is one to look at (dps/C^k: deg/s per degC^k)
+READABLE_UNITS = {
+    "1",
+    "samples",
+    "deg/s",
+    "g",
+    "Hz",
+    "1/s^2",
+    "degC",
+    "dps/C",
+    "dps/C^2",
+    "dps/C^3",
+    "g/C",
+    "g/C^2",
+    "g/C^3",
+}
 
 
 def _headings(line: str) -> list[str]:
@@ -57,6 +73,7 @@ def test_every_parameter_info_and_probe_print_carries_its_unit() -> None:
     for row in rows + rows_probe:
         fields = row.split()
         assert len(fields) == 3 and fields[2] in PARAM_UNITS, row
+    assert PARAM_UNITS <= READABLE_UNITS
 
 
 @pytest.mark.slow

@@ -22,6 +22,7 @@ from hilstation.calib.accel import (
 from hilstation.calib.allan import AllanCurve, NoiseFit, allan_curves, fit_noise
 from hilstation.calib.gyro import GyroAxis, TempSlope, gyro_axes, temperature_slope
 from hilstation.calib.stationary import Interval, join, quiet_windows, window_std
+from hilstation.calib.thermal import NO_TEMPERATURE, ThermalFit, fit_thermal
 from hilstation.units import G_MPS2
 
 F64 = npt.NDArray[np.float64]
@@ -291,6 +292,17 @@ def _joined(spans: list[tuple[int, int]]) -> list[tuple[int, int]]:
         out.append((at, at + b - a))
         at += b - a
     return out
+
+
+def thermal(inp: Inputs, st: Stationary) -> ThermalFit:
+    """The thermal calibration (hilstation.calib.thermal) from the still samples the stationary figures used:
+    motion, its settling margin and other poses left out as there. Refuses a record without temperature."""
+    if inp.temp_degc is None:
+        raise CalibrationRefused(NO_TEMPERATURE)
+    spans = [(i.start, i.stop) for i in st.used]
+    time_s = np.concatenate([np.arange(a, b, dtype=np.float64) for a, b in spans]) * inp.ts_s
+    gyro, accel = join_rows(inp.gyro_rows, spans), join_rows(inp.accel_rows, spans)
+    return fit_thermal(join(inp.temp_degc, spans), time_s, gyro, accel)
 
 
 def tumble(inp: Inputs) -> MultiPosition:

@@ -21,6 +21,13 @@ from hilstation.calib.record_sections import (
     TemperatureFigures,
     TermFigures,
 )
+from hilstation.calib.record_thermal import (
+    ThermalAxisFigures,
+    ThermalBinsFigures,
+    ThermalSection,
+    ThermalSensorFigures,
+)
+from hilstation.calib.thermal import ThermalAxis, ThermalFit, ThermalSensor
 from hilstation.units import G_MPS2, RAD_PER_DEG
 
 # each term in the rate's units: Q rate*s, N rate*sqrt(s), B rate, K rate/sqrt(s), R rate/s (the rate is in deg/s
@@ -102,6 +109,46 @@ def multi_record(mp: MultiPosition, source: RunSource) -> MultiPositionSection:
         residual_before_rms_mg=mp.residual_before_rms_mg,
         residuals_mg=tuple(mp.residuals_mg),
         pose_samples=tuple((i.start, i.stop) for i in mp.intervals),
+    )
+
+
+def _thermal_axis(a: ThermalAxis) -> ThermalAxisFigures:
+    return ThermalAxisFigures(
+        order=a.order,
+        at_ref=a.at_ref,
+        at_ref_ci95=a.at_ref_ci95,
+        coeffs=a.coeffs,
+        coeffs_ci95=a.coeffs_ci95,
+        cv_rmse=a.cv_rmse,
+        residual_rms=a.residual_rms,
+        residual_max=a.residual_max,
+        fit_p2p=a.fit_p2p,
+        raw_p2p=a.raw_p2p,
+        gap=a.gap,
+        gap_max=a.gap_max,
+    )
+
+
+def _thermal_sensor(s: ThermalSensor) -> ThermalSensorFigures:
+    x, y, z = (_thermal_axis(a) for a in s.axes)
+    return ThermalSensorFigures(s.unit, (x, y, z))
+
+
+def thermal_record(fit: ThermalFit) -> ThermalSection:
+    """The record's thermal section of a warm-up's thermal fit (`calibrate --thermal`)."""
+    b = fit.bins
+    return ThermalSection(
+        t_ref_degc=fit.t_ref_degc,
+        t_min_degc=fit.t_min_degc,
+        t_max_degc=fit.t_max_degc,
+        range_degc=fit.range_degc,
+        ramp_max_degc_per_min=fit.ramp_max_degc_per_min,
+        samples=fit.samples,
+        enough=fit.enough,
+        notes=fit.notes,
+        gyro=_thermal_sensor(fit.gyro),
+        accel=_thermal_sensor(fit.accel),
+        bins=ThermalBinsFigures(b.temp_degc, b.heating, b.n, b.gyro_dps, b.accel_g),
     )
 
 

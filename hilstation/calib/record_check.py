@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from hilstation.calib.record_model import CalibrationRecord
 
 # keys whose value, when present, must be a JSON object
-_SECTIONS = ("parameters", "stationary", "multi_position", "tuning")
+_SECTIONS = ("parameters", "stationary", "multi_position", "thermal", "tuning")
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ from hilstation.calib.record_check import check_header, check_parameter_values
 from hilstation.calib.record_format import RECORD_FORMAT, RECORD_VERSION
 from hilstation.calib.record_json import Fields, JsonValue, Kept, emit
 from hilstation.calib.record_sections import MultiPositionSection, StationarySection
+from hilstation.calib.record_thermal import ThermalSection
 from hilstation.calib.record_tuning import TuningSection
 
 # the keys in the order a new record is written (an existing one keeps its own)
@@ -30,6 +31,7 @@ _KEYS = (
     "parameter_schema_hash",
     "stationary",
     "multi_position",
+    "thermal",
     "tuning",
     "parameters",
 )
@@ -40,7 +42,8 @@ _NEW = Kept(absent=frozenset(_KEYS))  # a new record writes only what has been s
 class CalibrationRecord:
     """One board's calibration record: who wrote it (device uid, board name, UTC time, hilstation version),
     the parameter schema its parameters were checked against (params.toml's hash), the firmware parameters
-    ready to push (name -> value in params.toml's units), and the sections of the runs that made them."""
+    ready to push (name -> value in params.toml's units), and the sections of the runs that made them (thermal:
+    `calibrate --thermal`'s fit, None in a record without one)."""
 
     version: int = RECORD_VERSION
     device_uid: str | None = None
@@ -52,6 +55,7 @@ class CalibrationRecord:
     stationary: StationarySection | None = None
     multi_position: MultiPositionSection | None = None
     tuning: TuningSection | None = None
+    thermal: ThermalSection | None = None
     kept: Kept = field(default=_NEW, repr=False)
 
     @classmethod
@@ -59,7 +63,8 @@ class CalibrationRecord:
         """The record in obj (parsed JSON) if it is one this hilstation reads; UsageError otherwise."""
         f, version, schema = check_header(obj, source=source)
         params = f.object("parameters")
-        stationary, multi, tuning = (f.object(k) for k in ("stationary", "multi_position", "tuning"))
+        sections = ("stationary", "multi_position", "thermal", "tuning")
+        stationary, multi, thermal, tuning = (f.object(k) for k in sections)
         f.get("format")
         f.get("version")
         f.get("parameter_schema_hash")
@@ -74,12 +79,13 @@ class CalibrationRecord:
             stationary=None if stationary is None else StationarySection.from_json(stationary),
             multi_position=None if multi is None else MultiPositionSection.from_json(multi),
             tuning=None if tuning is None else TuningSection.from_json(tuning),
+            thermal=None if thermal is None else ThermalSection.from_json(thermal),
             kept=f.kept(),
         )
 
     def to_json(self) -> dict[str, JsonValue]:
         schema = self.parameter_schema_hash
-        st, mp, tuning = self.stationary, self.multi_position, self.tuning
+        st, mp, tuning, thermal = self.stationary, self.multi_position, self.tuning, self.thermal
         return emit(
             {
                 "format": RECORD_FORMAT,
@@ -91,6 +97,7 @@ class CalibrationRecord:
                 "parameter_schema_hash": None if schema is None else f"0x{schema:08X}",
                 "stationary": None if st is None else st.to_json(),
                 "multi_position": None if mp is None else mp.to_json(),
+                "thermal": None if thermal is None else thermal.to_json(),
                 "tuning": None if tuning is None else tuning.to_json(),
                 "parameters": dict(self.parameters),
             },

@@ -84,6 +84,7 @@ class CaptureEnd(StrEnum):
 
 STALL_S = 2.0  # no sample for this long (wall time) while the link is up: ask the board what happened
 STALL_PERIODS = 20  # ... or this many sample periods, for a board set to a slow rate
+THERMAL_BACK_S = 1.0  # back inside the thermal calibration's range this long before it counts as back
 
 
 # The reader thread decodes and this loop writes, both mostly in numpy calls, each of which lets go of
@@ -182,7 +183,8 @@ class Recorder:
         self._tail_after_outage = False  # the run's end fell in an outage (_count_tail)
         self._lost_at_end = 0
         self._out_of_cal = 0  # samples flagged THERMAL_CLIPPED: outside the thermal calibration's range
-        self._outside_cal = False  # the last sample kept was one
+        self._outside_cal = False  # the board is outside the range (since the last thermal_range event)
+        self._inside_since: tuple[int, int, int] | None = None  # back inside at (seq, temp_raw), for this many
         self._last_sample_wall = time.monotonic()
         # one stream check across the reconnects: a jump of sample_seq over an outage is checked too
         self._plausibility = StreamPlausibility()
@@ -361,10 +363,9 @@ class Recorder:
         self._generation = s.param_generation
         self._run_us = run_us
         self.progress.device_s = (run_us + self._period_us) / 1e6
-        outside = bool(s.sample_flags & SampleFlag.THERMAL_CLIPPED)
-        self._out_of_cal += outside
-        if outside != self._outside_cal:
-            self._thermal_event(writer, host_ns, s.sample_seq, outside, s.temp_raw_lsb)
+        self._thermal_step(
+            writer, host_ns, s.sample_seq, bool(s.sample_flags & SampleFlag.THERMAL_CLIPPED), s.temp_raw_lsb
+        )
         payload = layout.pack_sample_cdr(
             s.device_time_us,
             s.sample_seq,
@@ -418,14 +419,34 @@ class Recorder:
         )
 
     def _note_thermal(self, writer: CaptureWriter, host_ns: int, rows: npt.NDArray[np.void]) -> None:
-        """Count the block's samples outside the thermal calibration and note each entry and exit (an event)."""
-        outside = (rows["sample_flags"] & int(SampleFlag.THERMAL_CLIPPED)) != 0
-        self._out_of_cal += int(np.count_nonzero(outside))
-        before = np.concatenate([[self._outside_cal], outside[:-1]])
-        for i in np.flatnonzero(outside != before):
-            self._thermal_event(
-                writer, host_ns, int(rows["sample_seq"][i]), bool(outside[i]), int(rows["temp_raw_lsb"][i])
-            )
+        """The block's samples outside the thermal calibration counted, each exit and return noted (_thermal_step)."""
+        clipped = (rows["sample_flags"] & int(SampleFlag.THERMAL_CLIPPED)) != 0
+        if not self._outside_cal and not clipped.any():
+            return  # the usual block: inside the range (or no compensation), nothing to note
+        for seq, c, temp in zip(
+            rows["sample_seq"].tolist(), clipped.tolist(), rows["temp_raw_lsb"].tolist(), strict=True
+        ):
+            self._thermal_step(writer, host_ns, seq, c, temp)
+
+    def _thermal_step(self, writer: CaptureWriter, host_ns: int, seq: int, clipped: bool, temp_raw: int) -> None:
+        """One sample's THERMAL_CLIPPED: counted, and an event when the board leaves the calibrated range, and when
+        it has been back inside for THERMAL_BACK_S (at the sample it came back at): a die temperature sitting on
+        the range's end flips the flag with its reading noise, which would be an event every few samples."""
+        if clipped:
+            self._out_of_cal += 1
+            self._inside_since = None
+            if not self._outside_cal:
+                self._thermal_event(writer, host_ns, seq, True, temp_raw)
+            return
+        if not self._outside_cal:
+            return
+        if self._inside_since is None:
+            self._inside_since = (seq, temp_raw, 0)
+        first_seq, first_temp, streak = self._inside_since
+        self._inside_since = (first_seq, first_temp, streak + 1)
+        if (streak + 1) * self._period_us >= THERMAL_BACK_S * 1e6:
+            self._thermal_event(writer, host_ns, first_seq, False, first_temp)
+            self._inside_since = None
 
     def _thermal_event(self, writer: CaptureWriter, host_ns: int, seq: int, outside: bool, temp_raw: int) -> None:
         info = self.session.info

@@ -99,20 +99,27 @@ def _print(info: dict[str, Any]) -> None:
         print(f"    {topic:<16} {count} messages")
 
 
+INFO_RANGE_CHANGES = 6  # exits from and returns to the thermal calibration's range listed (all in --json)
+
+
 def _print_thermal(info: dict[str, Any]) -> None:
     """The thermal compensation in force at the start and what the board said of its range (THERMAL_CLIPPED)."""
     params, thermal = info["parameters"], info.get("thermal") or {}
     if params.get("thermal_enable"):
-        print(
-            f"  thermal compensation: on, about {params.get('thermal_t_ref_c', '?')} degC, calibrated over "
-            f"{params.get('thermal_t_min_c', '?')}..{params.get('thermal_t_max_c', '?')} degC"
-        )
+        ref, lo, hi = (params.get(f"thermal_{k}_c") for k in ("t_ref", "t_min", "t_max"))
+        if all(isinstance(v, int | float) for v in (ref, lo, hi)):
+            print(f"  thermal compensation: on, about {ref:.2f} degC, calibrated over {lo:.2f} .. {hi:.2f} degC")
+        else:
+            print("  thermal compensation: on (its range not in the capture's parameters)")
     out = thermal.get("out_of_cal_samples")
     if out:
         print(f"  OUTSIDE THE THERMAL CALIBRATION: {out} samples (THERMAL_CLIPPED: compensated as at the range's end)")
-    for change in thermal.get("range_changes", []):
+    changes = thermal.get("range_changes", [])
+    for change in changes[:INFO_RANGE_CHANGES]:
         where = "left the calibrated range" if change["outside"] else "came back into the calibrated range"
         print(f"    sample {change['sample_seq']}: {where} at {change['temp_c']:.2f} degC")
+    if len(changes) > INFO_RANGE_CHANGES:
+        print(f"    ... and {len(changes) - INFO_RANGE_CHANGES} more exits and returns (--json lists them all)")
 
 
 def _outage(o: dict[str, Any]) -> str:

@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "capture": ("capture_cmd", "record a board's stream to an MCAP file"),
     "info": ("info_cmd", "summarise a capture file"),
     "calibrate": ("calibrate_cmd", "estimate bias, noise, Allan terms and offsets from a capture"),
+    "thermal-check": ("thermal_check_cmd", "what the board's thermal compensation leaves on a warm-up it never saw"),
     "tune": ("tune_cmd", "grid search of b and the pre-filter windows"),
     "push": ("push_cmd", "push a calibration record's parameters to the board (verified, optionally saved)"),
     "verify": ("verify_cmd", "check that the board's filtered pitch/roll equal the host chain on its raw samples"),

@@ -17,6 +17,7 @@ from hilstation.log.capture_events import (
     OutageStart,
     ParamChange,
     StreamRestarted,
+    ThermalRange,
     UnknownEvent,
     WrongBoard,
     event_fields,
@@ -37,6 +38,7 @@ EVERY_KIND = [
     WrongBoard(10, "/dev/ttyACM0", "ab"),
     GaveUp(11, 60.0),
     DeviceFault(12, "sample_seq", "it jumped"),
+    ThermalRange(13, 219003, True, 45.08),
 ]
 
 

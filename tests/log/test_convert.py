@@ -174,3 +174,32 @@ def test_mistakes_are_one_line_and_leave_nothing(tmp_path: Path) -> None:
     )
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "no calibration record" in proc.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x.bag"]
+
+
+def test_calibrated_tables_apply_the_records_thermal_compensation(
+    capture: Capture, record: Path, tmp_path: Path
+) -> None:
+    # the record with a thermal compensation (a steep linear one, so it shows) about 20 degC: the table's rates
+    # are the counts less the bias and less c1 (T - 20), T each sample's die temperature, clipped to the range
+    rec = json.loads(record.read_text())
+    rec["parameters"] |= {
+        "thermal_enable": 1,
+        "thermal_t_ref_c": 20.0,
+        "thermal_t_min_c": 10.0,
+        "thermal_t_max_c": 25.2,
+        "gyro_tc1_y_dps_per_c": 0.5,
+        "accel_tc1_z_g_per_c": 0.01,
+    }
+    thermal = tmp_path / "thermal.json"
+    thermal.write_text(json.dumps(rec))
+    table = pq.read_table(convert(tmp_path, "parquet", "--record", str(thermal), "--calibrated")).to_pydict()
+    about = json.loads(pq.read_schema(tmp_path / "out.parquet").metadata[b"hilstation"])
+    assert about["thermal_compensation_applied"] is True
+    t = np.clip(capture.temp_degc, 10.0, float(np.float32(25.2)))  # the board's parameter: a float32
+    gyro_y = capture.samples["gyro_raw_lsb"][:, 1] / capture.scale("gyro_lsb_per_dps")
+    want = (gyro_y - rec["parameters"]["gyro_bias_y_dps"] - 0.5 * (t - 20.0)) * DEG
+    np.testing.assert_allclose(table["gyro_y_rad_s"], want, rtol=1e-12, atol=1e-15)
+    accel_z = capture.samples["accel_raw_lsb"][:, 2] / capture.scale("accel_lsb_per_g")
+    want_z = (accel_z - rec["parameters"]["accel_offset_z_g"] - float(np.float32(0.01)) * (t - 20.0)) * G_MPS2
+    np.testing.assert_allclose(table["accel_z_m_s2"], want_z, rtol=1e-12, atol=1e-12)
+    assert (capture.temp_degc > 25.2).any()  # the clip was exercised (the paper board warms past 25.2 degC)

@@ -14,10 +14,16 @@ from hilstation.sim.sensors import SensorSimulator
 from tests.sim_process import announced, terminate
 
 
-def sensor_file(path: Path, n: int = 60_000, seed: int = 1) -> Path:
-    """n samples of the paper board's sensors as the C host reads them: 7 int16 per sample (LE)."""
-    block = SensorSimulator(load_profile("paper"), seed=seed).next_block(n)
-    path.write_bytes(encode_records(block.gyro_raw_lsb, block.accel_raw_lsb, block.temp_raw_lsb))
+def sensor_file(
+    path: Path, n: int = 60_000, seed: int = 1, *, profile: str = "paper", thermal: str | None = None
+) -> Path:
+    """n samples of a board's sensors (the paper board's by default; thermal: a die temperature program) as the
+    C host reads them: 7 int16 per sample (LE)."""
+    sim = SensorSimulator(load_profile(profile), seed=seed, thermal=thermal)
+    with path.open("wb") as f:
+        for start in range(0, n, 100_000):
+            block = sim.next_block(min(100_000, n - start))
+            f.write(encode_records(block.gyro_raw_lsb, block.accel_raw_lsb, block.temp_raw_lsb))
     return path
 
 
@@ -32,6 +38,7 @@ class Board:
     sim_args: tuple[str, ...] = ()  # more `hilstation sim` options (kind "sim"): other faults
     fw_args: tuple[str, ...] = ()  # more `hs_fw_host` options (kind "fw-host"), e.g. --speed
     fw_host: Path | None = None  # the built hs_fw_host (kind "fw-host")
+    sensors: tuple[str, int, str | None, int] = ("paper", 1, None, 60_000)  # fw-host: profile, seed, thermal, n
     proc: subprocess.Popen[str] | None = None
     path: str = ""
     flash: Path = field(init=False)
@@ -53,7 +60,8 @@ class Board:
         assert self.fw_host is not None
         sensors = self.workdir / "sensors.bin"
         if not sensors.exists():
-            sensor_file(sensors)
+            profile, seed, thermal, n = self.sensors
+            sensor_file(sensors, n, seed, profile=profile, thermal=thermal)
         cmd = [str(self.fw_host), "--flash", str(self.flash), "--sensors", str(sensors), "--link", str(self.link)]
         if self.fault_filter:
             cmd.append("--fault-filter")

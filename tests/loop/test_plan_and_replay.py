@@ -9,7 +9,15 @@ import pytest
 
 from hilstation.filters import FilterParams, run_chain
 from hilstation.filters.params import ThermalParams
-from hilstation.protocol import PARAMS_BY_NAME, staged_crc, to_bits
+from hilstation.protocol import (
+    PARAM_SPECS,
+    PARAMS_BY_NAME,
+    SCHEMA_HASH,
+    schema_hash,
+    schema_lineage,
+    staged_crc,
+    to_bits,
+)
 from hilstation.protocol.messages import SampleFlag
 from hilstation.push.plan import PlanError, commit_crc, expected_values, mismatches, plan_changes, target_bits
 from hilstation.sim.profile import load_profile
@@ -126,3 +134,15 @@ def test_a_lost_sample_does_not_count_as_a_difference() -> None:
 
 def test_bits_helper_round_trips() -> None:
     assert to_bits(PARAMS_BY_NAME["cf_b"].type, 0.985) == 0x3F7C28F6
+
+
+def test_a_record_of_a_schema_this_one_extends_still_pushes_and_no_other() -> None:
+    # 0xA23D40C2: the 16 parameters before the thermal ones (ids 17-38) were added; ids 1..16 are unchanged
+    assert schema_lineage.extends(0xA23D40C2) and schema_lineage.extends(SCHEMA_HASH)
+    assert target_bits({"cf_b": 0.99}, source="old.json", record_schema_hash=0xA23D40C2)
+    assert len(schema_lineage.ancestor_hashes()) == len(PARAM_SPECS)
+    with pytest.raises(PlanError, match="does not extend it"):
+        target_bits({"cf_b": 0.99}, source="t", record_schema_hash=0x12345678)
+    # a schema whose parameter 1 differed (another range) is not an ancestor, even with the same ids
+    changed = [dataclasses.replace(PARAM_SPECS[0], max_bits=to_bits(PARAM_SPECS[0].type, 0.5)), *PARAM_SPECS[1:16]]
+    assert not schema_lineage.extends(schema_hash(changed))

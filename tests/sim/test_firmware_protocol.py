@@ -436,3 +436,47 @@ def test_fresh_board_runs_the_paper_configuration(client: Client) -> None:
     assert get_param(client, "cf_b").value_bits == f32_bits(0.985)
     status = client.request(StatusRequest())
     assert isinstance(status, Status) and status.flash_slot == 255  # nothing saved yet: defaults
+
+
+# -- thermal compensation (protocol 1.2) ------------------------------------------------------------
+
+
+def test_a_board_outside_its_thermal_range_flags_every_such_sample_and_counts_them(streaming: Client) -> None:
+    # the paper board at about 25 degC, calibrated (say) over 0..20 degC: every sample is outside; widened to
+    # 40 degC none is, and the counter stays
+    set_param(streaming, "thermal_t_max_c", 20.0)
+    set_param(streaming, "gyro_tc1_x_dps_per_c", 0.1)
+    before = streaming.pump_samples(50)
+    assert not any(s.sample_flags & SampleFlag.THERMAL_CLIPPED for s in before)  # not enabled yet
+    set_param(streaming, "thermal_enable", 1)
+    first = len(streaming.seen.samples)
+    streaming.pump_samples(200)
+    flagged = [
+        s for s in streaming.seen.samples[first:] if s.param_generation == streaming.seen.samples[-1].param_generation
+    ]
+    assert flagged and all(s.sample_flags & SampleFlag.THERMAL_CLIPPED for s in flagged)
+    status = streaming.request(StatusRequest())
+    assert isinstance(status, Status) and status.status_flags & StatusFlag.OUT_OF_CAL
+    assert status.samples_out_of_cal >= len(flagged)
+    counted = status.samples_out_of_cal
+    set_param(streaming, "thermal_t_max_c", 40.0)
+    later = streaming.pump_samples(100)[-50:]
+    assert not any(s.sample_flags & SampleFlag.THERMAL_CLIPPED for s in later)
+    status = streaming.request(StatusRequest())
+    assert isinstance(status, Status) and not status.status_flags & StatusFlag.OUT_OF_CAL
+    assert counted <= status.samples_out_of_cal <= counted + 100  # only what came before the widening
+
+
+@pytest.mark.parametrize(("protocol", "size"), [("1.1", 54), ("1.2", 58)])
+def test_status_has_the_layout_of_the_protocol_the_board_speaks(tmp_path: Path, protocol: str, size: int) -> None:
+    c = Client(sim_url(tmp_path, protocol=protocol))
+    try:
+        info = c.request(Hello(proto_major=1))
+        assert isinstance(info, DeviceInfo) and f"{info.proto_major}.{info.proto_minor}" == protocol
+        c.keep_raw = True
+        status = c.request(StatusRequest())
+        assert isinstance(status, Status) and status.samples_out_of_cal == 0
+        frames = [f for f in bytes(c.raw).split(b"\x00") if f]
+        assert len(encode_frame(Header(0x19, 0, 0), b"\x00" * size)) - 1 in {len(f) for f in frames}
+    finally:
+        c.close()

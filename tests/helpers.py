@@ -5,10 +5,22 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from hilstation.filters.params import ThermalParams
 from hilstation.sim import plugged
 from hilstation.sim.feed import RECORD
 from hilstation.tune.fusion import Fusion
 from hilstation.tune.search import BResult, Variants, evaluate
+
+# a thermal compensation of the itg3200-adxl345 board's size: cubic gyro curves and quadratic accelerometer ones
+# about 25 degC, calibrated over 5 .. 45 degC
+EXAMPLE_THERMAL = ThermalParams(
+    enable=True,
+    t_ref_c=25.0,
+    t_min_c=5.0,
+    t_max_c=45.0,
+    gyro_c=((0.03, -0.02, 0.045), (-4e-4, 2.5e-4, 6e-4), (1.2e-5, -8e-6, -2e-5)),
+    accel_c=((8e-4, -8e-4, 4.5e-3), (1e-5, 2e-5, -4e-5), (0.0, 0.0, 0.0)),
+)
 
 
 def unplug_all() -> None:

@@ -18,15 +18,9 @@ from hilstation.filters.thermal import thermal_offsets
 from hilstation.log.reader import load_capture
 from hilstation.protocol import SCHEMA_HASH
 from tests.conftest import ROOT, hilstation
+from tests.helpers import EXAMPLE_THERMAL
 
-CURVE = ThermalParams(
-    enable=True,
-    t_ref_c=25.0,
-    t_min_c=5.0,
-    t_max_c=45.0,
-    gyro_c=((0.03, -0.02, 0.045), (-4e-4, 2.5e-4, 6e-4), (1.2e-5, -8e-6, -2e-5)),
-    accel_c=((8e-4, -8e-4, 4.5e-3), (1e-5, 2e-5, -4e-5), (0.0, 0.0, 0.0)),
-)
+CURVE = EXAMPLE_THERMAL
 
 
 def test_a_constant_measured_warm_is_moved_to_t_ref_along_the_curve() -> None:

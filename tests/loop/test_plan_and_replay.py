@@ -23,6 +23,7 @@ from hilstation.push.plan import PlanError, commit_crc, expected_values, mismatc
 from hilstation.sim.profile import load_profile
 from hilstation.sim.sensors import SensorSimulator
 from hilstation.verify.replay import BoardStream, compare, stretches, warmup
+from tests.helpers import EXAMPLE_THERMAL
 
 
 def test_plan_sends_only_what_differs_bit_for_bit() -> None:
@@ -77,14 +78,7 @@ def test_replay_compares_the_thermally_compensated_chain() -> None:
     # board's thermal parameters matches it; one that leaves the compensation out does not
     n = 6000
     temp = np.rint(-13200 + (np.linspace(10.0, 40.0, n) - 35.0) * 280).astype(np.int64)
-    thermal = ThermalParams(
-        enable=True,
-        t_ref_c=25.0,
-        t_min_c=5.0,
-        t_max_c=45.0,
-        gyro_c=((0.03, -0.02, 0.045), (-4e-4, 2.5e-4, 6e-4), (1.2e-5, -8e-6, -2e-5)),
-        accel_c=((8e-4, -8e-4, 4.5e-3), (1e-5, 2e-5, -4e-5), (0.0, 0.0, 0.0)),
-    )
+    thermal = EXAMPLE_THERMAL
     p = FilterParams(b=0.98, gyro_median_len=3, gyro_avg_len=5, thermal=thermal)
     stream = board_stream(p, n, 100, temp_raw_lsb=temp)
     same = compare(stream, p)

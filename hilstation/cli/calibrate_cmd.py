@@ -3,6 +3,7 @@
   hilstation calibrate run.mcap                      stationary run, board level with +Z up
   hilstation calibrate run.mcap --up=-x              the axis that pointed up (= before a minus sign)
   hilstation calibrate tumble.mcap --tumble          six or more static poses: offsets, scales, misalignment
+  hilstation calibrate warmup.mcap --thermal         also bias(T) and the accelerometer's reading(T) of a warm-up
   hilstation calibrate run.mcap --kalibr imu.yaml    also write Kalibr's noise model
   hilstation calibrate run.mcap --plot figures/      Allan deviation and drift figures (PNG)
 
@@ -19,7 +20,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from hilstation.bench.calibrate import CalibrateRequest, calibrate, multi_position_lines, record_chain
+from hilstation.bench.calibrate import CalibrateRequest, calibrate, multi_position_lines, record_chain, thermal_lines
 from hilstation.calib.gyro import bias_readings_text
 from hilstation.calib.record import kalibr_yaml
 from hilstation.cli.damaged import add_allow_damaged, say_damage
@@ -42,12 +43,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--tumble", action="store_true", help="a multi-position record: fit the accelerometer")
     parser.add_argument(
+        "--thermal",
+        action="store_true",
+        help="a still warm-up (10 degC or more): also fit the gyro bias and the accelerometer reading against "
+        "temperature, into the record's thermal section",
+    )
+    parser.add_argument(
         "--out", type=Path, help="calibration record to write, or - for stdout [calibration/<uid>.json]"
     )
     parser.add_argument("--kalibr", type=Path, help="also write Kalibr's imu.yaml here (- for stdout)")
     parser.add_argument("--json", action="store_true", help="print the record instead of the report")
     parser.add_argument(
-        "--plot", type=Path, metavar="DIR", help="write allan-gyro.png, allan-accel.png and drift.png here"
+        "--plot",
+        type=Path,
+        metavar="DIR",
+        help="write the figures here, PNG and SVG: allan-gyro, allan-accel, fig4-rate, fig5-drift, fig6-angles "
+        "(with --thermal, thermal-gyro and thermal-accel too)",
     )
     parser.add_argument("--progress", action="store_true", help="progress on stderr even when it is not a terminal")
     add_allow_damaged(parser)
@@ -72,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
         capture=args.capture,
         up=args.up,
         tumble=args.tumble,
+        thermal=args.thermal,
         out=args.out,
         write=not is_stdout(args.out),
         allow_damaged=args.allow_damaged,
@@ -89,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
     with contextlib.redirect_stdout(report_to):
         if not args.json:
             _report(meta, st, mp, inputs.ts_s)
+            for text in [] if result.thermal is None else thermal_lines(result.thermal):
+                print(text)
     if args.json or is_stdout(out):
         print(json.dumps(record.to_json(), indent=1), flush=True)
     if args.kalibr is not None and st is not None:  # st: None for --tumble, refused with --kalibr above
@@ -101,7 +115,13 @@ def run(args: argparse.Namespace) -> int:
         from hilstation.plots.calibration import calibration_figures  # noqa: PLC0415 (Qt loads only for figures)
 
         params, label = record_chain(record, inputs)
-        figures = calibration_figures(args.plot, st, inputs.gyro_counts, inputs.accel_counts, params, label)
+        figures = calibration_figures(
+            args.plot, st, inputs.gyro_counts, inputs.accel_counts, params, label, temp_degc=inputs.temp_degc
+        )
+        if result.thermal is not None and record.thermal is not None:  # this run's fit, as the record holds it
+            from hilstation.plots.thermal import thermal_figures  # noqa: PLC0415 (Qt loads only for figures)
+
+            figures += thermal_figures(args.plot, record.thermal)
         paths = [p for f in figures for p in (f.png, f.svg)]
         if not args.json:
             print("figures: " + ", ".join(str(p) for p in paths), file=report_to)

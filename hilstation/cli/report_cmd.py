@@ -7,8 +7,9 @@
 
 The page holds the device, the capture, every figure (the Allan deviations with their read-off points, the
 paper's figures 4-6, the tuned chain's frequency response), the calibration tables with units and 95%
-intervals, the tuning result, the parameters and the push history (snapshots/<uid>/push-log.jsonl under
---root, by default the record's folder).
+intervals, the thermal calibration with its figures (when the record has one: `calibrate --thermal`), the
+tuning result, the parameters and the push history (snapshots/<uid>/push-log.jsonl under --root, by default
+the record's folder).
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from hilstation.plots.response import dense_frequencies_hz  # noqa: PLC0415 (Qt loads only when used)
-    from hilstation.report.figures import render  # noqa: PLC0415
+    from hilstation.report.figures import render, render_thermal  # noqa: PLC0415
     from hilstation.report.page import page  # noqa: PLC0415
 
     if args.tumble and args.capture is None:
@@ -56,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
         with tempfile.TemporaryDirectory(prefix="hilstation-report-") as tmp:
             folder = Path(tmp) if args.figures is None else args.figures
             figures = render(data, folder)
-            text = page(data, figures)
+            thermal = render_thermal(data, folder)
+            text = page(data, figures, thermal)
             if args.figures is not None:
                 folder.mkdir(parents=True, exist_ok=True)
     finally:
@@ -66,8 +68,9 @@ def run(args: argparse.Namespace) -> int:
         say_damage(args.capture, data.run.damage)
     if str(args.out) != "-":
         kept = f"; figures in {args.figures}" if args.figures is not None else ""
+        count = len(figures) + len(thermal)
         print(
-            f"report written to {args.out} ({len(text.encode()) / 1e6:.2f} MB, {len(figures)} figures){kept}",
+            f"report written to {args.out} ({len(text.encode()) / 1e6:.2f} MB, {count} figures){kept}",
             file=sys.stderr,
         )
     return 0

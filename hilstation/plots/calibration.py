@@ -39,12 +39,16 @@ def calibration_figures(  # noqa: PLR0917 (the run's arrays and the chain it is 
     accel_raw_lsb: npt.NDArray[np.integer],
     params: FilterParams,
     params_label: str,
+    *,
+    temp_degc: npt.NDArray[np.float64] | None = None,
 ) -> list[Figure]:
     """Every figure of a stationary run into folder: Allan deviations, the paper's figures 4 (rate), 5 (drift)
-    and 6 (accelerometer angle against the complementary filter with params). Counts of the whole record, (N, 3);
-    the figures use the still stretches `st` used."""
+    and 6 (accelerometer angle against the complementary filter with params, thermally compensated at temp_degc
+    when params turn that on). Counts of the whole record, (N, 3), its die temperature (N,) degC or None; the
+    figures use the still stretches `st` used."""
     gyro = st.used_samples(np.asarray(gyro_raw_lsb, dtype=np.float64))
     accel = st.used_samples(np.asarray(accel_raw_lsb, dtype=np.float64))
+    temp = None if temp_degc is None else st.used_samples(np.asarray(temp_degc, dtype=np.float64))
     rate = gyro / params.gyro_lsb_per_dps
 
     def fig(title: str, paths: list[Path]) -> Figure:
@@ -65,6 +69,6 @@ def calibration_figures(  # noqa: PLR0917 (the run's arrays and the chain it is 
         ),
         fig(
             "figure 6: accelerometer angle and the filter chain's output",
-            paper.angle_figure(folder / "fig6-angles.png", gyro, accel, params, params_label),
+            paper.angle_figure(folder / "fig6-angles.png", gyro, accel, params, params_label, temp_degc=temp),
         ),
     ]

@@ -5,6 +5,7 @@ Long traces are drawn as envelopes (plots/envelope.py): nothing an hour holds is
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -95,12 +96,24 @@ def angle_figure(
     accel_raw_lsb: npt.ArrayLike,
     params: FilterParams,
     params_label: str,
+    *,
+    temp_degc: npt.ArrayLike | None = None,
 ) -> list[Path]:
     """Figure 6: pitch and roll from the accelerometer alone (grey) and out of the filter chain with params
-    (blue), deg, each with its sigma in the legend. Counts (N, 3) of the still stretches."""
+    (blue), deg, each with its sigma in the legend. Counts (N, 3) of the still stretches; temp_degc: their die
+    temperatures (N,), degC, for a chain whose thermal compensation is on (without them it is drawn off, and
+    the title says so)."""
     gyro = np.asarray(gyro_raw_lsb)
     accel = np.asarray(accel_raw_lsb)
-    out = run_chain(params, gyro.astype(np.int64), accel.astype(np.int64))
+    temp_raw_lsb = None
+    if params.thermal.enable and temp_degc is None:
+        params = dataclasses.replace(params, thermal=dataclasses.replace(params.thermal, enable=False))
+        params_label += " (thermal compensation off: the capture holds no temperature)"
+    elif params.thermal.enable:
+        # the chain reads the temperature as the board does, from counts in its scale: these give back temp_degc
+        t = np.asarray(temp_degc, dtype=np.float64)
+        temp_raw_lsb = (t - params.temp_offset_degc) * params.temp_lsb_per_degc
+    out = run_chain(params, gyro.astype(np.int64), accel.astype(np.int64), temp_raw_lsb)
     acc_pitch, acc_roll = accel_pitch_roll_deg(
         accel.astype(np.float64) / params.accel_lsb_per_g - params.accel_offset_g
     )

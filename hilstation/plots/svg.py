@@ -74,8 +74,10 @@ def _map_path_groups(node: Any) -> list[Any]:
         tr = _matrix(group)
         for ch in children:
             d = ch.getAttribute("d").strip()
-            if not d:
-                continue  # left to pyqtgraph, which skips it: no stroke width corrected
+            if not d:  # pyqtgraph skips it (no stroke width corrected) but removes the group's transform: renamed
+                ch.tagName = ch.nodeName = _MAPPED  # too, or its pass would remove the transform a second time
+                renamed.append(ch)
+                continue
             ch.setAttribute("d", _mapped_path(d, tr))
             if ch.getAttribute("vector-effect") != "non-scaling-stroke" and group.getAttribute("stroke-width") != "":
                 w = float(group.getAttribute("stroke-width"))

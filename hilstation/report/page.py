@@ -1,13 +1,15 @@
 """The report as one self-contained HTML page: inline style, the figures as embedded PNG (the SVG files are
 kept beside it on request), every table with its units. Sections, in order: device, capture, figures,
-calibration (gyro, accelerometer, Allan terms, temperature, multi-position), tuning, parameters, push history,
-notes. Every value comes from the record, the capture's summary or the push log; nothing is computed here."""
+calibration (gyro, accelerometer, Allan terms, temperature, multi-position), the thermal calibration (when the
+record has one, with its figures), tuning, parameters, push history, notes. Every value comes from the record,
+the capture's summary or the push log; nothing is computed here."""
 
 from __future__ import annotations
 
 import base64
 import contextlib
 import html
+import math
 import re
 import time
 from collections.abc import Iterable, Mapping, Sequence
@@ -16,6 +18,7 @@ from typing import Any
 
 from hilstation import __version__
 from hilstation.bench.report import ReportData
+from hilstation.calib.record_model import CalibrationRecord
 from hilstation.calib.record_sections import (
     AccelFigures,
     GyroFigures,
@@ -25,6 +28,7 @@ from hilstation.calib.record_sections import (
     TemperatureFigures,
     TermFigures,
 )
+from hilstation.calib.record_thermal import ThermalAxisFigures, ThermalSection, ThermalSensorFigures
 from hilstation.calib.record_tuning import TunedChain
 from hilstation.plots.render import Figure
 from hilstation.protocol import PARAMS_BY_NAME
@@ -33,6 +37,16 @@ from hilstation.protocol.paramspec import format_bits
 from hilstation.report.text import MISSING, number, param_unit, param_value, plain
 
 SECTIONS = ("device", "capture", "figures", "calibration", "tuning", "parameters", "pushes", "notes")
+THERMAL = "thermal"  # the section a record with a thermal calibration adds, after "calibration"
+
+
+def sections(record: CalibrationRecord) -> tuple[str, ...]:
+    """The page's section ids in order: SECTIONS, with THERMAL after the calibration when the record has one."""
+    if record.thermal is None:
+        return SECTIONS
+    at = SECTIONS.index("calibration") + 1
+    return (*SECTIONS[:at], THERMAL, *SECTIONS[at:])
+
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1200px; padding: 0 1em; color: #111; }
@@ -48,6 +62,10 @@ figcaption { font-size: 0.9em; color: #444; } .note { color: #8a4b00; } .nw { wh
 
 class Html(str):
     """Text the page made itself, already HTML (it may hold entities and tags): a cell not escaped."""
+
+
+class Num(Html):
+    """A number the page formatted itself (HTML): a cell right-aligned as the numbers are."""
 
 
 class Long(str):
@@ -72,7 +90,9 @@ def _table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     for row in rows:
         cells = []
         for cell in row:
-            if isinstance(cell, Html):
+            if isinstance(cell, Num):
+                cells.append(f'<td class="num">{cell}</td>')
+            elif isinstance(cell, Html):
                 cells.append(f"<td>{cell}</td>")
             elif isinstance(cell, Long):
                 cells.append(f'<td class="long">{_e(cell)}</td>')
@@ -183,6 +203,7 @@ def _capture(data: ReportData) -> str:
         ("outages", len(info["outages"])),
         ("device restarts", info["restarts"]),
     ]
+    rows += _capture_thermal(info)
     if info.get("truncated"):
         rows.append(("note", info["truncated"]))
     params = info.get("parameters", {})
@@ -191,17 +212,57 @@ def _capture(data: ReportData) -> str:
     return _pairs(rows) + "<p>The board's parameters at the start of the capture:</p>" + _params_table(params)
 
 
-def _figures(figures: Sequence[Figure]) -> str:
+CAPTURE_RANGE_CHANGES = 6  # the exits from and returns to the thermal calibration's range the capture part lists
+
+
+def _capture_thermal(info: Mapping[str, Any]) -> list[tuple[str, Any]]:
+    """The thermal compensation the board ran at the start (its parameters) and the samples it flagged
+    THERMAL_CLIPPED (outside its calibrated range: compensated as at the nearer end), with where it left the
+    range and came back (log/summary.py's thermal)."""
+    rows: list[tuple[str, Any]] = []
+    params = info.get("parameters") or {}
+    if "thermal_enable" in params:
+        if params["thermal_enable"]:
+            ref, lo, hi = (
+                _e(param_value(f"thermal_{k}_c", params.get(f"thermal_{k}_c"))) for k in ("t_ref", "t_min", "t_max")
+            )
+            text = f"on, about {ref} degC, calibrated over {lo} to {hi} degC"
+        else:
+            text = "off (thermal_enable 0)"
+        rows.append(("thermal compensation at the start", Html(text)))
+    thermal = info.get("thermal") or {}
+    out = thermal.get("out_of_cal_samples") if isinstance(thermal, Mapping) else None
+    if isinstance(out, int) and not isinstance(out, bool) and out > 0:
+        changes = thermal.get("range_changes") or []
+        lines = [
+            f"<strong>{_e(out)} samples</strong> flagged THERMAL_CLIPPED: the die temperature was outside the "
+            "board's thermal calibration, and they were compensated as at the nearer end of its range"
+        ]
+        for change in changes[:CAPTURE_RANGE_CHANGES] if isinstance(changes, list) else []:
+            c = change if isinstance(change, Mapping) else {}
+            where = "left the calibrated range" if c.get("outside") else "came back into the calibrated range"
+            temp = c.get("temp_c")
+            at = number(temp, ".2f") if isinstance(temp, float | int) and not isinstance(temp, bool) else plain(temp)
+            lines.append(_nowrap(f"sample {_e(c.get('sample_seq'))}: {where} at {_e(at)} degC"))
+        if isinstance(changes, list) and len(changes) > CAPTURE_RANGE_CHANGES:
+            lines.append(f"and {len(changes) - CAPTURE_RANGE_CHANGES} more exits and returns (hilstation info --json)")
+        rows.append(("outside the thermal calibration", Html("<br>".join(lines))))
+    return rows
+
+
+def _figure(f: Figure) -> str:
+    b64 = base64.b64encode(f.png.read_bytes()).decode("ascii")
+    return (
+        f'<figure id="fig-{_e(f.png.stem)}"><img alt="{_e(f.title)}" src="data:image/png;base64,{b64}">'
+        f"<figcaption>{_e(f.title)} ({_e(f.png.name)}, {_e(f.svg.name)})</figcaption></figure>"
+    )
+
+
+def _figures(figures: Sequence[Figure], thermal: Sequence[Figure] = ()) -> str:
+    later = '<p>The thermal calibration\'s figures are in <a href="#thermal">its section</a>.</p>' if thermal else ""
     if not figures:
-        return "<p>No figures: neither the capture nor the record holds a stationary run.</p>"
-    parts = []
-    for f in figures:
-        b64 = base64.b64encode(f.png.read_bytes()).decode("ascii")
-        parts.append(
-            f'<figure id="fig-{_e(f.png.stem)}"><img alt="{_e(f.title)}" src="data:image/png;base64,{b64}">'
-            f"<figcaption>{_e(f.title)} ({_e(f.png.name)}, {_e(f.svg.name)})</figcaption></figure>"
-        )
-    return "\n".join(parts)
+        return "<p>No figures: neither the capture nor the record holds a stationary run.</p>" + later
+    return "\n".join(_figure(f) for f in figures) + later
 
 
 def _ci(term: TermFigures | None, factor: float) -> str:
@@ -356,6 +417,146 @@ def _multi_position(mp: MultiPositionSection) -> list[str]:
     if mp.notes:
         parts.append("<ul>" + "".join(f'<li class="note">{_e(n)}</li>' for n in mp.notes) + "</ul>")
     return parts
+
+
+def measured(value: float, half: float) -> str:
+    """value +- half (its 95% half-width) as a metrologist writes it: the half-width to 2 significant digits and
+    the value to the same decimal place ("-2.603 +- 0.011", "+0.03088 +- 0.00086"); in a shared power of ten when
+    the half-width is below 0.0001 ("+2.40e-05 +- 0.25e-05"). Plain text, the +- as the sign itself."""
+    if not (math.isfinite(value) and math.isfinite(half)) or half <= 0:
+        return f"{number(value, '+.5g')} \u00b1 {number(half, '.2g')}"
+    lead = math.floor(math.log10(half))
+    if lead >= -4:
+        places = max(0, 1 - lead)
+        return f"{value:+.{places}f} \u00b1 {half:.{places}f}"
+    power = math.floor(math.log10(max(abs(value), half)))
+    places = power - lead + 1
+    scale = 10.0**power
+    return f"{value / scale:+.{places}f}e{power:+03d} \u00b1 {half / scale:.{places}f}e{power:+03d}"
+
+
+def _value_pm(value: float, half: float) -> Num:
+    """measured() as a cell: a line that breaks before the +- (the half-width kept with it)."""
+    return Num(_e(measured(value, half)).replace(" \u00b1 ", " &#177;&nbsp;"))
+
+
+_POWERS = ("", "&#178;", "&#179;")
+
+
+def _thermal_table(name: str, sensor: ThermalSensorFigures) -> str:
+    """Per axis: the order, the midline at T_ref and c1 c2 c3 with their 95% half-widths (a dash above the
+    order), what the fit leaves (rms, largest, the largest as % of the raw bins' peak-to-peak), the gap."""
+    unit = _e(sensor.unit)
+    rows = []
+    for axis, a in zip("xyz", sensor.axes, strict=True):
+        coeffs = [
+            _value_pm(c, h) if k < a.order else MISSING
+            for k, (c, h) in enumerate(zip(a.coeffs, a.coeffs_ci95, strict=True))
+        ]
+        rows.append(
+            (
+                axis,
+                a.order,
+                _value_pm(a.at_ref, a.at_ref_ci95),
+                *coeffs,
+                Num(number(a.residual_rms, ".3g")),
+                Num(number(a.residual_max, ".3g")),
+                Num(_left_percent(a)),
+                Num(number(a.raw_p2p, ".3g")),
+                _gap(a),
+            )
+        )
+    quantity = "bias" if sensor.unit == "deg/s" else "reading"
+    headers = (
+        f"{name} axis",
+        "order",
+        f"{quantity} at T_ref {unit} (95%)",
+        *(f"c{k + 1} {unit}/degC{_POWERS[k]} (95%)" for k in range(3)),
+        f"residual rms {unit}",
+        f"residual max {unit}",
+        "max % of raw p-p",
+        f"raw p-p {unit}",
+        f"gap heating &#8722; cooling {unit} (largest)",
+    )
+    return _table(headers, rows)
+
+
+def _left_percent(a: ThermalAxisFigures) -> str:
+    return number(100.0 * a.residual_max / a.raw_p2p, ".1f") if a.raw_p2p > 0 else MISSING
+
+
+def _gap(a: ThermalAxisFigures) -> Html:
+    if a.gap is None or a.gap_max is None:
+        return Html("no overlap of 1 degC")
+    return Num(f"{_e(number(a.gap, '+.3g'))} ({_e(number(a.gap_max, '.3g'))})")
+
+
+def _same_f32(param: object, value: float) -> bool:
+    """Whether a parameter (an f32 on the board) holds value, to float32's precision."""
+    if not isinstance(param, int | float) or isinstance(param, bool):
+        return False
+    return abs(float(param) - value) <= 1e-6 * max(1.0, abs(value))
+
+
+def _compensation(data: ReportData, th: ThermalSection) -> Html:
+    """Whether the record's parameters turn the board's compensation on, and with this fit's range."""
+    params = data.record.parameters
+    enable = params.get("thermal_enable")
+    if enable is None:
+        return Html("hold no thermal_enable: a push leaves the board's own setting (off by default)")
+    if not enable:
+        return Html("leave the board's compensation off (thermal_enable 0)")
+    ref, lo, hi = (params.get(f"thermal_{k}_c") for k in ("t_ref", "t_min", "t_max"))
+    shown = ", ".join(
+        f"{label} {_e(param_value(f'thermal_{k}_c', v))}"
+        for label, k, v in (("T_ref", "t_ref", ref), ("t_min", "t_min", lo), ("t_max", "t_max", hi))
+    )
+    text = f"turn the board's compensation on (thermal_enable 1; {shown} degC): a push applies it"
+    if not all(_same_f32(v, f) for v, f in ((ref, th.t_ref_degc), (lo, th.t_min_degc), (hi, th.t_max_degc))):
+        text += (
+            '; <span class="note">not with this fit: its T_ref and range are another run\'s (a fit that was not '
+            "enough leaves the parameters as they were)</span>"
+        )
+    return Html(text)
+
+
+def _thermal(data: ReportData, figures: Sequence[Figure]) -> str:
+    """The record's thermal section: the run (range, T_ref, ramp, samples, bins), whether the parameters turn
+    compensation on, each sensor's table, the notes, the figures."""
+    th = data.record.thermal
+    if th is None:
+        return "<p>The record holds no thermal calibration.</p>"
+    heating = sum(th.bins.heating)
+    cooling = len(th.bins.heating) - heating
+    enough = "yes" if th.enough else '<span class="note">no: the notes below say what the run lacks</span>'
+    rows: list[tuple[str, Any]] = [
+        (
+            "range (degC)",
+            Html(
+                f"{number(th.t_min_degc, '.2f')} to {number(th.t_max_degc, '.2f')} "
+                f"({number(th.range_degc, '.2f')} wide)"
+            ),
+        ),
+        ("T_ref (degC)", Html(number(th.t_ref_degc, ".4g"))),
+        ("fastest ramp (degC/min, 60 s lines)", Html(number(th.ramp_max_degc_per_min, ".3g"))),
+        ("still samples in the bins", th.samples),
+        ("bins", f"{len(th.bins.n)} ({heating} heating, {cooling} cooling)"),
+        ("enough to compensate with", Html(enough)),
+        ("the record's parameters", _compensation(data, th)),
+    ]
+    parts = [
+        _pairs(rows),
+        "<p>Per axis, the midline of heating and cooling: the gyro's bias (the accelerometer's reading, gravity "
+        "included) at T_ref plus c1 d + c2 d&#178; + c3 d&#179;, d = T &#8722; T_ref, of the order "
+        "cross-validation chose (a dash above it). The residuals are the bins' means less the midline: what the "
+        "board's compensation leaves. The gap is heating less cooling over the range both cover.</p>",
+        _thermal_table("gyro", th.gyro),
+        _thermal_table("accel", th.accel),
+    ]
+    if th.notes:
+        parts.append("<ul>" + "".join(f'<li class="note">{_e(n)}</li>' for n in th.notes) + "</ul>")
+    parts += [_figure(f) for f in figures]
+    return "\n".join(parts)
 
 
 def _calibration(data: ReportData) -> str:
@@ -517,16 +718,21 @@ def _notes(data: ReportData) -> str:
     return "<ul>" + "".join(f'<li class="note">{_e(n)}</li>' for n in data.notes) + "</ul>"
 
 
-def page(data: ReportData, figures: Sequence[Figure]) -> str:
-    """The whole page as HTML text."""
+def page(data: ReportData, figures: Sequence[Figure], thermal_figures: Sequence[Figure] = ()) -> str:
+    """The whole page as HTML text; thermal_figures go in the thermal calibration's section."""
     board = data.record.board or "?"
     uid = data.record.device_uid or "?"
     made = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
     body = [
         _section("device", "Device", _device(data)),
         _section("capture", "Capture", _capture(data)),
-        _section("figures", "Figures", _figures(figures)),
+        _section("figures", "Figures", _figures(figures, thermal_figures)),
         _section("calibration", "Calibration", _calibration(data)),
+        *(
+            [_section(THERMAL, "Thermal calibration", _thermal(data, thermal_figures))]
+            if data.record.thermal is not None
+            else []
+        ),
         _section("tuning", "Tuning", _tuning(data)),
         _section("parameters", "Parameters (the record's, as pushed)", _parameters(data)),
         _section("pushes", "Push history", _pushes(data)),

@@ -11,9 +11,11 @@ from pathlib import Path
 import pytest
 
 from hilstation.device import DeviceSession
-from hilstation.device.params import read_values
+from hilstation.device.collect import StreamCollector
+from hilstation.device.params import read_values, sample_stream
 from hilstation.export.formats import ExportFormat
 from hilstation.protocol import PARAMS_BY_NAME, SCHEMA_HASH, to_bits
+from hilstation.protocol.messages import SampleFlag
 from tests.conftest import PROTO, hilstation
 from tests.loop.boards import Board
 
@@ -84,3 +86,46 @@ def test_a_header_for_another_schema_does_not_compile(tmp_path: Path) -> None:
     )
     assert proc.returncode != 0
     assert "made for another parameter schema" in proc.stderr
+
+
+@pytest.mark.slow
+def test_a_firmware_built_from_an_exported_thermal_calibration_compensates_from_its_first_sample(
+    tmp_path: Path, make_board: Callable[..., Board]
+) -> None:
+    from tests.fw.device import build_fw_host
+
+    # the record's compensation calibrated over 0..20 degC: the paper board's feed (about 25 degC) is outside it
+    thermal = {
+        "thermal_enable": 1,
+        "thermal_t_ref_c": 10.0,
+        "thermal_t_min_c": 0.0,
+        "thermal_t_max_c": 20.0,
+        "gyro_tc1_x_dps_per_c": 0.03,
+        "gyro_tc3_z_dps_per_c3": -2e-5,
+        "accel_tc2_z_g_per_c2": 1e-5,
+    }
+    record = json.loads(RECORD.read_text())
+    record["parameters"] |= thermal
+    path = tmp_path / "thermal.json"
+    path.write_text(json.dumps(record))
+    header = tmp_path / "defaults.h"
+    assert hilstation("export", str(path), "--format", "c-header", "-o", str(header)).returncode == 0
+    assert "#define HS_DEFAULT_THERMAL_ENABLE_BITS 0x00000001u" in header.read_text()
+    toml = tomllib.loads(hilstation("export", str(path), "--format", "toml").stdout)["parameters"]
+    assert all(
+        to_bits(PARAMS_BY_NAME[n].type, toml[n]) == to_bits(PARAMS_BY_NAME[n].type, v) for n, v in thermal.items()
+    )
+    board = make_board("fw-host")
+    board.fw_host = build_fw_host(tmp_path / "build-thermal", defaults_header=header)
+    board.flash.unlink(missing_ok=True)  # no flash image: the compiled-in defaults are what it runs
+    board.restart()
+    sink = StreamCollector()
+    with DeviceSession(board.path, on_stream=sink) as s:
+        values = read_values(s)
+        with sample_stream(s):
+            sink.wait_for_span(s, 0.5)
+    samples = sink.samples
+    for name, value in thermal.items():
+        spec = PARAMS_BY_NAME[name]
+        assert values.bits[spec.id] == to_bits(spec.type, value), name
+    assert samples and all(x.sample_flags & SampleFlag.THERMAL_CLIPPED for x in samples)

@@ -201,6 +201,12 @@ def test_the_svg_is_byte_for_byte_what_pyqtgraphs_point_by_point_mapping_writes(
     curve = np.cumsum(rng.normal(size=400))
     curve[100:110] = np.nan
     w.plotItem.plot(np.arange(400.0), curve, pen={"color": "#d62728", "width": 2.5}, symbol="o", symbolSize=4)
+    # a band between two curves: Qt writes it a group with an empty path, which pyqtgraph skips but whose
+    # transform it removes (the thermal figure's rms band was once drawn so)
+    import pyqtgraph as pg
+
+    lo, hi = w.plotItem.plot([0.1, 400.0], [-5.0, -5.0]), w.plotItem.plot([0.1, 400.0], [5.0, 5.0])
+    w.plotItem.addItem(pg.FillBetweenItem(lo, hi, brush=(100, 100, 100, 80)))
     mapped_here: list[str] = []
     mapped_path = svg._mapped_path
 

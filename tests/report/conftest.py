@@ -34,6 +34,10 @@ def _board(name: str, extra: str = "") -> str:
 
 
 PAPER = str(PAPER_10MIN)
+# a short chamber run (14 -> 26 -> 14 degC at 1.7 degC/min: enough for --thermal), then the board compensated with
+# its fit warming past the calibrated range (THERMAL_CLIPPED samples in that capture)
+_THERMAL = "profile=itg3200-adxl345&thermal="
+_CHAMBER = f"sim://?{_THERMAL}14@0,26@7m,14@14m&speed=max&flash=none"
 _SIX_FACES = "sim://?profile=paper&seed=5&speed=max&flash=none&motion=tumble:dwell=8,move=3,poses=6"
 _PUSHES: tuple[tuple[str, ...], ...] = (
     ("push", "--port", _board("b"), "r.json", "--save", "--root", "{dir}"),
@@ -88,6 +92,25 @@ KINDS: dict[str, Kind] = {
     ),
     "tuned": Kind(
         (("calibrate", PAPER, "--out", "r.json"), ("tune", PAPER, "--record", "r.json")), "r.json", PAPER_10MIN
+    ),
+    "thermal": Kind(
+        (
+            ("capture", "--port", _CHAMBER, "--duration", "14m", "--out", "chamber.mcap", "--quiet"),
+            ("calibrate", "chamber.mcap", "--thermal", "--out", "r.json"),
+            ("push", "--port", _board("b", "&profile=itg3200-adxl345"), "r.json", "--save", "--root", "{dir}"),
+            (
+                "capture",
+                "--port",
+                _board("b", f"&{_THERMAL}20@0,30@3m"),
+                "--duration",
+                "4m",
+                "--out",
+                "hot.mcap",
+                "--quiet",
+            ),
+        ),
+        "r.json",
+        "hot.mcap",
     ),
     # both fits in one record, tuned, pushed, and a push log that began with an older hilstation's lines
     "everything": Kind(

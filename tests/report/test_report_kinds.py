@@ -14,7 +14,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hilstation.report.page import SECTIONS
+from hilstation.calib.record_model import CalibrationRecord
+from hilstation.report.page import sections
 from hilstation.report.text import plain
 from tests.conftest import hilstation
 from tests.report.conftest import KINDS, Pages, same_worker
@@ -147,12 +148,13 @@ def test_every_kind_of_record_renders_every_section_without_a_repr(kind: str, wi
     page = pages.page(kind, with_capture)
     html = page.html.read_text()
     parsed = _parse(html)
-    assert parsed.sections == list(SECTIONS)
+    record = json.loads(page.record.read_text())
+    assert parsed.sections == list(sections(CalibrationRecord.from_json(record, source=str(page.record))))
+    assert ("thermal" in parsed.sections) == (record.get("thermal") is not None)
     for src in parsed.images:
         assert base64.b64decode(src.removeprefix("data:image/png;base64,"))[:8] == b"\x89PNG\r\n\x1a\n"
     text = " ".join(parsed.text)
     assert repr_like(text) == [], kind
-    record = json.loads(page.record.read_text())
     if "multi_position" in record:  # the fit's pose count and each axis with its standard error
         assert f"{record['multi_position']['poses']} poses" in text
         rows = parsed.tables["calibration"][-1]

@@ -176,7 +176,7 @@ def kalibr_random_walk_bound(curves: list[AllanCurve]) -> float:
     return max(float(c.hi[-1] * math.sqrt(3.0 / c.tau_s[-1])) for c in curves)
 
 
-def kalibr_yaml(st: Stationary, *, rate_hz: float, topic: str = "/imu/data") -> str:
+def kalibr_yaml(st: Stationary, *, rate_hz: float, topic: str = "/imu/data", thermal: bool = False) -> str:
     """Kalibr's imu.yaml: continuous-time noise densities and random walks in SI units.
 
     The noise density is N (the -1/2 line's value at tau = 1 s; per sqrt(s) is per sqrt(Hz)), the random
@@ -184,7 +184,8 @@ def kalibr_yaml(st: Stationary, *, rate_hz: float, topic: str = "/imu/data") -> 
     +1/2 line through the longest cluster's upper 95% confidence limit; where N's is not, the shortest tau's
     reading. The comment says which. The worst of the three axes is taken, as Kalibr has one number per sensor.
     rostopic is the sensor_msgs/Imu topic of `hilstation convert --to ros1` (a capture's own /imu/sample is
-    not sensor_msgs/Imu, which Kalibr reads).
+    not sensor_msgs/Imu, which Kalibr reads). thermal: the record turns the board's thermal compensation on,
+    which the file cannot hold: a comment says so.
     """
 
     def worst(values: list[float | None]) -> float | None:
@@ -197,6 +198,11 @@ def kalibr_yaml(st: Stationary, *, rate_hz: float, topic: str = "/imu/data") -> 
     a_n = worst([a.fit.terms["N"].value for a in st.accel])
     a_k = worst([a.fit.terms["K"].value for a in st.accel])
     lines = ["# Kalibr IMU noise model, written by hilstation calibrate (continuous time, SI units)"]
+    if thermal:
+        lines.append(
+            "# Kalibr has no temperature model: the board's thermal compensation (the record's thermal_*) is not"
+            " here; give Kalibr bags made with `hilstation convert --calibrated`, which apply it"
+        )
     entries = [
         ("accelerometer_noise_density", a_n, G_MPS2, "m/s^2/sqrt(Hz)", [a.curve for a in st.accel], False),
         ("accelerometer_random_walk", a_k, G_MPS2, "m/s^3/sqrt(Hz)", [a.curve for a in st.accel], True),

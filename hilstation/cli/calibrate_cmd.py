@@ -106,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json or is_stdout(out):
         print(json.dumps(record.to_json(), indent=1), flush=True)
     if args.kalibr is not None and st is not None:  # st: None for --tumble, refused with --kalibr above
-        write_text(args.kalibr, kalibr_yaml(st, rate_hz=1.0 / inputs.ts_s))
+        compensated = bool(record.parameters.get("thermal_enable"))
+        write_text(args.kalibr, kalibr_yaml(st, rate_hz=1.0 / inputs.ts_s, thermal=compensated))
     written = [f"record written to {out}"] if not is_stdout(out) else []
     written += [f"Kalibr noise model to {args.kalibr}"] if args.kalibr and not is_stdout(args.kalibr) else []
     if written and not args.json:

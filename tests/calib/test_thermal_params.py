@@ -59,8 +59,9 @@ def test_a_stationary_calibration_on_a_compensating_board_moves_its_bias_to_t_re
     )
     plain = tmp_path / "plain.json"
     assert hilstation("calibrate", str(capture), "--out", str(plain)).returncode == 0
-    proc = hilstation("calibrate", str(capture), "--out", str(record))
+    proc = hilstation("calibrate", str(capture), "--out", str(record), "--kalibr", str(tmp_path / "imu.yaml"))
     assert proc.returncode == 0, proc.stderr
+    assert "# Kalibr has no temperature model" in (tmp_path / "imu.yaml").read_text()  # said where it is lost
     got = json.loads(record.read_text())["parameters"]
     base = json.loads(plain.read_text())["parameters"]
     assert got["thermal_enable"] == 1 and got["gyro_tc1_x_dps_per_c"] == 0.1  # the curve stays

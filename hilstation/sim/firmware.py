@@ -95,18 +95,11 @@ SAMPLE_FRAME_BYTES = len(
     encode_frame_fields(MsgType.SAMPLE, 0, 0, 0, pack_sample(0, 0, (0, 0, 0), (0, 0, 0), 0, 0, 0, 0.0, 0.0))
 )
 STATUS_1_1_BYTES = len(encode_payload(Status())) - 4  # before 1.2 appended samples_out_of_cal
-
-
-def status_frame_bytes(minor: int) -> int:
-    """A STATUS frame's bytes on the wire from a firmware of protocol 1.`minor`."""
-    payload = encode_payload(Status())
-    return len(encode_frame(Header(MsgType.STATUS, 0, 0, FrameFlag(0)), payload[: _status_bytes(minor)]))
-
-
-def _status_bytes(minor: int) -> int:
-    return len(encode_payload(Status())) if minor >= 2 else STATUS_1_1_BYTES
-
-
+# every STATUS frame's bytes on the wire from a firmware of protocol 1.minor (its payload 1.1's before 1.2)
+STATUS_FRAME_BYTES = {
+    minor: len(encode_frame(Header(MsgType.STATUS, 0, 0, FrameFlag(0)), encode_payload(Status())[:size]))
+    for minor, size in ((0, STATUS_1_1_BYTES), (1, STATUS_1_1_BYTES), (2, len(encode_payload(Status()))))
+}
 UNSEEN_BLOCK = 60_000  # samples made at once while nobody sees them: ten minutes at 100 Hz, 10 MB of arrays
 _ID = {name: spec.id for name, spec in PARAMS_BY_NAME.items()}
 _LENGTH_NAMES = ("gyro_median_len", "gyro_avg_len", "accel_median_len", "accel_avg_len")
@@ -338,7 +331,7 @@ class Firmware:
         if self.streams & StreamMask.STATUS:
             self.seq = (self.seq + due) & 0xFFFF
             if self.tx.sink is not None:
-                self.tx.sink(due * status_frame_bytes(self.minor))
+                self.tx.sink(due * STATUS_FRAME_BYTES[self.minor])
         self.next_status_us += due * STATUS_PERIOD_US
 
     # -- sending ------------------------------------------------------------------------------------

@@ -3,7 +3,7 @@ calibrated with --thermal, the record is pushed and saved to a board of each imp
 the C core's hs_fw_host) running a warm-up or a cooling the fit never saw, and the board's own compensated
 output is measured by `hilstation thermal-check`: what is left of the bias' swing over the calibrated range.
 The warm-up runs past the calibrated range's top: the board flags it (THERMAL_CLIPPED, STATUS), the capture
-notes it and `info` says when."""
+notes it and `info` says when, on both boards."""
 
 from __future__ import annotations
 
@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 
 from hilstation.device import DeviceSession
-from hilstation.protocol.messages import Status, StatusRequest
+from hilstation.log.reader import load_capture
+from hilstation.protocol.messages import SampleFlag, Status, StatusRequest
 from tests.conftest import SUMMARY, hilstation, thermal_chamber_capture
 from tests.loop.boards import Board
 from tests.loop.conftest import KINDS
@@ -78,19 +79,14 @@ def test_the_compensated_board_keeps_a_tenth_of_the_swing_on_a_run_the_fit_never
     # the figures are the board's own output: its streamed angles are the compensated chain's
     assert figures["board_agreement_deg"] is not None and figures["board_agreement_deg"] <= 1e-3
     assert figures["bins"] >= 20  # 1 degC bins over most of the range the run covers
+    if held_out == "warmup":
+        says_it_ran_outside_its_range(board, out, cap.stderr, tmp_path)
 
 
-def test_a_board_outside_its_calibrated_range_says_so(
-    thermal_record: Path, make_board: Callable[..., Board], tmp_path: Path
-) -> None:
-    board = make_board("fw-host", **board_for("fw-host", "warmup"))
-    push = hilstation("push", str(thermal_record), "--port", board.path, "--any-board", "--save", cwd=tmp_path)
-    assert push.returncode == 0, push.stderr
-    out = tmp_path / "warm.mcap"
-    cap = hilstation("capture", "--port", board.path, "--duration", "40m", "--out", str(out), cwd=tmp_path)
-    assert cap.returncode == 0, cap.stderr
-    # the warm-up ends above the chamber run's top (45.1 degC): the last minutes are outside
-    assert "samples were outside the board's thermal calibration" in cap.stderr
+def says_it_ran_outside_its_range(board: Board, out: Path, capture_stderr: str, tmp_path: Path) -> None:
+    """The warm-up ends above the chamber run's top (45.1 degC): the last minutes are outside, and the capture, its
+    summary, info and the board's own counter say so."""
+    assert "samples were outside the board's thermal calibration" in capture_stderr
     info = hilstation("info", str(out), "--json", cwd=tmp_path)
     summary = json.loads(info.stdout)
     outside = summary["thermal"]["out_of_cal_samples"]
@@ -98,7 +94,22 @@ def test_a_board_outside_its_calibrated_range_says_so(
     assert outside > 1000 and summary["summary"]["device_out_of_cal"] >= outside - 100
     changes = summary["thermal"]["range_changes"]
     assert changes[0]["outside"] and changes[0]["temp_c"] > 45.0
-    assert len(changes) < 40  # a return counts after 1 s inside: the reading's noise at the edge is not a flood
+    # a return counts after 1 s back inside (the reading's noise at the edge would flip it every few samples):
+    # each return is followed by 100 samples without THERMAL_CLIPPED, each exit by... an exit
+    c = load_capture(out)
+    clipped = dict(
+        zip(
+            c.samples["sample_seq"].tolist(),
+            (c.samples["sample_flags"] & int(SampleFlag.THERMAL_CLIPPED) != 0).tolist(),
+            strict=True,
+        )
+    )
+    for change in changes:
+        seq = change["sample_seq"]
+        assert clipped[seq] == change["outside"]
+        if not change["outside"] and seq + 100 in clipped:
+            assert not any(clipped[seq + k] for k in range(100)), change
+    assert [ch["outside"] for ch in changes] == [k % 2 == 0 for k in range(len(changes))]  # exit, return, exit, ...
     text = hilstation("info", str(out), cwd=tmp_path).stdout
     assert f"OUTSIDE THE THERMAL CALIBRATION: {outside} samples" in text
     with DeviceSession(board.path) as s:  # the board's own counter since boot: the capture's and any since

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import threading
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -44,7 +44,8 @@ class LiveView:
     """A snapshot for the screen. Rates in deg/s, accelerations in g, angles in deg, times in s.
 
     t_s: (N,) device time of each kept sample relative to the newest (so -10 .. 0). gyro_dps, accel_g: (N, 3).
-    pitch_deg, roll_deg: (N,) the board's own filtered angles."""
+    pitch_deg, roll_deg: (N,) the board's own filtered angles. temp_raw_lsb: (N,) the die temperature's counts (the
+    board's DEVICE_INFO gives their scale and offset: temp_lsb_per_degc, temp_offset_degc)."""
 
     samples: int
     lost: int
@@ -61,6 +62,7 @@ class LiveView:
     status: Status | None
     logs: tuple[LogLine, ...]  # the last LOG_LINES lines
     log_total: int  # LOG lines received in all (a UI shows the ones it has not shown yet)
+    temp_raw_lsb: F64 = field(default_factory=lambda: np.zeros(0))
 
     @property
     def gyro_mean_dps(self) -> tuple[float, float, float] | None:
@@ -172,10 +174,13 @@ class LiveStream:
         gyro = recent["gyro_raw_lsb"].astype(np.float64).reshape(n, 3) / gyro_scale
         accel = recent["accel_raw_lsb"].astype(np.float64).reshape(n, 3) / accel_scale
         pitch = recent["pitch_deg"].astype(np.float64)
+        temp = recent["temp_raw_lsb"].astype(np.float64)
         roll = recent["roll_deg"].astype(np.float64)
         span_us = int(time_us[-1] - time_us[0]) if n > 1 else 0
         rate = (n - 1) / (span_us / 1e6) if span_us > 0 else 0.0
         t_s = (time_us - time_us[-1]) / 1e6 if n else np.zeros(0)
         generation = int(recent["param_generation"][-1]) if n else None
         newest_s = float(time_us[-1]) / 1e6 if n else 0.0
-        return LiveView(*counts, rate, t_s, gyro, accel, pitch, roll, generation, newest_s, status, logs, log_total)
+        return LiveView(
+            *counts, rate, t_s, gyro, accel, pitch, roll, generation, newest_s, status, logs, log_total, temp
+        )

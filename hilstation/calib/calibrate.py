@@ -21,7 +21,7 @@ from hilstation.calib.accel import (
 )
 from hilstation.calib.allan import AllanCurve, NoiseFit, allan_curves, fit_noise
 from hilstation.calib.gyro import GyroAxis, TempSlope, gyro_axes, temperature_slope
-from hilstation.calib.stationary import Interval, join, quiet_windows, window_std
+from hilstation.calib.stationary import Interval, join, quiet_windows, sustained_motion, window_std
 from hilstation.calib.thermal import NO_TEMPERATURE, ThermalFit, fit_thermal
 from hilstation.units import G_MPS2
 
@@ -152,10 +152,7 @@ def motion_mask(inp: Inputs, window_s: float = 1.0) -> tuple[npt.NDArray[np.bool
     # a column in units at a time (see Inputs)
     g = np.column_stack([window_std(inp.gyro_column(j), window)[:, 0] for j in range(3)])
     a = np.column_stack([window_std(inp.accel_column(j), window)[:, 0] for j in range(3)])
-    quiet = quiet_windows(g, a)
-    loud = ~quiet
-    sustained = loud & (np.r_[loud[1:], False] | np.r_[False, loud[:-1]])  # two loud windows in a row: motion
-    return ~sustained, window
+    return ~sustained_motion(quiet_windows(g, a)), window
 
 
 def _runs(labels: list[str]) -> list[tuple[str, int, int]]:

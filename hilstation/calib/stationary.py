@@ -54,6 +54,13 @@ def static_windows(
     return quiet_windows(window_std(gyro_dps, window), window_std(accel_g, window), factor=factor, absolute=absolute)
 
 
+def sustained_motion(quiet: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
+    """Per window, motion: a loud window (not quiet) beside another loud one; an isolated loud window is a spike
+    (an I2C glitch, a tap) and counts as still."""
+    loud = ~np.asarray(quiet, dtype=np.bool_)
+    return np.asarray(loud & (np.r_[loud[1:], False] | np.r_[False, loud[:-1]]), dtype=np.bool_)
+
+
 def quiet_windows(
     gyro_std_dps: F64, accel_std_g: F64, *, factor: float = 4.0, absolute: bool = True
 ) -> npt.NDArray[np.bool_]:

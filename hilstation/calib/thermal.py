@@ -573,8 +573,9 @@ def _gap(residuals: F64, bins: _Bins, overlap: I64) -> tuple[float | None, float
     return float(diff.mean()), float(np.max(np.abs(diff)))
 
 
-def _holes(position: I64, bin_degc: float) -> list[tuple[float, float]]:
-    """The spans of temperature (degC, lo hi) wider than MAX_HOLE_DEGC between two bins with none between them."""
+def holes(position: I64, bin_degc: float) -> list[tuple[float, float]]:
+    """The spans of temperature (degC, lo hi) wider than MAX_HOLE_DEGC between two bins with none between them;
+    position: each bin's (or sample's) floor(T / bin_degc), any order, repeats allowed."""
     distinct = np.unique(position)
     out = []
     for a, b in zip(distinct[:-1].tolist(), distinct[1:].tolist(), strict=True):
@@ -715,7 +716,7 @@ def fit_thermal(
         t_min=t_min,
         t_max=t_max,
         ramp=ramp,
-        holes=_holes(bins.position, bin_degc),
+        holes=holes(bins.position, bin_degc),
         still_s=samples * ts_s,
         bins=bins,
         overlap=overlap,

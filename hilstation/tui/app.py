@@ -1,7 +1,7 @@
 """`hilstation tui`: the whole bench job in the terminal.
 
-Tabs (their number is the key that shows them): 1 Connect, 2 Live, 3 Capture, 4 Calibrate, 5 Tumble,
-6 Tune, 7 Push, 8 Parameters. Every action is a key shown in the footer and an entry of the command
+Tabs (their number is the key that shows them): 1 Connect, 2 Live, 3 Capture, 4 Calibrate, 5 Thermal,
+6 Tumble, 7 Tune, 8 Push, 9 Parameters. Every action is a key shown in the footer and an entry of the command
 palette (ctrl+p). The workflows are hilstation.bench's, run in Textual thread workers; the screen never
 waits on the port. One BoardLink holds the port for the live view; a workflow that needs the port (capture,
 push, verify, parameter commits) gets it handed over and hands it back, and the live view watches its
@@ -57,6 +57,7 @@ from hilstation.tui.panes.connect import ConnectPane
 from hilstation.tui.panes.live import LivePane
 from hilstation.tui.panes.params import ParamsPane
 from hilstation.tui.panes.push import PushPane
+from hilstation.tui.panes.thermal import ThermalPane
 from hilstation.tui.panes.tumble import TumblePane
 from hilstation.tui.panes.tune import TunePane
 
@@ -66,6 +67,7 @@ PANES: tuple[type[Pane], ...] = (
     LivePane,
     CapturePane,
     CalibratePane,
+    ThermalPane,
     TumblePane,
     TunePane,
     PushPane,
@@ -127,6 +129,8 @@ class BenchApp(App[int]):
     # its own from its first tab (__init__)
     AUTO_FOCUS = "Pane, #ports"
     CSS_PATH = "bench.tcss"
+    # the screen's width class: at 80 columns the nine tabs' labels fit only closer together (bench.tcss)
+    HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (90, "-wide")]  # noqa: RUF012 (Textual declares it a plain attribute)
     BINDINGS: ClassVar[list[BindingType]] = [
         *(Binding(str(i + 1), f"show_tab('{p.PANE_ID}')", p.TITLE, show=False) for i, p in enumerate(PANES)),
         Binding("space", "toggle_stream", "stream"),
@@ -144,9 +148,9 @@ class BenchApp(App[int]):
     root: var[Path] = var(Path("calibration"))
     list_ports: var[Callable[[], list[PortChoice]] | None] = var(None)
     # what the bench made that other tabs take; a second record to the same path fills the fields again
-    last_capture: var[Path | None] = var(None, always_update=True)  # 3 Capture, 5 Tumble
-    last_record: var[Path | None] = var(None, always_update=True)  # 4 Calibrate, 6 Tune; 7 Push's field takes it
-    board_writes: var[int] = var(0)  # pushes and rollbacks done here: 8 Params reads the board again after each
+    last_capture: var[Path | None] = var(None, always_update=True)  # 3 Capture, 5 Thermal, 6 Tumble
+    last_record: var[Path | None] = var(None, always_update=True)  # 4 Calibrate, 5 Thermal, 7 Tune; into 8 Push's field
+    board_writes: var[int] = var(0)  # pushes and rollbacks done here: 9 Params reads the board again after each
 
     def __init__(
         self,
@@ -310,7 +314,7 @@ class BenchApp(App[int]):
                 old.close()
 
     def _connected(self, link: BoardLink, url: str, info: DeviceInfo) -> None:
-        self.link, self.port = link, url  # 8 Params reads the new board's parameters
+        self.link, self.port = link, url  # 9 Params reads the new board's parameters
         self._set_device(describe(info, url))
         self.say(f"connected: {info.board_name}, streaming (space stops)")
         self.action_show_tab(LivePane.PANE_ID)

@@ -22,7 +22,7 @@ class Say(Message):
 
 
 class CaptureFinished(Message):
-    """A capture was recorded here (3 Capture, 5 Tumble): the tabs that take one follow it."""
+    """A capture was recorded here (3 Capture, 5 Thermal, 6 Tumble): the tabs that take one follow it."""
 
     def __init__(self, path: Path) -> None:
         super().__init__()
@@ -30,7 +30,7 @@ class CaptureFinished(Message):
 
 
 class RecordWritten(Message):
-    """A calibration record was written here (4 Calibrate, 6 Tune): the tabs that take one follow it."""
+    """A calibration record was written here (4 Calibrate, 5 Thermal, 7 Tune): the tabs that take one follow it."""
 
     def __init__(self, path: Path) -> None:
         super().__init__()

@@ -112,14 +112,14 @@ def test_a_whole_bench_session_in_the_tui(board: tuple[str, str], tmp_path: Path
             assert record is not None and record.exists()
             stages["calibrate"] = time.monotonic() - started
             # tune on it
-            await _key(pilot, "6", "t")
+            await _key(pilot, "7", "t")
             tune = app.query_one(TunePane)
             await until(lambda: (tune.run_result is not None and idle(app)) or failed(app), 180, "the search", app=app)
             assert not failed(app), message(app)
             assert tune.run_result is not None and tune.run_result.record_path == record
             stages["tune"] = time.monotonic() - started
             # push with save and reboot, then verify
-            await _key(pilot, "7")
+            await _key(pilot, "8")
             await until(lambda: app.query_one("#push-record", Input).value == str(record), 10, "the push tab", app=app)
             app.query_one("#push-reboot").value = True  # type: ignore[attr-defined]
             await _key(pilot, "d")

@@ -69,7 +69,7 @@ def clipped(app: BenchApp) -> list[str]:
     return found
 
 
-TABS = ("connect", "live", "capture", "calibrate", "tumble", "tune", "push", "params")
+TABS = ("connect", "live", "capture", "calibrate", "thermal", "tumble", "tune", "push", "params")
 LONG = "captures/" + "a-long-folder-name/" * 3 + "0123456789abcdef-20261215T120000Z.mcap"
 
 
@@ -97,7 +97,34 @@ def _recording(app: BenchApp) -> None:
     SCREENS["capture"][1](app)  # type: ignore[misc]
     pane = app.query_one(CapturePane)
     pane.recording = Path(LONG)
-    app.say(f"saved {LONG} (complete); 4 Calibrate and 6 Tune use it")
+    app.say(f"saved {LONG} (complete); 4 Calibrate, 5 Thermal, 7 Tune use it")
+
+
+def _thermal_failed(app: BenchApp) -> None:
+    from hilstation.errors import UsageError
+    from hilstation.tui.panes.thermal import ThermalPane
+
+    app.query_one(ThermalPane)._failed(
+        UsageError(
+            f"{LONG}: the still samples' temperature covered 30.80 .. 31.48 degC: 3 bins of 0.25 degC with 2 s of "
+            "samples each, fewer than the 8 a thermal fit needs; warm the board, still, through 10 degC or more"
+        )
+    )
+
+
+def _thermal_recording(app: BenchApp) -> None:
+    """A chamber run recorded, its watch enough and past ArduPilot's end (the longest lines the watch has)."""
+    from hilstation.bench.progress import Step
+    from hilstation.tui.panes.thermal import ThermalPane
+    from tests.bench.thermal_run import chamber
+
+    pane = app.query_one(ThermalPane)
+    run = chamber([(0.0, 5.0), (1500.0, 45.0), (1800.0, 45.0), (3300.0, 5.0)])
+    pane.watcher.add(run.time_s, run.temp_degc, run.gyro_dps, run.accel_g)
+    pane.recording = Path(LONG)
+    figures = {"device_s": 3300.0, "duration_s": 3600.0, "lost": 12_345, "connected": False}
+    pane._show_progress(Step("record", "", 3300 / 3600, figures))
+    pane.show_watch(pane.watcher.state())
 
 
 def _connected(app: BenchApp) -> None:
@@ -124,6 +151,9 @@ STATES = {
     "tune-failed": ("tune", _tune_failed),
     "calibrate-failed": ("calibrate", _calibrate_failed),
     "recording": ("capture", _recording),
+    "thermal-empty": ("thermal", None),
+    "thermal-failed": ("thermal", _thermal_failed),
+    "thermal-recording": ("thermal", _thermal_recording),
     **{f"{tab}-connected": (tab, _connected) for tab in ("connect", "live", "params")},
 }
 

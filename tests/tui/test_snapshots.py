@@ -26,6 +26,7 @@ from hilstation.bench.poses import PoseState
 from hilstation.bench.progress import Step
 from hilstation.bench.push import PushRequest, push
 from hilstation.bench.tune import TuneRequest, tune
+from hilstation.calib.thermal import fit_thermal
 from hilstation.log.reader import load_capture
 from hilstation.protocol import Received
 from hilstation.protocol.frame import Header
@@ -36,8 +37,10 @@ from hilstation.tui.panes.capture import CapturePane
 from hilstation.tui.panes.live import LivePane
 from hilstation.tui.panes.params import ParamsPane
 from hilstation.tui.panes.push import PushPane
+from hilstation.tui.panes.thermal import ThermalPane
 from hilstation.tui.panes.tumble import TumblePane
 from hilstation.tui.panes.tune import TunePane
+from tests.bench.thermal_run import chamber
 from tests.tui.settle import settled_screenshot
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -123,6 +126,26 @@ def _allan(app: BenchApp) -> None:
     app.query_one(CalibratePane).action_toggle_allan()
 
 
+def _thermal(app: BenchApp) -> None:
+    """The watch 18 minutes into a ramp at 1.33 degC/min, the board moved for 2 of them (a hole it says); the fit of a
+    synthetic chamber run (tests/bench/thermal_run.py: heat-cool, the bias lagging 30 s behind the die sensor)."""
+    pane = app.query_one(ThermalPane)
+    ramp = chamber([(0.0, 5.0), (1080.0, 29.0)], moved=[(480.0, 600.0)])
+    pane.watcher.add(ramp.time_s, ramp.temp_degc, ramp.gyro_dps, ramp.accel_g)
+    pane.show_watch(pane.watcher.state())
+    run = chamber([(0.0, 5.0), (1500.0, 45.0), (1800.0, 45.0), (3300.0, 5.0)], lag_s=30.0)
+    pane.query_one("#th-file").value = "captures/01234567-thermal-20261215T120000Z.mcap"  # type: ignore[attr-defined]
+    pane.show_fit(
+        fit_thermal(run.temp_degc, run.time_s, run.gyro_dps, run.accel_g),
+        Path("calibration/0123456789abcdef0123456789abcdef.json"),
+    )
+
+
+def _thermal_residuals(app: BenchApp) -> None:
+    _thermal(app)
+    app.query_one(ThermalPane).action_view()
+
+
 def _tumble(app: BenchApp) -> None:
     app.query_one(TumblePane).show_state(PoseState(("+z", "-z", "+x"), "-x", 2.4, "-x", False))
 
@@ -163,6 +186,8 @@ SCREENS: dict[str, tuple[str, Callable[[BenchApp], None] | None]] = {
     "capture": ("capture", _capture),
     "calibrate": ("calibrate", _calibrate),
     "allan": ("calibrate", _allan),
+    "thermal": ("thermal", _thermal),
+    "thermal-residuals": ("thermal", _thermal_residuals),
     "tumble": ("tumble", _tumble),
     "tune": ("tune", _tune),
     "push": ("push", _push),

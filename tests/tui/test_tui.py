@@ -316,11 +316,11 @@ def test_the_capture_tab_says_up_front_how_long_calibrate_and_tune_want_a_captur
             await until(lambda: connected(app), app=app)
             await press(pilot, "3")
             shown = text(app, "#cap-figures").replace("\n", " ")
-            assert "4 Calibrate wants at least 31 s of device time" in shown and "6 Tune at least 61 s" in shown
+            assert "4 Calibrate wants at least 31 s of device time" in shown and "7 Tune at least 61 s" in shown
             app.query_one("#cap-duration", Input).value = "45s"
             await press(pilot, "r")
             await until(lambda: "recording into" in message(app), app=app)
-            assert "too short for them" in message(app) and "6 Tune at least 61 s" in message(app).replace("\n", " ")
+            assert "too short for them" in message(app) and "7 Tune at least 61 s" in message(app).replace("\n", " ")
             await press(pilot, "q")
 
     asyncio.run(scenario())
@@ -354,8 +354,8 @@ def test_r_again_stops_a_recording_with_a_complete_file(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_calibrate_and_tune_follow_the_newest_capture_unless_the_user_typed_a_path_since(tmp_path: Path) -> None:
-    """The message line says "4 Calibrate and 6 Tune use it": after every capture they do, whatever either held
-    (the first capture, or a path typed before this capture); a path typed after it stays until the next one."""
+    """The message line says "4 Calibrate, 5 Thermal, 7 Tune use it": after every capture they do, whatever either
+    held (the first capture, or a path typed before this capture); a path typed after it stays until the next one."""
 
     async def record(app: BenchApp, pilot: object) -> Path:
         pane = app.query_one(CapturePane)
@@ -366,7 +366,8 @@ def test_calibrate_and_tune_follow_the_newest_capture_unless_the_user_typed_a_pa
         # the tab's line comes to the app as a message, after the capture's path (which the fields follow); this
         # capture's line, not the one before it still on the bar
         saved = f"saved {pane.result.path} "
-        await until(lambda: saved in message(app) and "4 Calibrate and 6 Tune use it" in message(app), app=app)
+        used = "4 Calibrate, 5 Thermal, 7 Tune use it"
+        await until(lambda: saved in message(app) and used in message(app), app=app)
         return pane.result.path
 
     def fields(app: BenchApp) -> tuple[str, str]:
@@ -387,7 +388,7 @@ def test_calibrate_and_tune_follow_the_newest_capture_unless_the_user_typed_a_pa
             await press(pilot, "4")
             assert fields(app) == (str(second), str(second))
             app.query_one("#cal-file", Input).value = "typed-after.mcap"  # typed after it: the user's choice
-            await press(pilot, "6", "4")
+            await press(pilot, "7", "4")
             assert fields(app) == ("typed-after.mcap", str(second))
             third = await record(app, pilot)
             assert fields(app) == (str(third), str(third))
@@ -500,7 +501,7 @@ def test_tune_with_the_bias_integrator_too_compares_both_fusion_stages(tmp_path:
         app = BenchApp(None)
         app.last_record = record
         async with app.run_test(size=(120, 40)) as pilot:
-            await press(pilot, "6")
+            await press(pilot, "7")
             app.query_one("#tune-file", Input).value = str(TEN_MIN)
             app.query_one("#tune-fusion", Checkbox).value = True
             await press(pilot, "t")
@@ -525,7 +526,7 @@ def test_tune_shows_paper_and_winner_draws_the_front_and_the_user_can_choose_ano
         app = BenchApp(None)
         app.last_record = record
         async with app.run_test(size=(120, 40)) as pilot:
-            await press(pilot, "6")
+            await press(pilot, "7")
             app.query_one("#tune-file", Input).value = str(TEN_MIN)
             await press(pilot, "t")
             pane = app.query_one(TunePane)
@@ -558,11 +559,11 @@ def test_a_tune_failure_keeps_its_whole_reason_on_the_tab_across_tab_switches() 
     async def scenario() -> None:
         app = BenchApp(None)
         async with app.run_test(size=(80, 24)) as pilot:
-            await press(pilot, "6")
+            await press(pilot, "7")
             app.query_one("#tune-file", Input).value = "no-such-capture-with-a-long-name-to-see-it-whole.mcap"
             await press(pilot, "t")
             await until(lambda: "tune failed" in message(app) and idle(app), app=app)
-            await press(pilot, "1", "4", "7", "6")
+            await press(pilot, "1", "4", "8", "7")
             why = text(app, "#tune-why")
             assert why.startswith("tune failed: ") and "no-such-capture-with-a-long-name-to-see-it-whole.mcap" in why
             await press(pilot, "q")
@@ -576,7 +577,7 @@ def test_parameters_edits_are_checked_staged_and_committed_as_one_transaction() 
         app = BenchApp(sim("tui-params"))
         async with app.run_test(size=(120, 40)) as pilot:
             await until(lambda: connected(app), app=app)
-            await press(pilot, "8")
+            await press(pilot, "9")
             pane = app.query_one(ParamsPane)
             await until(lambda: pane.params is not None, app=app)
             table = app.query_one("#params-table", DataTable)
@@ -628,7 +629,7 @@ def test_push_shows_the_diff_confirms_pushes_saves_reboots_verifies_and_rolls_ba
         app = BenchApp(sim("tui-push"), root=tmp_path / "calibration")
         async with app.run_test(size=(120, 40)) as pilot:
             await until(lambda: connected(app), app=app)
-            await press(pilot, "7")
+            await press(pilot, "8")
             app.query_one("#push-record", Input).value = str(record)
             app.query_one("#push-reboot").value = True  # type: ignore[attr-defined]
             await press(pilot, "a")
@@ -685,7 +686,7 @@ def test_the_log_text_is_the_same_wherever_a_wrap_falls() -> None:
     async def scenario() -> None:
         app = BenchApp(None)
         async with app.run_test(size=(80, 24)) as pilot:
-            await press(pilot, "7")
+            await press(pilot, "8")
             log = app.query_one("#push-log", RichLog)
             await until(lambda: log.size.width > 0, what="the log's size", app=app)
             width = log.scrollable_content_region.width
@@ -709,7 +710,7 @@ def test_a_push_the_board_refuses_shows_the_cli_message(tmp_path: Path) -> None:
         app = BenchApp(sim("tui-refuse"), root=tmp_path / "calibration")
         async with app.run_test(size=(80, 24)) as pilot:
             await until(lambda: connected(app), app=app)
-            await press(pilot, "7")
+            await press(pilot, "8")
             app.query_one("#push-record", Input).value = str(record)
             await press(pilot, "d")
             await until(lambda: "diff failed" in message(app) and connected(app), app=app)
@@ -726,7 +727,7 @@ def test_guided_tumble_names_each_face_detects_it_records_one_capture_and_fits(t
         app = BenchApp(port, captures=tmp_path / "captures")
         async with app.run_test(size=(120, 40)) as pilot:
             await until(lambda: connected(app), app=app)
-            await press(pilot, "5")
+            await press(pilot, "6")
             pane = app.query_one(TumblePane)
             await press(pilot, "g")
             await until(lambda: pane.state is not None, what="the guide", app=app)

@@ -72,7 +72,8 @@ class Pane(Vertical):
 
     def tell(self, message: Message) -> None:
         """A message for the app (a capture saved, a record written): posted to the app itself, in the same queue
-        as the lines said, so "saved X; 4 Calibrate and 6 Tune use it" is never shown before the fields follow X."""
+        as the lines said, so "saved X; 4 Calibrate, 5 Thermal, 7 Tune use it" is never shown before the fields
+        follow X."""
         self.app.post_message(message)
 
     def focus_target(self) -> Widget:

@@ -189,7 +189,7 @@ class CalibratePane(Pane):
         notes.append(f"record written to {run.record_path}")
         self.query_one("#cal-notes", Static).update("\n".join(notes))
         self.query_one("#cal-stage", Static).update("done")
-        self.say(f"calibrated: record written to {run.record_path} (6 Tune, 7 Push)")
+        self.say(f"calibrated: record written to {run.record_path} (7 Tune, 8 Push)")
 
     def _failed(self, exc: HilstationError) -> None:
         """The reason where it has room (the notes, under the tables), kept there until the next run."""

@@ -26,7 +26,7 @@ def needs() -> str:
     """What the next tabs want of a capture, from the very limits their workflows check (no copy of a number)."""
     return (
         f"4 Calibrate wants at least {calibration.MIN_STATIONARY_S:g} s of device time (an hour for bias "
-        f"instability and rate random walk);\n6 Tune at least {tune_workflow.MIN_DEVICE_S:g} s"
+        f"instability and rate random walk);\n7 Tune at least {tune_workflow.MIN_DEVICE_S:g} s"
     )
 
 
@@ -135,7 +135,7 @@ class CapturePane(Pane):
             f"{format_duration_s(result.wall_s)}; {result.lost} lost in {result.gaps} gaps, {result.link_errors} "
             f"link errors, {outages} outage{'s' * (outages != 1)}; {result.reason}"
         )
-        self.say(f"saved {result.path} ({result.reason}); 4 Calibrate and 6 Tune use it")
+        self.say(f"saved {result.path} ({result.reason}); 4 Calibrate, 5 Thermal, 7 Tune use it")
 
     def _failed(self, exc: HilstationError) -> None:
         self.recording = None

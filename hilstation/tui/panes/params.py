@@ -1,4 +1,4 @@
-"""8 Parameters: every parameter with unit, range, default and whether it differs from flash; edits are
+"""9 Parameters: every parameter with unit, range, default and whether it differs from flash; edits are
 checked against the schema as they are typed and committed together as one transaction."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""7 Push: the diff board vs record, a confirmation, the transaction, read-back, save, reboot; verify;
+"""8 Push: the diff board vs record, a confirmation, the transaction, read-back, save, reboot; verify;
 rollback. Every line is the one `hilstation push` prints, every failure message the one it gives."""
 
 from __future__ import annotations
@@ -155,7 +155,7 @@ class PushPane(Pane):
             f"{what} {n} parameter{'s' * (n != 1)}: generation {outcome.generation}, {flash}; "
             "v verifies the board against the host chain"
         )
-        self.tell(BoardChanged())  # 8 Params reads the board again
+        self.tell(BoardChanged())  # 9 Params reads the board again
 
     def action_rollback(self) -> None:
         def answered(yes: bool | None) -> None:

@@ -1,4 +1,4 @@
-"""5 Tumble: guided multi-position calibration of the accelerometer, face by face, into one capture."""
+"""6 Tumble: guided multi-position calibration of the accelerometer, face by face, into one capture."""
 
 from __future__ import annotations
 

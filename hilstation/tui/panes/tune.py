@@ -1,4 +1,4 @@
-"""6 Tune: grid search of b and the pre-filter windows; the paper's configuration beside the winner, the
+"""7 Tune: grid search of b and the pre-filter windows; the paper's configuration beside the winner, the
 Pareto front drawn and listed, any front member adoptable as the record's parameters."""
 
 from __future__ import annotations

@@ -68,7 +68,7 @@ def test_every_parameter_info_and_probe_print_carries_its_unit() -> None:
     probe = hilstation("probe", "--port", "sim://?speed=max")
     assert probe.returncode == 0, probe.stderr
     rows_probe = _table_after([f"  {line}" for line in probe.stdout.splitlines()], "  parameters")
-    assert len(rows) == 16  # the sample capture was made before the thermal parameters (schema 0xA23D40C2)
+    assert len(rows) == len(PARAM_SPECS)
     assert len(rows_probe) == len(PARAM_SPECS)
     for row in rows + rows_probe:
         fields = row.split()

@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--max-left",
         type=float,
         metavar="PERCENT",
-        help="exit 1 when a gyro axis keeps more than this % of its peak-to-peak (the accelerometer: twice it)",
+        help="exit 1 when a gyro axis keeps more than this %% of its peak-to-peak (the accelerometer: twice it)",
     )
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     add_allow_damaged(parser)

@@ -45,7 +45,7 @@ _OPTION_FLAGS = {
     "unplug-on": "fault: TYPE:N:DURATION_S, the link drops when the Nth request of TYPE arrives (PARAM_SET:3:2)",
     "reset-on": "fault: TYPE:N:AFTER_S, the MCU resets AFTER_S after the Nth request of TYPE (STREAM_START:1:6)",
     "filter-fault": "fault: 1 = the firmware's complementary filter runs with b - 0.01 (a wrong build)",
-    "protocol": "protocol minor version the board speaks: 1.1, or 1.0 (an older firmware, to try hosts on) [1.1]",
+    "protocol": "protocol version the board speaks: 1.2, or 1.1 or 1.0 (older firmwares, to try hosts on) [1.2]",
     "info": "a lie, for testing hosts: FIELD=VALUE sends DEVICE_INFO's FIELD as VALUE (sample_period_us=0); repeat",
     "seq-jump": "a lie, for testing hosts: AT_S:N, sample_seq jumps N ahead at AT_S while the clock goes on; repeat",
 }

@@ -49,7 +49,7 @@ class ThermalCompensation:
         samples were clipped (B,), for the die temperature's counts (B,). Only when enabled."""
         temp_c = np.atleast_1d(die_temperature_c(temp_raw_lsb, *self._temp_scale))
         clipped = (temp_c < self._t_min) | (temp_c > self._t_max)
-        # the C core's if/else if: below t_min wins (they only disagree for t_min > t_max, which a push refuses)
+        # the C core's if/else if: below t_min wins (they differ only for t_min > t_max, refused by push/plan.py)
         d = np.where(temp_c < self._t_min, self._t_min, np.where(temp_c > self._t_max, self._t_max, temp_c))
         d = (d - self._t_ref).astype(np.float32)
         return thermal_poly(self._gyro_c, d), thermal_poly(self._accel_c, d), clipped

@@ -66,7 +66,25 @@ def target_bits(
             raise PlanError(f"{source}: {exc}; nothing was sent") from None
     if not out:
         raise PlanError(f"{source} holds no parameters to push")
+    _check_thermal_range(parameters, source)
     return out
+
+
+def _check_thermal_range(parameters: Mapping[str, object], source: str) -> None:
+    """The thermal range the record gives must be one: t_min <= t_ref <= t_max (each in range on its own is
+    checked above; a board given t_min above t_max would clip every sample to t_min)."""
+    lo, ref, hi = (parameters.get(f"thermal_t_{k}_c") for k in ("min", "ref", "max"))
+    if isinstance(lo, int | float) and isinstance(hi, int | float) and lo > hi:
+        raise PlanError(f"{source}: thermal_t_min_c = {lo} is above thermal_t_max_c = {hi}; nothing was sent")
+    if not isinstance(ref, int | float):
+        return
+    below = isinstance(lo, int | float) and ref < lo
+    above = isinstance(hi, int | float) and ref > hi
+    if below or above:
+        raise PlanError(
+            f"{source}: thermal_t_ref_c = {ref} lies outside thermal_t_min_c .. thermal_t_max_c "
+            f"({lo} .. {hi}); nothing was sent"
+        )
 
 
 def plan_changes(current: Mapping[int, int], target: Mapping[int, int]) -> tuple[Change, ...]:

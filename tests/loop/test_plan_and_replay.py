@@ -140,3 +140,14 @@ def test_a_record_of_a_schema_this_one_extends_still_pushes_and_no_other() -> No
     # a schema whose parameter 1 differed (another range) is not an ancestor, even with the same ids
     changed = [dataclasses.replace(PARAM_SPECS[0], max_bits=to_bits(PARAM_SPECS[0].type, 0.5)), *PARAM_SPECS[1:16]]
     assert not schema_lineage.extends(schema_hash(changed))
+
+
+def test_a_thermal_range_that_is_not_one_is_refused() -> None:
+    good = {"thermal_t_min_c": 5.0, "thermal_t_ref_c": 25.0, "thermal_t_max_c": 45.0}
+    assert len(target_bits(good, source="r.json")) == 3
+    with pytest.raises(PlanError, match=r"thermal_t_min_c = 50\.0 is above thermal_t_max_c = 45\.0"):
+        target_bits(good | {"thermal_t_min_c": 50.0}, source="r.json")
+    with pytest.raises(PlanError, match=r"thermal_t_ref_c = 60\.0 lies outside"):
+        target_bits(good | {"thermal_t_ref_c": 60.0}, source="r.json")
+    with pytest.raises(PlanError, match=r"thermal_t_ref_c = 1\.0 lies outside"):
+        target_bits(good | {"thermal_t_ref_c": 1.0}, source="r.json")

@@ -50,6 +50,10 @@ FORBIDDEN = [
     "hilstation.log",
     "hilstation.records",
     "hilstation.capture",
+    # the board history is an edge (database I/O): the core neither reads nor writes it
+    "hilstation.history",
+    "sqlalchemy",
+    "alembic",
 ]
 
 

@@ -43,6 +43,12 @@ if ! command -v chromium >/dev/null && ! command -v chromium-browser >/dev/null;
   apt_install "chromium (the report's browser test) is missing" chromium
 fi
 
+# the board history's tests start a real PostgreSQL server (initdb and pg_ctl in a temporary folder, a unix
+# socket, no network: tests/history/conftest.py); Debian keeps them under /usr/lib/postgresql/<version>/bin
+if ! command -v initdb >/dev/null && ! compgen -G "/usr/lib/postgresql/*/bin/initdb" >/dev/null; then
+  apt_install "PostgreSQL's initdb and pg_ctl (the board history's tests) are missing" postgresql
+fi
+
 PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv

@@ -37,6 +37,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "convert": ("convert_cmd", "write a capture as a ROS 2 or ROS 1 bag, CSV or Parquet"),
     "view": ("view_cmd", "browse a whole capture in a window: traces, events, the Allan deviation of a span"),
     "scope": ("scope_cmd", "a live window on a board's stream: gyro, accelerometer, pitch/roll (needs a display)"),
+    "boards": ("boards_cmd", "every board in the history: last calibrated, last pushed, flags"),
+    "history": ("history_cmd", "a board's timeline from the history (bias, noise, offsets), or --rebuild DIR"),
     "report": ("report_cmd", "one HTML page of a board: device, capture, figures, calibration, tuning, pushes"),
     "probe": ("probe_cmd", "connect to a board, show what it is and a short look at its data"),
     "sim": ("sim_cmd", "run a simulated board on a pty or TCP port"),

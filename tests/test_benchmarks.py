@@ -112,6 +112,16 @@ def test_bench_emu_prints_ratios() -> None:
     out = run("bench_emu.py", "--quick", "--repeats", "1")
     ratios = re.findall(r"(stream off \(no host\)|streaming into a capture)\s+ratio ([\d.]+)x real time", out)
     assert [name for name, _ in ratios] == ["stream off (no host)", "streaming into a capture"], out
-    # an idle machine measures 7x and 2x; beside two busy test workers the stream may fall to about real time
-    assert all(float(r) > 0.5 for _, r in ratios), out
+    # an idle machine measures 7x and 2x; beside two busy test workers the stream may fall to about real time, and
+    # with a CI run and two benchmarks beside it to 0.50x (seen): the floor says the emulator runs, not how fast
+    assert all(float(r) > 0.25 for _, r in ratios), out
+    SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())
+
+
+def test_bench_history_prints_medians_and_row_counts() -> None:
+    out = run("bench_history.py", "--quick", "--repeats", "3")
+    assert re.search(r"board history \(SQLite\), 100 boards, 2,000 calibrations; medians of 3", out), out
+    m = re.search(r"boards\s+([\d.]+) ms  100 boards  ratio\s+[\d.]+x", out)
+    assert m and float(m.group(1)) < 300, out  # the 0.3 s, here on a tenth of the boards
+    assert re.search(r"history UID\s+[\d.]+ ms  20 calibrations of one board", out), out
     SUMMARY.extend(f"benchmark (quick): {line}" for line in out.strip().splitlines())

@@ -90,6 +90,17 @@ calibrations = sa.Table(
     *_provenance(),
     sa.UniqueConstraint("record_path", "updated_utc", name="uq_calibrations_record"),
 )
+# `boards` asks every board's last two calibrations for their bias: an index that holds those columns answers
+# it without reading the rows, whose record_json (tens of kB) SQLite would otherwise walk past for each
+# (migration 0002)
+calibrations_last = sa.Index(
+    "ix_calibrations_uid_updated_bias",
+    calibrations.c.uid,
+    calibrations.c.updated_utc,
+    calibrations.c.id,
+    *(calibrations.c[f"gyro_bias_{a}_dps"] for a in AXES),
+    *(calibrations.c[f"gyro_bias_{a}_ci95_dps"] for a in AXES),
+)
 
 tunings = sa.Table(
     "tunings",

@@ -81,7 +81,7 @@ def test_the_migration_creates_exactly_the_schema(db_url: str) -> None:
         names = set(sa.inspect(conn).get_table_names()) - {"alembic_version"}
         version = conn.execute(sa.text("SELECT version_num FROM alembic_version")).scalar_one()
     assert names == {"boards", "captures", "calibrations", "tunings", "pushes", "verifications"}
-    assert version == "0001"
+    assert version == "0002"
     # opened again: already at head, nothing re-created, the rows stay
     with open_history(db_url) as history:
         history.add_verification(UID, max_error_deg=0.01, passed=True)

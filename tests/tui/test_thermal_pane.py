@@ -87,12 +87,20 @@ def test_r_records_the_warm_up_the_watch_counts_from_it_and_the_fit_says_not_eno
             await press(pilot, "r")
             await until(lambda: pane.recording is not None, 10, "the recording", app=app)
             assert pane.watcher.state().watched_s < 20  # it started over with the recording
-            await until(lambda: pane.recording is None and idle(app), 60, "the recording's end", app=app)
+            await until(
+                lambda: pane.recording is None and idle(app) and "saved" in message(app),
+                60,
+                "the recording's end and its message",
+                app=app,
+            )
             path = Path(pane.query_one("#th-file", Input).value)
             assert path.parent == tmp_path / "captures" and "thermal" in path.name and path.exists()
             assert "saved" in message(app) and "c fits it" in message(app)
             await press(pilot, "c")
-            await until(lambda: pane.fit is not None and idle(app), 60, "the fit", app=app)
+            # the fit, and its message: the message bar takes it a moment after the fit is shown
+            await until(
+                lambda: pane.fit is not None and idle(app) and "fitting" not in message(app), 60, "the fit", app=app
+            )
             assert pane.fit is not None and not pane.fit.enough  # 2 minutes: under 3 degC, 2 of 10 min still
             assert "NOT enough" in message(app) and "leaves it as it was" in message(app)
             notes = text(app, "#th-notes")
@@ -115,7 +123,12 @@ def test_fitting_a_chamber_run_shows_the_tables_writes_the_record_push_takes_and
             pane = app.query_one(ThermalPane)
             pane.query_one("#th-file", Input).value = str(heat_cool)
             await press(pilot, "c")
-            await until(lambda: pane.fit is not None and idle(app), 120, "the thermal fit", app=app)
+            await until(
+                lambda: pane.fit is not None and idle(app) and "fitting" not in message(app),
+                120,
+                "the thermal fit and its message",
+                app=app,
+            )
             gyro, accel = rows(app, "#th-gyro"), rows(app, "#th-accel")
             assert [r[0] for r in gyro] == ["x", "y", "z"] and [r[0] for r in accel] == ["x", "y", "z"]
             assert [r[1] for r in gyro] == ["3", "3", "3"]  # the simulator's cubic

@@ -18,6 +18,14 @@ import pytest
 import sqlalchemy as sa
 
 
+def _missing(why: str) -> None:
+    """No PostgreSQL to test against: a failure in CI (tools/test.sh installs it, so its absence is a broken
+    machine, not a choice), a skip that says why on a developer's machine without Debian's postgresql."""
+    if os.environ.get("CI"):
+        pytest.fail(f"{why}: CI must run the PostgreSQL tests")
+    pytest.skip(f"{why}; CI runs these tests")
+
+
 @pytest.fixture(autouse=True)
 def _history_in_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """Every test's default history is a file in its own folder: the user's real data folder is never touched."""
@@ -41,7 +49,7 @@ def postgres_server() -> Iterator[str]:
     as root: as root, the server runs as the `postgres` user (Debian's package makes it) or `nobody`."""
     initdb, pg_ctl = _pg_bin("initdb"), _pg_bin("pg_ctl")
     if initdb is None or pg_ctl is None:
-        pytest.skip("PostgreSQL's initdb/pg_ctl are not installed (tools/test.sh installs Debian's postgresql)")
+        _missing("PostgreSQL's initdb/pg_ctl are not installed (tools/test.sh installs Debian's postgresql)")
     root = Path(tempfile.mkdtemp(prefix="hilstation-pg-"))
     data, sock = root / "data", root / "sock"
     sock.mkdir()
@@ -49,7 +57,7 @@ def postgres_server() -> Iterator[str]:
     if os.geteuid() == 0:
         user = next((u for u in ("postgres", "nobody") if _has_user(u)), None)
         if user is None or shutil.which("runuser") is None:
-            pytest.skip("running as root with no postgres/nobody user (or runuser) to run PostgreSQL as")
+            _missing("running as root with no postgres/nobody user (or runuser) to run PostgreSQL as")
         os.chmod(root, 0o755)  # the server's user reaches its folders; root reaches the socket anyway
         entry = pwd.getpwnam(user)
         os.chown(sock, entry.pw_uid, entry.pw_gid)
